@@ -1,0 +1,15 @@
+# formats: byte-exact readers and writers (VMD, PMX, PMD, BVH) and MMD text encodings.
+# Structs mirror the files; no animation maths here.
+add_library(odoru_formats
+  diagnostics.cc
+  file_io.cc
+  text.cc
+  vmd.cc
+  pmx.cc
+  pmd.cc
+  bvh.cc
+)
+target_include_directories(odoru_formats PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(odoru_formats PRIVATE ${FAST_FLOAT_INCLUDE_DIR})
+target_link_libraries(odoru_formats PUBLIC fmt::fmt PRIVATE ICU::uc)
+add_library(odoru::formats ALIAS odoru_formats)

@@ -1,0 +1,2 @@
+// bvh reader: being written (issue 2).
+#pragma once

@@ -1,0 +1,2 @@
+// pmd reader: being written (issue 2).
+#pragma once

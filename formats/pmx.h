@@ -1,0 +1,2 @@
+// pmx reader: being written (issue 2).
+#pragma once

@@ -1,0 +1,8 @@
+odoru_gtest(formats_test
+  text_test.cc
+  vmd_test.cc
+  pmx_test.cc
+  pmd_test.cc
+  bvh_test.cc
+  corpus_test.cc
+)

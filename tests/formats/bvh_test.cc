@@ -1,0 +1,3 @@
+#include "formats/bvh.h"
+
+#include <gtest/gtest.h>

@@ -1,0 +1,3 @@
+#include "formats/pmd.h"
+
+#include <gtest/gtest.h>

@@ -1,0 +1,3 @@
+#include "formats/pmx.h"
+
+#include <gtest/gtest.h>
