@@ -1,1 +1,84 @@
-int main() { return 0; }
+// odoru: converts dance motion for MikuMikuDance. This file only wires the subcommands.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "cli/inspect.h"
+#include "cli/rewrite.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// argv is UTF-8 on Linux and macOS; keep the bytes and say so to std::filesystem.
+fs::path utf8_path(const std::string& s) {
+  return fs::path(std::u8string(s.begin(), s.end()));
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"odoru (踊る) — dance motion for MikuMikuDance: read, check and convert VMD, PMX, "
+               "PMD and BVH files."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "odoru 0.1.0");
+
+  std::vector<std::string> inspect_files;
+  bool inspect_json = false;
+  CLI::App* inspect = app.add_subcommand(
+      "inspect", "Summarise VMD, PMX, PMD or BVH files: counts, names and any damage found");
+  inspect->add_option("files", inspect_files, "Files to inspect")->required();
+  inspect->add_flag("--json", inspect_json, "One JSON object per line, one line per file");
+
+  std::string rewrite_in, rewrite_out;
+  odoru::cli::RewriteOptions rewrite_options;
+  CLI::App* rewrite = app.add_subcommand(
+      "rewrite",
+      "Read a VMD or BVH and write it back: byte-identical for a sound VMD; for a damaged file, "
+      "keeps the sections that read cleanly and reports what was dropped");
+  rewrite->add_option("input", rewrite_in, "VMD or BVH file to read")->required();
+  rewrite->add_option("-o,--output", rewrite_out, "File to write")->required();
+  rewrite->add_flag("--force", rewrite_options.force, "Overwrite the output if it exists");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+
+  if (*inspect) {
+    int status = 0;
+    for (const std::string& file : inspect_files) {
+      const nlohmann::json summary = odoru::cli::inspect_file(utf8_path(file));
+      if (summary.contains("error")) status = 1;
+      if (inspect_json) {
+        fmt::print("{}\n", summary.dump());
+      } else {
+        fmt::print("{}", odoru::cli::describe_summary(summary));
+      }
+    }
+    return status;
+  }
+  if (*rewrite) {
+    return odoru::cli::rewrite_file(utf8_path(rewrite_in), utf8_path(rewrite_out),
+                                    rewrite_options);
+  }
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::bad_alloc&) {
+    std::fputs("error: out of memory\n", stderr);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+  }
+  return 1;
+}

@@ -1,1 +1,7 @@
-# sample generator
+# samples: the project's own small motions, made by a generator so nothing foreign is committed.
+# `cmake --build build --target samples` rewrites samples/dance.bvh and samples/dance.vmd.
+add_executable(odoru_make_samples make_samples.cc)
+target_link_libraries(odoru_make_samples PRIVATE odoru::formats)
+add_custom_target(samples
+  COMMAND odoru_make_samples ${CMAKE_CURRENT_SOURCE_DIR}
+  COMMENT "Regenerating samples/dance.bvh and samples/dance.vmd")

@@ -1,0 +1,141 @@
+#include "cli/inspect.h"
+
+#include <fmt/format.h>
+
+#include <set>
+#include <string>
+
+#include "formats/bvh.h"
+#include "formats/file_io.h"
+#include "formats/pmd.h"
+#include "formats/pmx.h"
+#include "formats/text.h"
+#include "formats/vmd.h"
+
+namespace odoru::cli {
+namespace {
+
+using nlohmann::json;
+namespace f = odoru::formats;
+namespace text = odoru::formats::text;
+
+json warnings_json(const f::Warnings& warnings) {
+  json list = json::array();
+  for (const f::Diagnostic& w : warnings) {
+    json item = {{"what", w.what}, {"section", w.section}, {"offset", w.offset}};
+    if (w.line != 0) item["line"] = w.line;
+    list.push_back(item);
+  }
+  return list;
+}
+
+template <std::size_t N>
+std::string name_utf8(const std::array<std::uint8_t, N>& field, std::size_t size = N) {
+  return text::cp932_to_utf8(text::until_nul(f::Bytes(field.data(), size)));
+}
+
+template <class Keys>
+std::size_t distinct_names(const Keys& keys) {
+  std::set<std::string> names;
+  for (const auto& k : keys) {
+    const f::Bytes n = text::until_nul(k.name);
+    names.emplace(reinterpret_cast<const char*>(n.data()), n.size());
+  }
+  return names.size();
+}
+
+json summarise_vmd(const f::VmdMotion& m) {
+  return {
+      {"format", "vmd"},
+      {"version", m.version == f::VmdVersion::kV2 ? "0002" : "file"},
+      {"model_name", name_utf8(m.model_name, m.model_name_size())},
+      {"bone_keys", m.bones.size()},
+      {"morph_keys", m.morphs.size()},
+      {"camera_keys", m.cameras.size()},
+      {"light_keys", m.lights.size()},
+      {"shadow_keys", m.shadows.size()},
+      {"ik_keys", m.show_ik.size()},
+      {"bones", distinct_names(m.bones)},
+      {"morphs", distinct_names(m.morphs)},
+      {"last_frame", f::last_frame(m)},
+      {"sections", m.sections},
+  };
+}
+
+// A readme beside a model (MMD distributions ship them in Shift_JIS): say what it is rather
+// than refuse it.
+json summarise_text(f::Bytes bytes) {
+  const std::string_view s(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  std::size_t lines = 0;
+  for (char c : s) lines += c == '\n';
+  if (!s.empty() && s.back() != '\n') ++lines;
+  return {{"format", "text"},
+          {"encoding", text::is_valid_utf8(s) ? "utf-8" : "cp932"},
+          {"lines", lines}};
+}
+
+bool looks_like_text(f::Bytes bytes) {
+  for (std::uint8_t b : bytes) {
+    if (b == 0) return false;
+    if (b < 0x20 && b != '\n' && b != '\r' && b != '\t') return false;
+  }
+  return !bytes.empty();
+}
+
+}  // namespace
+
+json inspect_file(const std::filesystem::path& path) {
+  json out = {{"file", f::path_utf8(path)}};
+  auto bytes = f::read_file(path);
+  if (!bytes.ok()) {
+    out["error"] = f::describe(bytes.error(), f::path_utf8(path));
+    return out;
+  }
+  const f::Bytes data = bytes.value();
+  f::Warnings warnings;
+  json summary;
+  std::optional<f::Diagnostic> error;
+  if (f::looks_like_vmd(data)) {
+    auto r = f::read_vmd(data, warnings);
+    if (r.ok()) summary = summarise_vmd(r.value()); else error = r.error();
+  } else if (looks_like_text(data)) {
+    summary = summarise_text(data);
+  } else {
+    error = f::Diagnostic{"not a VMD, PMX, PMD or BVH file (unknown signature)", "signature", 0,
+                          0};
+  }
+  if (error) {
+    out["error"] = f::describe(*error, f::path_utf8(path));
+    return out;
+  }
+  out.update(summary);
+  out["bytes"] = data.size();
+  out["warnings"] = warnings_json(warnings);
+  return out;
+}
+
+std::string describe_summary(const json& s) {
+  if (s.contains("error")) return fmt::format("{}\n  error: {}\n", s.value("file", ""),
+                                              s["error"].get<std::string>());
+  std::string out = fmt::format("{}: {} {}", s["file"].get<std::string>(),
+                                s["format"].get<std::string>(), s.value("version", std::string()));
+  if (s.contains("model_name")) out += fmt::format(", model \"{}\"", s["model_name"].get<std::string>());
+  out += fmt::format(", {} bytes\n", s["bytes"].get<std::size_t>());
+  std::string counts;
+  for (auto it = s.begin(); it != s.end(); ++it) {
+    if (!it.value().is_number()) continue;
+    if (it.key() == "bytes") continue;
+    if (!counts.empty()) counts += ", ";
+    counts += fmt::format("{} {}", it.key(), it.value().dump());
+  }
+  if (!counts.empty()) out += "  " + counts + "\n";
+  for (const auto& w : s["warnings"]) {
+    out += fmt::format("  warning: {} at byte {}", w["section"].get<std::string>(),
+                       w["offset"].get<std::uint64_t>());
+    if (w.contains("line")) out += fmt::format(" (line {})", w["line"].get<std::uint64_t>());
+    out += fmt::format(": {}\n", w["what"].get<std::string>());
+  }
+  return out;
+}
+
+}  // namespace odoru::cli
