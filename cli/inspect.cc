@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -45,6 +47,15 @@ std::size_t distinct_names(const Keys& keys) {
 }
 
 json summarise_vmd(const f::VmdMotion& m) {
+  std::size_t physics_off = 0;
+  for (const f::BoneKey& k : m.bones) physics_off += k.interpolation.physics_off();
+  std::set<std::string> ik_names;
+  for (const f::ShowIkKey& k : m.show_ik) {
+    for (const f::IkState& st : k.ik) {
+      const f::Bytes n = text::until_nul(st.name);
+      ik_names.emplace(reinterpret_cast<const char*>(n.data()), n.size());
+    }
+  }
   return {
       {"format", "vmd"},
       {"version", m.version == f::VmdVersion::kV2 ? "0002" : "file"},
@@ -57,9 +68,46 @@ json summarise_vmd(const f::VmdMotion& m) {
       {"ik_keys", m.show_ik.size()},
       {"bones", distinct_names(m.bones)},
       {"morphs", distinct_names(m.morphs)},
+      {"ik_states", ik_names.size()},  // distinct IK bones switched by the show/IK keys
+      {"physics_off_keys", physics_off},
       {"last_frame", f::last_frame(m)},
       {"sections", m.sections},
   };
+}
+
+json summarise_model(const f::ModelSummary& s, const char* format, const char* version) {
+  std::string encoding = s.encoding;
+  for (char& c : encoding) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return {{"format", format},
+          {"version", version},
+          {"model_name", s.name},
+          {"model_name_en", s.name_en},
+          {"encoding", encoding},
+          {"vertices", s.vertices},
+          {"faces", s.faces},
+          {"textures", s.textures},
+          {"materials", s.materials},
+          {"bones", s.bones},
+          {"ik_bones", s.ik_bones},
+          {"morphs", s.morphs},
+          {"display_frames", s.display_frames},
+          {"rigid_bodies", s.rigid_bodies},
+          {"joints", s.joints},
+          {"soft_bodies", s.soft_bodies}};
+}
+
+json summarise_bvh(const f::BvhMotion& m) {
+  json roots = json::array();
+  for (const f::BvhJoint& j : m.joints)
+    if (j.parent < 0) roots.push_back(j.name);
+  return {{"format", "bvh"},
+          {"version", ""},
+          {"joints", m.joints.size()},
+          {"end_sites", m.end_site_count()},
+          {"channels", m.channel_count()},
+          {"frames", m.frame_count},
+          {"frame_time", m.frame_time},
+          {"roots", roots}};
 }
 
 // A readme beside a model (MMD distributions ship them in Shift_JIS): say what it is rather
@@ -98,6 +146,20 @@ json inspect_file(const std::filesystem::path& path) {
   if (f::looks_like_vmd(data)) {
     auto r = f::read_vmd(data, warnings);
     if (r.ok()) summary = summarise_vmd(r.value()); else error = r.error();
+  } else if (f::looks_like_pmx(data)) {
+    auto r = f::read_pmx(data, warnings);
+    if (r.ok()) {
+      summary = summarise_model(f::summarize(r.value()), "pmx",
+                                r.value().version == f::PmxVersion::k21 ? "2.1" : "2.0");
+    } else {
+      error = r.error();
+    }
+  } else if (f::looks_like_pmd(data)) {
+    auto r = f::read_pmd(data, warnings);
+    if (r.ok()) summary = summarise_model(f::summarize(r.value()), "pmd", "1.0"); else error = r.error();
+  } else if (f::looks_like_bvh(data)) {
+    auto r = f::read_bvh(data, warnings);
+    if (r.ok()) summary = summarise_bvh(r.value()); else error = r.error();
   } else if (looks_like_text(data)) {
     summary = summarise_text(data);
   } else {

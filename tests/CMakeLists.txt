@@ -17,8 +17,7 @@ target_link_libraries(odoru_test_support INTERFACE GTest::gtest GTest::gtest_mai
 function(odoru_gtest name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE odoru_test_support odoru::formats)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120
-                       PROPERTIES ENVIRONMENT "ODORU_BIN=$<TARGET_FILE:odoru>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120)
 endfunction()
 
 if(ODORU_TESTS)

@@ -1,1 +1,5 @@
-# benchmarks
+# Google Benchmark programs (not tests: they report figures, they do not pass or fail).
+find_package(benchmark REQUIRED)
+add_executable(odoru_bench formats_bench.cc)
+target_link_libraries(odoru_bench PRIVATE odoru::formats benchmark::benchmark)
+target_compile_definitions(odoru_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")

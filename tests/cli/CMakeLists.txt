@@ -1,1 +1,11 @@
-# CLI tests (added with cli/)
+# The executable as a user runs it (ODORU_BIN is set by odoru_gtest).
+odoru_gtest(cli_test cli_test.cc)
+target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+add_dependencies(cli_test odoru)
+
+# The committed samples are exactly what the generator makes today.
+add_test(NAME samples_are_regenerated_identically
+  COMMAND ${CMAKE_COMMAND} -DGENERATOR=$<TARGET_FILE:odoru_make_samples>
+          -DSOURCE=${PROJECT_SOURCE_DIR}/samples -DWORK=${CMAKE_CURRENT_BINARY_DIR}/samples-check
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_samples.cmake)

@@ -1,0 +1,380 @@
+// The odoru executable, run as a user runs it. Expected counts for the real files are their known
+// contents as recorded in ../shared/data/MANIFEST.tsv (written out here, not computed).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cctype>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "test_data.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// Test names from the file names: "perfume_A_test_bvh".
+std::string test_name(std::string file) {
+  for (char& c : file) {
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  }
+  return file;
+}
+
+struct CliRun {
+  int exit_code;
+  std::string output;  // stdout and stderr together
+};
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+CliRun odoru(const std::string& args) {
+  const char* env = std::getenv("ODORU_BIN");  // lets the suite test another build
+  const std::string cmd = quote(env ? env : ODORU_BIN) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+json inspect(const fs::path& file) {
+  const CliRun r = odoru("inspect --json " + quote(file.string()));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return json::parse(r.output);
+}
+
+// A fresh folder per test and process: ctest runs the tests in parallel.
+fs::path temp_dir(const std::string& name) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string test = std::string(info->test_suite_name()) + "." + info->name();
+  for (char& c : test) {
+    if (c == '/') c = '_';
+  }
+  const fs::path dir = fs::temp_directory_path() /
+                       ("odoru-test-" + std::to_string(getpid()) + "-" + test) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// ---- inspect on every real file -------------------------------------------------------------
+
+struct VmdExpect {
+  const char* file;
+  const char* model_name;  // nullptr: not recorded in the manifest
+  int bone_keys, bones, morph_keys, morphs, camera_keys, light_keys, shadow_keys, ik_keys;
+  int last_frame;  // -1: not recorded
+  int sections;
+};
+
+class InspectVmd : public ::testing::TestWithParam<VmdExpect> {};
+
+TEST_P(InspectVmd, CountsMatchTheManifest) {
+  const VmdExpect& e = GetParam();
+  ODORU_REAL_FILE(path, std::string("mmd/") + e.file);
+  const json s = inspect(path);
+  EXPECT_EQ(s["format"], "vmd");
+  if (e.model_name) {
+    EXPECT_EQ(s["model_name"], e.model_name);
+  }
+  EXPECT_EQ(s["bone_keys"], e.bone_keys);
+  if (e.bones >= 0) {
+    EXPECT_EQ(s["bones"], e.bones);
+  }
+  EXPECT_EQ(s["morph_keys"], e.morph_keys);
+  if (e.morphs >= 0) {
+    EXPECT_EQ(s["morphs"], e.morphs);
+  }
+  EXPECT_EQ(s["camera_keys"], e.camera_keys);
+  EXPECT_EQ(s["light_keys"], e.light_keys);
+  EXPECT_EQ(s["shadow_keys"], e.shadow_keys);
+  EXPECT_EQ(s["ik_keys"], e.ik_keys);
+  if (e.last_frame >= 0) {
+    EXPECT_EQ(s["last_frame"], e.last_frame);
+  }
+  EXPECT_EQ(s["sections"], e.sections);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    RealFiles, InspectVmd,
+    ::testing::Values(
+        VmdExpect{"59naga__vpvp-vmd__camera.vmd", "カメラ・照明", 0, 0, 0, 0, 2, 2, 2, 0, 1, 6},
+        VmdExpect{"59naga__vpvp-vmd__issue1.vmd", "初音ミク", 7, -1, 31, -1, 0, 0, 0, 0, 0, 3},
+        VmdExpect{"MMD-Blender__blender_mmd_tools__test.vmd", "GirlsFrontline Qiuhu", 1316, 188,
+                  0, 0, 0, 0, 0, 0, 24, 6},
+        VmdExpect{"mmdagent-ex__example__mei_greeting.vmd", "Mei", 376, 78, 21, 18, 0, 0, 0, 0,
+                  60, 5},
+        VmdExpect{"mmdagent-ex__example__walk.vmd", nullptr, 872, 222, 184, 178, 0, 0, 0, 1, 96,
+                  6},
+        VmdExpect{"noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd", nullptr, 454, 439,
+                  100, 100, 0, 0, 0, 1, -1, 6}),
+    [](const auto& p) { return test_name(p.param.file); });
+
+TEST(InspectVmdDetails, Issue1KeepsBonesAndMorphsAndWarnsAtTheLightCount) {
+  ODORU_REAL_FILE(path, "mmd/59naga__vpvp-vmd__issue1.vmd");
+  const json s = inspect(path);
+  ASSERT_EQ(s["warnings"].size(), 1u) << s.dump();
+  EXPECT_EQ(s["warnings"][0]["section"], "light keys");
+  // Header 50, bone count 4 + 7 x 111, morph count 4 + 31 x 23, camera count 4: byte 1552.
+  EXPECT_EQ(s["warnings"][0]["offset"], 1552);
+}
+
+TEST(InspectVmdDetails, PhysicsOffKeysAndShowIk) {
+  ODORU_REAL_FILE(path, "mmd/noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd");
+  const json s = inspect(path);
+  EXPECT_EQ(s["physics_off_keys"], 9);
+  EXPECT_EQ(s["ik_states"], 4);  // 左右足ＩＫ, 左右つま先ＩＫ
+  ODORU_REAL_FILE(walk, "mmd/mmdagent-ex__example__walk.vmd");
+  EXPECT_EQ(inspect(walk)["ik_states"], 6);
+}
+
+TEST(InspectVmdDetails, WellFormedFilesHaveNoWarnings) {
+  for (const char* f : {"59naga__vpvp-vmd__camera.vmd", "MMD-Blender__blender_mmd_tools__test.vmd",
+                        "mmdagent-ex__example__mei_greeting.vmd", "mmdagent-ex__example__walk.vmd",
+                        "noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd"}) {
+    ODORU_REAL_FILE(path, std::string("mmd/") + f);
+    EXPECT_TRUE(inspect(path)["warnings"].empty()) << f;
+  }
+}
+
+TEST(InspectModel, HatsuneMikuPmx) {
+  ODORU_REAL_FILE(path, "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
+  const json s = inspect(path);
+  EXPECT_EQ(s["format"], "pmx");
+  EXPECT_EQ(s["version"], "2.0");
+  EXPECT_EQ(s["encoding"], "utf-16le");
+  EXPECT_EQ(s["vertices"], 14590);
+  EXPECT_EQ(s["materials"], 17);
+  EXPECT_EQ(s["bones"], 122);
+  EXPECT_EQ(s["morphs"], 19);
+  EXPECT_EQ(s["rigid_bodies"], 45);
+  EXPECT_EQ(s["joints"], 27);
+  EXPECT_EQ(s["soft_bodies"], 0);
+  EXPECT_TRUE(s["warnings"].empty());
+}
+
+TEST(InspectModel, SampleModelPmx) {
+  ODORU_REAL_FILE(path, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  const json s = inspect(path);
+  EXPECT_EQ(s["format"], "pmx");
+  EXPECT_EQ(s["vertices"], 22744);
+  EXPECT_EQ(s["bones"], 160);
+  EXPECT_EQ(s["morphs"], 171);
+  EXPECT_EQ(s["rigid_bodies"], 0);
+  EXPECT_TRUE(s["warnings"].empty());
+}
+
+TEST(InspectModel, Pmx21Utf8WithSoftBody) {
+  ODORU_REAL_FILE(path, "mmd/miu200521358__mlib_go__sample_model_PMX2.1_UTF-8.pmx");
+  const json s = inspect(path);
+  EXPECT_EQ(s["version"], "2.1");
+  EXPECT_EQ(s["encoding"], "utf-8");
+  EXPECT_EQ(s["model_name"], "サンプルモデル迪卢克");
+  EXPECT_EQ(s["vertices"], 0);
+  EXPECT_EQ(s["bones"], 1);
+  EXPECT_EQ(s["soft_bodies"], 1);
+  EXPECT_TRUE(s["warnings"].empty());
+}
+
+TEST(InspectModel, GlassesPmd) {
+  ODORU_REAL_FILE(path, "mmd/mmdagent-ex__example__glasses.pmd");
+  const json s = inspect(path);
+  EXPECT_EQ(s["format"], "pmd");
+  EXPECT_EQ(s["encoding"], "cp932");
+  EXPECT_EQ(s["model_name"], "モブメガネ2");
+  EXPECT_EQ(s["bones"], 17);
+  EXPECT_EQ(s["morphs"], 18);
+  EXPECT_EQ(s["rigid_bodies"], 0);
+  EXPECT_EQ(s["joints"], 0);
+  EXPECT_TRUE(s["warnings"].empty());
+}
+
+TEST(InspectText, ShiftJisReadme) {
+  ODORU_REAL_FILE(path, "mmd/mmdagent-ex__example__glasses_readme_mobumegane2.txt");
+  const json s = inspect(path);
+  EXPECT_EQ(s["format"], "text");
+  EXPECT_EQ(s["encoding"], "cp932");
+}
+
+struct BvhExpect {
+  const char* file;
+  int joints, end_sites, channels, frames;
+  double frame_time;
+};
+
+class InspectBvh : public ::testing::TestWithParam<BvhExpect> {};
+
+TEST_P(InspectBvh, CountsMatchTheManifest) {
+  const BvhExpect& e = GetParam();
+  ODORU_REAL_FILE(path, std::string("bvh/") + e.file);
+  const json s = inspect(path);
+  EXPECT_EQ(s["format"], "bvh");
+  EXPECT_EQ(s["joints"], e.joints);
+  EXPECT_EQ(s["end_sites"], e.end_sites);
+  EXPECT_EQ(s["channels"], e.channels);
+  EXPECT_EQ(s["frames"], e.frames);
+  EXPECT_DOUBLE_EQ(s["frame_time"].get<double>(), e.frame_time);
+  EXPECT_TRUE(s["warnings"].empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    RealFiles, InspectBvh,
+    ::testing::Values(BvhExpect{"perfume_A_test.bvh", 23, 5, 72, 1300, 0.025},
+                      BvhExpect{"bn1_walk_happy_001.bvh", 22, 5, 132, 213, 0.0333333},
+                      BvhExpect{"bn1_walk_normal_001.bvh", 22, 5, 132, 195, 0.0333333},
+                      BvhExpect{"cmu_94_01_stefang.bvh", 31, 7, 96, 3602, 0.0083333},
+                      BvhExpect{"vicon_6ch_all_joints.bvh", 32, 7, 192, 600, 0.0166667},
+                      BvhExpect{"xia_neutral_01_000.bvh", 31, 7, 96, 327, 0.008333}),
+    [](const auto& p) { return test_name(p.param.file); });
+
+// ---- rewrite ---------------------------------------------------------------------------------
+
+class RewriteVmd : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RewriteVmd, WellFormedFilesComeBackByteIdentical) {
+  ODORU_REAL_FILE(path, std::string("mmd/") + GetParam());
+  const fs::path out = temp_dir("rewrite") / "out.vmd";
+  const CliRun r = odoru("rewrite " + quote(path.string()) + " -o " + quote(out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("byte-identical"), std::string::npos) << r.output;
+  EXPECT_EQ(odoru::test::slurp(out), odoru::test::slurp(path));
+}
+
+INSTANTIATE_TEST_SUITE_P(RealFiles, RewriteVmd,
+                         ::testing::Values("59naga__vpvp-vmd__camera.vmd",
+                                           "MMD-Blender__blender_mmd_tools__test.vmd",
+                                           "mmdagent-ex__example__mei_greeting.vmd",
+                                           "mmdagent-ex__example__walk.vmd",
+                                           "noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd"),
+                         [](const auto& p) { return test_name(p.param); });
+
+TEST(Rewrite, DamagedVmdKeepsWhatReadsCleanlyAndSaysWhatWasDropped) {
+  ODORU_REAL_FILE(path, "mmd/59naga__vpvp-vmd__issue1.vmd");
+  const fs::path out = temp_dir("damaged") / "repaired.vmd";
+  const CliRun r = odoru("rewrite " + quote(path.string()) + " -o " + quote(out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("light keys at byte 1552"), std::string::npos) << r.output;
+  // Kept: header, bones, morphs and the camera count: the first 1552 bytes of the original.
+  const auto original = odoru::test::slurp(path);
+  const auto repaired = odoru::test::slurp(out);
+  ASSERT_EQ(repaired.size(), 1552u);
+  EXPECT_TRUE(std::equal(repaired.begin(), repaired.end(), original.begin()));
+  const json s = inspect(out);
+  EXPECT_EQ(s["bone_keys"], 7);
+  EXPECT_EQ(s["morph_keys"], 31);
+  EXPECT_TRUE(s["warnings"].empty());
+}
+
+TEST(Rewrite, BvhReadsBackToTheSameMotion) {
+  ODORU_REAL_FILE(path, "bvh/cmu_94_01_stefang.bvh");
+  const fs::path out = temp_dir("bvh") / "out.bvh";
+  const CliRun r = odoru("rewrite " + quote(path.string()) + " -o " + quote(out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json a = inspect(path), b = inspect(out);
+  for (const char* k : {"joints", "end_sites", "channels", "frames", "frame_time"})
+    EXPECT_EQ(a[k], b[k]) << k;
+  // A second rewrite of the rewritten file is a fixed point.
+  const fs::path again = out.parent_path() / "again.bvh";
+  ASSERT_EQ(odoru("rewrite " + quote(out.string()) + " -o " + quote(again.string())).exit_code, 0);
+  EXPECT_EQ(odoru::test::slurp(again), odoru::test::slurp(out));
+}
+
+// ---- what must not happen --------------------------------------------------------------------
+
+TEST(CliErrors, MissingFileNamesTheFileAndFails) {
+  const CliRun r = odoru("inspect /nonexistent/ダンス.vmd");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("/nonexistent/ダンス.vmd: open at byte 0: no such file"),
+            std::string::npos)
+      << r.output;
+}
+
+TEST(CliErrors, UnreadableInputWritesNothing) {
+  const fs::path dir = temp_dir("bad");
+  std::ofstream(dir / "bad.vmd", std::ios::binary) << "Vocaloid Motion Data 0002\0junk";
+  const fs::path out = dir / "out_should_not_exist.vmd";
+  const CliRun r = odoru("rewrite " + quote((dir / "bad.vmd").string()) + " -o " + quote(out.string()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("header at byte"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1)
+      << "no temporary file may be left behind";
+}
+
+TEST(CliErrors, NeverOverwritesWithoutForceNorTheInput) {
+  const fs::path dir = temp_dir("overwrite");
+  const fs::path in = odoru::test::source_dir() / "samples" / "dance.vmd";
+  const fs::path out = dir / "out.vmd";
+  std::ofstream(out) << "keep me";
+  CliRun r = odoru("rewrite " + quote(in.string()) + " -o " + quote(out.string()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
+  std::ifstream check(out);
+  std::string kept((std::istreambuf_iterator<char>(check)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(kept, "keep me");
+  r = odoru("rewrite " + quote(in.string()) + " -o " + quote(out.string()) + " --force");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(odoru::test::slurp(out), odoru::test::slurp(in));
+  r = odoru("rewrite " + quote(out.string()) + " -o " + quote(out.string()) + " --force");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("never overwrites an input"), std::string::npos) << r.output;
+}
+
+TEST(CliErrors, UnknownFormatIsAnError) {
+  const fs::path dir = temp_dir("unknown");
+  std::ofstream(dir / "x.bin", std::ios::binary) << std::string("\x01\x02\x03\x00", 4);
+  const CliRun r = odoru("inspect " + quote((dir / "x.bin").string()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("not a VMD, PMX, PMD or BVH file"), std::string::npos) << r.output;
+}
+
+TEST(CliPaths, JapaneseFolderAndFileNames) {
+  const fs::path dir = temp_dir("日本語") / "踊る";
+  fs::create_directories(dir);
+  const fs::path in = dir / "サンプル・ダンス.vmd";
+  fs::copy_file(odoru::test::source_dir() / "samples" / "dance.vmd", in);
+  const json s = inspect(in);
+  EXPECT_EQ(s["file"], in.string());
+  EXPECT_EQ(s["format"], "vmd");
+  const fs::path out = dir / "書き出し.vmd";
+  const CliRun r = odoru("rewrite " + quote(in.string()) + " -o " + quote(out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(odoru::test::slurp(out), odoru::test::slurp(in));
+}
+
+// ---- the project's own samples ---------------------------------------------------------------
+
+TEST(Samples, DanceVmdHasTheKeysTheGeneratorLays) {
+  const json s = inspect(odoru::test::source_dir() / "samples" / "dance.vmd");
+  // 8 bones x 17 keys (every half beat of 8 beats at 100 BPM, 9 frames apart, frames 0..144).
+  EXPECT_EQ(s["bone_keys"], 8 * 17);
+  EXPECT_EQ(s["bones"], 8);
+  EXPECT_EQ(s["last_frame"], 144);
+  EXPECT_EQ(s["morph_keys"], 4);
+  EXPECT_EQ(s["ik_keys"], 1);
+  EXPECT_EQ(s["ik_states"], 2);
+}
+
+TEST(Samples, DanceBvhIsAPerfumeStyleSkeleton) {
+  const json s = inspect(odoru::test::source_dir() / "samples" / "dance.bvh");
+  EXPECT_EQ(s["joints"], 23);
+  EXPECT_EQ(s["end_sites"], 5);
+  EXPECT_EQ(s["channels"], 72);  // 6 on the root + 3 on 22 joints, as Perfume's files
+  EXPECT_EQ(s["frames"], 161);   // 8 beats at 120 BPM and 40 fps, both ends included
+  EXPECT_DOUBLE_EQ(s["frame_time"].get<double>(), 0.025);
+}
+
+}  // namespace
