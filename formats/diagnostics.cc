@@ -9,7 +9,7 @@ std::string describe(const Diagnostic& d, std::string_view file) {
   if (!file.empty()) out = fmt::format("{}: ", file);
   if (!d.section.empty()) out += d.section;
   if (d.line != 0) {
-    out += fmt::format(" at line {}", d.line);
+    out += fmt::format(" at line {} (byte {})", d.line, d.offset);
   } else {
     out += fmt::format(" at byte {}", d.offset);
   }

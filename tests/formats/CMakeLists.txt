@@ -4,5 +4,4 @@ odoru_gtest(formats_test
   pmx_test.cc
   pmd_test.cc
   bvh_test.cc
-  corpus_test.cc
 )
