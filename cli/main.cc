@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/convert.h"
 #include "cli/inspect.h"
 #include "cli/rewrite.h"
 
@@ -44,6 +45,29 @@ int run(int argc, char** argv) {
   rewrite->add_option("-o,--output", rewrite_out, "File to write")->required();
   rewrite->add_flag("--force", rewrite_options.force, "Overwrite the output if it exists");
 
+  std::string convert_in, convert_out, convert_model, convert_map, convert_ik = "on";
+  long long rest_frame = -1;
+  odoru::cli::ConvertOptions convert_options;
+  CLI::App* convert = app.add_subcommand(
+      "convert", "Convert a BVH dance into a VMD for an MMD model (or odoru's default skeleton)");
+  convert->add_option("input", convert_in, "BVH file to convert")->required();
+  convert->add_option("-o,--output", convert_out, "VMD file to write")->required();
+  convert->add_option("--model", convert_model,
+                      "Target model (PMX or PMD); without it, odoru's built-in standard skeleton");
+  convert->add_option("--map", convert_map,
+                      "Bone map file: one \"source = target\" per line, target a humanoid role "
+                      "(leftUpperArm), an MMD bone name (左腕) or none");
+  convert->add_option("--ik", convert_ik,
+                      "on: legs as 足ＩＫ/つま先ＩＫ keys (plays with IK on); off: FK legs and a "
+                      "show/IK key switching the IKs off")
+      ->check(CLI::IsMember({"on", "off"}));
+  convert->add_option("--rest-frame", rest_frame,
+                      "Source frame (0-based, the file's own frame rate) whose pose is the rest "
+                      "pose, instead of the zero pose")
+      ->check(CLI::NonNegativeNumber);
+  convert->add_flag("--force", convert_options.force, "Overwrite the output if it exists");
+  convert->add_flag("-q,--quiet", convert_options.quiet, "Print nothing but errors");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -62,6 +86,13 @@ int run(int argc, char** argv) {
       }
     }
     return status;
+  }
+  if (*convert) {
+    convert_options.model = convert_model.empty() ? std::filesystem::path() : utf8_path(convert_model);
+    convert_options.map = convert_map.empty() ? std::filesystem::path() : utf8_path(convert_map);
+    convert_options.ik = convert_ik == "on";
+    if (rest_frame >= 0) convert_options.rest_frame = static_cast<std::size_t>(rest_frame);
+    return odoru::cli::convert_file(utf8_path(convert_in), utf8_path(convert_out), convert_options);
   }
   if (*rewrite) {
     return odoru::cli::rewrite_file(utf8_path(rewrite_in), utf8_path(rewrite_out),

@@ -66,6 +66,11 @@ struct MmdSkeleton {
   Vec3 tail_position(int bone) const;
 };
 
+// What an inherit (付与) of `ratio` takes from the inherit parent's local rotation q:
+// slerp(identity, q, ratio) along q's shortest arc, for any real ratio (negative turns the other
+// way: 腰キャンセル's -1 is q's inverse). MMD applies it as key * inherit_power(q, ratio).
+Quat inherit_power(const Quat& q, double ratio);
+
 MmdSkeleton skeleton_from_pmx(const formats::PmxModel& model);
 MmdSkeleton skeleton_from_pmd(const formats::PmdModel& model);
 

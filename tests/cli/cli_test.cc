@@ -378,3 +378,54 @@ TEST(Samples, DanceBvhIsAPerfumeStyleSkeleton) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Convert, SampleBvhOntoTheDefaultSkeleton) {
+  const fs::path out = temp_dir("convert") / "dance.vmd";
+  const CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.bvh").string()) +
+                         " -o " + quote(out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json s = inspect(out);
+  // 161 frames at 40 fps are 4 s: 121 frames at 30 fps, a key on each for 25 bones: shoulders,
+  // arms, elbows, wrists (8), 首 and 頭, thighs, knees and ankles (6), 下半身, 上半身 and 上半身2,
+  // センター and グルーブ, and the four IK bones.
+  EXPECT_EQ(s["last_frame"], 120);
+  EXPECT_EQ(s["bone_keys"], 25 * 121);
+  EXPECT_EQ(s["bones"], 25);
+  EXPECT_EQ(s["model_name"], "odoru standard");
+  EXPECT_TRUE(s["warnings"].empty());
+}
+
+TEST(Convert, IkOffWritesAShowIkKeySwitchingTheLegIksOff) {
+  const fs::path out = temp_dir("convert-ik") / "dance.vmd";
+  const CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.bvh").string()) +
+                         " -o " + quote(out.string()) + " --ik off");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json s = inspect(out);
+  EXPECT_EQ(s["ik_keys"], 1);
+  EXPECT_EQ(s["ik_states"], 4);  // 左右足ＩＫ, 左右つま先ＩＫ of the default skeleton
+}
+
+TEST(Convert, BadInputsWriteNothing) {
+  const fs::path dir = temp_dir("convert-bad");
+  const fs::path out = dir / "out_should_not_exist.vmd";
+  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "dance.bvh").string());
+  CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.vmd").string()) +
+                   " -o " + quote(out.string()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("convert reads BVH files"), std::string::npos) << r.output;
+  r = odoru("convert " + bvh + " -o " + quote(out.string()) + " --rest-frame 5000");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--rest-frame 5000 is past the last frame (160)"), std::string::npos) << r.output;
+  r = odoru("convert " + bvh + " -o " + quote(out.string()) + " --model " + bvh);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--model takes a PMX or PMD file"), std::string::npos) << r.output;
+  std::ofstream(dir / "map.txt") << "Hips = leftElbowX\n";
+  r = odoru("convert " + bvh + " -o " + quote(out.string()) + " --map " + quote((dir / "map.txt").string()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("map.txt: bone map at line 1"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace

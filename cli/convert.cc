@@ -1,0 +1,131 @@
+#include "cli/convert.h"
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <string>
+#include <system_error>
+
+#include "formats/bvh.h"
+#include "formats/file_io.h"
+#include "formats/pmd.h"
+#include "formats/pmx.h"
+#include "formats/vmd.h"
+#include "retarget/bone_map.h"
+#include "retarget/bvh_source.h"
+#include "retarget/mmd_skeleton.h"
+#include "retarget/retarget.h"
+
+namespace odoru::cli {
+namespace f = odoru::formats;
+namespace rt = odoru::retarget;
+namespace fs = std::filesystem;
+
+namespace {
+
+int fail(const fs::path& file, const f::Diagnostic& d) {
+  fmt::print(stderr, "error: {}\n", f::describe(d, f::path_utf8(file)));
+  return 1;
+}
+
+void warn_all(const fs::path& file, const f::Warnings& warnings) {
+  for (const f::Diagnostic& w : warnings) fmt::print(stderr, "warning: {}\n", f::describe(w, f::path_utf8(file)));
+}
+
+}  // namespace
+
+int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& o) {
+  std::error_code ec;
+  if (fs::exists(out, ec) && fs::equivalent(in, out, ec)) {
+    return fail(out, {"the output is the input; odoru never overwrites an input", "write", 0, 0});
+  }
+  if (!o.force && fs::exists(out, ec)) {
+    return fail(out, {"output exists; pass --force to overwrite it", "write", 0, 0});
+  }
+
+  // Target skeleton.
+  rt::MmdSkeleton model_skeleton;
+  const rt::MmdSkeleton* target = &rt::default_skeleton();
+  if (!o.model.empty()) {
+    auto bytes = f::read_file(o.model);
+    if (!bytes.ok()) return fail(o.model, bytes.error());
+    f::Warnings w;
+    if (f::looks_like_pmx(bytes.value())) {
+      auto m = f::read_pmx(bytes.value(), w);
+      if (!m.ok()) return fail(o.model, m.error());
+      model_skeleton = rt::skeleton_from_pmx(m.value());
+    } else if (f::looks_like_pmd(bytes.value())) {
+      auto m = f::read_pmd(bytes.value(), w);
+      if (!m.ok()) return fail(o.model, m.error());
+      model_skeleton = rt::skeleton_from_pmd(m.value());
+    } else {
+      return fail(o.model, {"--model takes a PMX or PMD file", "signature", 0, 0});
+    }
+    warn_all(o.model, w);
+    target = &model_skeleton;
+  }
+
+  std::vector<rt::MapEntry> user_map;
+  if (!o.map.empty()) {
+    auto bytes = f::read_file(o.map);
+    if (!bytes.ok()) return fail(o.map, bytes.error());
+    const std::string text(bytes.value().begin(), bytes.value().end());
+    auto parsed = rt::parse_bone_map(text);
+    if (!parsed.ok()) return fail(o.map, parsed.error());
+    user_map = std::move(parsed.value());
+  }
+
+  auto bytes = f::read_file(in);
+  if (!bytes.ok()) return fail(in, bytes.error());
+  f::Warnings warnings;
+  if (!f::looks_like_bvh(bytes.value())) {
+    return fail(in, {"convert reads BVH files (VMD input is not supported yet)", "signature", 0, 0});
+  }
+  auto bvh = f::read_bvh(bytes.value(), warnings);
+  if (!bvh.ok()) return fail(in, bvh.error());
+  warn_all(in, warnings);
+
+  rt::BvhSource source = rt::bvh_to_canonical(bvh.value());
+  const rt::MapReport map = rt::assign_roles(source.skeleton, user_map);
+  if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
+    return fail(in, {fmt::format("--rest-frame {} is past the last frame ({})", *o.rest_frame,
+                                 source.motion.frames == 0 ? 0 : source.motion.frames - 1),
+                     "options", 0, 0});
+  }
+  const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0);
+  rt::RetargetOptions ro;
+  ro.ik = o.ik;
+  if (o.rest_frame) {
+    // The rest frame is given in the source's frames; find the 30 fps frame at the same time.
+    ro.rest_frame = static_cast<std::size_t>(
+        std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
+  }
+  const rt::RetargetResult result = rt::retarget(source.skeleton, at30, *target, ro);
+  const f::VmdMotion vmd = rt::to_vmd(result, *target);
+  const std::vector<std::uint8_t> file = f::write_vmd(vmd);
+  auto done = f::write_file_atomic(out, file, o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);
+  if (!done.ok()) return fail(out, done.error());
+
+  if (!o.quiet) {
+    fmt::print("{}: {} joints, {} frames at {:.4g} fps, units {} ({:.3f} m tall), bone names: {}\n",
+               f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
+               source.motion.fps, source.unit, source.height, map.convention);
+    std::string mapped;
+    for (const auto& [name, role] : map.mapped) mapped += fmt::format(" {}={}", name, rt::role_name(role));
+    fmt::print("  mapped:{}\n", mapped);
+    if (!map.ignored.empty()) {
+      std::string ignored;
+      for (const auto& n : map.ignored) ignored += " " + n;
+      fmt::print("  ignored (no role; their motion reaches the model through their children):{}\n", ignored);
+    }
+    for (const auto& p : map.problems) fmt::print("  note: {}\n", p);
+    for (const auto& n : result.notes) fmt::print("  note: {}\n", n);
+    fmt::print("{}: {} bone keys, {} frames at 30 fps on {} ({}), scale {:.3f} units/m, IK {}\n",
+               f::path_utf8(out), vmd.bones.size(), result.track.frames,
+               o.model.empty() ? std::string("odoru's default skeleton") : f::path_utf8(o.model),
+               target->model_name, result.scale, o.ik ? "on" : "off");
+  }
+  return 0;
+}
+
+}  // namespace odoru::cli

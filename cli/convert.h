@@ -1,0 +1,24 @@
+// `odoru convert`: a BVH or VMD dance onto an MMD model (or odoru's default skeleton), written as
+// a VMD that plays with IK on.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace odoru::cli {
+
+struct ConvertOptions {
+  std::filesystem::path model;    // PMX or PMD; empty: the built-in default skeleton
+  std::filesystem::path map;      // bone map file; empty: built-in tables and the guesser
+  bool ik = true;                 // --ik on|off
+  std::optional<std::size_t> rest_frame;
+  bool force = false;
+  bool quiet = false;
+};
+
+// Returns the exit code: 0 written, 1 failed (nothing written).
+int convert_file(const std::filesystem::path& in, const std::filesystem::path& out,
+                 const ConvertOptions& options);
+
+}  // namespace odoru::cli

@@ -1,0 +1,699 @@
+#include "retarget/retarget.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "formats/text.h"
+#include "retarget/bone_map.h"
+
+namespace odoru::retarget {
+namespace {
+
+constexpr double kEps = 1e-9;
+constexpr double kKneeMax = -0.5 * 3.14159265358979323846 / 180;  // MMD's knee limit, radians
+constexpr double kPi = 3.14159265358979323846;
+
+// Rotation taking the orthonormal frame built from (u, v) onto the one built from (a, b):
+// maps u onto a exactly and v into the plane of a and b.
+Quat frame_align(const Vec3& u, const Vec3& v, const Vec3& a, const Vec3& b) {
+  auto frame = [](const Vec3& x, const Vec3& y) {
+    Eigen::Matrix3d m;
+    const Vec3 e1 = x.normalized();
+    const Vec3 e2 = (y - y.dot(e1) * e1).normalized();
+    m.col(0) = e1;
+    m.col(1) = e2;
+    m.col(2) = e1.cross(e2);
+    return m;
+  };
+  const Eigen::Matrix3d r = frame(a, b) * frame(u, v).transpose();
+  return Quat(r).normalized();
+}
+
+bool degenerate(const Vec3& v) { return v.squaredNorm() < 1e-12; }
+
+// The smallest rotation taking direction `from` onto `to` applied after `r`.
+Quat swing_to(const Quat& r, const Vec3& rest_dir, const Vec3& want) {
+  const Vec3 now = r * rest_dir;
+  if (degenerate(now) || degenerate(want)) return r;
+  return (Quat::FromTwoVectors(now, want) * r).normalized();
+}
+
+// Source poses in MMD axes (after turning the source to face the model's way), metres.
+struct SourceWorld {
+  std::vector<WorldFrame> frames;  // position (metres, MMD axes), rotation (MMD axes)
+  WorldFrame rest;
+  std::vector<Quat> rest_inverse;  // per joint
+};
+
+Vec3 end_point(const Skeleton& s, const WorldFrame& w, int joint, int end) {
+  if (end >= 0) return w.position[end];
+  const Joint& j = s.joints[joint];
+  if (j.end_site) return w.position[joint] + w.rotation[joint] * dir_to_mmd(*j.end_site);
+  for (std::size_t c = 0; c < s.joints.size(); ++c)
+    if (s.joints[c].parent == joint) return w.position[c];
+  return w.position[joint];
+}
+
+struct Segment {  // a generic mapped bone
+  int target = -1, target_end = -1;  // target_end -1: tail
+  int source = -1, source_end = -1;  // source_end -1: End Site / first child
+  Vec3 rest_dir = Vec3::Zero();      // target, MMD axes
+  Quat align = Quat::Identity();     // target rest direction -> source rest direction
+  // Feet: follow the source's rotation from its rest pose, aligned by heading only, so a flat
+  // source foot is a flat model foot whatever the two feet's rest pitch (matching the ankle->toe
+  // direction instead would lift the model's toes or sink its heels).
+  bool rest_delta = false;
+};
+
+struct SpineBone {
+  int target = -1;
+  double from = 0, to = 1;  // fractions of the source chain's rest length
+  int twist_joint = -1;     // source joint whose rotation gives the twist
+  Vec3 rest_dir = Vec3::Zero();
+  Quat align = Quat::Identity();
+};
+
+struct Leg {
+  int thigh = -1, knee = -1, ankle = -1;      // target
+  int s_thigh = -1, s_knee = -1, s_ankle = -1; // source
+  Vec3 u1, u2;                                  // target rest thigh / shin directions
+  double thigh_length = 0, shin_length = 0;     // target, MMD units
+  double model_ankle_height = 0;   // rest ankle over the rest toe, MMD units
+  int foot_segment = -1;           // index into the segments of the ankle -> toe bone
+  double source_ankle_height = 0;  // rest ankle over the source's floor, metres
+  Quat align_thigh = Quat::Identity();
+};
+
+// Knee angle theta (about X; negative bends, MMD stops it at -0.5 degrees) that makes
+// u1 . Rx(theta) u2 = c; the least bent solution when two exist, the limit when none does.
+double hinge_angle(const Vec3& u1, const Vec3& u2, double c) {
+  const double A = u1.x() * u2.x();
+  const double B = u1.y() * u2.y() + u1.z() * u2.z();
+  const double C = u1.z() * u2.y() - u1.y() * u2.z();
+  const double rr = std::hypot(B, C);
+  if (rr < kEps) return kKneeMax;
+  const double phase = std::atan2(C, B);
+  const double alpha = std::acos(std::clamp((c - A) / rr, -1.0, 1.0));
+  auto wrap = [](double x) { return std::remainder(x, 2 * kPi); };
+  const double t1 = wrap(phase + alpha), t2 = wrap(phase - alpha);
+  const bool ok1 = t1 <= kKneeMax, ok2 = t2 <= kKneeMax;
+  if (ok1 && ok2) return std::max(t1, t2);
+  if (ok1) return t1;
+  if (ok2) return t2;
+  // Out of range (wanting the knee straighter than MMD allows, or folded past itself): the end
+  // of the range nearest to a solution.
+  const double to_straight = std::min(std::abs(wrap(t1 - kKneeMax)), std::abs(wrap(t2 - kKneeMax)));
+  const double to_folded = std::min(std::abs(wrap(t1 + kPi)), std::abs(wrap(t2 + kPi)));
+  return to_straight <= to_folded ? kKneeMax : -kPi;
+}
+
+struct LegPose {
+  Quat thigh;  // world
+  Quat knee;   // world
+};
+
+// Thigh and shin of the model along the source's thigh and shin, with the knee a pure hinge
+// about X (the only knee MMD's IK keeps). When the model's knee cannot make the source's angle
+// (its rest leg is kinked, and MMD stops the knee at -0.5 degrees), the hip->ankle line follows
+// the source's instead, which keeps the foot where the source puts it and shares the error
+// between thigh and shin. Where the leg is straight the knee's plane is noise: the twist then
+// comes from the source's thigh rotation.
+LegPose solve_leg(const Leg& leg, const Vec3& a, const Vec3& b, const Vec3& source_reach,
+                  const Quat& source_twist) {
+  const double theta = hinge_angle(leg.u1, leg.u2, a.dot(b));
+  const Quat knee_local(Eigen::AngleAxisd(theta, Vec3::UnitX()));
+  const Vec3 v2 = knee_local * leg.u2;
+  const Quat from_source = swing_to(source_twist, leg.u1, a);
+  Quat thigh = from_source;
+  const double bend = leg.u1.cross(v2).norm();
+  const double want_bend = a.cross(b).norm();
+  const double mismatch = std::abs(std::atan2(bend, leg.u1.dot(v2)) - std::atan2(want_bend, a.dot(b)));
+  const double wgt = std::clamp((std::min(bend, want_bend) - 0.02) / 0.08, 0.0, 1.0);
+  if (mismatch > 1e-4) {
+    const Vec3 reach_model = leg.thigh_length * leg.u1 + leg.shin_length * v2;
+    const Quat aimed = swing_to(from_source, reach_model, source_reach);
+    thigh = wgt > 0 ? aimed.slerp(wgt, frame_align(reach_model, leg.u1, source_reach, a)).normalized() : aimed;
+  } else if (wgt > 0) {
+    thigh = from_source.slerp(wgt, frame_align(leg.u1, v2, a, b)).normalized();
+  }
+  return {thigh, (thigh * knee_local).normalized()};
+}
+
+// The same leg with its ankle put on `goal` (as near as the leg reaches): the knee angle from
+// the distance, the knee in the plane of `thigh_dir` (the direction solve's thigh), the twist of
+// `direction` (that solve's result) where the plane is undefined.
+LegPose place_leg(const Leg& leg, const Vec3& hip, const Vec3& goal, const LegPose& direction) {
+  const double l1 = leg.thigh_length, l2 = leg.shin_length;
+  const Vec3 reach = goal - hip;
+  const double d = std::clamp(reach.norm(), std::abs(l1 - l2) + 1e-9, l1 + l2);
+  const double theta = hinge_angle(leg.u1, leg.u2, (d * d - l1 * l1 - l2 * l2) / (2 * l1 * l2));
+  const Quat knee_local(Eigen::AngleAxisd(theta, Vec3::UnitX()));
+  const Vec3 reach_model = l1 * leg.u1 + l2 * (knee_local * leg.u2);
+  const Vec3 thigh_dir = direction.thigh * leg.u1;
+  Quat thigh = swing_to(direction.thigh, reach_model, reach);
+  const double plane = reach.normalized().cross(thigh_dir).norm();
+  if (plane > 1e-4) {
+    const double wgt = std::clamp((plane - 0.01) / 0.05, 0.0, 1.0);
+    thigh = thigh.slerp(wgt, frame_align(reach_model, leg.u1, reach, thigh_dir)).normalized();
+  }
+  return {thigh, (thigh * knee_local).normalized()};
+}
+
+// A point on the source spine polyline at a fraction of its rest length.
+Vec3 polyline_point(const std::vector<Vec3>& points, const std::vector<double>& fractions,
+                    double t) {
+  for (std::size_t i = 0; i + 1 < points.size(); ++i) {
+    if (t <= fractions[i + 1] || i + 2 == points.size()) {
+      const double span = fractions[i + 1] - fractions[i];
+      const double a = span > kEps ? std::clamp((t - fractions[i]) / span, 0.0, 1.0) : 0.0;
+      return (1 - a) * points[i] + a * points[i + 1];
+    }
+  }
+  return points.empty() ? Vec3::Zero() : points.back();
+}
+
+std::vector<double> rest_fractions(const std::vector<Vec3>& points) {
+  std::vector<double> f(points.size(), 0.0);
+  for (std::size_t i = 1; i < points.size(); ++i) f[i] = f[i - 1] + (points[i] - points[i - 1]).norm();
+  const double total = f.empty() ? 0 : f.back();
+  for (double& x : f) x = total > kEps ? x / total : 0;
+  return f;
+}
+
+bool is_ancestor(const MmdSkeleton& t, int ancestor, int bone) {
+  for (int b = bone; b >= 0; b = t.bones[b].parent)
+    if (b == ancestor) return true;
+  return false;
+}
+
+std::vector<int> parent_first_order(const MmdSkeleton& t) {
+  std::vector<int> depth(t.bones.size(), 0);
+  for (std::size_t b = 0; b < t.bones.size(); ++b) {
+    int d = 0;
+    for (int p = t.bones[b].parent; p >= 0 && d <= static_cast<int>(t.bones.size()); p = t.bones[p].parent) ++d;
+    depth[b] = d;
+  }
+  std::vector<int> order(t.bones.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return depth[a] < depth[b]; });
+  return order;
+}
+
+}  // namespace
+
+RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
+                        const RetargetOptions& options) {
+  RetargetResult out;
+  out.ik = options.ik;
+  const std::size_t frames = motion.frames;
+  const std::size_t nb = tgt.bones.size();
+  const std::size_t nj = src.joints.size();
+
+  // ---- source: world poses, turned to face the model's way, in MMD axes ----
+  SourceWorld sw;
+  sw.frames.resize(frames);
+  {
+    Motion rest_motion;
+    rest_motion.fps = motion.fps;
+    rest_motion.resize(1, nj);
+    if (options.rest_frame && *options.rest_frame < frames) {
+      for (std::size_t j = 0; j < nj; ++j) {
+        rest_motion.rotation(0, j) = motion.rotation(*options.rest_frame, j);
+        rest_motion.root_position(0, j) = motion.root_position(*options.rest_frame, j);
+      }
+    } else {
+      for (std::size_t j = 0; j < nj; ++j) rest_motion.root_position(0, j) = src.joints[j].offset;
+    }
+    WorldFrame rest_canon;
+    forward_kinematics(src, rest_motion, 0, rest_canon);
+    // Facing: the source's left (left thigh - right thigh, else left arm - right arm) onto +X.
+    Vec3 left = Vec3::UnitX();
+    for (auto [l, r] : {std::pair{Role::kLeftUpperLeg, Role::kRightUpperLeg},
+                        std::pair{Role::kLeftUpperArm, Role::kRightUpperArm}}) {
+      const int li = src.find(l), ri = src.find(r);
+      if (li >= 0 && ri >= 0) {
+        Vec3 d = rest_canon.position[li] - rest_canon.position[ri];
+        d.y() = 0;
+        if (!degenerate(d)) {
+          left = d.normalized();
+          break;
+        }
+      }
+    }
+    const Quat yaw = Quat::FromTwoVectors(left, Vec3::UnitX());
+    auto to_model = [&](WorldFrame& w) {
+      for (std::size_t j = 0; j < nj; ++j) {
+        w.position[j] = dir_to_mmd(yaw * w.position[j]);
+        w.rotation[j] = rot_to_mmd(yaw * w.rotation[j]);
+      }
+    };
+    sw.rest = rest_canon;
+    to_model(sw.rest);
+    sw.rest_inverse.resize(nj);
+    for (std::size_t j = 0; j < nj; ++j) sw.rest_inverse[j] = sw.rest.rotation[j].conjugate();
+    for (std::size_t f = 0; f < frames; ++f) {
+      forward_kinematics(src, motion, f, sw.frames[f]);
+      to_model(sw.frames[f]);
+    }
+  }
+  auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
+
+  auto tbone = [&](Role r) { return tgt.find(mmd_name(r)); };
+  auto tail_dir = [&](int b) {
+    Vec3 d = tgt.tail_position(b) - tgt.bones[b].position;
+    if (degenerate(d) && tgt.bones[b].parent >= 0)
+      d = tgt.bones[b].position - tgt.bones[tgt.bones[b].parent].position;
+    return d;
+  };
+
+  // ---- plan: which model bone follows which source joints ----
+  std::vector<Segment> segments;
+  auto add_segment = [&](Role role, std::optional<Role> end_role, bool rest_delta = false) {
+    const int t = tbone(role), s = src.find(role);
+    if (t < 0 || s < 0) {
+      if (t >= 0 || s >= 0)
+        out.notes.push_back(fmt::format("{} not mapped: the {} has no such bone", role_name(role),
+                                        t < 0 ? "model" : "source"));
+      return;
+    }
+    Segment seg;
+    seg.target = t;
+    seg.source = s;
+    if (end_role) {
+      seg.target_end = tbone(*end_role);
+      seg.source_end = src.find(*end_role);
+      if (seg.target_end < 0 || seg.source_end < 0) seg.target_end = seg.source_end = -1;
+    }
+    if (seg.target_end < 0 && degenerate(Vec3(tgt.tail_position(t) - tgt.bones[t].position))) {
+      // No tail (sample models' 手首): measure toward the middle finger, else the first child.
+      const char* finger = role == Role::kLeftHand ? "左中指１" : role == Role::kRightHand ? "右中指１" : "";
+      seg.target_end = *finger ? tgt.find(finger) : -1;
+      for (std::size_t c = 0; c < nb && seg.target_end < 0; ++c)
+        if (tgt.bones[c].parent == t) seg.target_end = static_cast<int>(c);
+    }
+    seg.rest_dir = seg.target_end >= 0 ? Vec3(tgt.bones[seg.target_end].position - tgt.bones[t].position)
+                                       : tail_dir(t);
+    const Vec3 s_dir = end_point(src, sw.rest, s, seg.source_end) - sw.rest.position[s];
+    seg.rest_delta = rest_delta;
+    const Vec3 flat_t(seg.rest_dir.x(), 0, seg.rest_dir.z()), flat_s(s_dir.x(), 0, s_dir.z());
+    if (rest_delta) {
+      seg.align = degenerate(flat_t) || degenerate(flat_s) ? Quat::Identity()
+                                                           : Quat::FromTwoVectors(flat_t, flat_s);
+    } else if (degenerate(seg.rest_dir) || degenerate(s_dir)) {
+      seg.align = Quat::Identity();
+    } else {
+      seg.align = Quat::FromTwoVectors(seg.rest_dir, s_dir);
+    }
+    segments.push_back(seg);
+    if (rest_delta) return;  // not a direction pair: it follows rotations, not directions
+    out.pairs.push_back({seg.target, seg.target_end, seg.source, seg.source_end,
+                         fmt::format("{} <- {}", tgt.bones[t].name, src.joints[s].name)});
+  };
+  for (auto [a, b] : {std::pair{Role::kLeftShoulder, Role::kLeftUpperArm},
+                      std::pair{Role::kRightShoulder, Role::kRightUpperArm},
+                      std::pair{Role::kLeftUpperArm, Role::kLeftLowerArm},
+                      std::pair{Role::kRightUpperArm, Role::kRightLowerArm},
+                      std::pair{Role::kLeftLowerArm, Role::kLeftHand},
+                      std::pair{Role::kRightLowerArm, Role::kRightHand},
+                      std::pair{Role::kNeck, Role::kHead}}) {
+    add_segment(a, b);
+  }
+  add_segment(Role::kLeftFoot, Role::kLeftToes, true);
+  add_segment(Role::kRightFoot, Role::kRightToes, true);
+  add_segment(Role::kLeftHand, std::nullopt);
+  add_segment(Role::kRightHand, std::nullopt);
+  add_segment(Role::kHead, std::nullopt);
+
+  // Legs: hinge knees.
+  std::vector<Leg> legs;
+  for (auto [th, kn, an] : {std::tuple{Role::kLeftUpperLeg, Role::kLeftLowerLeg, Role::kLeftFoot},
+                            std::tuple{Role::kRightUpperLeg, Role::kRightLowerLeg, Role::kRightFoot}}) {
+    Leg leg{tbone(th), tbone(kn), tbone(an), src.find(th), src.find(kn), src.find(an), {}, {}, {}};
+    if (leg.thigh < 0 || leg.knee < 0 || leg.ankle < 0 || leg.s_thigh < 0 || leg.s_knee < 0 ||
+        leg.s_ankle < 0 || tgt.bones[leg.knee].parent != leg.thigh) {
+      out.notes.push_back(fmt::format("{} leg not mapped (missing bones)", role_name(th)));
+      continue;
+    }
+    leg.thigh_length = (tgt.bones[leg.knee].position - tgt.bones[leg.thigh].position).norm();
+    leg.shin_length = (tgt.bones[leg.ankle].position - tgt.bones[leg.knee].position).norm();
+    leg.u1 = (tgt.bones[leg.knee].position - tgt.bones[leg.thigh].position).normalized();
+    leg.u2 = (tgt.bones[leg.ankle].position - tgt.bones[leg.knee].position).normalized();
+    const Vec3 s1 = sw.rest.position[leg.s_knee] - sw.rest.position[leg.s_thigh];
+    leg.align_thigh = degenerate(s1) ? Quat::Identity() : Quat::FromTwoVectors(leg.u1, s1);
+    legs.push_back(leg);
+    out.pairs.push_back({leg.thigh, leg.knee, leg.s_thigh, leg.s_knee,
+                         fmt::format("{} <- {}", tgt.bones[leg.thigh].name, src.joints[leg.s_thigh].name)});
+    out.pairs.push_back({leg.knee, leg.ankle, leg.s_knee, leg.s_ankle,
+                         fmt::format("{} <- {}", tgt.bones[leg.knee].name, src.joints[leg.s_knee].name)});
+  }
+
+  // Hips: the pelvis frame (left thigh - right thigh, up) of the model onto the source's.
+  const int t_hips = tbone(Role::kHips), s_hips = src.find(Role::kHips);
+  Quat hips_align = Quat::Identity();
+  if (t_hips >= 0 && s_hips >= 0) {
+    const int tl = tbone(Role::kLeftUpperLeg), tr = tbone(Role::kRightUpperLeg);
+    const int sl = src.find(Role::kLeftUpperLeg), sr = src.find(Role::kRightUpperLeg);
+    if (tl >= 0 && tr >= 0 && sl >= 0 && sr >= 0) {
+      hips_align = frame_align(Vec3(tgt.bones[tl].position - tgt.bones[tr].position), Vec3::UnitY(),
+                               Vec3(sw.rest.position[sl] - sw.rest.position[sr]), Vec3::UnitY());
+    }
+  } else {
+    out.notes.push_back("hips not mapped: no 下半身 on the model or no hips in the source");
+  }
+
+  // Spine: the model's bones from 首's parent down to (not including) the bones above 下半身.
+  std::vector<SpineBone> spine;
+  std::vector<int> s_chain;          // source joints from the first spine joint up to the neck
+  std::vector<Vec3> s_rest_points;
+  std::vector<double> s_fractions;
+  {
+    const int t_neck = tbone(Role::kNeck), s_neck = src.find(Role::kNeck);
+    if (t_neck >= 0 && s_neck >= 0 && t_hips >= 0 && s_hips >= 0) {
+      std::vector<int> t_chain;  // bottom-up
+      for (int b = tgt.bones[t_neck].parent; b >= 0 && !is_ancestor(tgt, b, t_hips); b = tgt.bones[b].parent)
+        t_chain.insert(t_chain.begin(), b);
+      for (int j = src.joints[s_neck].parent; j >= 0 && j != s_hips; j = src.joints[j].parent)
+        s_chain.insert(s_chain.begin(), j);
+      if (s_chain.empty()) s_chain.push_back(s_hips);
+      s_chain.push_back(s_neck);
+      for (int j : s_chain) s_rest_points.push_back(sw.rest.position[j]);
+      s_fractions = rest_fractions(s_rest_points);
+      std::vector<Vec3> t_points;
+      for (int b : t_chain) t_points.push_back(tgt.bones[b].position);
+      t_points.push_back(tgt.bones[t_neck].position);
+      const std::vector<double> t_fractions = rest_fractions(t_points);
+      for (std::size_t i = 0; i < t_chain.size(); ++i) {
+        SpineBone sb;
+        sb.target = t_chain[i];
+        sb.from = t_fractions[i];
+        sb.to = t_fractions[i + 1];
+        const double mid = 0.5 * (sb.from + sb.to);
+        sb.twist_joint = s_chain.front();
+        for (std::size_t k = 0; k + 1 < s_chain.size(); ++k)
+          if (mid >= s_fractions[k]) sb.twist_joint = s_chain[k];
+        sb.rest_dir = t_points[i + 1] - t_points[i];
+        const Vec3 s_dir = polyline_point(s_rest_points, s_fractions, sb.to) -
+                           polyline_point(s_rest_points, s_fractions, sb.from);
+        sb.align = degenerate(sb.rest_dir) || degenerate(s_dir) ? Quat::Identity()
+                                                                : Quat::FromTwoVectors(sb.rest_dir, s_dir);
+        spine.push_back(sb);
+      }
+    } else {
+      out.notes.push_back("spine not mapped: 首 or the source's neck is missing");
+    }
+  }
+
+  // ---- scale, root bones ----
+  auto hip_height = [](double hip_y, double toe_y) { return hip_y - toe_y; };
+  double t_hip_y = 0, t_toe_y = std::numeric_limits<double>::max();
+  double s_hip_y = 0, s_toe_y = std::numeric_limits<double>::max();
+  int legs_seen = 0;
+  for (const Leg& leg : legs) {
+    t_hip_y += tgt.bones[leg.thigh].position.y();
+    s_hip_y += sw.rest.position[leg.s_thigh].y();
+    ++legs_seen;
+  }
+  std::vector<int> t_toes;
+  for (Role r : {Role::kLeftToes, Role::kRightToes}) {
+    const int t = tbone(r);
+    if (t >= 0) {
+      t_toes.push_back(t);
+      t_toe_y = std::min(t_toe_y, tgt.bones[t].position.y());
+    }
+  }
+  if (t_toes.empty()) {
+    for (Role r : {Role::kLeftFoot, Role::kRightFoot}) {
+      const int t = tbone(r);
+      if (t >= 0) {
+        t_toes.push_back(t);
+        t_toe_y = std::min(t_toe_y, tgt.bones[t].position.y());
+      }
+    }
+  }
+  for (std::size_t j = 0; j < nj; ++j) {
+    s_toe_y = std::min(s_toe_y, sw.rest.position[j].y());
+    if (src.joints[j].end_site) s_toe_y = std::min(s_toe_y, end_point(src, sw.rest, static_cast<int>(j), -1).y());
+  }
+  if (legs_seen > 0 && t_toe_y < std::numeric_limits<double>::max()) {
+    t_hip_y /= legs_seen;
+    s_hip_y /= legs_seen;
+    const double hs = hip_height(s_hip_y, s_toe_y);
+    out.scale = hs > kEps ? hip_height(t_hip_y, t_toe_y) / hs : 1 / kMetresPerMmdUnit;
+  } else {
+    out.scale = 1 / kMetresPerMmdUnit;
+    out.notes.push_back("no legs to measure: scale is 1:1 in metres");
+    if (t_toe_y == std::numeric_limits<double>::max()) t_toe_y = 0;
+  }
+  // The source's floor: its lowest toe over the take.
+  double s_floor = std::numeric_limits<double>::max();
+  {
+    std::vector<int> s_toes;
+    for (Role r : {Role::kLeftToes, Role::kRightToes, Role::kLeftFoot, Role::kRightFoot}) {
+      const int j = src.find(r);
+      if (j >= 0 && (s_toes.empty() || r == Role::kRightToes || (r == Role::kLeftFoot && s_toes.empty())))
+        s_toes.push_back(j);
+    }
+    for (const WorldFrame& w : sw.frames)
+      for (int j : s_toes) s_floor = std::min(s_floor, w.position[j].y());
+    if (s_floor == std::numeric_limits<double>::max()) s_floor = s_toe_y;
+  }
+  for (Leg& leg : legs) {
+    for (std::size_t k = 0; k < segments.size(); ++k)
+      if (segments[k].target == leg.ankle && segments[k].source_end >= 0) leg.foot_segment = static_cast<int>(k);
+    leg.model_ankle_height = tgt.bones[leg.ankle].position.y() - t_toe_y;
+    leg.source_ankle_height = sw.rest.position[leg.s_ankle].y() - s_toe_y;
+  }
+  const int center = tgt.find("センター");
+  int groove = tgt.find("グルーブ");
+  if (groove >= 0 && (t_hips < 0 || !is_ancestor(tgt, groove, t_hips))) groove = -1;
+  const int root_mover = center >= 0 ? center : (t_hips >= 0 ? t_hips : -1);
+  if (center < 0) out.notes.push_back("no センター on the model: the root translation goes on 下半身");
+
+  // ---- per frame: rotations, root, FK ----
+  MmdTrack& track = out.track;
+  track.frames = frames;
+  track.bones = nb;
+  track.rotation.assign(frames * nb, Quat::Identity());
+  track.translation.assign(frames * nb, Vec3::Zero());
+  track.keyed.assign(nb, 0);
+  std::vector<std::uint8_t> is_mapped(nb, 0);
+  for (const Segment& s : segments) is_mapped[s.target] = 1;
+  for (const SpineBone& s : spine) is_mapped[s.target] = 1;
+  for (const Leg& l : legs) is_mapped[l.thigh] = is_mapped[l.knee] = 1;
+  if (t_hips >= 0 && s_hips >= 0) is_mapped[t_hips] = 1;
+  for (std::size_t b = 0; b < nb; ++b) track.keyed[b] = static_cast<std::uint8_t>(is_mapped[b]);
+  if (root_mover >= 0) track.keyed[root_mover] = 1;
+  if (groove >= 0) track.keyed[groove] = 1;
+
+  const std::vector<int> order = parent_first_order(tgt);
+  std::vector<Quat> world_rot(nb);
+  std::vector<Vec3> world_pos(nb);
+  std::vector<Quat> mapped_rot(nb);
+  std::vector<Quat> effective(nb, Quat::Identity());  // local rotation after inherit
+  std::vector<Quat> eff_all(frames * nb);              // the same for every frame
+  std::vector<std::vector<Vec3>> ik_goal;  // per IK bone: world position of its chain target
+  std::vector<int> ik_bones;
+  for (std::size_t b = 0; b < nb; ++b)
+    if (tgt.bones[b].ik && tgt.bones[b].ik->target >= 0) ik_bones.push_back(static_cast<int>(b));
+  ik_goal.assign(ik_bones.size(), std::vector<Vec3>(frames));
+  double lowest_toe = std::numeric_limits<double>::max();
+
+  for (std::size_t f = 0; f < frames; ++f) {
+    const WorldFrame& w = sw.frames[f];
+    // World rotations of the mapped bones (independent of the model hierarchy).
+    for (const Segment& s : segments) {
+      const Quat r0 = (delta(f, s.source) * s.align).normalized();
+      if (s.rest_delta) {
+        mapped_rot[s.target] = r0;
+        continue;
+      }
+      const Vec3 want = end_point(src, w, s.source, s.source_end) - w.position[s.source];
+      mapped_rot[s.target] = swing_to(r0, s.rest_dir, want);
+    }
+    if (!spine.empty()) {
+      std::vector<Vec3> pts;
+      pts.reserve(s_chain.size());
+      for (int j : s_chain) pts.push_back(w.position[j]);
+      for (const SpineBone& sb : spine) {
+        const Quat r0 = (delta(f, sb.twist_joint) * sb.align).normalized();
+        const Vec3 want = polyline_point(pts, s_fractions, sb.to) - polyline_point(pts, s_fractions, sb.from);
+        mapped_rot[sb.target] = swing_to(r0, sb.rest_dir, want);
+      }
+    }
+    if (t_hips >= 0 && s_hips >= 0) mapped_rot[t_hips] = (delta(f, s_hips) * hips_align).normalized();
+    // Locals through the hierarchy. A mapped bone's effective local rotation is whatever puts
+    // it at its world rotation; an unmapped bone's is identity, or what its inherit (付与)
+    // gives it (足D follows 足). The key of a mapped bone that also inherits (上半身3 taking 0.4
+    // of 上半身2) is its effective rotation with the inherited part taken out, because MMD
+    // multiplies it back in: effective = key * power(inherit parent's effective, ratio).
+    auto pose_pass = [&] {
+      for (int b : order) {
+        const MmdBone& bone = tgt.bones[b];
+        const int p = bone.parent;
+        const Quat parent_rot = p >= 0 ? world_rot[p] : Quat::Identity();
+        const bool inherits = bone.inherit_rotation && bone.inherit_parent >= 0;
+        const Quat inherited = inherits ? inherit_power(effective[bone.inherit_parent], bone.inherit_ratio)
+                                        : Quat::Identity();
+        Quat key = Quat::Identity();
+        if (is_mapped[b]) {
+          effective[b] = (parent_rot.conjugate() * mapped_rot[b]).normalized();
+          key = (effective[b] * inherited.conjugate()).normalized();
+        } else {
+          effective[b] = inherited;
+        }
+        world_rot[b] = (parent_rot * effective[b]).normalized();
+        eff_all[f * nb + b] = effective[b];
+        if (f > 0 && key.dot(track.rot(f - 1, b)) < 0) key.coeffs() = -key.coeffs();
+        track.rot(f, b) = key;
+        const Vec3 rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero()) + track.pos(f, b);
+        world_pos[b] = p >= 0 ? Vec3(world_pos[p] + world_rot[p] * rel) : rel;
+      }
+    };
+    // Root: the model's 下半身 follows the source hips, scaled, heights measured from the
+    // source's floor (its lowest toe over the take) up from the model's rest toe height.
+    if (root_mover >= 0 && s_hips >= 0 && t_hips >= 0) {
+      // Anchored between the thighs, where the legs hang from, so the model's legs reach as far
+      // as the source's whatever the height of 下半身 above them.
+      Vec3 s_anchor = w.position[s_hips];
+      Vec3 t_offset = Vec3::Zero();  // model anchor from 下半身, at this frame's pelvis rotation
+      if (legs.size() == 2) {
+        s_anchor = 0.5 * (w.position[legs[0].s_thigh] + w.position[legs[1].s_thigh]);
+        const Vec3 mid = 0.5 * (tgt.bones[legs[0].thigh].position + tgt.bones[legs[1].thigh].position);
+        t_offset = mapped_rot[t_hips] * (mid - tgt.bones[t_hips].position);
+      }
+      Vec3 want = out.scale * s_anchor;
+      want.y() = t_toe_y + out.scale * (s_anchor.y() - s_floor);
+      const Vec3 move = want - t_offset - tgt.bones[t_hips].position;
+      if (groove >= 0) {
+        track.pos(f, root_mover) = Vec3(move.x(), 0, move.z());
+        track.pos(f, groove) = Vec3(0, move.y(), 0);
+      } else {
+        track.pos(f, root_mover) = move;
+      }
+    }
+    // Legs, first along the source's directions; then, while the source's foot is on its
+    // floor, with the ankle put where the source's ankle is (scaled): a planted source foot
+    // stays planted on the model whatever the two legs' proportions. The blend goes from full
+    // placement with the ankle within 2 cm of its standing height to none 8 cm higher.
+    std::vector<LegPose> by_direction(legs.size());
+    for (std::size_t i = 0; i < legs.size(); ++i) {
+      const Leg& leg = legs[i];
+      by_direction[i] = solve_leg(leg, (w.position[leg.s_knee] - w.position[leg.s_thigh]).normalized(),
+                                  (w.position[leg.s_ankle] - w.position[leg.s_knee]).normalized(),
+                                  w.position[leg.s_ankle] - w.position[leg.s_thigh],
+                                  (delta(f, leg.s_thigh) * leg.align_thigh).normalized());
+      mapped_rot[leg.thigh] = by_direction[i].thigh;
+      mapped_rot[leg.knee] = by_direction[i].knee;
+    }
+    pose_pass();
+    if (options.plant_feet && !legs.empty()) {
+      bool moved = false;
+      for (std::size_t i = 0; i < legs.size(); ++i) {
+        const Leg& leg = legs[i];
+        const Vec3& sa = w.position[leg.s_ankle];
+        const double lift = sa.y() - s_floor - leg.source_ankle_height;  // metres above standing
+        const double wgt = std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
+        if (wgt <= 0) continue;
+        Vec3 placed = out.scale * sa;
+        placed.y() = t_toe_y + leg.model_ankle_height + out.scale * lift;
+        const Vec3 goal = (1 - wgt) * world_pos[leg.ankle] + wgt * placed;
+        const LegPose lp = place_leg(leg, world_pos[leg.thigh], goal, by_direction[i]);
+        mapped_rot[leg.thigh] = lp.thigh;
+        mapped_rot[leg.knee] = lp.knee;
+        // And the toe where the source's toe is, so the foot does not slide as it rolls.
+        if (leg.foot_segment >= 0) {
+          const Segment& fs = segments[leg.foot_segment];
+          const Vec3& st = w.position[fs.source_end >= 0 ? fs.source_end : fs.source];
+          Vec3 toe = out.scale * st;
+          toe.y() = t_toe_y + out.scale * (st.y() - s_floor);
+          const Quat aimed = swing_to(mapped_rot[leg.ankle], fs.rest_dir, toe - goal);
+          mapped_rot[leg.ankle] = mapped_rot[leg.ankle].slerp(wgt, aimed).normalized();
+        }
+        moved = true;
+      }
+      if (moved) pose_pass();
+    }
+    for (int t : t_toes) lowest_toe = std::min(lowest_toe, world_pos[t].y());
+    for (std::size_t k = 0; k < ik_bones.size(); ++k) ik_goal[k][f] = world_pos[tgt.bones[ik_bones[k]].ik->target];
+  }
+
+  // ---- floor: the lowest toe over the take on the model's rest toe height ----
+  out.floor_shift = frames > 0 && !t_toes.empty() ? t_toe_y - lowest_toe : 0;
+  const int height_bone = groove >= 0 ? groove : root_mover;
+  if (height_bone >= 0) {
+    for (std::size_t f = 0; f < frames; ++f) track.pos(f, height_bone).y() += out.floor_shift;
+  }
+  for (auto& goals : ik_goal)
+    for (Vec3& g : goals) g.y() += out.floor_shift;
+
+  // ---- IK bones on their targets' FK positions ----
+  if (options.ik && !ik_bones.empty()) {
+    std::vector<int> ik_order;
+    for (int b : order)
+      if (tgt.bones[b].ik && tgt.bones[b].ik->target >= 0) ik_order.push_back(b);
+    for (std::size_t f = 0; f < frames; ++f) {
+      // World transforms again with the floor shift (rotations unchanged).
+      for (int b : order) {
+        const MmdBone& bone = tgt.bones[b];
+        const int p = bone.parent;
+        world_rot[b] = (p >= 0 ? world_rot[p] : Quat::Identity()) * eff_all[f * nb + b];
+        const Vec3 rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero()) + track.pos(f, b);
+        world_pos[b] = p >= 0 ? Vec3(world_pos[p] + world_rot[p] * rel) : rel;
+        const auto it = std::find(ik_bones.begin(), ik_bones.end(), b);
+        if (it != ik_bones.end()) {
+          const Vec3& goal = ik_goal[it - ik_bones.begin()][f];
+          const Vec3 parent_pos = p >= 0 ? world_pos[p] : Vec3::Zero();
+          const Quat parent_rot = p >= 0 ? world_rot[p] : Quat::Identity();
+          const Vec3 rest_rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero());
+          track.pos(f, b) = parent_rot.conjugate() * (goal - parent_pos) - rest_rel;
+          world_pos[b] = goal;
+        }
+      }
+    }
+    for (int b : ik_bones) track.keyed[b] = 1;
+  }
+  return out;
+}
+
+formats::VmdMotion to_vmd(const RetargetResult& r, const MmdSkeleton& tgt) {
+  namespace text = formats::text;
+  formats::VmdMotion vmd;
+  vmd.model_name = text::to_field<20>(text::utf8_to_cp932(tgt.model_name).bytes);
+  const MmdTrack& t = r.track;
+  const auto linear = formats::BoneInterpolation::make(
+      {formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier});
+  for (std::size_t b = 0; b < t.bones; ++b) {
+    if (!t.keyed[b]) continue;
+    const auto name = text::to_field<15>(tgt.bones[b].name_cp932);
+    for (std::size_t f = 0; f < t.frames; ++f) {
+      formats::BoneKey k;
+      k.name = name;
+      k.frame = static_cast<std::uint32_t>(f);
+      const Vec3& p = t.pos(f, b);
+      const Quat& q = t.rot(f, b);
+      k.position = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+      k.rotation = {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()),
+                    static_cast<float>(q.w())};
+      k.interpolation = linear;
+      vmd.bones.push_back(k);
+    }
+  }
+  if (!r.ik) {
+    formats::ShowIkKey key;
+    key.frame = 0;
+    for (const MmdBone& bone : tgt.bones) {
+      if (!bone.ik) continue;
+      formats::IkState s;
+      s.name = text::to_field<20>(bone.name_cp932);
+      s.enabled = 0;
+      key.ik.push_back(s);
+    }
+    if (!key.ik.empty()) vmd.show_ik.push_back(key);
+  }
+  return vmd;
+}
+
+}  // namespace odoru::retarget

@@ -1,0 +1,80 @@
+// Canonical motion -> an MMD skeleton: dense per-frame bone poses that play the source's motion
+// on the model, and the VMD that carries them.
+//
+// How (DESIGN.md "Retargeting"):
+//  - Rest poses are aligned by bone DIRECTIONS: for every mapped bone the world direction
+//    bone -> child on the model equals the source's at every frame; twist about the bone comes
+//    from the source's rotation. A T-pose source on an A-pose model gets horizontal arms.
+//  - Spines of different lengths: each model spine bone follows the chord of the source spine
+//    polyline between the same fractions of rest length.
+//  - Legs: thigh and shin directions are matched exactly with the knee as a pure hinge about its
+//    X axis (what MMD's knee IK allows), so the 足ＩＫ solve reproduces the FK leg.
+//  - Hips: rotation on 下半身; root translation on センター (height on グルーブ when the model
+//    has one), scaled by the hip-height ratio model/source; the lowest toe over the take lands
+//    on the model's rest toe height.
+//  - IK on (default): every IK bone gets a translation key placing it on its chain's target's
+//    FK position (足ＩＫ on 足首, つま先ＩＫ on つま先), so the motion plays with IK on. IK off:
+//    FK legs and a show/IK key at frame 0 switching every IK off.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "formats/vmd.h"
+#include "retarget/canonical.h"
+#include "retarget/mmd_skeleton.h"
+
+namespace odoru::retarget {
+
+
+struct RetargetOptions {
+  bool ik = true;
+  // Frame of the source whose pose counts as its rest pose; the zero pose when unset.
+  std::optional<std::size_t> rest_frame;
+  // While a source foot is on the floor, put the model's ankle where the source's is (scaled)
+  // instead of following the leg's directions: no foot sliding from different leg proportions.
+  bool plant_feet = true;
+};
+
+// A mapped bone: the model's bone and the point its direction is measured to, against the
+// source's joint and point. Points are bone/joint indices, or -1 with the tail / End Site.
+struct BonePair {
+  int target = -1;
+  int target_end = -1;       // model bone, or -1: the target's tail
+  int source = -1;
+  int source_end = -1;       // source joint, or -1: the source joint's End Site
+  std::string label;         // "左腕 <- LeftShoulder"
+};
+
+struct MmdTrack {
+  std::size_t frames = 0;
+  std::size_t bones = 0;
+  std::vector<Quat> rotation;    // frames x bones, local (MMD axes)
+  std::vector<Vec3> translation; // frames x bones, offset from rest in the parent's axes
+  std::vector<std::uint8_t> keyed;  // per bone: written to the VMD
+  Quat& rot(std::size_t f, std::size_t b) { return rotation[f * bones + b]; }
+  Vec3& pos(std::size_t f, std::size_t b) { return translation[f * bones + b]; }
+  const Quat& rot(std::size_t f, std::size_t b) const { return rotation[f * bones + b]; }
+  const Vec3& pos(std::size_t f, std::size_t b) const { return translation[f * bones + b]; }
+};
+
+struct RetargetResult {
+  MmdTrack track;             // 30 fps
+  std::vector<BonePair> pairs;
+  double scale = 0;           // MMD units per source metre (hip-height ratio)
+  double floor_shift = 0;     // MMD units added to the height so the lowest toe is on the floor
+  bool ik = true;
+  std::vector<std::string> notes;  // what could not be mapped, and why
+};
+
+// `motion` must be at 30 fps (resample() first). Joint roles must be assigned (assign_roles).
+RetargetResult retarget(const Skeleton& source, const Motion& motion, const MmdSkeleton& target,
+                        const RetargetOptions& options = {});
+
+// Dense keys (one per frame for every keyed bone) with linear curves; IK off adds the show/IK
+// key. Names are CP932 cut to 15 bytes as MMD writes them.
+formats::VmdMotion to_vmd(const RetargetResult& result, const MmdSkeleton& target);
+
+}  // namespace odoru::retarget

@@ -1,0 +1,6 @@
+odoru_gtest(retarget_test mmd_eval_test.cc)
+target_link_libraries(retarget_test PRIVATE odoru::retarget)
+
+# Retargeting acceptance on the real files (direction fidelity, feet, scale).
+odoru_gtest(retarget_accept_test retarget_test.cc)
+target_link_libraries(retarget_accept_test PRIVATE odoru::retarget)
