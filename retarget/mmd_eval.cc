@@ -33,9 +33,12 @@ inline Vec3 rotate(const Quat& q, const Vec3& v) {
 inline Vec3 axis_column(const Quat& q, int k) {
   const double x = q.x(), y = q.y(), z = q.z(), w = q.w();
   switch (k) {
-    case 0: return Vec3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y));
-    case 1: return Vec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x));
-    default: return Vec3(2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y));
+    case 0:
+      return Vec3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y));
+    case 1:
+      return Vec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x));
+    default:
+      return Vec3(2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y));
   }
 }
 
@@ -102,11 +105,15 @@ Quat clamp_euler(const Quat& q, int order, const Vec3& lo, const Vec3& hi, bool 
       break;
   }
   for (int i = 0; i < 3; ++i) e[i] = limit_angle(e[i], lo[i], hi[i], mirror);
-  const Quat rx = axis_rotation(0, e.x()), ry = axis_rotation(1, e.y()), rz = axis_rotation(2, e.z());
+  const Quat rx = axis_rotation(0, e.x()), ry = axis_rotation(1, e.y()),
+             rz = axis_rotation(2, e.z());
   switch (order) {
-    case 0: return ry * rx * rz;
-    case 1: return rz * ry * rx;
-    default: return rx * rz * ry;
+    case 0:
+      return ry * rx * rz;
+    case 1:
+      return rz * ry * rx;
+    default:
+      return rx * rz * ry;
   }
 }
 
@@ -171,9 +178,12 @@ MmdEvaluator::MmdEvaluator(const MmdSkeleton& skeleton) : skeleton_(skeleton) {
         } else {
           k.kind = LinkKind::kEuler;
           const double h = 0.5 * kPi;
-          if (-h < l.min.x() && l.max.x() < h) k.euler_order = 0;
-          else if (-h < l.min.y() && l.max.y() < h) k.euler_order = 1;
-          else k.euler_order = 2;
+          if (-h < l.min.x() && l.max.x() < h)
+            k.euler_order = 0;
+          else if (-h < l.min.y() && l.max.y() < h)
+            k.euler_order = 1;
+          else
+            k.euler_order = 2;
         }
       }
       c.links.push_back(k);
@@ -200,7 +210,8 @@ MmdEvaluator::MmdEvaluator(const MmdSkeleton& skeleton) : skeleton_(skeleton) {
     const int ik_pos = position_in_order[b];
     for (int x = 0; x < n; ++x) {
       bool under = link_here[x] != 0;
-      for (int a = parent_of(x), guard = 0; !under && a >= 0 && guard < n; a = parent_of(a), ++guard)
+      for (int a = parent_of(x), guard = 0; !under && a >= 0 && guard < n;
+           a = parent_of(a), ++guard)
         under = link_here[a] != 0;
       if (under && (link_here[x] || position_in_order[x] < ik_pos)) c.refresh.push_back(x);
     }
@@ -251,7 +262,8 @@ void MmdEvaluator::evaluate(const std::vector<BonePose>& local,
     }
     if (bones[i].fixed_axis) {
       const Vec3& a = *bones[i].fixed_axis;
-      const Quat twist(q.w(), a.x() * q.vec().dot(a), a.y() * q.vec().dot(a), a.z() * q.vec().dot(a));
+      const Quat twist(q.w(), a.x() * q.vec().dot(a), a.y() * q.vec().dot(a),
+                       a.z() * q.vec().dot(a));
       q = sanitized(twist);  // a zero axis or a rotation perpendicular to it: no rotation
     }
     base_rot_[i] = q;
@@ -270,7 +282,8 @@ void MmdEvaluator::evaluate(const std::vector<BonePose>& local,
       const int ip = bone.inherit_parent;
       // The inherit parent's effective local values: its keyed value with its own inherit and
       // IK result when it has been evaluated (or solved) already.
-      if (bone.inherit_rotation) q = (q * inherit_power(local_rot_[ip], bone.inherit_ratio)).normalized();
+      if (bone.inherit_rotation)
+        q = (q * inherit_power(local_rot_[ip], bone.inherit_ratio)).normalized();
       if (bone.inherit_translation) t += bone.inherit_ratio * local_trans_[ip];
     }
     base_rot_[b] = q;
@@ -307,7 +320,8 @@ void MmdEvaluator::solve(const Chain& chain, WorldPose& out, const EvalOptions& 
   // hinge_angle_ from here on.
   for (const Link& k : chain.links) {
     if (k.kind != LinkKind::kHinge) continue;
-    const double a = std::clamp(twist_angle(local_rot_[k.bone], k.axis), k.min[k.axis], k.max[k.axis]);
+    const double a =
+        std::clamp(twist_angle(local_rot_[k.bone], k.axis), k.min[k.axis], k.max[k.axis]);
     hinge_angle_[k.bone] = a;
     local_rot_[k.bone] = axis_rotation(k.axis, a);
   }
@@ -372,8 +386,10 @@ void MmdEvaluator::solve(const Chain& chain, WorldPose& out, const EvalOptions& 
     // iterations would change nothing, so stop. While mirroring, a fixed point can be the knee
     // bouncing off its limit; then carry on clamping instead.
     if (!moved || (effector - effector_before).squaredNorm() < kIkStall * kIkStall) {
-      if (mirror) mirror_phase = false;
-      else done = true;
+      if (mirror)
+        mirror_phase = false;
+      else
+        done = true;
     }
   }
 
@@ -406,8 +422,10 @@ double bezier_weight(const formats::Bezier& curve, double s) {
     const double f = bez(u, x1, x2) - s;
     if (std::abs(f) < 1e-7) break;
     // x(u) is non-decreasing (control x in [0, 1]): keep a bracket around the root.
-    if (f < 0) lo = u;
-    else hi = u;
+    if (f < 0)
+      lo = u;
+    else
+      hi = u;
     const double d = dbez(u, x1, x2);
     const double newton = d > 1e-12 ? u - f / d : -1;
     u = newton > lo && newton < hi ? newton : 0.5 * (lo + hi);
@@ -427,11 +445,14 @@ std::string raw_name(formats::text::Bytes field) {
 template <class K>
 void sort_unique_keep_last(std::vector<K>& keys) {
   // Stable: of keys on one frame the last in file order ends up last in its run.
-  std::stable_sort(keys.begin(), keys.end(), [](const K& a, const K& b) { return a.frame < b.frame; });
+  std::stable_sort(keys.begin(), keys.end(),
+                   [](const K& a, const K& b) { return a.frame < b.frame; });
   std::size_t out = 0;
   for (std::size_t i = 0; i < keys.size(); ++i) {
-    if (out > 0 && keys[out - 1].frame == keys[i].frame) keys[out - 1] = keys[i];
-    else keys[out++] = keys[i];
+    if (out > 0 && keys[out - 1].frame == keys[i].frame)
+      keys[out - 1] = keys[i];
+    else
+      keys[out++] = keys[i];
   }
   keys.resize(out);
 }
@@ -449,7 +470,8 @@ VmdPlayer::VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skelet
   for (std::size_t i = 0; i < bones_; ++i) {
     const std::string& cp = bones[i].name_cp932;
     by15[std::string(formats::text::truncate_raw(cp, 15))].push_back(static_cast<int>(i));
-    if (bones[i].ik) by20[std::string(formats::text::truncate_raw(cp, 20))].push_back(static_cast<int>(i));
+    if (bones[i].ik)
+      by20[std::string(formats::text::truncate_raw(cp, 20))].push_back(static_cast<int>(i));
   }
 
   std::unordered_set<std::string> seen_unmatched, seen_ambiguous;
@@ -459,18 +481,19 @@ VmdPlayer::VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skelet
     const auto it = by15.find(name);
     if (it == by15.end()) {
       if (seen_unmatched.insert(name).second)
-        unmatched_.push_back(formats::text::cp932_to_utf8(formats::text::Bytes(
-            reinterpret_cast<const std::uint8_t*>(name.data()), name.size())));
+        unmatched_.push_back(formats::text::cp932_to_utf8(
+            formats::text::Bytes(reinterpret_cast<const std::uint8_t*>(name.data()), name.size())));
       continue;
     }
     if (it->second.size() > 1 && seen_ambiguous.insert(name).second)
-      ambiguous_.push_back(formats::text::cp932_to_utf8(formats::text::Bytes(
-          reinterpret_cast<const std::uint8_t*>(name.data()), name.size())));
+      ambiguous_.push_back(formats::text::cp932_to_utf8(
+          formats::text::Bytes(reinterpret_cast<const std::uint8_t*>(name.data()), name.size())));
     Key k;
     k.frame = key.frame;
     k.translation = Vec3(key.position[0], key.position[1], key.position[2]);
     if (!k.translation.allFinite()) k.translation = Vec3::Zero();
-    k.rotation = sanitized(Quat(key.rotation[3], key.rotation[0], key.rotation[1], key.rotation[2]));
+    k.rotation =
+        sanitized(Quat(key.rotation[3], key.rotation[0], key.rotation[1], key.rotation[2]));
     for (int c = 0; c < 4; ++c)
       k.curve[c] = key.interpolation.curve(static_cast<formats::BoneChannel>(c));
     tracks_[it->second.front()].push_back(k);

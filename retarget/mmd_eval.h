@@ -111,8 +111,8 @@ class MmdEvaluator {
     int bone = -1;
     int parent = -1;
     LinkKind kind = LinkKind::kFree;
-    int axis = 0;        // hinge axis 0 = X, 1 = Y, 2 = Z
-    int euler_order = 0; // 0 YXZ, 1 ZYX, 2 XZY (kEuler)
+    int axis = 0;         // hinge axis 0 = X, 1 = Y, 2 = Z
+    int euler_order = 0;  // 0 YXZ, 1 ZYX, 2 XZY (kEuler)
     Vec3 min = Vec3::Zero(), max = Vec3::Zero();
     int path_from = -1;  // index in Chain::path of this link (update from here), -1: not on it
   };
@@ -169,7 +169,8 @@ class VmdPlayer {
 
   // frame may be fractional (30 fps frames). Bones without keys keep the rest pose (identity).
   // `local` and `ik_enabled` are resized to the bone count (no allocation once they are).
-  void sample(double frame, std::vector<BonePose>& local, std::vector<std::uint8_t>& ik_enabled) const;
+  void sample(double frame, std::vector<BonePose>& local,
+              std::vector<std::uint8_t>& ik_enabled) const;
 
   // The largest frame of any bone key or show/IK key (0 when there are none).
   std::uint32_t last_frame() const { return last_frame_; }

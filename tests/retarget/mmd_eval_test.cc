@@ -26,7 +26,9 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180.0;
 
-Quat rot(double angle, const Vec3& axis) { return Quat(Eigen::AngleAxisd(angle, axis.normalized())); }
+Quat rot(double angle, const Vec3& axis) {
+  return Quat(Eigen::AngleAxisd(angle, axis.normalized()));
+}
 double angle_between(const Quat& a, const Quat& b) { return a.angularDistance(b); }
 
 MmdBone make_bone(const std::string& name, int parent, const Vec3& pos, int layer = 0) {
@@ -176,7 +178,8 @@ TEST(MmdEval, FixedAxisKeepsOnlyTheTwist) {
   EXPECT_LT(angle_between(run(s, local).world.rotation[0], twist), 1e-12);
 }
 
-// ---- inherit (付与) -------------------------------------------------------------------------------
+// ---- inherit (付与)
+// -------------------------------------------------------------------------------
 
 TEST(MmdEval, InheritMinusOneCancels) {
   // 腰 -> 下半身 -> 腰キャンセル左 (inherits 腰 with -1) -> 左足.
@@ -437,8 +440,8 @@ TEST(MmdEval, BezierLinearCurvesAreTheIdentity) {
 }
 
 TEST(MmdEval, BezierMatchesADenseSamplingOfTheCurve) {
-  const formats::Bezier curves[] = {{64, 0, 64, 127}, {100, 10, 20, 117}, {0, 127, 127, 0},
-                                    {127, 0, 0, 127}, {10, 90, 30, 120}};
+  const formats::Bezier curves[] = {
+      {64, 0, 64, 127}, {100, 10, 20, 117}, {0, 127, 127, 0}, {127, 0, 0, 127}, {10, 90, 30, 120}};
   for (const formats::Bezier& c : curves) {
     for (int i = 1; i < 50; ++i) {
       const double s = i / 50.0;
@@ -452,8 +455,9 @@ TEST(MmdEval, BezierMatchesADenseSamplingOfTheCurve) {
 
 formats::BoneKey key(const std::string& name, std::uint32_t frame, Vec3 pos = Vec3::Zero(),
                      Quat q = Quat::Identity(),
-                     std::array<formats::Bezier, 4> curves = {formats::kLinearBezier, formats::kLinearBezier,
-                                                              formats::kLinearBezier, formats::kLinearBezier}) {
+                     std::array<formats::Bezier, 4> curves = {
+                         formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier,
+                         formats::kLinearBezier}) {
   formats::BoneKey k;
   k.name = formats::text::to_field<15>(formats::text::utf8_to_cp932(name).bytes);
   k.frame = frame;
@@ -463,7 +467,8 @@ formats::BoneKey key(const std::string& name, std::uint32_t frame, Vec3 pos = Ve
   return k;
 }
 
-formats::ShowIkKey ik_key(std::uint32_t frame, std::initializer_list<std::pair<const char*, int>> states) {
+formats::ShowIkKey ik_key(std::uint32_t frame,
+                          std::initializer_list<std::pair<const char*, int>> states) {
   formats::ShowIkKey k;
   k.frame = frame;
   for (const auto& [name, on] : states) {
@@ -560,7 +565,8 @@ TEST(VmdPlayer, NamesMatchOnRawBytesCutTo15) {
   EXPECT_LT((local[2].translation - Vec3(4, 5, 6)).norm(), 1e-6);
 }
 
-// ---- default skeleton ----------------------------------------------------------------------------
+// ---- default skeleton
+// ----------------------------------------------------------------------------
 
 TEST(MmdSkeleton, DefaultSkeleton) {
   const MmdSkeleton& s = default_skeleton();
@@ -580,10 +586,12 @@ TEST(MmdSkeleton, DefaultSkeleton) {
   EXPECT_EQ(s.find("全ての親"), 0);
   EXPECT_EQ(s.bones[0].parent, -1);
   EXPECT_EQ(s.bones[0].position, Vec3::Zero());
-  for (const char* name : {"センター", "グルーブ", "腰", "上半身", "上半身2", "首", "頭", "両目", "下半身",
-                           "左肩", "左腕", "左ひじ", "左手首", "右肩", "右腕", "右ひじ", "右手首", "左足",
-                           "左ひざ", "左足首", "左つま先", "右足", "右ひざ", "右足首", "右つま先",
-                           "左足ＩＫ", "右足ＩＫ", "左つま先ＩＫ", "右つま先ＩＫ"})
+  for (const char* name :
+       {"センター", "グルーブ", "腰",       "上半身",       "上半身2",     "首",
+        "頭",       "両目",     "下半身",   "左肩",         "左腕",        "左ひじ",
+        "左手首",   "右肩",     "右腕",     "右ひじ",       "右手首",      "左足",
+        "左ひざ",   "左足首",   "左つま先", "右足",         "右ひざ",      "右足首",
+        "右つま先", "左足ＩＫ", "右足ＩＫ", "左つま先ＩＫ", "右つま先ＩＫ"})
     EXPECT_GE(s.find(name), 0) << name;
   EXPECT_NEAR(s.bones[s.find("センター")].position.y(), 8.0, 1.0);
   EXPECT_EQ(s.bones[s.find("腰")].parent, s.find("グルーブ"));
@@ -634,7 +642,8 @@ TEST(MmdSkeleton, DefaultSkeleton) {
                    s.bones[s.find(std::string(side) + "腕")].position;
     const double below = std::atan2(-d.y(), std::hypot(d.x(), d.z())) / kDeg;
     EXPECT_NEAR(below, 37.0, 3.0) << side;
-    EXPECT_EQ(s.bones[s.find(std::string(side) + "腕")].tail_bone, s.find(std::string(side) + "ひじ"));
+    EXPECT_EQ(s.bones[s.find(std::string(side) + "腕")].tail_bone,
+              s.find(std::string(side) + "ひじ"));
   }
   EXPECT_GT(s.tail_position(s.find("頭")).y(), s.bones[s.find("頭")].position.y());
   EXPECT_EQ(s.tail_position(s.find("左つま先")), s.bones[s.find("左つま先")].position);
@@ -656,8 +665,9 @@ TEST(MmdSkeleton, FromPmxMapsEveryField) {
   constexpr std::uint16_t kRot = PmxBone::kRotatable;
   bone("センター", -1, {0, 8, 0}, kRot | PmxBone::kMovable | PmxBone::kTailIsBone)->tail_bone = 1;
   bone("上半身", 0, {0, 11, 0}, kRot)->tail_offset = {0, 2, 0};
-  PmxBone* b2 = bone("付与", 0, {1, 11, 0}, kRot | PmxBone::kInheritRotation | PmxBone::kInheritTranslation |
-                                               PmxBone::kLocalInherit | PmxBone::kAfterPhysics);
+  PmxBone* b2 = bone("付与", 0, {1, 11, 0},
+                     kRot | PmxBone::kInheritRotation | PmxBone::kInheritTranslation |
+                         PmxBone::kLocalInherit | PmxBone::kAfterPhysics);
   b2->inherit_parent = 1;
   b2->inherit_ratio = 0.25f;
   b2->layer = 3;
@@ -692,7 +702,8 @@ TEST(MmdSkeleton, FromPmxMapsEveryField) {
   EXPECT_EQ(s.bones[1].parent, 0);
   EXPECT_EQ(s.bones[2].inherit_parent, 1);
   EXPECT_DOUBLE_EQ(s.bones[2].inherit_ratio, 0.25);
-  EXPECT_TRUE(s.bones[2].inherit_rotation && s.bones[2].inherit_translation && s.bones[2].inherit_local);
+  EXPECT_TRUE(s.bones[2].inherit_rotation && s.bones[2].inherit_translation &&
+              s.bones[2].inherit_local);
   EXPECT_TRUE(s.bones[2].after_physics);
   EXPECT_EQ(s.bones[2].layer, 3);
   EXPECT_FALSE(s.bones[3].inherit_rotation);  // its inherit parent does not exist
@@ -710,7 +721,7 @@ TEST(MmdSkeleton, FromPmxMapsEveryField) {
   EXPECT_NEAR(s.bones[6].ik->links[0].min.x(), -0.1, 1e-7);
   EXPECT_NEAR(s.bones[6].ik->links[0].max.x(), 0.1, 1e-7);
   EXPECT_NEAR(s.bones[6].ik->links[0].max.z(), 0.4, 1e-7);
-  EXPECT_EQ(s.bones[7].parent, -1);  // its own parent: made a root
+  EXPECT_EQ(s.bones[7].parent, -1);           // its own parent: made a root
   EXPECT_EQ(s.evaluation_order().back(), 2);  // after physics goes last
   // A zero fixed axis allows no rotation.
   std::vector<BonePose> local(8);
@@ -733,15 +744,15 @@ TEST(MmdSkeleton, FromPmdBoneTypesAndKneeLimit) {
     b.ik_parent = ik_parent;
     m.bones.push_back(b);
   };
-  bone("センター", -1, {0, 8, 0}, 1, 1);  // 0
-  bone("左足", 0, {1, 10, 0}, 0, 2);       // 1
-  bone("左ひざ", 1, {1, 5, 0}, 4, 3, 5);   // 2 (under IK)
-  bone("左足首", 2, {1, 1, 0}, 6);         // 3 (IK target)
-  bone("左腕捩", 0, {2, 15, 0}, 8, 6);     // 4 (twist: axis towards its tail 左ひじ)
-  bone("左足ＩＫ", -1, {1, 1, 0}, 2);      // 5
-  bone("左ひじ", 4, {4, 13, 0}, 0);        // 6
+  bone("センター", -1, {0, 8, 0}, 1, 1);      // 0
+  bone("左足", 0, {1, 10, 0}, 0, 2);          // 1
+  bone("左ひざ", 1, {1, 5, 0}, 4, 3, 5);      // 2 (under IK)
+  bone("左足首", 2, {1, 1, 0}, 6);            // 3 (IK target)
+  bone("左腕捩", 0, {2, 15, 0}, 8, 6);        // 4 (twist: axis towards its tail 左ひじ)
+  bone("左足ＩＫ", -1, {1, 1, 0}, 2);         // 5
+  bone("左ひじ", 4, {4, 13, 0}, 0);           // 6
   bone("右目", 0, {-0.3f, 18, -1}, 5, 0, 8);  // 7 (rotation influenced by 両目)
-  bone("両目", 0, {0, 18, -1}, 0);         // 8
+  bone("両目", 0, {0, 18, -1}, 0);            // 8
   formats::PmdIk ik;
   ik.bone = 5;
   ik.target = 3;
@@ -896,8 +907,10 @@ TEST(MmdSkeleton, RealGlassesPmd) {
   e.evaluate(local, {}, pose);
   const Quat parent_l = pose.rotation[s.bones[left].parent];
   const Quat parent_r = pose.rotation[s.bones[right].parent];
-  EXPECT_LT(angle_between(parent_l.conjugate() * pose.rotation[left], rot(0.3, Vec3::UnitY())), 1e-9);
-  EXPECT_LT(angle_between(parent_r.conjugate() * pose.rotation[right], rot(-0.3, Vec3::UnitY())), 1e-9);
+  EXPECT_LT(angle_between(parent_l.conjugate() * pose.rotation[left], rot(0.3, Vec3::UnitY())),
+            1e-9);
+  EXPECT_LT(angle_between(parent_r.conjugate() * pose.rotation[right], rot(-0.3, Vec3::UnitY())),
+            1e-9);
 }
 
 TEST(VmdPlayer, RealWalkOnTheSampleModel) {
@@ -906,8 +919,9 @@ TEST(VmdPlayer, RealWalkOnTheSampleModel) {
   const MmdSkeleton s = skeleton_from_pmx(load_pmx(model_path));
   const formats::VmdMotion m = load_vmd(motion_path);
   const VmdPlayer p(m, s);
-  std::printf("walk.vmd on the sample model: %zu key names unmatched, %zu bones keyed, last frame %u\n",
-              p.unmatched_bone_names().size(), p.keyed_bone_count(), p.last_frame());
+  std::printf(
+      "walk.vmd on the sample model: %zu key names unmatched, %zu bones keyed, last frame %u\n",
+      p.unmatched_bone_names().size(), p.keyed_bone_count(), p.last_frame());
   EXPECT_EQ(p.last_frame(), 96u);
   EXPECT_GT(p.keyed_bone_count(), 20u);
   MmdEvaluator e(s);
@@ -927,7 +941,8 @@ TEST(VmdPlayer, RealWalkOnTheSampleModel) {
   double worst_default = 0;
   for (const char* side : {"左", "右"}) {
     const std::string lr = side;
-    const int leg_ik = s.find(lr + "足ＩＫ"), ankle = s.find(lr + "足首"), ankle_d = s.find(lr + "足首D");
+    const int leg_ik = s.find(lr + "足ＩＫ"), ankle = s.find(lr + "足首"),
+              ankle_d = s.find(lr + "足首D");
     const int hip = s.find(lr + "足"), knee = s.find(lr + "ひざ");
     ASSERT_GE(leg_ik, 0);
     ASSERT_GE(ankle, 0);
@@ -944,7 +959,8 @@ TEST(VmdPlayer, RealWalkOnTheSampleModel) {
       const double phi = knee_link.min.x() + (knee_link.max.x() - knee_link.min.x()) * i / 100000.0;
       leg = std::max(leg, (u + rot(phi, Vec3::UnitX()) * v).norm());
     }
-    std::printf("%s leg: thigh %.4f + shin %.4f, longest reach %.4f\n", side, u.norm(), v.norm(), leg);
+    std::printf("%s leg: thigh %.4f + shin %.4f, longest reach %.4f\n", side, u.norm(), v.norm(),
+                leg);
     for (double f = 0; f <= 96; f += 0.5) {
       p.sample(f, local, ik);
       ASSERT_EQ(ik[leg_ik], 1);
@@ -952,7 +968,8 @@ TEST(VmdPlayer, RealWalkOnTheSampleModel) {
       worst_default = std::max(worst_default, (w.position[ankle] - w.position[leg_ik]).norm());
       // 足首D follows 足首 after the IK (D bones: layer 1, inherit 1.0).
       EXPECT_LT((w.position[ankle_d] - w.position[ankle]).norm(), 1e-6) << lr << " frame " << f;
-      EXPECT_LT(angle_between(w.rotation[ankle_d], w.rotation[ankle]), 1e-6) << lr << " frame " << f;
+      EXPECT_LT(angle_between(w.rotation[ankle_d], w.rotation[ankle]), 1e-6)
+          << lr << " frame " << f;
       expect_hinge_knee(e.last_local_rotations()[knee]);
 
       e.evaluate(local, ik, converged, many);
@@ -972,9 +989,10 @@ TEST(VmdPlayer, RealWalkOnTheSampleModel) {
       EXPECT_LT((converged.position[ankle_d] - converged.position[ankle]).norm(), 1e-6);
     }
   }
-  std::printf("walk.vmd: %d foot samples within reach (ankle on the IK bone), %d beyond reach; "
-              "worst gap with the model's own loops %.4f units\n",
-              reached, stretched, worst_default);
+  std::printf(
+      "walk.vmd: %d foot samples within reach (ankle on the IK bone), %d beyond reach; "
+      "worst gap with the model's own loops %.4f units\n",
+      reached, stretched, worst_default);
   EXPECT_GT(reached, 100);
   EXPECT_GT(stretched, 20);
   // With the model's 40 loops the remaining gap is about three.js r171's CCD's (play.mjs
