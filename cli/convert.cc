@@ -78,41 +78,62 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
   auto bytes = f::read_file(in);
   if (!bytes.ok()) return fail(in, bytes.error());
   f::Warnings warnings;
-  if (!f::looks_like_bvh(bytes.value())) {
-    return fail(in, {"convert reads BVH files (VMD input is not supported yet)", "signature", 0, 0});
-  }
-  auto bvh = f::read_bvh(bytes.value(), warnings);
-  if (!bvh.ok()) return fail(in, bvh.error());
-  warn_all(in, warnings);
-
-  rt::BvhSource source = rt::bvh_to_canonical(bvh.value());
-  const rt::MapReport map = rt::assign_roles(source.skeleton, user_map);
-  if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
-    return fail(in, {fmt::format("--rest-frame {} is past the last frame ({})", *o.rest_frame,
-                                 source.motion.frames == 0 ? 0 : source.motion.frames - 1),
-                     "options", 0, 0});
-  }
-  const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0);
   rt::RetargetOptions ro;
   ro.ik = o.ik;
-  if (o.rest_frame) {
-    // The rest frame is given in the source's frames; find the 30 fps frame at the same time.
-    ro.rest_frame = static_cast<std::size_t>(
-        std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
+  rt::RetargetResult result;
+  f::VmdMotion vmd;
+  std::string source_summary;
+  rt::MapReport map;
+  if (f::looks_like_vmd(bytes.value())) {
+    // An MMD dance: played on the target model as MMD plays it, then written back as dense keys
+    // with the legs' IK recomputed. Morph, camera, light and shadow keys pass through.
+    auto input = f::read_vmd(bytes.value(), warnings);
+    if (!input.ok()) return fail(in, input.error());
+    warn_all(in, warnings);
+    if (o.rest_frame) return fail(in, {"--rest-frame applies to BVH input only", "options", 0, 0});
+    result = rt::bake_vmd(input.value(), *target, ro);
+    vmd = rt::to_vmd(result, *target);
+    vmd.morphs = input.value().morphs;
+    vmd.cameras = input.value().cameras;
+    vmd.lights = input.value().lights;
+    vmd.shadows = input.value().shadows;
+    if (o.ik) vmd.show_ik = input.value().show_ik;
+    source_summary = fmt::format("{}: VMD, {} bone keys, frames 0-{}", f::path_utf8(in),
+                                 input.value().bones.size(), f::last_frame(input.value()));
+  } else if (f::looks_like_bvh(bytes.value())) {
+    auto bvh = f::read_bvh(bytes.value(), warnings);
+    if (!bvh.ok()) return fail(in, bvh.error());
+    warn_all(in, warnings);
+    rt::BvhSource source = rt::bvh_to_canonical(bvh.value());
+    map = rt::assign_roles(source.skeleton, user_map);
+    if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
+      return fail(in, {fmt::format("--rest-frame {} is past the last frame ({})", *o.rest_frame,
+                                   source.motion.frames == 0 ? 0 : source.motion.frames - 1),
+                       "options", 0, 0});
+    }
+    const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0);
+    if (o.rest_frame) {
+      // The rest frame is given in the source's frames; the 30 fps frame at the same time.
+      ro.rest_frame = static_cast<std::size_t>(
+          std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
+    }
+    result = rt::retarget(source.skeleton, at30, *target, ro);
+    vmd = rt::to_vmd(result, *target);
+    source_summary = fmt::format("{}: {} joints, {} frames at {:.4g} fps, units {} ({:.3f} m tall), bone names: {}",
+                                 f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
+                                 source.motion.fps, source.unit, source.height, map.convention);
+  } else {
+    return fail(in, {"convert reads BVH and VMD files; this is neither", "signature", 0, 0});
   }
-  const rt::RetargetResult result = rt::retarget(source.skeleton, at30, *target, ro);
-  const f::VmdMotion vmd = rt::to_vmd(result, *target);
   const std::vector<std::uint8_t> file = f::write_vmd(vmd);
   auto done = f::write_file_atomic(out, file, o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);
   if (!done.ok()) return fail(out, done.error());
 
   if (!o.quiet) {
-    fmt::print("{}: {} joints, {} frames at {:.4g} fps, units {} ({:.3f} m tall), bone names: {}\n",
-               f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
-               source.motion.fps, source.unit, source.height, map.convention);
+    fmt::print("{}\n", source_summary);
     std::string mapped;
     for (const auto& [name, role] : map.mapped) mapped += fmt::format(" {}={}", name, rt::role_name(role));
-    fmt::print("  mapped:{}\n", mapped);
+    if (!mapped.empty()) fmt::print("  mapped:{}\n", mapped);
     if (!map.ignored.empty()) {
       std::string ignored;
       for (const auto& n : map.ignored) ignored += " " + n;

@@ -8,6 +8,7 @@
 
 #include "formats/text.h"
 #include "retarget/bone_map.h"
+#include "retarget/mmd_eval.h"
 
 namespace odoru::retarget {
 namespace {
@@ -203,6 +204,99 @@ std::vector<int> parent_first_order(const MmdSkeleton& t) {
 }
 
 }  // namespace
+
+namespace {
+
+// Keys every IK bone so that it sits on its chain target's FK position at every frame: goals[k]
+// holds the world positions for ik_bones[k]. `effective` is the local rotation of every bone
+// after inherit, frames x bones; IK bones are moved parents first (つま先ＩＫ hangs from 足ＩＫ).
+void key_ik_bones(const MmdSkeleton& tgt, const std::vector<int>& order,
+                  const std::vector<Quat>& effective, const std::vector<int>& ik_bones,
+                  const std::vector<std::vector<Vec3>>& goals, MmdTrack& track) {
+  const std::size_t nb = tgt.bones.size();
+  std::vector<int> goal_of(nb, -1);
+  for (std::size_t k = 0; k < ik_bones.size(); ++k) goal_of[ik_bones[k]] = static_cast<int>(k);
+  std::vector<Quat> world_rot(nb);
+  std::vector<Vec3> world_pos(nb);
+  for (std::size_t f = 0; f < track.frames; ++f) {
+    for (int b : order) {
+      const MmdBone& bone = tgt.bones[b];
+      const int p = bone.parent;
+      const Quat parent_rot = p >= 0 ? world_rot[p] : Quat::Identity();
+      const Vec3 parent_pos = p >= 0 ? world_pos[p] : Vec3::Zero();
+      const Vec3 rest_rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero());
+      world_rot[b] = parent_rot * effective[f * nb + b];
+      if (goal_of[b] >= 0) {
+        const Vec3& goal = goals[goal_of[b]][f];
+        track.pos(f, b) = parent_rot.conjugate() * (goal - parent_pos) - rest_rel;
+        world_pos[b] = goal;
+      } else {
+        world_pos[b] = parent_pos + parent_rot * (rest_rel + track.pos(f, b));
+      }
+    }
+  }
+  for (int b : ik_bones) track.keyed[b] = 1;
+}
+
+}  // namespace
+
+RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
+                        const RetargetOptions& options) {
+  RetargetResult out;
+  out.ik = options.ik;
+  out.scale = 1 / kMetresPerMmdUnit;
+  const VmdPlayer player(vmd, model);
+  const MmdEvaluator eval(model);
+  const std::size_t nb = model.bones.size();
+  const std::size_t frames = static_cast<std::size_t>(player.last_frame()) + 1;
+  MmdTrack& track = out.track;
+  track.frames = frames;
+  track.bones = nb;
+  track.rotation.assign(frames * nb, Quat::Identity());
+  track.translation.assign(frames * nb, Vec3::Zero());
+  track.keyed.assign(nb, 0);
+  for (const std::string& name : player.unmatched_bone_names())
+    out.notes.push_back(fmt::format("keys for \"{}\" kept out: the model has no such bone", name));
+
+  std::vector<int> ik_bones;
+  std::vector<std::uint8_t> is_link(nb, 0);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const MmdBone& bone = model.bones[b];
+    if (!bone.ik || bone.ik->target < 0) continue;
+    ik_bones.push_back(static_cast<int>(b));
+    for (const IkLink& l : bone.ik->links) is_link[l.bone] = 1;
+  }
+  std::vector<std::vector<Vec3>> goals(ik_bones.size(), std::vector<Vec3>(frames));
+  std::vector<Quat> effective(frames * nb);
+  std::vector<BonePose> local;
+  std::vector<std::uint8_t> ik_enabled;
+  WorldPose pose;
+  for (std::size_t f = 0; f < frames; ++f) {
+    player.sample(static_cast<double>(f), local, ik_enabled);
+    eval.evaluate(local, ik_enabled, pose);
+    const std::vector<Quat>& eff = eval.last_local_rotations();
+    for (std::size_t b = 0; b < nb; ++b) {
+      const MmdBone& bone = model.bones[b];
+      effective[f * nb + b] = eff[b];
+      // The key that reproduces the played rotation: the inherited part comes back in MMD.
+      Quat key = eff[b];
+      if (bone.inherit_rotation && bone.inherit_parent >= 0)
+        key = (eff[b] * inherit_power(eff[bone.inherit_parent], bone.inherit_ratio).conjugate()).normalized();
+      if (f > 0 && key.dot(track.rot(f - 1, b)) < 0) key.coeffs() = -key.coeffs();
+      track.rot(f, b) = key;
+      track.pos(f, b) = local[b].translation;
+      const bool moves = std::abs(key.w()) < 1 - 1e-12 || !local[b].translation.isZero();
+      if (moves || is_link[b]) track.keyed[b] = 1;
+    }
+    for (std::size_t k = 0; k < ik_bones.size(); ++k) goals[k][f] = pose.position[model.bones[ik_bones[k]].ik->target];
+  }
+  if (options.ik && !ik_bones.empty()) {
+    key_ik_bones(model, parent_first_order(model), effective, ik_bones, goals, track);
+  } else {
+    for (int b : ik_bones) track.keyed[b] = 0;
+  }
+  return out;
+}
 
 RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
                         const RetargetOptions& options) {
@@ -630,31 +724,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     for (Vec3& g : goals) g.y() += out.floor_shift;
 
   // ---- IK bones on their targets' FK positions ----
-  if (options.ik && !ik_bones.empty()) {
-    std::vector<int> ik_order;
-    for (int b : order)
-      if (tgt.bones[b].ik && tgt.bones[b].ik->target >= 0) ik_order.push_back(b);
-    for (std::size_t f = 0; f < frames; ++f) {
-      // World transforms again with the floor shift (rotations unchanged).
-      for (int b : order) {
-        const MmdBone& bone = tgt.bones[b];
-        const int p = bone.parent;
-        world_rot[b] = (p >= 0 ? world_rot[p] : Quat::Identity()) * eff_all[f * nb + b];
-        const Vec3 rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero()) + track.pos(f, b);
-        world_pos[b] = p >= 0 ? Vec3(world_pos[p] + world_rot[p] * rel) : rel;
-        const auto it = std::find(ik_bones.begin(), ik_bones.end(), b);
-        if (it != ik_bones.end()) {
-          const Vec3& goal = ik_goal[it - ik_bones.begin()][f];
-          const Vec3 parent_pos = p >= 0 ? world_pos[p] : Vec3::Zero();
-          const Quat parent_rot = p >= 0 ? world_rot[p] : Quat::Identity();
-          const Vec3 rest_rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero());
-          track.pos(f, b) = parent_rot.conjugate() * (goal - parent_pos) - rest_rel;
-          world_pos[b] = goal;
-        }
-      }
-    }
-    for (int b : ik_bones) track.keyed[b] = 1;
-  }
+  if (options.ik && !ik_bones.empty()) key_ik_bones(tgt, order, eff_all, ik_bones, ik_goal, track);
   return out;
 }
 

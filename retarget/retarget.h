@@ -73,6 +73,13 @@ struct RetargetResult {
 RetargetResult retarget(const Skeleton& source, const Motion& motion, const MmdSkeleton& target,
                         const RetargetOptions& options = {});
 
+// A VMD as `model` plays it (inherit, IK, show/IK keys) baked into dense keys for the same model:
+// each bone's rotation as played with the inherited part taken out (IK links carry the IK's
+// result, so FK alone reproduces the legs), translations as keyed, and with IK on every IK bone
+// keyed on its target's played position, so the output plays the same with IK on or off.
+RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
+                        const RetargetOptions& options = {});
+
 // Dense keys (one per frame for every keyed bone) with linear curves; IK off adds the show/IK
 // key. Names are CP932 cut to 15 bytes as MMD writes them.
 formats::VmdMotion to_vmd(const RetargetResult& result, const MmdSkeleton& target);

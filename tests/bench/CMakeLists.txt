@@ -3,3 +3,7 @@ find_package(benchmark REQUIRED)
 add_executable(odoru_bench formats_bench.cc)
 target_link_libraries(odoru_bench PRIVATE odoru::formats benchmark::benchmark)
 target_compile_definitions(odoru_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
+
+add_executable(odoru_retarget_bench retarget_bench.cc)
+target_link_libraries(odoru_retarget_bench PRIVATE odoru::retarget benchmark::benchmark)
+target_compile_definitions(odoru_retarget_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")

@@ -411,10 +411,10 @@ TEST(Convert, BadInputsWriteNothing) {
   const fs::path dir = temp_dir("convert-bad");
   const fs::path out = dir / "out_should_not_exist.vmd";
   const std::string bvh = quote((odoru::test::source_dir() / "samples" / "dance.bvh").string());
-  CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.vmd").string()) +
+  CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "README.md").string()) +
                    " -o " + quote(out.string()));
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.output.find("convert reads BVH files"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("convert reads BVH and VMD files"), std::string::npos) << r.output;
   r = odoru("convert " + bvh + " -o " + quote(out.string()) + " --rest-frame 5000");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("--rest-frame 5000 is past the last frame (160)"), std::string::npos) << r.output;

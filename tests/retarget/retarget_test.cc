@@ -365,3 +365,53 @@ TEST(RetargetEveryBvh, ConvertsOntoEveryModel) {
 
 }  // namespace
 }  // namespace odoru::retarget
+
+namespace odoru::retarget {
+namespace {
+
+// walk.vmd (legs on 足ＩＫ) baked to FK + recomputed IK keys plays as the input does, on the
+// same evaluator, with IK on and with IK off (the links carry the IK's result): every bone but
+// the IK handles themselves.
+TEST(BakeVmd, WalkPlaysTheSame) {
+  ODORU_REAL_FILE(walk, "mmd/mmdagent-ex__example__walk.vmd");
+  for (const std::string model_name : {"", "miu200521358__mlib_go__sample_model.pmx"}) {
+    const MmdSkeleton model = load_model(model_name);
+    f::Warnings w;
+    auto input = f::read_vmd(odoru::test::slurp(walk), w);
+    ASSERT_TRUE(input.ok());
+    const RetargetResult baked = bake_vmd(input.value(), model);
+    auto output = f::read_vmd(f::write_vmd(to_vmd(baked, model)), w);
+    ASSERT_TRUE(output.ok());
+    const VmdPlayer in_player(input.value(), model), out_player(output.value(), model);
+    const MmdEvaluator eval(model);
+    std::vector<double> gap, gap_fk;
+    std::vector<BonePose> local;
+    std::vector<std::uint8_t> ik;
+    WorldPose a, b, c;
+    const std::vector<std::uint8_t> off(model.bones.size(), 0);
+    for (std::uint32_t fr = 0; fr <= in_player.last_frame(); ++fr) {
+      in_player.sample(fr, local, ik);
+      eval.evaluate(local, ik, a);
+      out_player.sample(fr, local, ik);
+      eval.evaluate(local, ik, b);
+      eval.evaluate(local, off, c);
+      for (std::size_t i = 0; i < model.bones.size(); ++i) {
+        // IK bones are handles, not the body: the baked ones sit where the feet got to, which
+        // differs from the input's where its feet could not reach (walk.vmd was made for a
+        // model with longer legs).
+        if (model.bones[i].ik) continue;
+        gap.push_back((a.position[i] - b.position[i]).norm());
+        gap_fk.push_back((a.position[i] - c.position[i]).norm());
+      }
+    }
+    std::printf("  %s: %u frames, played input vs baked output: p99 %.5f units, max %.5f; "
+                "baked with IK off: p99 %.5f\n",
+                model_name.empty() ? "default skeleton" : model_name.c_str(), in_player.last_frame() + 1,
+                percentile(gap, 0.99), *std::max_element(gap.begin(), gap.end()), percentile(gap_fk, 0.99));
+    EXPECT_LE(percentile(gap, 0.99), 0.05);
+    EXPECT_LE(percentile(gap_fk, 0.99), 0.05);
+  }
+}
+
+}  // namespace
+}  // namespace odoru::retarget
