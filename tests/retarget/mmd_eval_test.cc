@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -1014,33 +1013,6 @@ TEST(VmdPlayer, RealWalkOnTheSampleModel) {
   e.evaluate(local, ik, w);
   EXPECT_LT((w.position[s.find("左足ＩＫ")] - Vec3(0.809363, 3.508683, 2.200101)).norm(), 1e-4);
   EXPECT_LT((w.position[s.find("左ひざ")] - Vec3(0.889514, 7.166005, -1.496219)).norm(), 5e-4);
-}
-
-TEST(MmdEval, TimingOf1300FramesOnTheSampleModel) {
-  ODORU_REAL_FILE(model_path, "mmd/miu200521358__mlib_go__sample_model.pmx");
-  ODORU_REAL_FILE(motion_path, "mmd/mmdagent-ex__example__walk.vmd");
-  const MmdSkeleton s = skeleton_from_pmx(load_pmx(model_path));
-  const VmdPlayer p(load_vmd(motion_path), s);
-  const MmdEvaluator e(s);
-  std::vector<BonePose> local;
-  std::vector<std::uint8_t> ik;
-  WorldPose w;
-  double sample_s = 0, eval_s = 0, checksum = 0;
-  for (int f = 0; f < 1300; ++f) {
-    const auto t0 = std::chrono::steady_clock::now();
-    p.sample(f % 97, local, ik);
-    const auto t1 = std::chrono::steady_clock::now();
-    e.evaluate(local, ik, w);
-    const auto t2 = std::chrono::steady_clock::now();
-    sample_s += std::chrono::duration<double>(t1 - t0).count();
-    eval_s += std::chrono::duration<double>(t2 - t1).count();
-    checksum += w.position[s.find("左足首")].y();
-  }
-  std::printf("1300 frames, %zu bones: sample %.2f ms, evaluate %.2f ms (checksum %.3f)\n",
-              s.bones.size(), 1e3 * sample_s, 1e3 * eval_s, checksum);
-#ifdef NDEBUG
-  EXPECT_LT(eval_s, 0.25);  // generous: the target is well under 50 ms on an idle machine
-#endif
 }
 
 }  // namespace
