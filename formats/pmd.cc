@@ -6,6 +6,7 @@
 #include <string_view>
 #include <utility>
 
+#include "formats/index_audit.h"
 #include "formats/text.h"
 
 namespace odoru::formats {
@@ -40,43 +41,13 @@ class NameDecoder {
   bool warned_ = false;
 };
 
-// Counts indices outside their tables; one warning per kind.
-class IndexAudit {
- public:
-  IndexAudit(const char* what, const char* owner, const char* section, std::size_t offset)
-      : what_(what), owner_(owner), section_(section), offset_(offset) {}
+using detail::IndexAudit;
 
-  void check(std::uint64_t value, std::size_t limit, std::size_t owner_index) {
-    if (value < limit) return;
-    if (bad_++ == 0) {
-      first_value_ = value;
-      first_limit_ = limit;
-      first_owner_ = owner_index;
-    }
-  }
-  // 0xFFFF means "none" for bone indices.
-  void check_bone(std::uint16_t value, std::size_t limit, std::size_t owner_index) {
-    if (value != kPmdNoBone) check(value, limit, owner_index);
-  }
-
-  void report(Warnings& warnings) const {
-    if (bad_ == 0) return;
-    warnings.push_back({fmt::format("{} {} out of range; the first is {} in {} {} (its table has "
-                                    "{} entries); kept as read",
-                                    bad_, what_, first_value_, owner_, first_owner_, first_limit_),
-                        section_, offset_, 0});
-  }
-
- private:
-  const char* what_;
-  const char* owner_;
-  const char* section_;
-  std::size_t offset_;
-  std::size_t bad_ = 0;
-  std::uint64_t first_value_ = 0;
-  std::size_t first_limit_ = 0;
-  std::size_t first_owner_ = 0;
-};
+// 0xFFFF means "none" for bone indices.
+void check_bone(IndexAudit& audit, std::uint16_t value, std::size_t limit,
+                std::size_t owner_index) {
+  if (value != kPmdNoBone) audit.check(value, limit, owner_index);
+}
 
 class PmdParser {
  public:
@@ -458,8 +429,8 @@ class PmdParser {
 
     IndexAudit bones = audit("bone parent/tail indices", "bone", kBones);
     for (std::size_t i = 0; i < nb; ++i) {
-      bones.check_bone(m_.bones[i].parent, nb, i);
-      bones.check_bone(m_.bones[i].tail, nb, i);
+      check_bone(bones, m_.bones[i].parent, nb, i);
+      check_bone(bones, m_.bones[i].tail, nb, i);
     }
     bones.report(warnings_);
 
@@ -495,7 +466,7 @@ class PmdParser {
     display.report(warnings_);
 
     IndexAudit rigid = audit("rigid body bone indices", "rigid body", kRigid);
-    for (std::size_t i = 0; i < nr; ++i) rigid.check_bone(m_.rigid_bodies[i].bone, nb, i);
+    for (std::size_t i = 0; i < nr; ++i) check_bone(rigid, m_.rigid_bodies[i].bone, nb, i);
     rigid.report(warnings_);
 
     IndexAudit joint = audit("joint rigid body indices", "joint", kJoints);

@@ -8,6 +8,7 @@
 #include <string_view>
 #include <utility>
 
+#include "formats/index_audit.h"
 #include "formats/text.h"
 
 namespace odoru::formats {
@@ -16,79 +17,7 @@ namespace {
 constexpr std::string_view kSignature = "PMX ";
 constexpr std::size_t kVersionOffset = 4;
 
-// UTF-8 that is not well formed, with every bad byte replaced by U+FFFD.
-std::string repair_utf8(std::string_view s) {
-  std::string out;
-  out.reserve(s.size() + 8);
-  std::size_t i = 0;
-  while (i < s.size()) {
-    const auto b = static_cast<std::uint8_t>(s[i]);
-    std::size_t len = 0;
-    char32_t min = 0;
-    if (b < 0x80) {
-      out += s[i++];
-      continue;
-    } else if (b >= 0xC2 && b <= 0xDF) {
-      len = 2, min = 0x80;
-    } else if (b >= 0xE0 && b <= 0xEF) {
-      len = 3, min = 0x800;
-    } else if (b >= 0xF0 && b <= 0xF4) {
-      len = 4, min = 0x10000;
-    }
-    bool good = len != 0 && i + len <= s.size();
-    char32_t cp = len == 2 ? (b & 0x1Fu) : len == 3 ? (b & 0x0Fu) : (b & 0x07u);
-    for (std::size_t k = 1; good && k < len; ++k) {
-      const auto c = static_cast<std::uint8_t>(s[i + k]);
-      good = (c & 0xC0) == 0x80;
-      cp = (cp << 6) | (c & 0x3Fu);
-    }
-    good = good && cp >= min && cp <= 0x10FFFF && !(cp >= 0xD800 && cp <= 0xDFFF);
-    if (good) {
-      out.append(s.substr(i, len));
-      i += len;
-    } else {
-      out += "\xEF\xBF\xBD";  // U+FFFD for one bad byte, then resynchronise
-      ++i;
-    }
-  }
-  return out;
-}
-
-// Counts indices that point outside their tables and reports them as one warning per kind.
-class IndexAudit {
- public:
-  IndexAudit(const char* what, const char* owner, const char* section, std::size_t offset)
-      : what_(what), owner_(owner), section_(section), offset_(offset) {}
-
-  // `limit`: the size of the table the index points into. `none_ok`: -1 means "none".
-  void check(std::int64_t value, std::size_t limit, std::size_t owner_index, bool none_ok = true) {
-    if (value >= 0 && static_cast<std::uint64_t>(value) < limit) return;
-    if (none_ok && value == -1) return;
-    if (bad_++ == 0) {
-      first_value_ = value;
-      first_limit_ = limit;
-      first_owner_ = owner_index;
-    }
-  }
-
-  void report(Warnings& warnings) const {
-    if (bad_ == 0) return;
-    warnings.push_back({fmt::format("{} {} out of range; the first is {} in {} {} (its table has "
-                                    "{} entries); kept as read",
-                                    bad_, what_, first_value_, owner_, first_owner_, first_limit_),
-                        section_, offset_, 0});
-  }
-
- private:
-  const char* what_;
-  const char* owner_;
-  const char* section_;
-  std::size_t offset_;
-  std::size_t bad_ = 0;
-  std::int64_t first_value_ = 0;
-  std::size_t first_limit_ = 0;
-  std::size_t first_owner_ = 0;
-};
+using detail::IndexAudit;
 
 class PmxParser {
  public:
@@ -198,7 +127,7 @@ class PmxParser {
       out.assign(reinterpret_cast<const char*>(b.data()), b.size());
       if (!text::is_valid_utf8(out)) {
         invalid = true;
-        out = repair_utf8(out);
+        out = text::repair_utf8(out);
       }
     }
     if (invalid && !warned_text_) {

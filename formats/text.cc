@@ -184,6 +184,26 @@ bool is_valid_utf8(std::string_view s) {
   return !bad;
 }
 
+std::string repair_utf8(std::string_view s, bool* invalid) {
+  std::string out;
+  out.reserve(s.size() + 8);
+  std::size_t i = 0;
+  while (i < s.size()) {
+    std::size_t next = i;
+    bool bad = false;
+    next_utf8(s, next, bad);
+    if (bad) {
+      append_utf8(out, kReplacement);  // for one bad byte, then resynchronise
+      if (invalid) *invalid = true;
+      ++i;
+    } else {
+      out.append(s.substr(i, next - i));
+      i = next;
+    }
+  }
+  return out;
+}
+
 bool name_matches(Bytes key_field, std::string_view name_utf8) {
   const Encoded enc = utf8_to_cp932(name_utf8);
   const std::string_view cut = truncate_raw(enc.bytes, key_field.size());

@@ -40,6 +40,10 @@ std::string utf8_to_utf16le(std::string_view utf8);
 
 // True when the bytes are well-formed UTF-8 (PMX with encoding flag 1).
 bool is_valid_utf8(std::string_view bytes);
+// The bytes with every byte that does not start a well-formed UTF-8 sequence replaced by U+FFFD
+// (one U+FFFD per bad byte, then decoding resumes at the next byte); sets *invalid when any was
+// replaced. Well-formed UTF-8 comes back unchanged.
+std::string repair_utf8(std::string_view bytes, bool* invalid = nullptr);
 
 // MMD cuts names by raw bytes, even inside a double-byte character: keep that exact behaviour.
 inline std::string_view truncate_raw(std::string_view cp932, std::size_t max_bytes) {

@@ -240,6 +240,14 @@ void key_ik_bones(const MmdSkeleton& tgt, const std::vector<int>& order,
 
 }  // namespace
 
+void MmdTrack::resize(std::size_t frame_count, std::size_t bone_count) {
+  frames = frame_count;
+  bones = bone_count;
+  rotation.assign(frame_count * bone_count, Quat::Identity());
+  translation.assign(frame_count * bone_count, Vec3::Zero());
+  keyed.assign(bone_count, 0);
+}
+
 RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
                         const RetargetOptions& options) {
   RetargetResult out;
@@ -250,11 +258,7 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
   const std::size_t nb = model.bones.size();
   const std::size_t frames = static_cast<std::size_t>(player.last_frame()) + 1;
   MmdTrack& track = out.track;
-  track.frames = frames;
-  track.bones = nb;
-  track.rotation.assign(frames * nb, Quat::Identity());
-  track.translation.assign(frames * nb, Vec3::Zero());
-  track.keyed.assign(nb, 0);
+  track.resize(frames, nb);
   for (const std::string& name : player.unmatched_bone_names())
     out.notes.push_back(fmt::format("keys for \"{}\" kept out: the model has no such bone", name));
 
@@ -568,11 +572,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
 
   // ---- per frame: rotations, root, FK ----
   MmdTrack& track = out.track;
-  track.frames = frames;
-  track.bones = nb;
-  track.rotation.assign(frames * nb, Quat::Identity());
-  track.translation.assign(frames * nb, Vec3::Zero());
-  track.keyed.assign(nb, 0);
+  track.resize(frames, nb);
   std::vector<std::uint8_t> is_mapped(nb, 0);
   for (const Segment& s : segments) is_mapped[s.target] = 1;
   for (const SpineBone& s : spine) is_mapped[s.target] = 1;

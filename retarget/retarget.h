@@ -54,6 +54,8 @@ struct MmdTrack {
   std::vector<Quat> rotation;    // frames x bones, local (MMD axes)
   std::vector<Vec3> translation; // frames x bones, offset from rest in the parent's axes
   std::vector<std::uint8_t> keyed;  // per bone: written to the VMD
+  // `frames` x `bones` of identity rotations and zero translations, no bone keyed.
+  void resize(std::size_t frames, std::size_t bones);
   Quat& rot(std::size_t f, std::size_t b) { return rotation[f * bones + b]; }
   Vec3& pos(std::size_t f, std::size_t b) { return translation[f * bones + b]; }
   const Quat& rot(std::size_t f, std::size_t b) const { return rotation[f * bones + b]; }

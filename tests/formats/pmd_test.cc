@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "byte_builder.h"
 #include "formats/text.h"
 #include "test_data.h"
 
@@ -15,23 +16,7 @@ namespace odoru::formats {
 namespace {
 
 // Appends PMD values little-endian; names as CP932 fields padded like MMD (NUL, then 0xFD).
-struct PmdBytes {
-  std::vector<std::uint8_t> b;
-
-  template <class T>
-  void put(T v) {
-    std::uint8_t raw[sizeof(T)];
-    std::memcpy(raw, &v, sizeof(T));
-    b.insert(b.end(), raw, raw + sizeof(T));
-  }
-  void u8(std::uint8_t v) { put(v); }
-  void u16(std::uint16_t v) { put(v); }
-  void u32(std::uint32_t v) { put(v); }
-  void f32(float v) { put(v); }
-  void v2(float x, float y) { f32(x), f32(y); }
-  void v3(float x, float y, float z) { f32(x), f32(y), f32(z); }
-  void v4(float x, float y, float z, float w) { v3(x, y, z), f32(w); }
-  void raw(std::string_view s) { b.insert(b.end(), s.begin(), s.end()); }
+struct PmdBytes : test::ByteBuilder {
   // A fixed field of `size` bytes holding the CP932 form of a UTF-8 name.
   void name(std::string_view utf8, std::size_t size) {
     const std::string cp932 = text::utf8_to_cp932(utf8).bytes;

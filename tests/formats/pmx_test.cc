@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "byte_builder.h"
 #include "formats/text.h"
 #include "test_data.h"
 
@@ -16,25 +17,10 @@ namespace odoru::formats {
 namespace {
 
 // Appends PMX values little-endian; texts in the file's encoding, indices in their sizes.
-struct PmxBytes {
-  std::vector<std::uint8_t> b;
+struct PmxBytes : test::ByteBuilder {
   bool utf8 = false;
   std::uint8_t vsz = 1, tsz = 1, msz = 1, bsz = 1, osz = 1, rsz = 1;
 
-  template <class T>
-  void put(T v) {
-    std::uint8_t raw[sizeof(T)];
-    std::memcpy(raw, &v, sizeof(T));
-    b.insert(b.end(), raw, raw + sizeof(T));
-  }
-  void u8(std::uint8_t v) { put(v); }
-  void u16(std::uint16_t v) { put(v); }
-  void i32(std::int32_t v) { put(v); }
-  void f32(float v) { put(v); }
-  void v2(float x, float y) { f32(x), f32(y); }
-  void v3(float x, float y, float z) { f32(x), f32(y), f32(z); }
-  void v4(float x, float y, float z, float w) { v3(x, y, z), f32(w); }
-  void raw(std::string_view s) { b.insert(b.end(), s.begin(), s.end()); }
   void text(std::string_view utf8_text) {
     const std::string bytes = utf8 ? std::string(utf8_text) : text::utf8_to_utf16le(utf8_text);
     i32(static_cast<std::int32_t>(bytes.size()));

@@ -116,5 +116,25 @@ TEST(Utf8, Validates) {
   EXPECT_FALSE(is_valid_utf8(std::string("\xC0\xAF", 2)));  // overlong
 }
 
+TEST(Utf8, RepairsOneBadByteAtATime) {
+  bool invalid = false;
+  EXPECT_EQ(repair_utf8("サンプルモデル迪卢克😀", &invalid), "サンプルモデル迪卢克😀");
+  EXPECT_FALSE(invalid);
+  EXPECT_EQ(repair_utf8("", &invalid), "");
+  EXPECT_FALSE(invalid);
+
+  // Overlong: '/' (U+002F) written with two bytes and with three.
+  EXPECT_EQ(repair_utf8("a\xC0\xAF" "b", &invalid), "a\uFFFD\uFFFDb");
+  EXPECT_TRUE(invalid);
+  EXPECT_EQ(repair_utf8("\xE0\x80\xAF"), "\uFFFD\uFFFD\uFFFD");
+  // A surrogate (U+D800) written as UTF-8.
+  EXPECT_EQ(repair_utf8("\xED\xA0\x80"), "\uFFFD\uFFFD\uFFFD");
+  // Truncated sequences: the first two bytes of "ア" (E3 82 A2) at the end and before ASCII.
+  EXPECT_EQ(repair_utf8("モ\xE3\x82"), "モ\uFFFD\uFFFD");
+  EXPECT_EQ(repair_utf8("\xE3\x82" "A"), "\uFFFD\uFFFDA");
+  // A stray continuation byte and a byte that never appears in UTF-8.
+  EXPECT_EQ(repair_utf8("\x80" "x\xFF"), "\uFFFDx\uFFFD");
+}
+
 }  // namespace
 }  // namespace odoru::formats::text
