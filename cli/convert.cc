@@ -13,6 +13,7 @@
 #include "formats/vmd.h"
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
+#include "retarget/mmd_source.h"
 #include "retarget/mmd_skeleton.h"
 #include "retarget/retarget.h"
 
@@ -32,6 +33,25 @@ void warn_all(const fs::path& file, const f::Warnings& warnings) {
   for (const f::Diagnostic& w : warnings) fmt::print(stderr, "warning: {}\n", f::describe(w, f::path_utf8(file)));
 }
 
+// A PMX or PMD model's skeleton; warnings go to stderr.
+f::Result<rt::MmdSkeleton> load_model(const fs::path& path) {
+  auto bytes = f::read_file(path);
+  if (!bytes.ok()) return bytes.error();
+  f::Warnings w;
+  f::Result<rt::MmdSkeleton> out = f::Diagnostic{"--model takes a PMX or PMD file", "signature", 0, 0};
+  if (f::looks_like_pmx(bytes.value())) {
+    auto m = f::read_pmx(bytes.value(), w);
+    if (!m.ok()) return m.error();
+    out = rt::skeleton_from_pmx(m.value());
+  } else if (f::looks_like_pmd(bytes.value())) {
+    auto m = f::read_pmd(bytes.value(), w);
+    if (!m.ok()) return m.error();
+    out = rt::skeleton_from_pmd(m.value());
+  }
+  warn_all(path, w);
+  return out;
+}
+
 }  // namespace
 
 int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& o) {
@@ -47,21 +67,9 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
   rt::MmdSkeleton model_skeleton;
   const rt::MmdSkeleton* target = &rt::default_skeleton();
   if (!o.model.empty()) {
-    auto bytes = f::read_file(o.model);
-    if (!bytes.ok()) return fail(o.model, bytes.error());
-    f::Warnings w;
-    if (f::looks_like_pmx(bytes.value())) {
-      auto m = f::read_pmx(bytes.value(), w);
-      if (!m.ok()) return fail(o.model, m.error());
-      model_skeleton = rt::skeleton_from_pmx(m.value());
-    } else if (f::looks_like_pmd(bytes.value())) {
-      auto m = f::read_pmd(bytes.value(), w);
-      if (!m.ok()) return fail(o.model, m.error());
-      model_skeleton = rt::skeleton_from_pmd(m.value());
-    } else {
-      return fail(o.model, {"--model takes a PMX or PMD file", "signature", 0, 0});
-    }
-    warn_all(o.model, w);
+    auto m = load_model(o.model);
+    if (!m.ok()) return fail(o.model, m.error());
+    model_skeleton = std::move(m.value());
     target = &model_skeleton;
   }
 
@@ -91,7 +99,19 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     if (!input.ok()) return fail(in, input.error());
     warn_all(in, warnings);
     if (o.rest_frame) return fail(in, {"--rest-frame applies to BVH input only", "options", 0, 0});
-    result = rt::bake_vmd(input.value(), *target, ro);
+    if (o.source_model.empty()) {
+      result = rt::bake_vmd(input.value(), *target, ro);
+    } else {
+      // Onto another model's proportions: played on the model it was made for, then retargeted
+      // like a capture; bones without a humanoid role carry over by name.
+      auto source_model = load_model(o.source_model);
+      if (!source_model.ok()) return fail(o.source_model, source_model.error());
+      const rt::MmdSource source = rt::mmd_to_canonical(input.value(), source_model.value());
+      rt::Skeleton skeleton = source.skeleton;
+      map = rt::assign_roles(skeleton, user_map);
+      result = rt::retarget(skeleton, source.motion, *target, ro);
+      rt::pass_through(source, source_model.value(), *target, result.scale * rt::kMetresPerMmdUnit, result);
+    }
     vmd = rt::to_vmd(result, *target);
     vmd.morphs = input.value().morphs;
     vmd.cameras = input.value().cameras;
@@ -134,7 +154,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     std::string mapped;
     for (const auto& [name, role] : map.mapped) mapped += fmt::format(" {}={}", name, rt::role_name(role));
     if (!mapped.empty()) fmt::print("  mapped:{}\n", mapped);
-    if (!map.ignored.empty()) {
+    if (!map.ignored.empty() && o.source_model.empty()) {
       std::string ignored;
       for (const auto& n : map.ignored) ignored += " " + n;
       fmt::print("  ignored (no role; their motion reaches the model through their children):{}\n", ignored);

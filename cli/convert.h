@@ -11,6 +11,7 @@ namespace odoru::cli {
 struct ConvertOptions {
   std::filesystem::path model;    // PMX or PMD; empty: the built-in default skeleton
   std::filesystem::path map;      // bone map file; empty: built-in tables and the guesser
+  std::filesystem::path source_model;  // VMD input: the model the dance was made for
   bool ik = true;                 // --ik on|off
   std::optional<std::size_t> rest_frame;
   bool force = false;

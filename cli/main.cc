@@ -45,15 +45,20 @@ int run(int argc, char** argv) {
   rewrite->add_option("-o,--output", rewrite_out, "File to write")->required();
   rewrite->add_flag("--force", rewrite_options.force, "Overwrite the output if it exists");
 
-  std::string convert_in, convert_out, convert_model, convert_map, convert_ik = "on";
+  std::string convert_in, convert_out, convert_model, convert_map, convert_source_model,
+      convert_ik = "on";
   long long rest_frame = -1;
   odoru::cli::ConvertOptions convert_options;
   CLI::App* convert = app.add_subcommand(
-      "convert", "Convert a BVH dance into a VMD for an MMD model (or odoru's default skeleton)");
-  convert->add_option("input", convert_in, "BVH file to convert")->required();
+      "convert", "Convert a BVH or VMD dance into a VMD for an MMD model (or odoru's default "
+                 "skeleton), playing with IK on");
+  convert->add_option("input", convert_in, "BVH or VMD file to convert")->required();
   convert->add_option("-o,--output", convert_out, "VMD file to write")->required();
   convert->add_option("--model", convert_model,
                       "Target model (PMX or PMD); without it, odoru's built-in standard skeleton");
+  convert->add_option("--source-model", convert_source_model,
+                      "VMD input: the model (PMX or PMD) the dance was made for; the motion is "
+                      "then fitted to --model's proportions (arm stance, hip height, legs)");
   convert->add_option("--map", convert_map,
                       "Bone map file: one \"source = target\" per line, target a humanoid role "
                       "(leftUpperArm), an MMD bone name (左腕) or none");
@@ -89,6 +94,8 @@ int run(int argc, char** argv) {
   }
   if (*convert) {
     convert_options.model = convert_model.empty() ? std::filesystem::path() : utf8_path(convert_model);
+    convert_options.source_model =
+        convert_source_model.empty() ? std::filesystem::path() : utf8_path(convert_source_model);
     convert_options.map = convert_map.empty() ? std::filesystem::path() : utf8_path(convert_map);
     convert_options.ik = convert_ik == "on";
     if (rest_frame >= 0) convert_options.rest_frame = static_cast<std::size_t>(rest_frame);

@@ -7,6 +7,7 @@ add_library(odoru_retarget STATIC
   bone_map.cc
   bvh_source.cc
   retarget.cc
+  mmd_source.cc
 )
 target_include_directories(odoru_retarget PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(odoru_retarget PUBLIC odoru::formats Eigen3::Eigen)

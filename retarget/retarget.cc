@@ -473,7 +473,15 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
       std::vector<int> t_chain;  // bottom-up
       for (int b = tgt.bones[t_neck].parent; b >= 0 && !is_ancestor(tgt, b, t_hips); b = tgt.bones[b].parent)
         t_chain.insert(t_chain.begin(), b);
-      for (int j = src.joints[s_neck].parent; j >= 0 && j != s_hips; j = src.joints[j].parent)
+      // Up from the neck to the hips, or to where the hips' own chain joins (an MMD source's
+      // 上半身 and 下半身 are siblings under 腰).
+      auto source_ancestor = [&](int a, int j) {
+        for (int k = j; k >= 0; k = src.joints[k].parent)
+          if (k == a) return true;
+        return false;
+      };
+      for (int j = src.joints[s_neck].parent; j >= 0 && j != s_hips && !source_ancestor(j, s_hips);
+           j = src.joints[j].parent)
         s_chain.insert(s_chain.begin(), j);
       if (s_chain.empty()) s_chain.push_back(s_hips);
       s_chain.push_back(s_neck);

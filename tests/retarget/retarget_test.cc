@@ -15,6 +15,7 @@
 #include "formats/vmd.h"
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
+#include "retarget/mmd_source.h"
 #include "retarget/mmd_eval.h"
 #include "retarget/retarget.h"
 #include "test_data.h"
@@ -134,7 +135,11 @@ Eigen::Vector3d model_point(const MmdSkeleton& s, const WorldPose& w, int bone, 
   const MmdBone& b = s.bones[bone];
   if (b.tail_bone >= 0) return w.position[b.tail_bone];
   if (b.tail_offset.squaredNorm() > 1e-12) return w.position[bone] + w.rotation[bone] * b.tail_offset;
-  // No tail: the parent's direction at rest, carried by the bone's own rotation.
+  // No tail: a hand points at its middle finger (as odoru measures it), anything else along
+  // its parent's direction at rest, carried by the bone's own rotation.
+  const bool left = b.name == "左手首", right = b.name == "右手首";
+  const int finger = left ? s.find("左中指１") : right ? s.find("右中指１") : -1;
+  if (finger >= 0) return w.position[finger];
   return w.position[bone] + w.rotation[bone] * (b.position - s.bones[b.parent].position);
 }
 
@@ -411,6 +416,62 @@ TEST(BakeVmd, WalkPlaysTheSame) {
     EXPECT_LE(percentile(gap, 0.99), 0.05);
     EXPECT_LE(percentile(gap_fk, 0.99), 0.05);
   }
+}
+
+}  // namespace
+}  // namespace odoru::retarget
+
+namespace odoru::retarget {
+namespace {
+
+// walk.vmd as danced by the sample model, put on hatsune_miku's proportions: every mapped bone
+// but the legs points where the sample model's does (played by the same evaluator), the legs
+// within today's bound, and bones without a role (fingers, hair) carried over by name.
+TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
+  ODORU_REAL_FILE(walk, "mmd/mmdagent-ex__example__walk.vmd");
+  ODORU_REAL_FILE(sample, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  ODORU_REAL_FILE(miku, "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
+  const MmdSkeleton from = load_model("miu200521358__mlib_go__sample_model.pmx");
+  const MmdSkeleton to = load_model("MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
+  f::Warnings w;
+  auto input = f::read_vmd(odoru::test::slurp(walk), w);
+  ASSERT_TRUE(input.ok());
+  MmdSource source = mmd_to_canonical(input.value(), from);
+  assign_roles(source.skeleton);
+  RetargetResult result = retarget(source.skeleton, source.motion, to);
+  const std::size_t mapped = static_cast<std::size_t>(std::count(result.track.keyed.begin(), result.track.keyed.end(), 1));
+  pass_through(source, from, to, result.scale * kMetresPerMmdUnit, result);
+  const std::size_t keyed = static_cast<std::size_t>(std::count(result.track.keyed.begin(), result.track.keyed.end(), 1));
+  auto output = f::read_vmd(f::write_vmd(to_vmd(result, to)), w);
+  ASSERT_TRUE(output.ok());
+
+  const VmdPlayer in_player(input.value(), from), out_player(output.value(), to);
+  const MmdEvaluator in_eval(from), out_eval(to);
+  std::vector<BonePose> local;
+  std::vector<std::uint8_t> ik;
+  WorldPose a, b;
+  std::map<std::string, double> worst;
+  for (std::uint32_t fr = 0; fr <= in_player.last_frame(); ++fr) {
+    in_player.sample(fr, local, ik);
+    in_eval.evaluate(local, ik, a);
+    out_player.sample(fr, local, ik);
+    out_eval.evaluate(local, ik, b);
+    for (const BonePair& p : result.pairs) {
+      const int sb = source.bone_of_joint[p.source];
+      const int se = p.source_end >= 0 ? source.bone_of_joint[p.source_end] : -1;
+      const Eigen::Vector3d ds = model_point(from, a, sb, se) - a.position[sb];
+      const Eigen::Vector3d dt = model_point(to, b, p.target, p.target_end) - b.position[p.target];
+      const double angle = std::atan2(ds.cross(dt).norm(), ds.dot(dt)) * kDeg;
+      worst[p.label] = std::max(worst[p.label], angle);
+    }
+  }
+  for (const auto& [label, deg] : worst) {
+    std::printf("  %-28s max %7.3f deg\n", label.c_str(), deg);
+    const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
+    EXPECT_LE(deg, leg ? 12.0 : 0.05) << label;
+  }
+  std::printf("  %zu bones keyed by role, %zu with the ones carried over by name\n", mapped, keyed);
+  EXPECT_GT(keyed, mapped + 10);
 }
 
 }  // namespace
