@@ -1,5 +1,8 @@
-# expressive: Weight Effort, segments, timing and knee filters, presets (issue 4).
-# Interface target until its sources land; depends on retarget only.
-add_library(odoru_expressive INTERFACE)
-target_link_libraries(odoru_expressive INTERFACE odoru::retarget)
+# expressive: Weight Effort, segments, timing and knee filters, presets, tempo (issue 4).
+# Works on retarget's canonical Motion + Skeleton; depends on retarget only.
+add_library(odoru_expressive STATIC
+  tempo.cc
+)
+target_include_directories(odoru_expressive PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(odoru_expressive PUBLIC odoru::retarget)
 add_library(odoru::expressive ALIAS odoru_expressive)
