@@ -2,7 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cstdio>
+#include <span>
 #include <string>
 #include <system_error>
 
@@ -12,7 +15,9 @@
 #include "formats/pmx.h"
 #include "formats/vmd.h"
 #include "retarget/bone_map.h"
+#include "expressive/tempo.h"
 #include "retarget/bvh_source.h"
+#include "retarget/key_reduction.h"
 #include "retarget/mmd_source.h"
 #include "retarget/mmd_skeleton.h"
 #include "retarget/retarget.h"
@@ -92,6 +97,10 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
   f::VmdMotion vmd;
   std::string source_summary;
   rt::MapReport map;
+  // The canonical motion the tempo is estimated from (only when keys go on a beat grid and no
+  // --bpm is given).
+  const bool estimate = !o.dense_keys && !o.bpm;
+  expressive::TempoEstimate tempo;
   if (f::looks_like_vmd(bytes.value())) {
     // An MMD dance: played on the target model as MMD plays it, then written back as dense keys
     // with the legs' IK recomputed. Morph, camera, light and shadow keys pass through.
@@ -101,6 +110,10 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     if (o.rest_frame) return fail(in, {"--rest-frame applies to BVH input only", "options", 0, 0});
     if (o.source_model.empty()) {
       result = rt::bake_vmd(input.value(), *target, ro);
+      if (estimate) {
+        const rt::MmdSource as_played = rt::mmd_to_canonical(input.value(), *target);
+        tempo = expressive::estimate_tempo(as_played.skeleton, as_played.motion);
+      }
     } else {
       // Onto another model's proportions: played on the model it was made for, then retargeted
       // like a capture; bones without a humanoid role carry over by name.
@@ -109,6 +122,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
       const rt::MmdSource source = rt::mmd_to_canonical(input.value(), source_model.value());
       rt::Skeleton skeleton = source.skeleton;
       map = rt::assign_roles(skeleton, user_map);
+      if (estimate) tempo = expressive::estimate_tempo(skeleton, source.motion);
       result = rt::retarget(skeleton, source.motion, *target, ro);
       rt::pass_through(source, source_model.value(), *target, result.scale * rt::kMetresPerMmdUnit, result);
     }
@@ -137,6 +151,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
       ro.rest_frame = static_cast<std::size_t>(
           std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
     }
+    if (estimate) tempo = expressive::estimate_tempo(source.skeleton, at30);
     result = rt::retarget(source.skeleton, at30, *target, ro);
     vmd = rt::to_vmd(result, *target);
     source_summary = fmt::format("{}: {} joints, {} frames at {:.4g} fps, units {} ({:.3f} m tall), bone names: {}",
@@ -144,6 +159,29 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
                                  source.motion.fps, source.unit, source.height, map.convention);
   } else {
     return fail(in, {"convert reads BVH and VMD files; this is neither", "signature", 0, 0});
+  }
+  // Keys on the song's beat (issue 5): fitted Béziers on grid subdivisions, the error measured
+  // independently on the model.
+  rt::ReductionReport reduction;
+  std::string tempo_line;
+  double bpm = 0, offset = 0;
+  if (!o.dense_keys) {
+    if (o.bpm) {
+      bpm = *o.bpm;
+      offset = o.beat_offset.value_or(0.0);
+      tempo_line = fmt::format("tempo {:.2f} BPM (given), first beat at frame {:.2f}", bpm, offset);
+    } else if (tempo.bpm > 0) {
+      bpm = tempo.bpm;
+      offset = o.beat_offset.value_or(tempo.beat_offset);  // estimated on the 30 fps motion
+      tempo_line = fmt::format("tempo {:.2f} BPM (estimated from the motion, confidence {:.2f}), "
+                               "first beat at frame {:.2f}", bpm, tempo.confidence, offset);
+    } else {
+      tempo_line = "tempo: none found in the motion; keys placed freely";
+    }
+    rt::ReductionOptions ropt;
+    if (bpm > 0) ropt.grid = rt::BeatGrid{bpm, offset};
+    ropt.tolerance = o.tolerance;
+    vmd = rt::reduce_keys(result, *target, ropt, reduction, vmd);
   }
   const std::vector<std::uint8_t> file = f::write_vmd(vmd);
   auto done = f::write_file_atomic(out, file, o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);
@@ -165,6 +203,43 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
                f::path_utf8(out), vmd.bones.size(), result.track.frames,
                o.model.empty() ? std::string("odoru's default skeleton") : f::path_utf8(o.model),
                target->model_name, result.scale, o.ik ? "on" : "off");
+    if (!o.dense_keys) {
+      fmt::print("  {}\n", tempo_line);
+      fmt::print("  keys {} -> {} ({:.1f} %), {:.0f} % on quarter beats; error max {:.4f} units "
+                 "({:.2f} cm) at {} frame {}, p99 {:.4f} units (tolerance {:.3f})\n",
+                 reduction.keys_before, reduction.keys_after,
+                 reduction.keys_before ? 100.0 * static_cast<double>(reduction.keys_after) /
+                                             static_cast<double>(reduction.keys_before)
+                                       : 0.0,
+                 100 * reduction.on_quarter_beat, reduction.max_error, reduction.max_error * 8,
+                 reduction.worst_bone, reduction.worst_frame, reduction.p99_error, o.tolerance);
+    }
+  }
+  if (!o.report.empty()) {
+    const nlohmann::json report = {
+        {"input", f::path_utf8(in)},
+        {"output", f::path_utf8(out)},
+        {"frames", result.track.frames},
+        {"keys", o.dense_keys ? "dense" : "beat"},
+        {"bpm", bpm},
+        {"bpm_source", o.bpm ? "given" : (tempo.bpm > 0 ? "estimated" : "none")},
+        {"bpm_confidence", tempo.confidence},
+        {"beat_offset", offset},
+        {"tolerance_units", o.tolerance},
+        {"keys_before", o.dense_keys ? vmd.bones.size() : reduction.keys_before},
+        {"keys_after", vmd.bones.size()},
+        {"max_error_units", reduction.max_error},
+        {"max_error_cm", reduction.max_error * 8},
+        {"p99_error_units", reduction.p99_error},
+        {"worst_bone", reduction.worst_bone},
+        {"worst_frame", reduction.worst_frame},
+        {"on_quarter_beat", reduction.on_quarter_beat},
+        {"scale_units_per_metre", result.scale},
+    };
+    const std::string text = report.dump(2) + "\n";
+    auto written = f::write_file_atomic(o.report, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()),
+                                        o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);
+    if (!written.ok()) return fail(o.report, written.error());
   }
   return 0;
 }

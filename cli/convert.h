@@ -14,6 +14,11 @@ struct ConvertOptions {
   std::filesystem::path source_model;  // VMD input: the model the dance was made for
   bool ik = true;                 // --ik on|off
   std::optional<std::size_t> rest_frame;
+  bool dense_keys = false;            // --keys dense: one key per frame
+  std::optional<double> bpm;          // --bpm; estimated from the motion when unset
+  std::optional<double> beat_offset;  // --offset, frames at 30 fps
+  double tolerance = 0.05;            // --tolerance, MMD units of shell error
+  std::filesystem::path report;       // --report OUT.json
   bool force = false;
   bool quiet = false;
 };

@@ -48,6 +48,7 @@ int run(int argc, char** argv) {
   std::string convert_in, convert_out, convert_model, convert_map, convert_source_model,
       convert_ik = "on";
   long long rest_frame = -1;
+  std::string convert_report;
   odoru::cli::ConvertOptions convert_options;
   CLI::App* convert = app.add_subcommand(
       "convert", "Convert a BVH or VMD dance into a VMD for an MMD model (or odoru's default "
@@ -70,7 +71,22 @@ int run(int argc, char** argv) {
                       "Source frame (0-based, the file's own frame rate) whose pose is the rest "
                       "pose, instead of the zero pose")
       ->check(CLI::NonNegativeNumber);
-  convert->add_flag("--force", convert_options.force, "Overwrite the output if it exists");
+  std::string keys = "beat";
+  double bpm = 0, offset = -1e300;
+  convert->add_option("--keys", keys,
+                      "beat: few keys on the song's beat grid with fitted Bézier curves; dense: "
+                      "one key per frame")
+      ->check(CLI::IsMember({"beat", "dense"}));
+  convert->add_option("--bpm", bpm, "Song tempo in beats per minute (default: estimated from the motion)")
+      ->check(CLI::Range(20.0, 400.0));
+  convert->add_option("--offset", offset,
+                      "Frame (30 fps, may be fractional) of the first beat (default: estimated, or 0 with --bpm)");
+  convert->add_option("--tolerance", convert_options.tolerance,
+                      "Largest error allowed from reducing keys, in MMD units measured on a shell "
+                      "around each bone (1 unit = 8 cm; default 0.05 = 4 mm, below what a viewer sees)")
+      ->check(CLI::PositiveNumber);
+  convert->add_option("--report", convert_report, "Write the key reduction's report (JSON) here");
+  convert->add_flag("--force", convert_options.force, "Overwrite the output (and report) if it exists");
   convert->add_flag("-q,--quiet", convert_options.quiet, "Print nothing but errors");
 
   try {
@@ -99,6 +115,10 @@ int run(int argc, char** argv) {
     convert_options.map = convert_map.empty() ? std::filesystem::path() : utf8_path(convert_map);
     convert_options.ik = convert_ik == "on";
     if (rest_frame >= 0) convert_options.rest_frame = static_cast<std::size_t>(rest_frame);
+    convert_options.dense_keys = keys == "dense";
+    if (bpm > 0) convert_options.bpm = bpm;
+    if (offset > -1e299) convert_options.beat_offset = offset;
+    if (!convert_report.empty()) convert_options.report = utf8_path(convert_report);
     return odoru::cli::convert_file(utf8_path(convert_in), utf8_path(convert_out), convert_options);
   }
   if (*rewrite) {

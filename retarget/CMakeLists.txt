@@ -8,6 +8,8 @@ add_library(odoru_retarget STATIC
   bvh_source.cc
   retarget.cc
   mmd_source.cc
+  bezier_fit.cc
+  key_reduction.cc
 )
 target_include_directories(odoru_retarget PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(odoru_retarget PUBLIC odoru::formats Eigen3::Eigen)

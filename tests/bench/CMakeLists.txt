@@ -7,3 +7,7 @@ target_compile_definitions(odoru_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED
 add_executable(odoru_retarget_bench retarget_bench.cc)
 target_link_libraries(odoru_retarget_bench PRIVATE odoru::retarget benchmark::benchmark)
 target_compile_definitions(odoru_retarget_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
+
+add_executable(odoru_reduction_bench reduction_bench.cc)
+target_link_libraries(odoru_reduction_bench PRIVATE odoru::retarget benchmark::benchmark)
+target_compile_definitions(odoru_reduction_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")

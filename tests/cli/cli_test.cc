@@ -384,7 +384,7 @@ namespace {
 TEST(Convert, SampleBvhOntoTheDefaultSkeleton) {
   const fs::path out = temp_dir("convert") / "dance.vmd";
   const CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.bvh").string()) +
-                         " -o " + quote(out.string()));
+                         " -o " + quote(out.string()) + " --keys dense");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json s = inspect(out);
   // 161 frames at 40 fps are 4 s: 121 frames at 30 fps, a key on each for 25 bones: shoulders,
@@ -395,6 +395,27 @@ TEST(Convert, SampleBvhOntoTheDefaultSkeleton) {
   EXPECT_EQ(s["bones"], 25);
   EXPECT_EQ(s["model_name"], "odoru standard");
   EXPECT_TRUE(s["warnings"].empty());
+}
+
+TEST(Convert, BeatKeysStayWithinTheTolerance) {
+  const fs::path dir = temp_dir("convert-beat");
+  const fs::path out = dir / "dance.vmd";
+  const fs::path report = dir / "report.json";
+  // samples/dance.bvh is made at 120 BPM with a beat on frame 0.
+  const CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.bvh").string()) +
+                         " -o " + quote(out.string()) + " --bpm 120 --offset 0 --report " +
+                         quote(report.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(report);
+  const json rep = json::parse(in);
+  EXPECT_EQ(rep["bpm"], 120.0);
+  EXPECT_EQ(rep["bpm_source"], "given");
+  EXPECT_EQ(rep["keys_before"], 25 * 121);  // the dense conversion's keys (see above)
+  const json s = inspect(out);
+  EXPECT_EQ(rep["keys_after"], s["bone_keys"]);
+  EXPECT_LT(s["bone_keys"].get<int>(), 25 * 121);
+  EXPECT_LE(rep["max_error_units"].get<double>(), 0.05);
+  EXPECT_EQ(s["last_frame"], 120);  // the take's length is kept
 }
 
 TEST(Convert, IkOffWritesAShowIkKeySwitchingTheLegIksOff) {

@@ -1,0 +1,1186 @@
+// Key reduction on the beat grid and the shell error measure. See key_reduction.h for the rules.
+#include "retarget/key_reduction.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <atomic>
+#include <memory>
+#include <thread>
+
+#include "formats/text.h"
+#include "retarget/bezier_fit.h"
+#include "retarget/mmd_eval.h"
+
+namespace odoru::retarget {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Each bone's first budget, as a fraction of the tolerance: a hand's error is the sum of about
+// eight bones' (センター .. 手首), which seldom peak together; the measure corrects the rest.
+constexpr double kFirstBudget = 0.8;
+// Budget multiplier of IK links at the start (see reduce_keys).
+constexpr double kLinkRelax = 10.0;
+// Rounds whose budget cuts are by the factor alone; later ones cut below the bone's own error
+// there, so its span must split (the rounds then end quickly).
+constexpr int kSoftPasses = 3;
+// Reduce-then-measure rounds at most.
+constexpr int kMaxPasses = 12;
+// A coarse fit this many times over budget is not refined (it would not get under).
+constexpr double kRefineRatio = 1.15;
+// A channel whose straight line errs by less than this (units, 0.08 mm) keeps it in the final
+// curves: nothing to gain.
+constexpr double kRefineAbove = 1e-3;
+// Key values fitted by least squares (optimize) rather than taken from the dense frame.
+constexpr bool kOptimizeKeys = true;
+// Spans of bones whose key values are fitted are judged against this multiple of the budget:
+// the fit roughly halves the error of a span on a curved path, and the measurement catches
+// what it does not.
+constexpr double kDecideSlack = 2.0;
+// A channel whose straight line errs by less than this share of the budget is not fitted
+// when the span is judged (its final curve is).
+constexpr double kMinorShare = 0.1;
+// Spans with more interior frames than this are fitted on a subsample of this many.
+constexpr std::size_t kMaxFitSamples = 48;
+// A bone that moves a bone over tolerance has its budget cut only when its own bookkeeping
+// error there is at least this fraction of the largest such contribution.
+constexpr double kBlameShare = 0.5;
+// Channels whose change over a span is below this (units, or radians for the arc) count as still.
+constexpr double kStill = 1e-9;
+
+bool valid_grid(const std::optional<BeatGrid>& g) {
+  return g && std::isfinite(g->bpm) && std::isfinite(g->offset) && g->bpm > 0;
+}
+
+// ---- shell measure -----------------------------------------------------------------------------
+
+// Column k of a unit quaternion's rotation matrix (the bone's axis k in model space).
+Vec3 axis_of(const Quat& q, int k) {
+  const double x = q.x(), y = q.y(), z = q.z(), w = q.w();
+  switch (k) {
+    case 0:
+      return Vec3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y));
+    case 1:
+      return Vec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x));
+    default:
+      return Vec3(2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y));
+  }
+}
+
+// Runs fn(i, worker) for i in [0, count) on up to `workers` threads (worker = 0 .. workers - 1),
+// handing out indices one at a time.
+template <class Fn>
+void parallel_for(std::size_t count, std::size_t workers, Fn&& fn) {
+  workers = std::max<std::size_t>(1, std::min(workers, count));
+  if (workers == 1) {
+    for (std::size_t i = 0; i < count; ++i) fn(i, std::size_t{0});
+    return;
+  }
+  std::atomic<std::size_t> next{0};
+  auto run = [&](std::size_t worker) {
+    for (std::size_t i; (i = next.fetch_add(1)) < count;) fn(i, worker);
+  };
+  std::vector<std::thread> threads;
+  for (std::size_t w = 1; w < workers; ++w) threads.emplace_back(run, w);
+  run(0);
+  for (std::thread& t : threads) t.join();
+}
+
+// Threads for the reduction and the measurements: the machine's, at most kMaxWorkers.
+constexpr std::size_t kMaxWorkers = 8;
+std::size_t worker_count() {
+  const unsigned n = std::thread::hardware_concurrency();
+  return std::clamp<std::size_t>(n == 0 ? 1 : n, 1, kMaxWorkers);
+}
+
+// The reference played once; candidates measured against it, all frames or some.
+class ShellMeter {
+ public:
+  ShellMeter(const MmdSkeleton& model, const formats::VmdMotion& reference, std::size_t frames,
+             std::size_t workers)
+      : model_(model), frames_(frames), bones_(model.bones.size()) {
+    dist_.resize(bones_);
+    for (std::size_t b = 0; b < bones_; ++b) dist_[b] = shell_distance(model, static_cast<int>(b));
+    for (std::size_t w = 0; w < std::max<std::size_t>(1, workers); ++w)
+      scratch_.push_back(std::make_unique<Scratch>(model));
+    ref_pos_.resize(frames_ * bones_);
+    ref_rot_.resize(frames_ * bones_);
+    const VmdPlayer player(reference, model);
+    for_frames(nullptr, [&](std::size_t f, Scratch& s) {
+      player.sample(static_cast<double>(f), s.local, s.ik);
+      s.eval.evaluate(s.local, s.ik, s.pose);
+      std::copy(s.pose.position.begin(), s.pose.position.end(), ref_pos_.begin() + f * bones_);
+      std::copy(s.pose.rotation.begin(), s.pose.rotation.end(), ref_rot_.begin() + f * bones_);
+    });
+  }
+
+  // Plays the candidate at every frame whose flag is set in `which` (all frames when null) and
+  // writes each (bone, frame)'s error into errors[frame * bones + bone] (sized on first use).
+  void measure(const formats::VmdMotion& candidate, const std::vector<std::uint8_t>* which,
+               std::vector<float>& errors) const {
+    errors.resize(frames_ * bones_, 0.0f);
+    const VmdPlayer player(candidate, model_);
+    for_frames(which, [&](std::size_t f, Scratch& s) {
+      player.sample(static_cast<double>(f), s.local, s.ik);
+      s.eval.evaluate(s.local, s.ik, s.pose);
+      for (std::size_t b = 0; b < bones_; ++b) {
+        const std::size_t i = f * bones_ + b;
+        const Vec3 dp = ref_pos_[i] - s.pose.position[b];
+        double worst = 0;
+        for (int k = 0; k < 3; ++k) {
+          // The points at +d and -d along axis k: |dp + c| and |dp - c|.
+          const Vec3 c = dist_[b] * (axis_of(ref_rot_[i], k) - axis_of(s.pose.rotation[b], k));
+          worst = std::max(worst, dp.squaredNorm() + c.squaredNorm() + 2 * std::abs(dp.dot(c)));
+        }
+        errors[i] = static_cast<float>(std::sqrt(worst));
+      }
+    });
+  }
+
+  // Max, worst bone and frame, p99 of per-(bone, frame) errors.
+  ShellError summarize(const std::vector<float>& errors) const {
+    ShellError out;
+    out.samples = errors.size();
+    for (std::size_t i = 0; i < errors.size(); ++i) {
+      if (errors[i] > out.max_error) {
+        out.max_error = errors[i];
+        out.worst_bone = static_cast<int>(i % bones_);
+        out.worst_frame = static_cast<std::uint32_t>(i / bones_);
+      }
+    }
+    if (!errors.empty()) {
+      std::vector<float>& all = sorted_;  // kept between calls: no fresh pages each pass
+      all.assign(errors.begin(), errors.end());
+      const std::size_t k = static_cast<std::size_t>(
+          std::ceil(0.99 * static_cast<double>(all.size() - 1)));
+      std::nth_element(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
+      out.p99_error = all[k];
+    }
+    if (out.worst_bone >= 0) out.worst_bone_name = model_.bones[out.worst_bone].name;
+    return out;
+  }
+
+  // The reference's model-space bone position and rotation.
+  const Vec3& position(std::size_t frame, std::size_t bone) const {
+    return ref_pos_[frame * bones_ + bone];
+  }
+  const Quat& rotation(std::size_t frame, std::size_t bone) const {
+    return ref_rot_[frame * bones_ + bone];
+  }
+  // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone.
+  Vec3 shell_point(std::size_t frame, std::size_t bone, int k) const {
+    const std::size_t i = frame * bones_ + bone;
+    return ref_pos_[i] + ((k % 2 ? 1.0 : -1.0) * dist_[bone]) * axis_of(ref_rot_[i], k / 2);
+  }
+
+ private:
+  struct Scratch {
+    explicit Scratch(const MmdSkeleton& model) : eval(model) {}
+    MmdEvaluator eval;
+    std::vector<BonePose> local;
+    std::vector<std::uint8_t> ik;
+    WorldPose pose;
+  };
+
+  // fn(frame, scratch) for the chosen frames, in contiguous blocks per worker.
+  template <class Fn>
+  void for_frames(const std::vector<std::uint8_t>* which, Fn&& fn) const {
+    std::vector<std::size_t> todo;
+    for (std::size_t f = 0; f < frames_; ++f)
+      if (!which || (*which)[f]) todo.push_back(f);
+    const std::size_t workers = scratch_.size();
+    const std::size_t block = std::max<std::size_t>(16, (todo.size() + workers - 1) / workers);
+    parallel_for((todo.size() + block - 1) / block, workers, [&](std::size_t i, std::size_t w) {
+      for (std::size_t k = i * block; k < std::min(todo.size(), (i + 1) * block); ++k)
+        fn(todo[k], *scratch_[w]);
+    });
+  }
+
+  const MmdSkeleton& model_;
+  std::size_t frames_, bones_;
+  std::vector<double> dist_;
+  std::vector<Vec3> ref_pos_;  // frames x bones
+  std::vector<Quat> ref_rot_;  // frames x bones
+  std::vector<std::unique_ptr<Scratch>> scratch_;  // one per worker (measure is logically const)
+  mutable std::vector<float> sorted_;
+};
+
+
+
+// ---- influence: which bones a bone moves -------------------------------------------------------
+
+// For every bone b, the bones whose pose depends on b's keys: b's descendants; for an IK bone
+// among them, its chain's links and target and their descendants; for a bone among them that
+// others inherit (付与) from, those bones and what they move.
+std::vector<std::vector<int>> influence(const MmdSkeleton& s) {
+  const std::size_t n = s.bones.size();
+  std::vector<std::vector<int>> next(n);  // direct "moves" edges
+  for (std::size_t j = 0; j < n; ++j) {
+    const MmdBone& b = s.bones[j];
+    if (b.parent >= 0 && b.parent < static_cast<int>(n)) next[b.parent].push_back(static_cast<int>(j));
+    if ((b.inherit_rotation || b.inherit_translation) && b.inherit_parent >= 0 &&
+        b.inherit_parent < static_cast<int>(n) && b.inherit_parent != static_cast<int>(j))
+      next[b.inherit_parent].push_back(static_cast<int>(j));
+    if (b.ik) {
+      if (b.ik->target >= 0 && b.ik->target < static_cast<int>(n)) next[j].push_back(b.ik->target);
+      for (const IkLink& l : b.ik->links)
+        if (l.bone >= 0 && l.bone < static_cast<int>(n)) next[j].push_back(l.bone);
+    }
+  }
+  std::vector<std::vector<int>> out(n);
+  std::vector<std::uint8_t> seen(n);
+  std::vector<int> stack;
+  for (std::size_t b = 0; b < n; ++b) {
+    std::fill(seen.begin(), seen.end(), 0);
+    stack.assign(1, static_cast<int>(b));
+    seen[b] = 1;
+    while (!stack.empty()) {
+      const int v = stack.back();
+      stack.pop_back();
+      out[b].push_back(v);
+      for (int w : next[v]) {
+        if (!seen[w]) {
+          seen[w] = 1;
+          stack.push_back(w);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+// ---- one bone's reduction ----------------------------------------------------------------------
+
+struct Track {
+  int bone = -1;
+  std::size_t frames = 0;
+  std::array<std::vector<double>, 3> pos;  // X, Y, Z per frame
+  std::vector<Quat> rot;                   // per frame, signs continuous
+  // Key values (valid on key frames): the dense values at first, then moved by optimize().
+  std::array<std::vector<double>, 3> kpos;
+  std::vector<Quat> krot;
+  // What the bone moves, as points in its parent's axes relative to the bone, per frame (the
+  // dense pose): `points` per frame, and every other shell point it moves lies within `cover`
+  // units of one of them (at rest).
+  std::vector<Eigen::Vector3f> reps;
+  int points = 0;
+  double cover = 0;
+  std::vector<std::pair<int, int>> chosen;  // (bone, shell point 0..5) of each representative
+  double shell = 1;                        // its own shell distance (lower bounds)
+  double relax = 1;                        // budget multiplier (IK links, see reduce_keys)
+  std::array<bool, 4> moves{};             // X, Y, Z, R vary at all
+  std::vector<double> scale;               // per frame: budget multiplier (starts at 1)
+  std::vector<std::uint8_t> mandatory;     // per frame
+  std::vector<std::uint8_t> pinned;        // per frame: a key that keeps the dense values
+  bool optimize = true;                    // key values fitted (not for IK links under IK)
+  // Result.
+  std::vector<std::uint8_t> is_key;                 // per frame
+  std::vector<std::array<formats::Bezier, 4>> curve;  // per frame: curves of the span ending here
+  std::vector<float> error;                         // per frame: bookkeeping error, units
+};
+
+enum class Effort { kDecide, kFinal };
+
+struct SpanCheck {
+  bool ok = false;
+  double ratio = 0;  // worst error / budget over the interior
+  std::array<formats::Bezier, 4> curves{formats::kLinearBezier, formats::kLinearBezier,
+                                        formats::kLinearBezier, formats::kLinearBezier};
+};
+
+class Reducer {
+ public:
+  Reducer(std::vector<int> levels, double tolerance)
+      : levels_(std::move(levels)), tolerance_(tolerance) {
+    for (int f = 0; f < static_cast<int>(levels_.size()); ++f) {
+      if (levels_[f] >= 0 && levels_[f] <= 2) quarter_.push_back(f);
+      if (levels_[f] >= 0 && levels_[f] <= 3) eighth_.push_back(f);
+    }
+  }
+
+  // The whole track: keys on the mandatory frames, then each stretch between them.
+  void reduce(Track& t) {
+    const int n = static_cast<int>(t.frames);
+    t.is_key.assign(t.frames, 0);
+    t.curve.assign(t.frames, {formats::kLinearBezier, formats::kLinearBezier,
+                              formats::kLinearBezier, formats::kLinearBezier});
+    t.error.assign(t.frames, 0.0f);
+    if (n == 0) return;
+    for (int c = 0; c < 3; ++c) t.kpos[c] = t.pos[c];
+    t.krot = t.rot;
+    t.pinned.assign(t.frames, 0);
+    int last = -1;
+    for (int f = 0; f < n; ++f) {
+      if (!t.mandatory[f]) continue;
+      t.is_key[f] = 1;
+      if (last >= 0) fill(t, last, f);
+      last = f;
+    }
+    if (last >= 0) optimize(t, 0, last);
+  }
+
+  // A key that errs too much where the model is measured keeps the dense values from now on.
+  void pin_key(Track& t, int k) {
+    t.pinned[k] = 1;
+    for (int c = 0; c < 3; ++c) t.kpos[c][k] = t.pos[c][k];
+    t.krot[k] = t.rot[k];
+    int a = k, b = k;
+    while (a > 0 && (a == k || !t.is_key[a])) --a;
+    while (b + 1 < static_cast<int>(t.frames) && (b == k || !t.is_key[b])) ++b;
+    optimize(t, a, b);
+  }
+
+  // Re-reduces the span ending at key b (its budget changed): keys stay where they are outside;
+  // the new keys inside get optimised values.
+  void rereduce_span(Track& t, int b) {
+    int a = b - 1;
+    while (a > 0 && !t.is_key[a]) --a;
+    fill(t, a, b);
+    optimize(t, a, b);
+  }
+
+ private:
+  // Keys between keys a and end (exclusive), greedily: from each key the farthest next key whose
+  // span meets the budget, looked for among the 1/4-beat grid frames first, then the 1/8-beat
+  // ones, then any frame (a frame's neighbour always works: a span of one frame is exact).
+  // Between a reach found on the grid and 70 % of it, a frame of a coarser level is taken
+  // instead when its span works too (keys on the beat where it costs nothing). Each accepted
+  // span gets its final (refined) curves and bookkeeping errors.
+  void fill(Track& t, int a, int end) {
+    last_span_ = kFirstGuess;  // per stretch, so the answer does not depend on what ran before
+    while (a < end) {
+      const int b = reach(t, a, end);
+      t.is_key[b] = 1;
+      t.error[b] = 0;  // a key plays its own values
+      finish_span(t, a, b);
+      a = b;
+    }
+  }
+
+  int reach(Track& t, int a, int end) {
+    for (int tier = 0; tier < 3; ++tier) {
+      // Candidates of this tier and coarser, ascending, inside (a, end], `end` last: a slice of
+      // the tier's frame list (every frame for the last tier), then `end`.
+      const std::vector<int>* list = tier == 0 ? &quarter_ : tier == 1 ? &eighth_ : nullptr;
+      std::size_t first = 0, count = 0;
+      if (list) {
+        first = static_cast<std::size_t>(std::upper_bound(list->begin(), list->end(), a) - list->begin());
+        const std::size_t last = static_cast<std::size_t>(std::lower_bound(list->begin(), list->end(), end) - list->begin());
+        count = last - first;
+      } else {
+        count = static_cast<std::size_t>(end - a - 1);
+      }
+      auto at = [&](int i) {
+        if (i == static_cast<int>(count)) return end;
+        return list ? (*list)[first + static_cast<std::size_t>(i)] : a + 1 + i;
+      };
+      const int size = static_cast<int>(count) + 1;
+      auto ok = [&](int i) { return check(t, a, at(i), Effort::kDecide).ok; };
+      // Search from the candidate nearest the last span's length (spans of a bone are alike):
+      // outwards exponentially, then by halves, for the last candidate that works.
+      int guess = 0;
+      while (guess + 1 < size && at(guess + 1) - a <= last_span_) ++guess;
+      int good = -1, bad = size;
+      if (ok(guess)) {
+        good = guess;
+        for (int i = guess + 1, step = 1; i < size; i += step, step *= 2) {
+          if (ok(i)) {
+            good = i;
+          } else {
+            bad = i;
+            break;
+          }
+        }
+      } else {
+        bad = guess;
+        for (int i = guess - 1, step = 1; i >= 0; i -= step, step *= 2) {
+          if (ok(i)) {
+            good = i;
+            break;
+          }
+          bad = i;
+        }
+      }
+      while (bad - good > 1) {
+        const int mid = (good + bad) / 2;
+        if (ok(mid))
+          good = mid;
+        else
+          bad = mid;
+      }
+      if (good < 0) continue;
+      const int far = at(good);
+      last_span_ = far - a;
+      if (tier == 0 && far != end) {
+        // A coarser level near the reach.
+        int pick = -1;
+        const int from = a + static_cast<int>(std::ceil(0.7 * (far - a)));
+        for (int f = far - 1; f >= from && f > a; --f) {
+          const int l = levels_[f];
+          if (l >= 0 && l < levels_[far] && (pick < 0 || l < levels_[pick])) pick = f;
+        }
+        if (pick >= 0 && check(t, a, pick, Effort::kDecide).ok) return pick;
+      }
+      return far;
+    }
+    last_span_ = 1;
+    return a + 1;
+  }
+
+  // The final curves of the span (a, b) (refined, kept only while within budget: the fit
+  // minimises the squared error, the budget is on the largest) and its bookkeeping errors.
+  void finish_span(Track& t, int a, int b) {
+    const SpanCheck c = check(t, a, b, Effort::kFinal);
+    t.curve[b] = c.curves;
+    store_errors(t, a, b);
+  }
+
+ public:
+  // The bookkeeping budget (units) of a frame of the track.
+  double budget(const Track& t, int f) const {
+    return kFirstBudget * tolerance_ * t.relax * t.scale[f] * (t.optimize ? kDecideSlack : 1.0);
+  }
+
+ private:
+  // The channel data of the span (a, b): per channel its change and each interior frame's
+  // progress (translation), the rotation's arc, progress and off-arc angles.
+  void prepare(const Track& t, int a, int b) {
+    a_ = a;
+    const int n = b - a - 1;
+    for (int c = 0; c < 3; ++c) {
+      delta_[c] = t.kpos[c][b] - t.kpos[c][a];
+      progress_[c].resize(n);
+      const bool still = std::abs(delta_[c]) < kStill;
+      for (int i = 0; i < n; ++i) {
+        const double v = t.pos[c][a + 1 + i] - t.kpos[c][a];
+        progress_[c][i] = still ? v : v / delta_[c];  // still: the raw offset (curve irrelevant)
+      }
+      still_[c] = still;
+    }
+    slerp_span(t.krot[a], t.krot[b], std::span<const Quat>(t.rot.data() + a + 1, n), rot_);
+    still_[3] = rot_.arc < kStill;
+    q0_ = t.krot[a];
+    Quat rel = t.krot[a].conjugate() * t.krot[b];
+    if (rel.w() < 0) rel.coeffs() = -rel.coeffs();
+    const double vn = rel.vec().norm();
+    axis_ = vn > 0 ? Vec3(rel.vec() / vn) : Vec3::UnitX();
+  }
+
+  // Translation error (units) of channel c at interior sample i with the weights w_[c][i].
+  double channel_error(int c, int i) const {
+    return still_[c] ? progress_[c][i] : delta_[c] * (w_[c][i] - progress_[c][i]);
+  }
+
+  // Rotation error (units) at interior sample i with the weights w_[3][i]: the farthest
+  // displacement of what the bone moves. Played rotation q' = q0 exp(w arc axis / 2); the error
+  // E = q' q^-1 acts in the parent's axes about the bone: a point u moves by 2 |E.vec x u|.
+  double rotation_error(const Track& t, int i) const {
+    const int f = a_ + 1 + i;
+    Quat played = q0_;
+    if (!still_[3]) {
+      const double h = 0.5 * w_[3][i] * rot_.arc;
+      played = q0_ * Quat(std::cos(h), std::sin(h) * axis_.x(), std::sin(h) * axis_.y(),
+                          std::sin(h) * axis_.z());
+    }
+    const Vec3 e = (played * t.rot[f].conjugate()).vec();
+    const Eigen::Vector3f* u = &t.reps[static_cast<std::size_t>(f) * t.points];
+    double far = 0;
+    for (int j = 0; j < t.points; ++j)
+      far = std::max(far, e.cross(u[j].cast<double>()).squaredNorm());
+    return 2 * (std::sqrt(far) + e.norm() * t.cover);
+  }
+
+  // Combined error (units) at interior sample i: translation plus rotation.
+  double combined(const Track& t, int i) const {
+    double sq = 0;
+    for (int c = 0; c < 3; ++c) sq += channel_error(c, i) * channel_error(c, i);
+    return std::sqrt(sq) + rotation_error(t, i);
+  }
+
+  // Lower bound (units) on the worst error any curves could reach on the span: monotone curves
+  // cannot follow a channel that turns back, and no curve leaves the rotation's arc; rotations
+  // are counted only at the bone's own shell (at least sqrt(2/3) of its shell distance for any
+  // axis of the error).
+  double lower_bound(const Track& t, int n) const {
+    double lb = 0;
+    auto monotone_gap = [](const std::vector<double>& p, int count) {
+      double gap = 0, high = -kInf;
+      for (int i = 0; i < count; ++i) {
+        gap = std::max({gap, p[i] - 1, -p[i]});
+        high = std::max(high, p[i]);
+        gap = std::max(gap, 0.5 * (high - p[i]));
+      }
+      return gap;
+    };
+    for (int c = 0; c < 3; ++c) {
+      if (still_[c]) {
+        for (int i = 0; i < n; ++i) lb = std::max(lb, std::abs(progress_[c][i]));
+      } else {
+        lb = std::max(lb, std::abs(delta_[c]) * monotone_gap(progress_[c], n));
+      }
+    }
+    const double radius = 0.8 * t.shell;
+    double off = 0;
+    for (int i = 0; i < n; ++i) off = std::max(off, rot_.off_arc[i]);
+    lb = std::max(lb, radius * 2 * std::sin(0.5 * off));
+    if (!still_[3]) {
+      const double along = std::min(kPi, rot_.arc * monotone_gap(rot_.progress, n));
+      lb = std::max(lb, radius * 2 * std::cos(0.5 * off) * std::sin(0.5 * along));
+    }
+    return lb;
+  }
+
+  // The worst ratio of error to budget over the span with the current weights.
+  double worst_ratio(const Track& t, int a, int n) const {
+    double r = 0;
+    for (int i = 0; i < n; ++i) r = std::max(r, combined(t, i) / budget(t, a + 1 + i));
+    return r;
+  }
+
+  void linear_weights(int a, int b) {
+    const int n = b - a - 1;
+    for (int c = 0; c < 4; ++c) {
+      w_[c].resize(n);
+      for (int i = 0; i < n; ++i) w_[c][i] = static_cast<double>(i + 1) / (b - a);
+    }
+  }
+
+  // One channel's fit: the curve, and its weights at every interior sample in w_[c]. Spans of
+  // more than kMaxFitSamples samples are fitted on an even subsample, then weighed in full.
+  formats::Bezier fit_channel(int c, std::span<const double> progress, FitEffort effort) {
+    const std::size_t n = progress.size();
+    if (n <= kMaxFitSamples) return fitter_.fit_span(progress, effort, &w_[c]).curve;
+    // The progress resampled (linearly) at j / (kMaxFitSamples + 1): the cached lattice applies.
+    sub_p_.resize(kMaxFitSamples);
+    const double frames = static_cast<double>(n + 1);
+    for (std::size_t j = 0; j < kMaxFitSamples; ++j) {
+      const double x = static_cast<double>(j + 1) / static_cast<double>(kMaxFitSamples + 1) * frames;
+      const std::size_t i = std::min(static_cast<std::size_t>(x), n);  // frame index below x
+      const double fr = x - static_cast<double>(i);
+      const double lo = i == 0 ? 0.0 : progress[i - 1];
+      const double hi = i >= n ? 1.0 : progress[i];
+      sub_p_[j] = lo + fr * (hi - lo);
+    }
+    const formats::Bezier curve = fitter_.fit_span(sub_p_, effort).curve;
+    all_s_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) all_s_[i] = static_cast<double>(i + 1) / static_cast<double>(n + 1);
+    w_[c].resize(n);
+    curve_weights(curve, all_s_, w_[c]);
+    return curve;
+  }
+
+  // Whether the span (a, b) meets the budget: the straight line first (enough to decide, but
+  // the final curves are always fitted), the lower bound, the coarse fit, then the refined fit
+  // when the coarse one misses by little (or always, for the final curves).
+  SpanCheck check(const Track& t, int a, int b, Effort effort) {
+    SpanCheck out;
+    const int n = b - a - 1;
+    if (n <= 0) {
+      out.ok = true;
+      return out;
+    }
+    prepare(t, a, b);
+    double max_budget = 0;
+    for (int i = 0; i < n; ++i) max_budget = std::max(max_budget, budget(t, a + 1 + i));
+    if (lower_bound(t, n) > max_budget) {
+      out.ratio = kInf;
+      return out;
+    }
+    linear_weights(a, b);
+    const double linear = worst_ratio(t, a, n);
+    out.ratio = linear;
+    if (effort == Effort::kDecide && linear <= 1) {
+      out.ok = true;
+      return out;
+    }
+    const std::array<std::span<const double>, 4> prog = {progress_[0], progress_[1],
+                                                         progress_[2], rot_.progress};
+    // Channels whose straight line errs by less than kMinorShare of the budget keep it while the
+    // span is judged; for the final curves, those erring by less than kRefineAbove.
+    double min_budget = kInf;
+    for (int i = 0; i < n; ++i) min_budget = std::min(min_budget, budget(t, a + 1 + i));
+    for (int c = 0; c < 4; ++c) {
+      fit_[c] = !still_[c] && t.moves[c];
+      if (!fit_[c]) continue;
+      double most = 0;
+      for (int i = 0; i < n; ++i)
+        most = std::max(most, c < 3 ? std::abs(channel_error(c, i)) : rotation_error(t, i));
+      fit_[c] = most > (effort == Effort::kFinal ? kRefineAbove : kMinorShare * min_budget);
+    }
+    std::array<formats::Bezier, 4> coarse = out.curves;
+    for (int c = 0; c < 4; ++c)
+      if (fit_[c]) coarse[c] = fit_channel(c, prog[c], FitEffort::kCoarse);
+    double ratio = worst_ratio(t, a, n);
+    if (ratio > linear) {
+      // The line was better on the largest error (the fit minimises the squared one).
+      linear_weights(a, b);
+      ratio = worst_ratio(t, a, n);
+      coarse = out.curves;
+    }
+    out.curves = coarse;
+    out.ratio = ratio;
+    const bool refine = effort == Effort::kFinal || (ratio > 1 && ratio < kRefineRatio);
+    if (refine) {
+      const std::array<std::vector<double>, 4> keep = w_;
+      std::array<formats::Bezier, 4> fine = coarse;
+      for (int c = 0; c < 4; ++c)
+        if (fit_[c]) fine[c] = fit_channel(c, prog[c], FitEffort::kRefined);
+      const double fine_ratio = worst_ratio(t, a, n);
+      // Keep the refined curves unless they break a budget the coarse ones kept.
+      if (fine_ratio <= 1 || fine_ratio <= ratio) {
+        out.curves = fine;
+        out.ratio = fine_ratio;
+      } else {
+        w_ = keep;
+      }
+    }
+    out.ok = out.ratio <= 1;
+    return out;
+  }
+
+  // Bookkeeping errors of the final curves on (a, b) into t.error.
+  void store_errors(Track& t, int a, int b) {
+    const int n = b - a - 1;
+    if (n <= 0) return;
+    prepare(t, a, b);
+    std::vector<double> s(n);
+    for (int i = 0; i < n; ++i) s[i] = static_cast<double>(i + 1) / (b - a);
+    for (int c = 0; c < 4; ++c) {
+      w_[c].resize(n);
+      curve_weights(t.curve[b][c], s, w_[c]);
+    }
+    for (int i = 0; i < n; ++i) t.error[a + 1 + i] = static_cast<float>(combined(t, i));
+  }
+
+  // The error (units) at a key frame: the key's values against the dense ones there.
+  float key_error(const Track& t, int k) const {
+    double sq = 0;
+    for (int c = 0; c < 3; ++c) sq += (t.kpos[c][k] - t.pos[c][k]) * (t.kpos[c][k] - t.pos[c][k]);
+    const Vec3 e = (t.krot[k] * t.rot[k].conjugate()).vec();
+    const Eigen::Vector3f* u = &t.reps[static_cast<std::size_t>(k) * t.points];
+    double far = 0;
+    for (int j = 0; j < t.points; ++j) far = std::max(far, e.cross(u[j].cast<double>()).squaredNorm());
+    return static_cast<float>(std::sqrt(sq) + 2 * (std::sqrt(far) + e.norm() * t.cover));
+  }
+
+  // Least-squares key values for the keys strictly between the keys `from` and `to` that are not
+  // mandatory (those, and the two ends, keep theirs), the curves held: a key on a curved path
+  // moves off it so the spans on both sides err both ways instead of all to one side (about
+  // half the largest error, and much less in the mean). Translations: per channel, a
+  // tridiagonal system. Rotations: two Gauss-Newton steps on the error rotation vectors in the
+  // parent's axes, weighed by what the error moves (the representative points), with the
+  // played rotation taken to first order as exp((1 - w) d0 + w d1) slerp(q0, q1, w) under key
+  // changes exp(d0) q0, exp(d1) q1. Then the bookkeeping errors of every span in between.
+  void optimize(Track& t, int from, int to) {
+    keys_.clear();
+    for (int f = from; f <= to; ++f)
+      if (t.is_key[f]) keys_.push_back(f);
+    const std::size_t m = keys_.size();
+    bool any_free = false;
+    free_.assign(m, 0);
+    for (std::size_t j = 1; j + 1 < m; ++j) {
+      free_[j] = t.optimize && !t.mandatory[keys_[j]] && !t.pinned[keys_[j]];
+      any_free = any_free || free_[j];
+    }
+    if (kOptimizeKeys && any_free) {
+      // Weights of every interior frame of every span (curves of the span's end key).
+      weights_.resize(4);
+      for (auto& w : weights_) w.resize(static_cast<std::size_t>(to - from + 1));
+      for (std::size_t j = 1; j < m; ++j) {
+        const int a = keys_[j - 1], b = keys_[j];
+        const int n = b - a - 1;
+        if (n <= 0) continue;
+        span_s_.resize(n);
+        for (int i = 0; i < n; ++i) span_s_[i] = static_cast<double>(i + 1) / (b - a);
+        for (int c = 0; c < 4; ++c)
+          curve_weights(t.curve[b][c], span_s_,
+                        std::span<double>(weights_[c].data() + (a + 1 - from), n));
+      }
+      for (int c = 0; c < 3; ++c)
+        if (t.moves[c]) optimize_channel(t, c, from);
+      if (t.moves[3])
+        for (int step = 0; step < 2; ++step) optimize_rotation(t, from);
+    }
+    for (std::size_t j = 0; j < m; ++j) {
+      if (j > 0) store_errors(t, keys_[j - 1], keys_[j]);
+      t.error[keys_[j]] = key_error(t, keys_[j]);
+    }
+  }
+
+  void optimize_channel(Track& t, int c, int from) {
+    const std::size_t m = keys_.size();
+    diag_.assign(m, 0.0);
+    off_.assign(m, 0.0);  // off_[j]: between j and j + 1
+    rhs_.assign(m, 0.0);
+    for (std::size_t j = 0; j < m; ++j) {
+      const int k = keys_[j];
+      diag_[j] += 1;
+      rhs_[j] += t.pos[c][k];
+      if (j == 0) continue;
+      for (int f = keys_[j - 1] + 1; f < k; ++f) {
+        const double w = weights_[c][f - from], v = 1 - w;
+        diag_[j - 1] += v * v;
+        diag_[j] += w * w;
+        off_[j - 1] += v * w;
+        rhs_[j - 1] += v * t.pos[c][f];
+        rhs_[j] += w * t.pos[c][f];
+      }
+    }
+    // Held keys: their rows say V = value, and they leave their neighbours' rows.
+    for (std::size_t j = 0; j < m; ++j) {
+      if (free_[j]) continue;
+      const double v = t.kpos[c][keys_[j]];
+      if (j > 0) {
+        rhs_[j - 1] -= off_[j - 1] * v;
+        off_[j - 1] = 0;
+      }
+      if (j + 1 < m) {
+        rhs_[j + 1] -= off_[j] * v;
+        off_[j] = 0;
+      }
+      diag_[j] = 1;
+      rhs_[j] = v;
+    }
+    // Thomas algorithm (symmetric tridiagonal, diagonally dominant).
+    for (std::size_t j = 1; j < m; ++j) {
+      const double r = off_[j - 1] / diag_[j - 1];
+      diag_[j] -= r * off_[j - 1];
+      rhs_[j] -= r * rhs_[j - 1];
+    }
+    std::vector<double>& x = rhs_;
+    x[m - 1] /= diag_[m - 1];
+    for (std::size_t j = m - 1; j-- > 0;) x[j] = (x[j] - off_[j] * x[j + 1]) / diag_[j];
+    for (std::size_t j = 0; j < m; ++j)
+      if (free_[j]) t.kpos[c][keys_[j]] = x[j];
+  }
+
+  // The rotation error vector (radians, parent's axes) of played against dense, and its metric.
+  static Vec3 error_vector(const Quat& played, const Quat& dense) {
+    Quat e = played * dense.conjugate();
+    if (e.w() < 0) e.coeffs() = -e.coeffs();
+    const double s = e.vec().norm();
+    return s < 1e-12 ? Vec3(2 * e.vec()) : Vec3(e.vec() * (2 * std::atan2(s, e.w()) / s));
+  }
+  Eigen::Matrix3d metric(const Track& t, int f) const {
+    Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+    const Eigen::Vector3f* u = &t.reps[static_cast<std::size_t>(f) * t.points];
+    for (int j = 0; j < t.points; ++j) {
+      const Vec3 v = u[j].cast<double>();
+      m += v.squaredNorm() * Eigen::Matrix3d::Identity() - v * v.transpose();
+    }
+    m /= std::max(1, t.points);
+    m += (t.cover * t.cover + 1e-6) * Eigen::Matrix3d::Identity();
+    return m;
+  }
+
+  void optimize_rotation(Track& t, int from) {
+    const std::size_t m = keys_.size();
+    bdiag_.assign(m, Eigen::Matrix3d::Zero());
+    boff_.assign(m, Eigen::Matrix3d::Zero());
+    brhs_.assign(m, Vec3::Zero());
+    for (std::size_t j = 0; j < m; ++j) {
+      const int k = keys_[j];
+      const Eigen::Matrix3d mk = metric(t, k);
+      bdiag_[j] += mk;
+      brhs_[j] -= mk * error_vector(t.krot[k], t.rot[k]);
+      if (j == 0) continue;
+      const int a = keys_[j - 1];
+      Quat rel = t.krot[a].conjugate() * t.krot[k];
+      if (rel.w() < 0) rel.coeffs() = -rel.coeffs();
+      const double vn = rel.vec().norm();
+      const double arc = 2 * std::atan2(vn, rel.w());
+      const Vec3 axis = vn > 0 ? Vec3(rel.vec() / vn) : Vec3::UnitX();
+      for (int f = a + 1; f < k; ++f) {
+        const double w = weights_[3][f - from], v = 1 - w;
+        const double h = 0.5 * w * arc;
+        const Quat played = t.krot[a] * Quat(std::cos(h), std::sin(h) * axis.x(),
+                                             std::sin(h) * axis.y(), std::sin(h) * axis.z());
+        const Eigen::Matrix3d mf = metric(t, f);
+        const Vec3 e = mf * error_vector(played, t.rot[f]);
+        bdiag_[j - 1] += v * v * mf;
+        bdiag_[j] += w * w * mf;
+        boff_[j - 1] += v * w * mf;
+        brhs_[j - 1] -= v * e;
+        brhs_[j] -= w * e;
+      }
+    }
+    for (std::size_t j = 0; j < m; ++j) {
+      if (free_[j]) continue;
+      if (j > 0) boff_[j - 1].setZero();
+      boff_[j].setZero();
+      bdiag_[j].setIdentity();
+      brhs_[j].setZero();
+    }
+    // Block Thomas algorithm.
+    for (std::size_t j = 1; j < m; ++j) {
+      const Eigen::Matrix3d r = boff_[j - 1].transpose() * bdiag_[j - 1].inverse();
+      bdiag_[j] -= r * boff_[j - 1];
+      brhs_[j] -= r * brhs_[j - 1];
+    }
+    std::vector<Vec3>& x = brhs_;
+    x[m - 1] = bdiag_[m - 1].inverse() * x[m - 1];
+    for (std::size_t j = m - 1; j-- > 0;) x[j] = bdiag_[j].inverse() * (x[j] - boff_[j] * x[j + 1]);
+    for (std::size_t j = 0; j < m; ++j) {
+      if (!free_[j]) continue;
+      const Vec3& d = x[j];
+      const double angle = d.norm();
+      if (angle < 1e-15) continue;
+      const Quat turn(Eigen::AngleAxisd(angle, d / angle));
+      Quat& q = t.krot[keys_[j]];
+      q = (turn * q).normalized();
+    }
+  }
+
+  static constexpr double kPi = 3.14159265358979323846;
+  std::vector<int> levels_;
+  std::vector<int> quarter_, eighth_;  // frames of levels 0..2 and 0..3, ascending
+  static constexpr int kFirstGuess = 4;  // frames: where a stretch's first search starts
+  int last_span_ = kFirstGuess;          // frames: the span found last (where the search starts)
+  std::vector<double> sub_p_, all_s_;
+  std::array<bool, 4> fit_{};
+  // optimize() scratch.
+  std::vector<int> keys_;
+  std::vector<std::uint8_t> free_;
+  std::vector<std::vector<double>> weights_;
+  std::vector<double> span_s_, diag_, off_, rhs_;
+  std::vector<Eigen::Matrix3d> bdiag_, boff_;
+  std::vector<Vec3> brhs_;
+  double tolerance_;
+  BezierFitter fitter_;
+  std::array<double, 3> delta_{};
+  std::array<bool, 4> still_{};
+  std::array<std::vector<double>, 3> progress_;
+  SlerpSpan rot_;
+  Quat q0_ = Quat::Identity();
+  Vec3 axis_ = Vec3::UnitX();
+  std::array<std::vector<double>, 4> w_;
+  int a_ = 0;  // first frame of the span being checked
+};
+
+// The representative points of what a bone moves: farthest-point sampling of the shell points
+// (at rest) of every bone it moves, from the farthest, until every shell point is within
+// kCover units of a chosen one or kMaxPoints are chosen.
+constexpr double kCover = 0.3;
+constexpr int kMaxPoints = 16;
+void choose_points(const MmdSkeleton& model, const std::vector<int>& moved, int bone,
+                   const std::vector<double>& dist, Track& t) {
+  struct Candidate {
+    Vec3 p;
+    int bone, k;
+    double gap;  // distance to the nearest chosen point
+  };
+  std::vector<Candidate> c;
+  for (int j : moved) {
+    for (int k = 0; k < 6; ++k) {
+      Vec3 p = model.bones[j].position;
+      p[k / 2] += (k % 2 ? 1.0 : -1.0) * dist[j];
+      c.push_back({p, j, k, kInf});
+    }
+  }
+  const Vec3 origin = model.bones[bone].position;
+  t.chosen.clear();
+  t.cover = 0;
+  if (c.empty()) return;
+  std::size_t pick = 0;
+  for (std::size_t i = 1; i < c.size(); ++i)
+    if ((c[i].p - origin).squaredNorm() > (c[pick].p - origin).squaredNorm()) pick = i;
+  for (;;) {
+    t.chosen.emplace_back(c[pick].bone, c[pick].k);
+    const Vec3 chosen = c[pick].p;
+    std::size_t far = 0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      c[i].gap = std::min(c[i].gap, (c[i].p - chosen).norm());
+      if (c[i].gap > c[far].gap) far = i;
+    }
+    t.cover = c[far].gap;
+    if (t.cover <= kCover || static_cast<int>(t.chosen.size()) >= kMaxPoints) break;
+    pick = far;
+  }
+  t.points = static_cast<int>(t.chosen.size());
+}
+
+// ---- writing ------------------------------------------------------------------------------------
+
+void write_track(const Track& t, const MmdSkeleton& model, std::vector<formats::BoneKey>& out) {
+  namespace text = formats::text;
+  const auto name = text::to_field<15>(model.bones[t.bone].name_cp932);
+  bool first = true;
+  Quat last = Quat::Identity();
+  for (std::size_t f = 0; f < t.frames; ++f) {
+    if (!t.is_key[f]) continue;
+    formats::BoneKey k;
+    k.name = name;
+    k.frame = static_cast<std::uint32_t>(f);
+    k.position = {static_cast<float>(t.kpos[0][f]), static_cast<float>(t.kpos[1][f]),
+                  static_cast<float>(t.kpos[2][f])};
+    Quat q = t.krot[f];
+    if (!first && q.dot(last) < 0) q.coeffs() = -q.coeffs();  // signs continuous key to key
+    last = q;
+    k.rotation = {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()),
+                  static_cast<float>(q.w())};
+    std::array<formats::Bezier, 4> c = t.curve[f];
+    if (first) c = {formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier,
+                    formats::kLinearBezier};
+    // Row 0 bytes 2-3 hold Z x1, R x1; 63 0F there means "physics off" to MMD 9.
+    if (c[2].x1 == 0x63 && c[3].x1 == 0x0F) c[3].x1 = 0x10;
+    k.interpolation = formats::BoneInterpolation::make(c);
+    out.push_back(k);
+    first = false;
+  }
+}
+
+}  // namespace
+
+// ---- public ---------------------------------------------------------------------------------------
+
+int grid_level(const BeatGrid& grid, std::uint32_t frame) {
+  if (!valid_grid(grid)) return -1;
+  const double beat = 1800.0 / grid.bpm;
+  const double f = static_cast<double>(frame);
+  for (int level = 0; level <= 3; ++level) {
+    const double step = beat / static_cast<double>(1 << level);
+    const double k0 = std::round((f - grid.offset) / step);
+    for (double k = k0 - 1; k <= k0 + 1; k += 1) {
+      if (std::round(grid.offset + k * step) == f) return level;
+    }
+  }
+  return -1;
+}
+
+double shell_distance(const MmdSkeleton& model, int bone) {
+  if (bone < 0 || bone >= static_cast<int>(model.bones.size())) return 1.0;
+  const double length = (model.tail_position(bone) - model.bones[bone].position).norm();
+  return std::isfinite(length) ? std::max(1.0, length) : 1.0;
+}
+
+ShellError measure_shell_error(const MmdSkeleton& model, const formats::VmdMotion& reference,
+                               const formats::VmdMotion& candidate, std::size_t frames) {
+  const ShellMeter meter(model, reference, frames, worker_count());
+  std::vector<float> errors;
+  meter.measure(candidate, nullptr, errors);
+  return meter.summarize(errors);
+}
+
+formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,
+                               const ReductionOptions& options, ReductionReport& report) {
+  return reduce_keys(dense, model, options, report, to_vmd(dense, model));
+}
+
+formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,
+                               const ReductionOptions& options, ReductionReport& report,
+                               const formats::VmdMotion& sections) {
+  report = ReductionReport{};
+  const MmdTrack& dt = dense.track;
+  const std::size_t frames = dt.frames;
+  const std::size_t nb = std::min(dt.bones, model.bones.size());
+  const std::size_t workers = worker_count();
+
+  formats::VmdMotion reference = sections;
+  reference.bones = to_vmd(dense, model).bones;
+  formats::VmdMotion out = sections;
+  out.bones.clear();
+  report.keys_before = reference.bones.size();
+
+  const bool grid = valid_grid(options.grid);
+  std::vector<int> levels(frames, -1);
+  if (grid)
+    for (std::size_t f = 0; f < frames; ++f)
+      levels[f] = grid_level(*options.grid, static_cast<std::uint32_t>(f));
+
+  const bool reduce = std::isfinite(options.tolerance) && options.tolerance > 0;
+  const double tolerance = reduce ? options.tolerance : 0.0;
+
+  // The dense motion as played: the reference of every measurement, and where the bones are.
+  const ShellMeter meter(model, reference, frames, workers);
+  // IK links: with IK on, the chain's solve overrides most of a link's keyed rotation (a knee's
+  // hinge angle follows from the hip-ankle distance; a thigh keeps only its swivel about the
+  // hip-ankle line, an ankle its twist): their budgets start wider and the measurement narrows
+  // them where the solved leg strays.
+  std::vector<std::uint8_t> is_link(model.bones.size(), 0);
+  for (const MmdBone& bone : model.bones) {
+    if (!bone.ik) continue;
+    for (const IkLink& l : bone.ik->links)
+      if (l.bone >= 0 && l.bone < static_cast<int>(model.bones.size())) is_link[l.bone] = 1;
+  }
+  // Tracks of the keyed bones.
+  const auto moved = influence(model);
+  std::vector<double> dist(model.bones.size());
+  for (std::size_t b = 0; b < model.bones.size(); ++b)
+    dist[b] = shell_distance(model, static_cast<int>(b));
+  std::vector<int> keyed;
+  for (std::size_t b = 0; b < nb; ++b)
+    if (b < dt.keyed.size() && dt.keyed[b]) keyed.push_back(static_cast<int>(b));
+  std::vector<Track> tracks(keyed.size());
+  parallel_for(keyed.size(), workers, [&](std::size_t k, std::size_t) {
+    const std::size_t b = static_cast<std::size_t>(keyed[k]);
+    Track& t = tracks[k];
+    t.bone = static_cast<int>(b);
+    t.frames = frames;
+    for (auto& p : t.pos) p.resize(frames);
+    t.rot.resize(frames);
+    for (std::size_t f = 0; f < frames; ++f) {
+      // The values as the dense VMD stores them (floats), so key values match it exactly.
+      const Vec3& p = dt.pos(f, b);
+      for (int c = 0; c < 3; ++c) t.pos[c][f] = static_cast<double>(static_cast<float>(p[c]));
+      const Quat& q = dt.rot(f, b);
+      Quat qf(static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()),
+              static_cast<float>(q.z()));
+      const double n = qf.norm();
+      qf = n > 1e-12 ? Quat(qf.coeffs() / n) : Quat::Identity();
+      if (f > 0 && qf.dot(t.rot[f - 1]) < 0) qf.coeffs() = -qf.coeffs();
+      t.rot[f] = qf;
+    }
+    for (int c = 0; c < 3; ++c) {
+      const auto [lo, hi] = std::minmax_element(t.pos[c].begin(), t.pos[c].end());
+      t.moves[c] = frames > 0 && *hi - *lo > kStill;
+    }
+    for (std::size_t f = 1; f < frames; ++f)
+      if (std::abs(std::abs(t.rot[f].dot(t.rot[0])) - 1) > 1e-15) t.moves[3] = true;
+    t.shell = dist[b];
+    choose_points(model, moved[b], static_cast<int>(b), dist, t);
+    t.reps.resize(frames * t.points);
+    const int parent = model.bones[b].parent;
+    for (std::size_t f = 0; f < frames; ++f) {
+      const Vec3& origin = meter.position(f, b);
+      const Quat to_parent =
+          parent >= 0 ? meter.rotation(f, parent).conjugate() : Quat::Identity();
+      for (int j = 0; j < t.points; ++j) {
+        const auto [bone, pt] = t.chosen[j];
+        t.reps[f * t.points + j] =
+            (to_parent * (meter.shell_point(f, bone, pt) - origin)).cast<float>();
+      }
+    }
+    if (dense.ik && is_link[b]) {
+      t.relax = kLinkRelax;
+      t.optimize = false;  // its keys are where the IK starts from, not a pose to fit
+    }
+    t.scale.assign(frames, 1.0);
+    t.mandatory.assign(frames, reduce ? 0 : 1);
+    if (frames > 0) {
+      t.mandatory.front() = 1;
+      t.mandatory.back() = 1;
+    }
+    for (std::uint32_t f : options.forced_frames)
+      if (f < frames) t.mandatory[f] = 1;
+  });
+
+  // Which keyed bones move each bone.
+  std::vector<std::vector<int>> movers(model.bones.size());
+  for (std::size_t k = 0; k < tracks.size(); ++k)
+    for (int j : moved[tracks[k].bone]) movers[j].push_back(static_cast<int>(k));
+
+  std::vector<std::unique_ptr<Reducer>> reducers;
+  for (std::size_t w = 0; w < workers; ++w)
+    reducers.push_back(std::make_unique<Reducer>(levels, reduce ? tolerance : 1.0));
+  parallel_for(tracks.size(), workers,
+               [&](std::size_t k, std::size_t w) { reducers[w]->reduce(tracks[k]); });
+
+  std::vector<float> errors;
+  ShellError measured;
+  // Frames to measure in a pass: all at first, then those whose keys changed (a frame's pose
+  // depends only on the keys around it, so the others keep their errors): the last pass's
+  // figures are those of the VMD returned, every frame of it.
+  std::vector<std::uint8_t> remeasure(frames, 1);
+  const std::size_t bones = model.bones.size();
+  for (int pass = 1;; ++pass) {
+    out.bones.clear();
+    for (const Track& t : tracks) write_track(t, model, out.bones);
+    meter.measure(out, pass == 1 ? nullptr : &remeasure, errors);
+    measured = meter.summarize(errors);
+    report.passes = pass;
+    if (!reduce || measured.max_error <= tolerance || pass >= kMaxPasses) break;
+    // The bones to blame for a (bone, frame) over tolerance: those that move it and whose own
+    // bookkeeping error there is at least kBlameShare of the largest such. On a frame between
+    // keys the span's budget is cut (by the factor the error is over, in the first rounds; then
+    // also below the bone's own error there, so the span must split); on a key, the key goes
+    // back to the dense values.
+    std::vector<std::vector<double>> cut(tracks.size());  // per track, per frame: factor
+    std::vector<std::vector<int>> pins(tracks.size());    // per track: keys to pin
+    for (std::size_t f = 0; f < frames; ++f) {
+      for (std::size_t j = 0; j < bones; ++j) {
+        const double e = errors[f * bones + j];
+        if (e <= tolerance) continue;
+        double top = 0;
+        for (int k : movers[j]) top = std::max(top, static_cast<double>(tracks[k].error[f]));
+        if (top <= 0) continue;
+        const double factor = std::clamp(0.9 * tolerance / e, 0.3, 0.8);
+        for (int k : movers[j]) {
+          Track& t = tracks[k];
+          const double own = t.error[f];
+          if (own < kBlameShare * top) continue;
+          if (t.is_key[f]) {
+            if (!t.pinned[f] && !t.mandatory[f]) pins[k].push_back(static_cast<int>(f));
+            continue;
+          }
+          const double m = pass < kSoftPasses
+                               ? factor
+                               : std::min(factor, 0.95 * own / reducers[0]->budget(t, static_cast<int>(f)));
+          if (cut[k].empty()) cut[k].assign(frames, 1.0);
+          cut[k][f] = std::min(cut[k][f], m);
+        }
+      }
+    }
+    std::vector<std::vector<std::uint8_t>> changed(tracks.size());
+    parallel_for(tracks.size(), workers, [&](std::size_t k, std::size_t w) {
+      Track& t = tracks[k];
+      if (pins[k].empty() && cut[k].empty()) return;
+      changed[k].assign(frames, 0);
+      auto mark = [&](int a, int b) {
+        for (int i = a; i <= b; ++i) changed[k][i] = 1;
+      };
+      for (int f : pins[k]) {
+        if (t.pinned[f]) continue;
+        reducers[w]->pin_key(t, f);
+        int a = f, b = f;
+        while (a > 0 && (a == f || !t.is_key[a])) --a;
+        while (b + 1 < static_cast<int>(frames) && (b == f || !t.is_key[b])) ++b;
+        mark(a, b);
+      }
+      if (cut[k].empty()) return;
+      // The factor applies to the whole span (between the bone's keys) holding the frame; the
+      // spans cut are reduced again, the others keep their keys.
+      std::vector<int> spans;
+      int a = 0;
+      for (int f = 1; f < static_cast<int>(frames); ++f) {
+        if (!t.is_key[f]) continue;
+        double m = 1.0;
+        for (int i = a + 1; i < f; ++i) m = std::min(m, cut[k][i]);
+        if (m < 1.0) {
+          for (int i = a + 1; i < f; ++i) t.scale[i] *= m;
+          mark(a, f);
+          spans.push_back(f);
+        }
+        a = f;
+      }
+      for (int b : spans) reducers[w]->rereduce_span(t, b);
+    });
+    std::fill(remeasure.begin(), remeasure.end(), 0);
+    bool any = false;
+    for (const auto& c : changed) {
+      for (std::size_t f = 0; f < c.size(); ++f) {
+        if (!c[f]) continue;
+        remeasure[f] = 1;
+        any = true;
+      }
+    }
+    if (!any) break;
+  }
+
+  report.keys_after = out.bones.size();
+  report.max_error = measured.max_error;
+  report.p99_error = measured.p99_error;
+  report.worst_bone = measured.worst_bone_name;
+  report.worst_frame = measured.worst_frame;
+  if (grid && !out.bones.empty()) {
+    std::size_t on = 0;
+    for (const formats::BoneKey& k : out.bones) {
+      const int l = k.frame < frames ? levels[k.frame] : grid_level(*options.grid, k.frame);
+      if (l >= 0 && l <= 2) ++on;
+    }
+    report.on_quarter_beat = static_cast<double>(on) / static_cast<double>(out.bones.size());
+  }
+  return out;
+}
+
+}  // namespace odoru::retarget

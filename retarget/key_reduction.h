@@ -1,0 +1,127 @@
+// Key reduction: dense per-frame bone poses -> a sparse VMD whose keys sit on the song's beat
+// grid, with fitted Bézier curves, and an error measured independently on the model.
+//
+// Units: MMD's (1 unit = 8 cm), frames at 30 fps, radians.
+//
+// The beat grid. A beat lasts P = 1800 / bpm frames (rarely a whole number); level s (0 beat,
+// 1 half, 2 quarter, 3 eighth) holds the frames round(offset + k P / 2^s) for every integer k.
+// Levels nest (a beat frame is also a half-beat frame, ...). A frame's level is the coarsest
+// one holding it.
+//
+// What reduce_keys does:
+//  1. Per keyed bone (RetargetResult::track.keyed), mandatory keys: its first and last frame and
+//     every ReductionOptions::forced_frames frame inside the motion.
+//  2. Between them, greedily: from each key, the farthest next key whose span meets the bone's
+//     budget, looked for among the 1/4-beat grid frames first (between that reach and 70 % of
+//     it a frame of a coarser level wins: keys on the beat where it costs nothing), then among
+//     the 1/8-beat frames, and on any frame only when no grid frame works. A span meets the
+//     budget when its four channels — X, Y, Z translation and R rotation (a slerp along the
+//     short arc, as MMD plays it), each with its own fitted curve (bezier_fit.h) — stay within
+//     it at every interior frame. Quaternion signs are made continuous first.
+//  3. The bookkeeping error of a frame (cheap, per bone, in units): |translation error| + the
+//     largest displacement its rotation error gives the shell points (below) of everything the
+//     bone moves — its descendants, through an IK bone the chain it pulls, through inherit (付与)
+//     the bones that inherit from it — taken at up to 16 representative points of that set at
+//     the dense pose of the frame (the others lie within 0.3 units of one; that margin is
+//     added). Budget: 0.8 x tolerance per bone (chains add up); IK links under IK start at 10x
+//     (the solve overrides most of their keyed rotation); bones whose key values are fitted
+//     (step 4) are judged against twice their budget.
+//  4. Key values: the keys strictly between mandatory ones get least-squares values (curves
+//     held; rotations by Gauss-Newton on the error rotation vectors, weighed by what they
+//     move), so a span on a curved path errs both ways instead of all to one side. IK links
+//     keep the dense values (they are where the IK starts from).
+//  5. The honest check: the reduced VMD and the dense one are played (VmdPlayer + MmdEvaluator,
+//     IK on, show/IK keys honoured) and compared on the shell (measure_shell_error). Where a
+//     (bone, frame) exceeds the tolerance, the keyed bones that move it and contributed at least
+//     half of the largest bookkeeping error there are blamed: on a key, the key goes back to the
+//     dense values; between keys, the budget of the span holding the frame is cut (by the factor
+//     the error is over, in the first 3 rounds; then also below the bone's own error there, so
+//     the span must split) and the span is reduced again. Only the frames whose keys changed are
+//     played again. At most 12 rounds; the report's figures are the last measurement, which
+//     covers every frame of the VMD returned (it may, in a pathological case, still exceed the
+//     tolerance: the report says so rather than hiding it).
+// Keys hold their positions and rotations as floats; each key's block holds the curves of the
+// span ending at it (the first key: linear). A key whose Z and R curves start with x1 = 99 and 15
+// would read as "physics off" (63 0F) in MMD 9; its R x1 becomes 16 instead.
+// The bones are reduced, and the frames measured, on up to 8 threads (the machine's count).
+//
+// Validation: tolerance <= 0 or not finite keeps every frame; a grid with bpm <= 0 or a value
+// that is not finite counts as no grid; forced frames past the last frame are ignored.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "formats/vmd.h"
+#include "retarget/mmd_skeleton.h"
+#include "retarget/retarget.h"
+
+namespace odoru::retarget {
+
+struct BeatGrid {
+  double bpm = 120;   // beats per minute
+  double offset = 0;  // frame (30 fps, may be fractional) of the first beat
+};
+
+// 0 beat, 1 half beat, 2 quarter, 3 eighth; -1 when the frame is on none of them (or the grid is
+// invalid).
+int grid_level(const BeatGrid& grid, std::uint32_t frame);
+
+// 0.05 units = 4 mm, the largest distance of any shell point: a 20-unit (1.6 m) model filling
+// a 1080-pixel-high frame has 54 px per unit, so 4 mm is 2.7 px in that full-body close-up and
+// about 1 px in a usual stage shot (the model at a third of the frame height) — below what a
+// viewer sees in motion; mocap noise at the hands is of the same order.
+inline constexpr double kDefaultTolerance = 0.05;
+
+struct ReductionOptions {
+  std::optional<BeatGrid> grid;              // no grid: keys wherever the error wants them
+  double tolerance = kDefaultTolerance;      // MMD units, max shell distance (see above)
+  std::vector<std::uint32_t> forced_frames;  // keys for every keyed bone (segment boundaries)
+};
+
+struct ReductionReport {
+  std::size_t keys_before = 0;  // dense: frames x keyed bones
+  std::size_t keys_after = 0;
+  double max_error = 0;         // MMD units, measure_shell_error of the VMD returned
+  double p99_error = 0;         // MMD units, over every (bone, frame)
+  std::string worst_bone;       // UTF-8
+  std::uint32_t worst_frame = 0;
+  double on_quarter_beat = 0;   // fraction of keys on a 1/4-beat subdivision (0 without grid)
+  int passes = 0;               // reduce-then-measure rounds run
+};
+
+// The shell distance of a bone (MMD units): the length to its tail (tail bone or tail offset),
+// at least 1 unit (8 cm) so short and tail-less bones are still measured at a useful radius.
+double shell_distance(const MmdSkeleton& model, int bone);
+
+struct ShellError {
+  double max_error = 0;        // MMD units
+  double p99_error = 0;        // MMD units: 99th percentile of the per-(bone, frame) errors
+  int worst_bone = -1;
+  std::string worst_bone_name;  // UTF-8
+  std::uint32_t worst_frame = 0;
+  std::size_t samples = 0;      // bones x frames
+};
+
+// The independent error (ACL's measure): both motions are played for frames 0 .. frames - 1 on
+// the model (VmdPlayer, MmdEvaluator with IK on and the model's loop counts, show/IK keys
+// honoured); for every bone, the six points at +-shell_distance along its model-space axes are
+// compared; a (bone, frame)'s error is the largest distance of its six points.
+ShellError measure_shell_error(const MmdSkeleton& model, const formats::VmdMotion& reference,
+                               const formats::VmdMotion& candidate, std::size_t frames);
+
+// The dense track (dense.track, 30 fps) reduced for `model`. The result is to_vmd(dense, model)
+// with sparse bone keys.
+formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,
+                               const ReductionOptions& options, ReductionReport& report);
+
+// The same, keeping everything of `sections` but its bone keys unchanged: header, morph, camera,
+// light, self-shadow and show/IK keys (the show/IK keys also play in the measurement).
+formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,
+                               const ReductionOptions& options, ReductionReport& report,
+                               const formats::VmdMotion& sections);
+
+}  // namespace odoru::retarget

@@ -1,0 +1,84 @@
+// Key reduction cost: perfume_A_test.bvh (975 frames at 30 fps after resampling) converted onto
+// sample_model.pmx once, outside the timing; then reduce_keys on the dense result, on a 128 BPM
+// grid from frame 0 (Perfume's tempo is not given yet; the CLI will pass the estimated one).
+// The figure includes the measurements reduce_keys runs (the dense and the reduced motion
+// played with IK on the model).
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <optional>
+#include <vector>
+
+#include "formats/bvh.h"
+#include "formats/pmx.h"
+#include "retarget/bone_map.h"
+#include "retarget/bvh_source.h"
+#include "retarget/key_reduction.h"
+#include "retarget/retarget.h"
+
+namespace {
+
+namespace f = odoru::formats;
+namespace rt = odoru::retarget;
+namespace fs = std::filesystem;
+
+fs::path data_dir() {
+  const char* env = std::getenv("ODORU_DATA");
+  return env ? fs::path(env) : fs::path(ODORU_SHARED_DATA);
+}
+
+std::vector<std::uint8_t> slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+struct Perfume {
+  rt::MmdSkeleton model;
+  rt::RetargetResult dense;
+};
+
+// The conversion, once.
+const std::optional<Perfume>& perfume() {
+  static const std::optional<Perfume> p = []() -> std::optional<Perfume> {
+    const auto bvh_bytes = slurp(data_dir() / "bvh/perfume_A_test.bvh");
+    const auto pmx_bytes = slurp(data_dir() / "mmd/miu200521358__mlib_go__sample_model.pmx");
+    if (bvh_bytes.empty() || pmx_bytes.empty()) return std::nullopt;
+    f::Warnings w;
+    auto bvh = f::read_bvh(bvh_bytes, w);
+    auto pmx = f::read_pmx(pmx_bytes, w);
+    if (!bvh.ok() || !pmx.ok()) return std::nullopt;
+    Perfume out;
+    out.model = rt::skeleton_from_pmx(pmx.value());
+    rt::BvhSource src = rt::bvh_to_canonical(bvh.value());
+    rt::assign_roles(src.skeleton);
+    const rt::Motion at30 = rt::resample(src.skeleton, src.motion, 30.0);
+    out.dense = rt::retarget(src.skeleton, at30, out.model);
+    return out;
+  }();
+  return p;
+}
+
+void BM_ReducePerfumeOnSampleModel(benchmark::State& state) {
+  const auto& p = perfume();
+  if (!p) {
+    state.SkipWithError("real files absent (set ODORU_DATA)");
+    return;
+  }
+  rt::ReductionOptions o;
+  o.grid = rt::BeatGrid{128, 0};
+  rt::ReductionReport report;
+  for (auto _ : state) benchmark::DoNotOptimize(rt::reduce_keys(p->dense, p->model, o, report));
+  state.counters["keys_before"] = static_cast<double>(report.keys_before);
+  state.counters["keys_after"] = static_cast<double>(report.keys_after);
+  state.counters["max_units"] = report.max_error;
+  state.counters["p99_units"] = report.p99_error;
+  state.counters["passes"] = report.passes;
+}
+BENCHMARK(BM_ReducePerfumeOnSampleModel)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
