@@ -1,13 +1,12 @@
 // VMD Bézier fitting. See bezier_fit.h for the method.
 #include "retarget/bezier_fit.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <initializer_list>
 #include <limits>
-
-#include <Eigen/Cholesky>
 
 namespace odoru::retarget {
 namespace {
@@ -108,7 +107,8 @@ struct Scored {
 void best_integer_y(const Quadratic& q, Scored& out) {
   double c1 = 0, c2 = 0;
   box_minimum(q, c1, c2);
-  const int r1 = static_cast<int>(std::lround(c1 * 127)), r2 = static_cast<int>(std::lround(c2 * 127));
+  const int r1 = static_cast<int>(std::lround(c1 * 127)),
+            r2 = static_cast<int>(std::lround(c2 * 127));
   out.sse = kInf;
   for (int d1 = -1; d1 <= 1; ++d1) {
     const int y1 = r1 + d1;
@@ -154,7 +154,6 @@ Scored score_pair(const Problem& pr, int x1, int x2, std::vector<double>& u) {
   return out;
 }
 
-
 // Integer pattern search around `start` in (x1, x2), steps 8, 4, 2, 1, 8-neighbourhood.
 Scored pattern_search(const Problem& pr, Scored start, std::vector<double>& u_center,
                       std::vector<double>& u_try, std::vector<double>& u_best,
@@ -197,8 +196,8 @@ struct Point4 {
 };
 
 // SSE of a continuous curve; fills r (residuals) and J (n x 4, columns x1 y1 x2 y2) when given.
-double residuals(const Problem& pr, const Point4& c, std::vector<double>& u,
-                 std::vector<double>* r, std::vector<std::array<double, 4>>* jac) {
+double residuals(const Problem& pr, const Point4& c, std::vector<double>& u, std::vector<double>* r,
+                 std::vector<std::array<double, 4>>* jac) {
   const Cubic x(c.x1, c.x2);
   double sse = 0;
   for (std::size_t i = 0; i < pr.s.size(); ++i) {
@@ -211,7 +210,8 @@ double residuals(const Problem& pr, const Point4& c, std::vector<double>& u,
     if (r) (*r)[i] = e;
     if (jac) {
       // dw/dx_k = y'(u) du/dx_k with du/dx_k = -B_k / x'(u) (x(u) = s held).
-      const double dx = std::max(3 * v * v * c.x1 + 6 * v * t * (c.x2 - c.x1) + 3 * t * t * (1 - c.x2), 1e-9);
+      const double dx =
+          std::max(3 * v * v * c.x1 + 6 * v * t * (c.x2 - c.x1) + 3 * t * t * (1 - c.x2), 1e-9);
       const double dy = 3 * v * v * c.y1 + 6 * v * t * (c.y2 - c.y1) + 3 * t * t * (1 - c.y2);
       (*jac)[i] = {-dy * b.b1 / dx, b.b1, -dy * b.b2 / dx, b.b2};
     }
@@ -222,7 +222,8 @@ double residuals(const Problem& pr, const Point4& c, std::vector<double>& u,
 // Levenberg-Marquardt on the four continuous control points inside [0, 1]^4. A point held at a
 // bound by the gradient is left out of the step (active set), so the search can slide along
 // the box's faces (P2 = P3, flat starts) instead of stalling there.
-Point4 levenberg_marquardt(const Problem& pr, Point4 c, std::vector<double>& u, int iterations) {
+Point4 levenberg_marquardt(const Problem& pr, Point4 c, std::vector<double>& u, int iterations,
+                           double stall) {
   const std::size_t n = pr.s.size();
   std::vector<double> r(n);
   std::vector<std::array<double, 4>> jac(n);
@@ -259,7 +260,7 @@ Point4 levenberg_marquardt(const Problem& pr, Point4 c, std::vector<double>& u, 
       u_try = u;
       const double st = residuals(pr, t, u_try, nullptr, nullptr);
       if (st < sse) {
-        const bool tiny = sse - st < 1e-12 * sse && d.norm() < 1e-9;
+        const bool tiny = sse - st < stall * sse;
         c = t;
         u = u_try;
         sse = residuals(pr, c, u, &r, &jac);
@@ -298,7 +299,8 @@ Point4 with_best_y(const Problem& pr, int x1, int x2, std::vector<double>& u) {
 // (each with its best integer y) and an integer pattern search with steps 2 and 1.
 Scored refine_from(const Problem& pr, int x1, int x2, bool thorough, std::vector<double>& u,
                    std::vector<double>& u_try, std::vector<double>& u_best) {
-  const Point4 c = levenberg_marquardt(pr, with_best_y(pr, x1, x2, u), u, thorough ? 100 : 12);
+  const Point4 c = levenberg_marquardt(pr, with_best_y(pr, x1, x2, u), u, thorough ? 100 : 12,
+                                       thorough ? 1e-14 : 1e-4);
   // The integer points around the continuous answer: its floor and ceiling each way (and
   // one step further out when thorough).
   const double f1 = std::floor(c.x1 * 127), f2 = std::floor(c.x2 * 127);
@@ -326,9 +328,9 @@ Scored refine_from(const Problem& pr, int x1, int x2, bool thorough, std::vector
 // Per span length L: u and the basis at s_i = i / L for every lattice pair, and the data-free sums.
 struct BezierFitter::Lattice {
   std::size_t samples = 0;
-  std::vector<Basis> basis;  // kPairs x samples
+  std::vector<Basis> basis;                 // kPairs x samples
   std::vector<std::array<double, 6>> sums;  // per pair: A11 A12 A22 S13 S23 S33
-  std::vector<double> u;     // kPairs x samples (warm starts for the refinement)
+  std::vector<double> u;                    // kPairs x samples (warm starts for the refinement)
 };
 
 BezierFitter::BezierFitter() = default;
@@ -391,8 +393,9 @@ BezierFit finish(const Problem& pr, const std::array<double, kPairs>& coarse, Fi
     const std::size_t pair = order[k];
     for (std::size_t i = 0; i < n; ++i) u[i] = lattice_u ? (*lattice_u)[pair * n + i] : pr.s[i];
     const int x1 = kCoarse[pair / kCoarse.size()], x2 = kCoarse[pair % kCoarse.size()];
-    const Scored got = refine ? refine_from(pr, x1, x2, effort == FitEffort::kThorough, u, u_try, u_best)
-                              : score_pair(pr, x1, x2, u);
+    const Scored got =
+        refine ? refine_from(pr, x1, x2, effort == FitEffort::kThorough, u, u_try, u_best)
+               : score_pair(pr, x1, x2, u);
     if (got.sse < best.sse) {
       best = got;
       u_keep = u;  // u of the answer's (x1, x2)

@@ -84,9 +84,9 @@ void curve_weights(const formats::Bezier& curve, std::span<const double> s,
 //   sin^2(E/2) = sin^2(D/2) + cos^2(D/2) sin^2(arc (w - p) / 2)
 // for the angle E between the played and the sampled rotation, D the off-arc angle.
 struct SlerpSpan {
-  double arc = 0;                 // radians
-  std::vector<double> progress;   // per sample (meaningless when arc is ~0)
-  std::vector<double> off_arc;    // per sample, radians
+  double arc = 0;                // radians
+  std::vector<double> progress;  // per sample (meaningless when arc is ~0)
+  std::vector<double> off_arc;   // per sample, radians
 };
 void slerp_span(const Quat& q0, const Quat& q1, std::span<const Quat> samples, SlerpSpan& out);
 

@@ -3,9 +3,9 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <limits>
-#include <atomic>
 #include <memory>
 #include <thread>
 
@@ -41,7 +41,7 @@ constexpr double kDecideSlack = 2.0;
 // A channel whose straight line errs by less than this share of the budget is not fitted
 // when the span is judged (its final curve is).
 constexpr double kMinorShare = 0.1;
-// Spans with more interior frames than this are fitted on a subsample of this many.
+// Spans with more interior frames than this are fitted on a resampling to this many.
 constexpr std::size_t kMaxFitSamples = 48;
 // A bone that moves a bone over tolerance has its budget cut only when its own bookkeeping
 // error there is at least this fraction of the largest such contribution.
@@ -152,8 +152,8 @@ class ShellMeter {
     if (!errors.empty()) {
       std::vector<float>& all = sorted_;  // kept between calls: no fresh pages each pass
       all.assign(errors.begin(), errors.end());
-      const std::size_t k = static_cast<std::size_t>(
-          std::ceil(0.99 * static_cast<double>(all.size() - 1)));
+      const std::size_t k =
+          static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(all.size() - 1)));
       std::nth_element(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
       out.p99_error = all[k];
     }
@@ -200,13 +200,11 @@ class ShellMeter {
   const MmdSkeleton& model_;
   std::size_t frames_, bones_;
   std::vector<double> dist_;
-  std::vector<Vec3> ref_pos_;  // frames x bones
-  std::vector<Quat> ref_rot_;  // frames x bones
+  std::vector<Vec3> ref_pos_;                      // frames x bones
+  std::vector<Quat> ref_rot_;                      // frames x bones
   std::vector<std::unique_ptr<Scratch>> scratch_;  // one per worker (measure is logically const)
   mutable std::vector<float> sorted_;
 };
-
-
 
 // ---- influence: which bones a bone moves -------------------------------------------------------
 
@@ -218,7 +216,8 @@ std::vector<std::vector<int>> influence(const MmdSkeleton& s) {
   std::vector<std::vector<int>> next(n);  // direct "moves" edges
   for (std::size_t j = 0; j < n; ++j) {
     const MmdBone& b = s.bones[j];
-    if (b.parent >= 0 && b.parent < static_cast<int>(n)) next[b.parent].push_back(static_cast<int>(j));
+    if (b.parent >= 0 && b.parent < static_cast<int>(n))
+      next[b.parent].push_back(static_cast<int>(j));
     if ((b.inherit_rotation || b.inherit_translation) && b.inherit_parent >= 0 &&
         b.inherit_parent < static_cast<int>(n) && b.inherit_parent != static_cast<int>(j))
       next[b.inherit_parent].push_back(static_cast<int>(j));
@@ -267,17 +266,17 @@ struct Track {
   int points = 0;
   double cover = 0;
   std::vector<std::pair<int, int>> chosen;  // (bone, shell point 0..5) of each representative
-  double shell = 1;                        // its own shell distance (lower bounds)
-  double relax = 1;                        // budget multiplier (IK links, see reduce_keys)
-  std::array<bool, 4> moves{};             // X, Y, Z, R vary at all
-  std::vector<double> scale;               // per frame: budget multiplier (starts at 1)
-  std::vector<std::uint8_t> mandatory;     // per frame
-  std::vector<std::uint8_t> pinned;        // per frame: a key that keeps the dense values
-  bool optimize = true;                    // key values fitted (not for IK links under IK)
+  double shell = 1;                         // its own shell distance (lower bounds)
+  double relax = 1;                         // budget multiplier (IK links, see reduce_keys)
+  std::array<bool, 4> moves{};              // X, Y, Z, R vary at all
+  std::vector<double> scale;                // per frame: budget multiplier (starts at 1)
+  std::vector<std::uint8_t> mandatory;      // per frame
+  std::vector<std::uint8_t> pinned;         // per frame: a key that keeps the dense values
+  bool optimize = true;                     // key values fitted (not for IK links under IK)
   // Result.
-  std::vector<std::uint8_t> is_key;                 // per frame
+  std::vector<std::uint8_t> is_key;                   // per frame
   std::vector<std::array<formats::Bezier, 4>> curve;  // per frame: curves of the span ending here
-  std::vector<float> error;                         // per frame: bookkeeping error, units
+  std::vector<float> error;                           // per frame: bookkeeping error, units
 };
 
 enum class Effort { kDecide, kFinal };
@@ -332,12 +331,17 @@ class Reducer {
   }
 
   // Re-reduces the span ending at key b (its budget changed): keys stay where they are outside;
-  // the new keys inside get optimised values.
-  void rereduce_span(Track& t, int b) {
+  // the new keys inside get optimised values. True when the span's keys or curves changed.
+  bool rereduce_span(Track& t, int b) {
     int a = b - 1;
     while (a > 0 && !t.is_key[a]) --a;
+    const std::array<formats::Bezier, 4> before = t.curve[b];
     fill(t, a, b);
+    bool split = false;
+    for (int f = a + 1; f < b; ++f) split = split || t.is_key[f];
+    if (!split && t.curve[b] == before) return false;
     optimize(t, a, b);
+    return true;
   }
 
  private:
@@ -365,8 +369,10 @@ class Reducer {
       const std::vector<int>* list = tier == 0 ? &quarter_ : tier == 1 ? &eighth_ : nullptr;
       std::size_t first = 0, count = 0;
       if (list) {
-        first = static_cast<std::size_t>(std::upper_bound(list->begin(), list->end(), a) - list->begin());
-        const std::size_t last = static_cast<std::size_t>(std::lower_bound(list->begin(), list->end(), end) - list->begin());
+        first = static_cast<std::size_t>(std::upper_bound(list->begin(), list->end(), a) -
+                                         list->begin());
+        const std::size_t last = static_cast<std::size_t>(
+            std::lower_bound(list->begin(), list->end(), end) - list->begin());
         count = last - first;
       } else {
         count = static_cast<std::size_t>(end - a - 1);
@@ -547,7 +553,8 @@ class Reducer {
   }
 
   // One channel's fit: the curve, and its weights at every interior sample in w_[c]. Spans of
-  // more than kMaxFitSamples samples are fitted on an even subsample, then weighed in full.
+  // more than kMaxFitSamples samples are fitted on their progress resampled at that many even
+  // times (the cached lattice applies), then weighed at every sample.
   formats::Bezier fit_channel(int c, std::span<const double> progress, FitEffort effort) {
     const std::size_t n = progress.size();
     if (n <= kMaxFitSamples) return fitter_.fit_span(progress, effort, &w_[c]).curve;
@@ -555,7 +562,8 @@ class Reducer {
     sub_p_.resize(kMaxFitSamples);
     const double frames = static_cast<double>(n + 1);
     for (std::size_t j = 0; j < kMaxFitSamples; ++j) {
-      const double x = static_cast<double>(j + 1) / static_cast<double>(kMaxFitSamples + 1) * frames;
+      const double x =
+          static_cast<double>(j + 1) / static_cast<double>(kMaxFitSamples + 1) * frames;
       const std::size_t i = std::min(static_cast<std::size_t>(x), n);  // frame index below x
       const double fr = x - static_cast<double>(i);
       const double lo = i == 0 ? 0.0 : progress[i - 1];
@@ -564,7 +572,8 @@ class Reducer {
     }
     const formats::Bezier curve = fitter_.fit_span(sub_p_, effort).curve;
     all_s_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) all_s_[i] = static_cast<double>(i + 1) / static_cast<double>(n + 1);
+    for (std::size_t i = 0; i < n; ++i)
+      all_s_[i] = static_cast<double>(i + 1) / static_cast<double>(n + 1);
     w_[c].resize(n);
     curve_weights(curve, all_s_, w_[c]);
     return curve;
@@ -594,8 +603,8 @@ class Reducer {
       out.ok = true;
       return out;
     }
-    const std::array<std::span<const double>, 4> prog = {progress_[0], progress_[1],
-                                                         progress_[2], rot_.progress};
+    const std::array<std::span<const double>, 4> prog = {progress_[0], progress_[1], progress_[2],
+                                                         rot_.progress};
     // Channels whose straight line errs by less than kMinorShare of the budget keep it while the
     // span is judged; for the final curves, those erring by less than kRefineAbove.
     double min_budget = kInf;
@@ -660,7 +669,8 @@ class Reducer {
     const Vec3 e = (t.krot[k] * t.rot[k].conjugate()).vec();
     const Eigen::Vector3f* u = &t.reps[static_cast<std::size_t>(k) * t.points];
     double far = 0;
-    for (int j = 0; j < t.points; ++j) far = std::max(far, e.cross(u[j].cast<double>()).squaredNorm());
+    for (int j = 0; j < t.points; ++j)
+      far = std::max(far, e.cross(u[j].cast<double>()).squaredNorm());
     return static_cast<float>(std::sqrt(sq) + 2 * (std::sqrt(far) + e.norm() * t.cover));
   }
 
@@ -699,8 +709,11 @@ class Reducer {
       }
       for (int c = 0; c < 3; ++c)
         if (t.moves[c]) optimize_channel(t, c, from);
-      if (t.moves[3])
+      if (t.moves[3]) {
+        metrics_.resize(static_cast<std::size_t>(to - from + 1));
+        for (int f = from; f <= to; ++f) metrics_[f - from] = metric(t, f);
         for (int step = 0; step < 2; ++step) optimize_rotation(t, from);
+      }
     }
     for (std::size_t j = 0; j < m; ++j) {
       if (j > 0) store_errors(t, keys_[j - 1], keys_[j]);
@@ -781,7 +794,7 @@ class Reducer {
     brhs_.assign(m, Vec3::Zero());
     for (std::size_t j = 0; j < m; ++j) {
       const int k = keys_[j];
-      const Eigen::Matrix3d mk = metric(t, k);
+      const Eigen::Matrix3d& mk = metrics_[k - from];
       bdiag_[j] += mk;
       brhs_[j] -= mk * error_vector(t.krot[k], t.rot[k]);
       if (j == 0) continue;
@@ -796,7 +809,7 @@ class Reducer {
         const double h = 0.5 * w * arc;
         const Quat played = t.krot[a] * Quat(std::cos(h), std::sin(h) * axis.x(),
                                              std::sin(h) * axis.y(), std::sin(h) * axis.z());
-        const Eigen::Matrix3d mf = metric(t, f);
+        const Eigen::Matrix3d& mf = metrics_[f - from];
         const Vec3 e = mf * error_vector(played, t.rot[f]);
         bdiag_[j - 1] += v * v * mf;
         bdiag_[j] += w * w * mf;
@@ -834,7 +847,7 @@ class Reducer {
 
   static constexpr double kPi = 3.14159265358979323846;
   std::vector<int> levels_;
-  std::vector<int> quarter_, eighth_;  // frames of levels 0..2 and 0..3, ascending
+  std::vector<int> quarter_, eighth_;    // frames of levels 0..2 and 0..3, ascending
   static constexpr int kFirstGuess = 4;  // frames: where a stretch's first search starts
   int last_span_ = kFirstGuess;          // frames: the span found last (where the search starts)
   std::vector<double> sub_p_, all_s_;
@@ -844,7 +857,7 @@ class Reducer {
   std::vector<std::uint8_t> free_;
   std::vector<std::vector<double>> weights_;
   std::vector<double> span_s_, diag_, off_, rhs_;
-  std::vector<Eigen::Matrix3d> bdiag_, boff_;
+  std::vector<Eigen::Matrix3d> bdiag_, boff_, metrics_;
   std::vector<Vec3> brhs_;
   double tolerance_;
   BezierFitter fitter_;
@@ -920,8 +933,9 @@ void write_track(const Track& t, const MmdSkeleton& model, std::vector<formats::
     k.rotation = {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()),
                   static_cast<float>(q.w())};
     std::array<formats::Bezier, 4> c = t.curve[f];
-    if (first) c = {formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier,
-                    formats::kLinearBezier};
+    if (first)
+      c = {formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier,
+           formats::kLinearBezier};
     // Row 0 bytes 2-3 hold Z x1, R x1; 63 0F there means "physics off" to MMD 9.
     if (c[2].x1 == 0x63 && c[3].x1 == 0x0F) c[3].x1 = 0x10;
     k.interpolation = formats::BoneInterpolation::make(c);
@@ -932,7 +946,8 @@ void write_track(const Track& t, const MmdSkeleton& model, std::vector<formats::
 
 }  // namespace
 
-// ---- public ---------------------------------------------------------------------------------------
+// ---- public
+// ---------------------------------------------------------------------------------------
 
 int grid_level(const BeatGrid& grid, std::uint32_t frame) {
   if (!valid_grid(grid)) return -1;
@@ -1043,8 +1058,7 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
     const int parent = model.bones[b].parent;
     for (std::size_t f = 0; f < frames; ++f) {
       const Vec3& origin = meter.position(f, b);
-      const Quat to_parent =
-          parent >= 0 ? meter.rotation(f, parent).conjugate() : Quat::Identity();
+      const Quat to_parent = parent >= 0 ? meter.rotation(f, parent).conjugate() : Quat::Identity();
       for (int j = 0; j < t.points; ++j) {
         const auto [bone, pt] = t.chosen[j];
         t.reps[f * t.points + j] =
@@ -1113,9 +1127,10 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
             if (!t.pinned[f] && !t.mandatory[f]) pins[k].push_back(static_cast<int>(f));
             continue;
           }
-          const double m = pass < kSoftPasses
-                               ? factor
-                               : std::min(factor, 0.95 * own / reducers[0]->budget(t, static_cast<int>(f)));
+          const double m =
+              pass < kSoftPasses
+                  ? factor
+                  : std::min(factor, 0.95 * own / reducers[0]->budget(t, static_cast<int>(f)));
           if (cut[k].empty()) cut[k].assign(frames, 1.0);
           cut[k][f] = std::min(cut[k][f], m);
         }
@@ -1148,23 +1163,26 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
         for (int i = a + 1; i < f; ++i) m = std::min(m, cut[k][i]);
         if (m < 1.0) {
           for (int i = a + 1; i < f; ++i) t.scale[i] *= m;
-          mark(a, f);
           spans.push_back(f);
         }
         a = f;
       }
-      for (int b : spans) reducers[w]->rereduce_span(t, b);
-    });
-    std::fill(remeasure.begin(), remeasure.end(), 0);
-    bool any = false;
-    for (const auto& c : changed) {
-      for (std::size_t f = 0; f < c.size(); ++f) {
-        if (!c[f]) continue;
-        remeasure[f] = 1;
-        any = true;
+      for (int b : spans) {
+        int from = b - 1;
+        while (from > 0 && !t.is_key[from]) --from;
+        if (reducers[w]->rereduce_span(t, b)) mark(from, b);
       }
-    }
-    if (!any) break;
+    });
+    // Nothing to blame: the measurement stands. Budgets cut but no key moved yet (the bone's own
+    // error is still under the cut budget): the next round cuts again without playing anything.
+    bool blamed = false;
+    for (std::size_t k = 0; k < tracks.size(); ++k)
+      blamed = blamed || !pins[k].empty() || !cut[k].empty();
+    if (!blamed) break;
+    std::fill(remeasure.begin(), remeasure.end(), 0);
+    for (const auto& c : changed)
+      for (std::size_t f = 0; f < c.size(); ++f)
+        if (c[f]) remeasure[f] = 1;
   }
 
   report.keys_after = out.bones.size();

@@ -72,8 +72,8 @@ int grid_level(const BeatGrid& grid, std::uint32_t frame);
 
 // 0.05 units = 4 mm, the largest distance of any shell point: a 20-unit (1.6 m) model filling
 // a 1080-pixel-high frame has 54 px per unit, so 4 mm is 2.7 px in that full-body close-up and
-// about 1 px in a usual stage shot (the model at a third of the frame height) — below what a
-// viewer sees in motion; mocap noise at the hands is of the same order.
+// about 1 px in a usual stage shot (the model at a third of the frame height): below what a
+// viewer sees in motion.
 inline constexpr double kDefaultTolerance = 0.05;
 
 struct ReductionOptions {
@@ -85,12 +85,12 @@ struct ReductionOptions {
 struct ReductionReport {
   std::size_t keys_before = 0;  // dense: frames x keyed bones
   std::size_t keys_after = 0;
-  double max_error = 0;         // MMD units, measure_shell_error of the VMD returned
-  double p99_error = 0;         // MMD units, over every (bone, frame)
-  std::string worst_bone;       // UTF-8
+  double max_error = 0;    // MMD units, measure_shell_error of the VMD returned
+  double p99_error = 0;    // MMD units, over every (bone, frame)
+  std::string worst_bone;  // UTF-8
   std::uint32_t worst_frame = 0;
-  double on_quarter_beat = 0;   // fraction of keys on a 1/4-beat subdivision (0 without grid)
-  int passes = 0;               // reduce-then-measure rounds run
+  double on_quarter_beat = 0;  // fraction of keys on a 1/4-beat subdivision (0 without grid)
+  int passes = 0;              // reduce-then-measure rounds run
 };
 
 // The shell distance of a bone (MMD units): the length to its tail (tail bone or tail offset),
@@ -98,18 +98,20 @@ struct ReductionReport {
 double shell_distance(const MmdSkeleton& model, int bone);
 
 struct ShellError {
-  double max_error = 0;        // MMD units
-  double p99_error = 0;        // MMD units: 99th percentile of the per-(bone, frame) errors
+  double max_error = 0;  // MMD units
+  double p99_error = 0;  // MMD units: 99th percentile of the per-(bone, frame) errors
   int worst_bone = -1;
   std::string worst_bone_name;  // UTF-8
   std::uint32_t worst_frame = 0;
-  std::size_t samples = 0;      // bones x frames
+  std::size_t samples = 0;  // bones x frames
 };
 
 // The independent error (ACL's measure): both motions are played for frames 0 .. frames - 1 on
 // the model (VmdPlayer, MmdEvaluator with IK on and the model's loop counts, show/IK keys
-// honoured); for every bone, the six points at +-shell_distance along its model-space axes are
-// compared; a (bone, frame)'s error is the largest distance of its six points.
+// honoured); for every bone of the model (physics-driven ones too, as the evaluator poses them),
+// the six points at +-shell_distance along its model-space axes are compared; a (bone, frame)'s
+// error is the largest distance of its six points. p99: the value at rank ceil(0.99 (n - 1)) of
+// the n = bones x frames errors, ascending. Frames are played on the machine's threads.
 ShellError measure_shell_error(const MmdSkeleton& model, const formats::VmdMotion& reference,
                                const formats::VmdMotion& candidate, std::size_t frames);
 

@@ -2,6 +2,8 @@
 // against frames worked out by hand, the shell error against offsets of known size, and the
 // acceptance figures on the real capture and on the project's sample dance, with the error
 // re-measured from the written file by this file's own shell code.
+#include "retarget/key_reduction.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -19,7 +21,6 @@
 #include "retarget/bezier_fit.h"
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
-#include "retarget/key_reduction.h"
 #include "retarget/mmd_eval.h"
 #include "retarget/retarget.h"
 #include "test_data.h"
@@ -115,7 +116,8 @@ void print_report(const char* what, const ReductionReport& r) {
       "  %s: keys %zu -> %zu (1/%.1f), max %.4f units (%s, frame %u), p99 %.4f, on 1/4 beat "
       "%.1f %%, %d passes\n",
       what, r.keys_before, r.keys_after,
-      static_cast<double>(r.keys_before) / static_cast<double>(std::max<std::size_t>(1, r.keys_after)),
+      static_cast<double>(r.keys_before) /
+          static_cast<double>(std::max<std::size_t>(1, r.keys_after)),
       r.max_error, r.worst_bone.c_str(), r.worst_frame, r.p99_error, 100 * r.on_quarter_beat,
       r.passes);
 }
@@ -125,26 +127,31 @@ void print_report(const char* what, const ReductionReport& r) {
 // Samples of a known curve at the span's interior frames, made by the player's own evaluation
 // (mmd_eval's bezier_weight), then fitted.
 TEST(bezier_fit, recovers_known_control_points) {
-  const f::Bezier curves[] = {{40, 0, 87, 127}, {10, 60, 60, 127}, {64, 0, 64, 127},
-                              {0, 64, 64, 127}, {100, 20, 30, 110}, {30, 90, 110, 40},
+  int worst = 0;  // largest control-point difference seen
+  const f::Bezier curves[] = {{40, 0, 87, 127},  {10, 60, 60, 127},  {64, 0, 64, 127},
+                              {0, 64, 64, 127},  {100, 20, 30, 110}, {30, 90, 110, 40},
                               {90, 10, 120, 70}, {5, 120, 127, 127}};
   for (int frames : {9, 15, 30, 60}) {
     for (const f::Bezier& c : curves) {
       std::vector<double> p;
-      for (int i = 1; i < frames; ++i) p.push_back(bezier_weight(c, static_cast<double>(i) / frames));
+      for (int i = 1; i < frames; ++i)
+        p.push_back(bezier_weight(c, static_cast<double>(i) / frames));
       BezierFitter fitter;
       const BezierFit fit = fitter.fit_span(p);
-      SCOPED_TRACE(testing::Message() << frames << " frames, curve " << int(c.x1) << "," << int(c.y1)
-                                      << "," << int(c.x2) << "," << int(c.y2) << " fitted "
-                                      << int(fit.curve.x1) << "," << int(fit.curve.y1) << ","
-                                      << int(fit.curve.x2) << "," << int(fit.curve.y2));
+      SCOPED_TRACE(testing::Message()
+                   << frames << " frames, curve " << int(c.x1) << "," << int(c.y1) << ","
+                   << int(c.x2) << "," << int(c.y2) << " fitted " << int(fit.curve.x1) << ","
+                   << int(fit.curve.y1) << "," << int(fit.curve.x2) << "," << int(fit.curve.y2));
       EXPECT_NEAR(fit.curve.x1, c.x1, 2);
       EXPECT_NEAR(fit.curve.y1, c.y1, 2);
       EXPECT_NEAR(fit.curve.x2, c.x2, 2);
       EXPECT_NEAR(fit.curve.y2, c.y2, 2);
       EXPECT_LT(fit.max_error, 2e-3);
+      worst = std::max({worst, std::abs(fit.curve.x1 - c.x1), std::abs(fit.curve.y1 - c.y1),
+                        std::abs(fit.curve.x2 - c.x2), std::abs(fit.curve.y2 - c.y2)});
     }
   }
+  std::printf("  32 spans: largest control-point difference %d\n", worst);
 }
 
 // Non-uniform sample times (the general entry point) with the same known curve.
@@ -156,6 +163,19 @@ TEST(bezier_fit, recovers_from_any_sample_times) {
     p.push_back(bezier_weight(c, t));
   }
   const BezierFit fit = fit_bezier(s, p);
+  EXPECT_NEAR(fit.curve.x1, c.x1, 2);
+  EXPECT_NEAR(fit.curve.y1, c.y1, 2);
+  EXPECT_NEAR(fit.curve.x2, c.x2, 2);
+  EXPECT_NEAR(fit.curve.y2, c.y2, 2);
+}
+
+// A span longer than the fitter's cached tables (256 frames) takes the uncached path.
+TEST(bezier_fit, recovers_on_a_long_span) {
+  const f::Bezier c{40, 0, 87, 127};
+  std::vector<double> p;
+  for (int i = 1; i < 300; ++i) p.push_back(bezier_weight(c, i / 300.0));
+  BezierFitter fitter;
+  const BezierFit fit = fitter.fit_span(p);
   EXPECT_NEAR(fit.curve.x1, c.x1, 2);
   EXPECT_NEAR(fit.curve.y1, c.y1, 2);
   EXPECT_NEAR(fit.curve.x2, c.x2, 2);
@@ -220,11 +240,11 @@ TEST(bezier_fit, rotation_span_recovers_the_slerp_curve) {
 TEST(beat_grid, levels_at_128_bpm) {
   const BeatGrid g{128, 0};
   const std::map<std::uint32_t, int> expected = {
-      {0, 0},  {14, 0},  {28, 0},  {42, 0},  {56, 0},   // 0, 14.0625, 28.125, 42.1875, 56.25
-      {7, 1},  {21, 1},  {35, 1},                       // 7.03, 21.09, 35.16
-      {4, 2},  {11, 2},  {18, 2},  {25, 2},             // 3.52, 10.55, 17.58, 24.61
-      {2, 3},  {5, 3},   {9, 3},   {12, 3},  {16, 3},   // 1.76, 5.27, 8.79, 12.30, 15.82
-      {1, -1}, {3, -1},  {6, -1},  {8, -1},  {10, -1}, {13, -1}, {15, -1}, {17, -1}};
+      {0, 0},  {14, 0}, {28, 0}, {42, 0}, {56, 0},  // 0, 14.0625, 28.125, 42.1875, 56.25
+      {7, 1},  {21, 1}, {35, 1},                    // 7.03, 21.09, 35.16
+      {4, 2},  {11, 2}, {18, 2}, {25, 2},           // 3.52, 10.55, 17.58, 24.61
+      {2, 3},  {5, 3},  {9, 3},  {12, 3}, {16, 3},  // 1.76, 5.27, 8.79, 12.30, 15.82
+      {1, -1}, {3, -1}, {6, -1}, {8, -1}, {10, -1}, {13, -1}, {15, -1}, {17, -1}};
   for (const auto& [frame, level] : expected) EXPECT_EQ(grid_level(g, frame), level) << frame;
   // 128 beats later: 128 x 14.0625 = 1800 frames exactly (one minute).
   EXPECT_EQ(grid_level(g, 1800), 0);
@@ -247,7 +267,8 @@ TEST(beat_grid, levels_with_an_offset) {
   EXPECT_EQ(grid_level(BeatGrid{-120, 0}, 0), -1);
 }
 
-// ---- shell error ----------------------------------------------------------------------------------
+// ---- shell error
+// ----------------------------------------------------------------------------------
 
 // A dense motion of the default skeleton standing still, keyed on 全ての親 (the root: it carries
 // the IK bones too, so the legs do not bend) and 左手首.
@@ -301,7 +322,8 @@ TEST(shell_error, a_rotation_moves_the_shell_by_its_chord) {
   EXPECT_EQ(measure_shell_error(s, ref, ref, 4).max_error, 0.0);
 }
 
-// ---- reduction on a motion whose keys and curves are known ---------------------------------------
+// ---- reduction on a motion whose keys and curves are known
+// ---------------------------------------
 
 // samples/dance.vmd (samples/make_samples.cc): 100 BPM, 18 frames a beat, keys on every half
 // beat (9 frames) from 0 to 144 on 8 bones, translations with the curve (40, 0, 87, 127),
@@ -327,7 +349,8 @@ TEST(key_reduction, recovers_the_keys_and_curves_of_a_known_motion) {
       dense.track.pos(fr, b) = local[b].translation;
     }
   }
-  for (const char* b : {"センター", "下半身", "上半身", "頭", "左腕", "右腕", "左足ＩＫ", "右足ＩＫ"})
+  for (const char* b :
+       {"センター", "下半身", "上半身", "頭", "左腕", "右腕", "左足ＩＫ", "右足ＩＫ"})
     dense.track.keyed[s.find(b)] = 1;
   ReductionOptions o;
   o.grid = BeatGrid{100, 0};
@@ -340,8 +363,8 @@ TEST(key_reduction, recovers_the_keys_and_curves_of_a_known_motion) {
   for (std::uint32_t fr = 0; fr <= 144; fr += 9) half_beats.push_back(fr);
   const f::Bezier ease{40, 0, 87, 127}, attack{10, 60, 60, 127};
   auto near = [](const f::Bezier& a, const f::Bezier& b) {
-    return std::abs(a.x1 - b.x1) <= 2 && std::abs(a.y1 - b.y1) <= 2 &&
-           std::abs(a.x2 - b.x2) <= 2 && std::abs(a.y2 - b.y2) <= 2;
+    return std::abs(a.x1 - b.x1) <= 2 && std::abs(a.y1 - b.y1) <= 2 && std::abs(a.x2 - b.x2) <= 2 &&
+           std::abs(a.y2 - b.y2) <= 2;
   };
   for (const char* bone : {"頭", "左腕", "右腕", "センター"}) {
     SCOPED_TRACE(bone);
@@ -351,7 +374,8 @@ TEST(key_reduction, recovers_the_keys_and_curves_of_a_known_motion) {
     const bool center = std::string(bone) == "センター";
     for (const f::BoneKey* k : by_bone[bone]) {
       if (k->frame == 0) continue;
-      const f::Bezier c = k->interpolation.curve(center ? f::BoneChannel::kY : f::BoneChannel::kRotation);
+      const f::Bezier c =
+          k->interpolation.curve(center ? f::BoneChannel::kY : f::BoneChannel::kRotation);
       EXPECT_TRUE(near(c, center ? ease : attack))
           << "frame " << k->frame << ": " << int(c.x1) << "," << int(c.y1) << "," << int(c.x2)
           << "," << int(c.y2);
@@ -471,6 +495,19 @@ TEST(key_reduction, same_input_same_file) {
   EXPECT_EQ(r1.max_error, r2.max_error);
 }
 
+// Nothing to reduce: no frames, or no keyed bone.
+TEST(key_reduction, empty_motion) {
+  const MmdSkeleton& s = default_skeleton();
+  RetargetResult dense;
+  dense.track.resize(0, s.bones.size());
+  ReductionReport r;
+  EXPECT_TRUE(reduce_keys(dense, s, ReductionOptions{}, r).bones.empty());
+  EXPECT_EQ(r.keys_before, 0u);
+  EXPECT_EQ(r.max_error, 0.0);
+  dense.track.resize(10, s.bones.size());
+  EXPECT_TRUE(reduce_keys(dense, s, ReductionOptions{}, r).bones.empty());
+}
+
 TEST(key_reduction, works_without_a_grid) {
   const MmdSkeleton& s = default_skeleton();
   const RetargetResult dense = convert(odoru::test::source_dir() / "samples" / "dance.bvh", s);
@@ -529,9 +566,9 @@ Acceptance accept(const RetargetResult& dense, const MmdSkeleton& model, const B
 }
 
 const Acceptance& dance_on_default() {
-  static const Acceptance a = accept(
-      convert(odoru::test::source_dir() / "samples" / "dance.bvh", default_skeleton()),
-      default_skeleton(), BeatGrid{120, 0});
+  static const Acceptance a =
+      accept(convert(odoru::test::source_dir() / "samples" / "dance.bvh", default_skeleton()),
+             default_skeleton(), BeatGrid{120, 0});
   return a;
 }
 
@@ -571,6 +608,18 @@ TEST(key_reduction_accept, DISABLED_issue_targets_sample_dance) {
   EXPECT_LE(a.report.keys_after * 6, a.report.keys_before);
   EXPECT_LE(a.report.p99_error, 0.03);
   EXPECT_GE(a.report.on_quarter_beat, 0.9);
+}
+
+TEST(key_reduction_accept, DISABLED_issue_targets_sample_dance_on_sample_model) {
+  ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  const MmdSkeleton s = load_model("miu200521358__mlib_go__sample_model.pmx");
+  ReductionOptions o;
+  o.grid = BeatGrid{120, 0};
+  ReductionReport r;
+  reduce_keys(convert(odoru::test::source_dir() / "samples" / "dance.bvh", s), s, o, r);
+  EXPECT_LE(r.keys_after * 6, r.keys_before);
+  EXPECT_LE(r.p99_error, 0.03);
+  EXPECT_GE(r.on_quarter_beat, 0.9);
 }
 
 TEST(key_reduction_accept, DISABLED_issue_targets_perfume) {
