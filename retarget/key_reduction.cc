@@ -55,18 +55,6 @@ bool valid_grid(const std::optional<BeatGrid>& g) {
 
 // ---- shell measure -----------------------------------------------------------------------------
 
-// Column k of a unit quaternion's rotation matrix (the bone's axis k in model space).
-Vec3 axis_of(const Quat& q, int k) {
-  const double x = q.x(), y = q.y(), z = q.z(), w = q.w();
-  switch (k) {
-    case 0:
-      return Vec3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y));
-    case 1:
-      return Vec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x));
-    default:
-      return Vec3(2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y));
-  }
-}
 
 // Runs fn(i, worker) for i in [0, count) on up to `workers` threads (worker = 0 .. workers - 1),
 // handing out indices one at a time.
@@ -130,7 +118,7 @@ class ShellMeter {
         double worst = 0;
         for (int k = 0; k < 3; ++k) {
           // The points at +d and -d along axis k: |dp + c| and |dp - c|.
-          const Vec3 c = dist_[b] * (axis_of(ref_rot_[i], k) - axis_of(s.pose.rotation[b], k));
+          const Vec3 c = dist_[b] * (axis_column(ref_rot_[i], k) - axis_column(s.pose.rotation[b], k));
           worst = std::max(worst, dp.squaredNorm() + c.squaredNorm() + 2 * std::abs(dp.dot(c)));
         }
         errors[i] = static_cast<float>(std::sqrt(worst));
@@ -171,7 +159,7 @@ class ShellMeter {
   // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone.
   Vec3 shell_point(std::size_t frame, std::size_t bone, int k) const {
     const std::size_t i = frame * bones_ + bone;
-    return ref_pos_[i] + ((k % 2 ? 1.0 : -1.0) * dist_[bone]) * axis_of(ref_rot_[i], k / 2);
+    return ref_pos_[i] + ((k % 2 ? 1.0 : -1.0) * dist_[bone]) * axis_column(ref_rot_[i], k / 2);
   }
 
  private:

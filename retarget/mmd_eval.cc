@@ -29,18 +29,6 @@ inline Vec3 rotate(const Quat& q, const Vec3& v) {
   return v + q.w() * t + u.cross(t);
 }
 
-// Column k of q's rotation matrix: q applied to the unit vector e_k.
-inline Vec3 axis_column(const Quat& q, int k) {
-  const double x = q.x(), y = q.y(), z = q.z(), w = q.w();
-  switch (k) {
-    case 0:
-      return Vec3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y));
-    case 1:
-      return Vec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x));
-    default:
-      return Vec3(2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y));
-  }
-}
 
 Quat sanitized(const Quat& q) {
   const double n = q.norm();

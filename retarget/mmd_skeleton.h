@@ -66,6 +66,20 @@ struct MmdSkeleton {
   Vec3 tail_position(int bone) const;
 };
 
+// Column k of a unit quaternion's rotation matrix: q applied to the unit vector e_k (the
+// bone's axis k in model space), without building the matrix.
+inline Vec3 axis_column(const Quat& q, int k) {
+  const double x = q.x(), y = q.y(), z = q.z(), w = q.w();
+  switch (k) {
+    case 0:
+      return Vec3(1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y));
+    case 1:
+      return Vec3(2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x));
+    default:
+      return Vec3(2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y));
+  }
+}
+
 // What an inherit (付与) of `ratio` takes from the inherit parent's local rotation q:
 // slerp(identity, q, ratio) along q's shortest arc, for any real ratio (negative turns the other
 // way: 腰キャンセル's -1 is q's inverse). MMD applies it as key * inherit_power(q, ratio).

@@ -18,15 +18,16 @@
 #include "formats/pmx.h"
 #include "formats/vmd.h"
 
+#include "tests/bench/bench_data.h"
+
 namespace {
+
+using odoru::bench::data_dir;
+using odoru::bench::slurp;
 
 namespace f = odoru::formats;
 namespace fs = std::filesystem;
 
-std::vector<std::uint8_t> slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 template <class Read>
 void bench_read(benchmark::State& state, const std::vector<std::uint8_t>& bytes, Read read) {
@@ -94,8 +95,7 @@ void register_all(const fs::path& data) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const char* env = std::getenv("ODORU_DATA");
-  const fs::path data = env ? fs::path(env) : fs::path(ODORU_SHARED_DATA);
+  const fs::path data = data_dir();
   if (!fs::exists(data)) {
     std::fprintf(stderr, "odoru_bench: no data folder at %s (set ODORU_DATA)\n",
                  data.string().c_str());

@@ -18,21 +18,18 @@
 #include "retarget/mmd_eval.h"
 #include "retarget/retarget.h"
 
+#include "tests/bench/bench_data.h"
+
 namespace {
+
+using odoru::bench::data_dir;
+using odoru::bench::slurp;
 
 namespace f = odoru::formats;
 namespace rt = odoru::retarget;
 namespace fs = std::filesystem;
 
-fs::path data_dir() {
-  const char* env = std::getenv("ODORU_DATA");
-  return env ? fs::path(env) : fs::path(ODORU_SHARED_DATA);
-}
 
-std::vector<std::uint8_t> slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 const std::vector<std::uint8_t>& bvh_bytes() {
   static const auto b = slurp(data_dir() / "bvh/perfume_A_test.bvh");
