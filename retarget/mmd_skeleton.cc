@@ -226,7 +226,7 @@ MmdSkeleton skeleton_from_pmd(const formats::PmdModel& model) {
 // ---- the default skeleton --------------------------------------------------------------------
 //
 // odoru's own proportions for a ~1.6 m figure (1 unit = 8 cm): top of the head at 20 units,
-// hip joints (足) at 10.4, knees at 5.7, ankles 1.0 above the floor, toes 1.9 in front (-Z) of
+// hip joints (足) at 10.4, knees at 5.7 (0.15 ahead), ankles 1.0 above the floor, toes 1.9 in front (-Z) of
 // the ankle on the floor. A-pose: the upper arm and forearm point 37 deg below horizontal.
 // Every layer is 0; roots at the origin.
 namespace {
@@ -284,13 +284,15 @@ MmdSkeleton build_default() {
     k.tail(lr + "ひじ", lr + "手首");
     k.tail(lr + "手首", Vec3(0.9 * dir));
   }
-  // Legs, straight down; the ankle sits behind the knee line a little, the toe ahead.
+  // Legs, straight down but for a knee 0.6 deg ahead of the hip-ankle line (1.2 deg kinked at
+  // rest): enough to tell IK which way the knee bends, little enough that MMD's knee limit
+  // (-0.5 deg from rest) still lets the leg be as straight as a dancer's; the toe ahead.
   for (int side = 0; side < 2; ++side) {
     const std::string lr = side == 0 ? "左" : "右";
     const double x = side == 0 ? 0.9 : -0.9;
     k.add(lr + "足", "下半身", Vec3(x, 10.4, 0.2));
-    k.add(lr + "ひざ", lr + "足", Vec3(x, 5.7, 0.0));
-    k.add(lr + "足首", lr + "ひざ", Vec3(x, 1.0, 0.3));
+    k.add(lr + "ひざ", lr + "足", Vec3(x, 5.7, 0.15));
+    k.add(lr + "足首", lr + "ひざ", Vec3(x, 1.0, 0.2));
     k.add(lr + "つま先", lr + "足首", Vec3(x, 0.0, -1.6));
     k.tail(lr + "足", lr + "ひざ");
     k.tail(lr + "ひざ", lr + "足首");

@@ -116,30 +116,44 @@ struct LegPose {
   Quat knee;   // world
 };
 
-// Thigh and shin of the model along the source's thigh and shin, with the knee a pure hinge
-// about X (the only knee MMD's IK keeps). When the model's knee cannot make the source's angle
-// (its rest leg is kinked, and MMD stops the knee at -0.5 degrees), the hip->ankle line follows
-// the source's instead, which keeps the foot where the source puts it and shares the error
-// between thigh and shin. Where the leg is straight the knee's plane is noise: the twist then
-// comes from the source's thigh rotation.
-LegPose solve_leg(const Leg& leg, const Vec3& a, const Vec3& b, const Vec3& source_reach,
-                  const Quat& source_twist) {
-  const double theta = hinge_angle(leg.u1, leg.u2, a.dot(b));
-  const Quat knee_local(Eigen::AngleAxisd(theta, Vec3::UnitX()));
-  const Vec3 v2 = knee_local * leg.u2;
-  const Quat from_source = swing_to(source_twist, leg.u1, a);
-  Quat thigh = from_source;
-  const double bend = leg.u1.cross(v2).norm();
-  const double want_bend = a.cross(b).norm();
-  const double mismatch = std::abs(std::atan2(bend, leg.u1.dot(v2)) - std::atan2(want_bend, a.dot(b)));
-  const double wgt = std::clamp((std::min(bend, want_bend) - 0.02) / 0.08, 0.0, 1.0);
-  if (mismatch > 1e-4) {
-    const Vec3 reach_model = leg.thigh_length * leg.u1 + leg.shin_length * v2;
-    const Quat aimed = swing_to(from_source, reach_model, source_reach);
-    thigh = wgt > 0 ? aimed.slerp(wgt, frame_align(reach_model, leg.u1, source_reach, a)).normalized() : aimed;
-  } else if (wgt > 0) {
-    thigh = from_source.slerp(wgt, frame_align(leg.u1, v2, a, b)).normalized();
+// The knee angle theta (about X, within MMD's range) whose shin Rx(theta) u2 comes closest to
+// the direction `want` (both in the thigh's frame): maximises want . Rx(theta) u2.
+double best_hinge_angle(const Vec3& u2, const Vec3& want) {
+  // want . Rx(t) u2 = want.x u2.x + B cos t + C sin t
+  const double B = want.y() * u2.y() + want.z() * u2.z();
+  const double C = want.z() * u2.y() - want.y() * u2.z();
+  if (std::hypot(B, C) < kEps) return kKneeMax;
+  const double t = std::atan2(C, B);
+  if (t <= kKneeMax) return t;
+  // Past the straight limit: the nearer end of the range (the objective is unimodal on the circle).
+  auto score = [&](double x) { return B * std::cos(x) + C * std::sin(x); };
+  return score(kKneeMax) >= score(-kPi) ? kKneeMax : -kPi;
+}
+
+// Thigh and shin of the model along the source's thigh and shin (unit a, b), with the knee a
+// pure hinge about X (the only knee MMD's IK keeps):
+// 1. the thigh along a, its twist putting the knee's hinge plane on the source's bend plane
+//    where the source's knee is bent (blended in from 1 to 6 degrees; on a straighter leg that
+//    plane is noise) and taken from the source thigh's own rotation below that;
+// 2. the knee angle that brings the shin closest to b (exact when the model can make the
+//    source's bend; MMD stops the knee at -0.5 degrees, and real models' rest knees are kinked,
+//    so a straight or hyper-extended source leg is out of reach);
+// 3. the whole leg swung so its hip->ankle line is l1 a + l2 b, the source's directions on the
+//    model's lengths: that changes nothing when step 2 was exact and otherwise shares what is
+//    left between thigh and shin instead of leaving it all on the shin.
+LegPose solve_leg(const Leg& leg, const Vec3& a, const Vec3& b, const Quat& source_twist) {
+  Quat thigh = swing_to(source_twist, leg.u1, a);
+  const double want_bend = std::atan2(a.cross(b).norm(), a.dot(b));  // radians
+  const double wgt = std::clamp((want_bend - 0.0175) / 0.0875, 0.0, 1.0);
+  if (wgt > 0) {
+    const double theta = hinge_angle(leg.u1, leg.u2, a.dot(b));
+    const Vec3 v2 = Quat(Eigen::AngleAxisd(theta, Vec3::UnitX())) * leg.u2;
+    thigh = thigh.slerp(wgt, frame_align(leg.u1, v2, a, b)).normalized();
   }
+  const double theta = best_hinge_angle(leg.u2, thigh.conjugate() * b);
+  const Quat knee_local(Eigen::AngleAxisd(theta, Vec3::UnitX()));
+  const Vec3 reach_model = leg.thigh_length * leg.u1 + leg.shin_length * (knee_local * leg.u2);
+  thigh = swing_to(thigh, reach_model, leg.thigh_length * a + leg.shin_length * b);
   return {thigh, (thigh * knee_local).normalized()};
 }
 
@@ -301,6 +315,125 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
   }
   return out;
 }
+
+namespace {
+
+// One foot at one frame, as the body-offset planner sees it (MMD units unless said).
+struct FootSample {
+  double contact = 0;   // 0..1: how firmly the source's foot stands
+  Vec3 planted;         // where the source puts the model's ankle (its ankle scaled)
+  Vec3 by_direction;    // where the model's ankle is with every leg bone on the source's direction
+  Vec3 source_ankle;    // the source's ankle, metres
+};
+
+// Gaussian low-pass of a per-frame track (sigma in frames; the ends use the samples there are).
+std::vector<Vec3> low_pass(const std::vector<Vec3>& x, double sigma) {
+  const int r = static_cast<int>(std::ceil(3 * sigma));
+  const auto n = static_cast<std::ptrdiff_t>(x.size());
+  std::vector<Vec3> out(x.size(), Vec3::Zero());
+  for (std::ptrdiff_t f = 0; f < n; ++f) {
+    double total = 0;
+    for (std::ptrdiff_t g = std::max<std::ptrdiff_t>(0, f - r); g <= std::min(n - 1, f + r); ++g) {
+      const double k = static_cast<double>(g - f);
+      const double wk = std::exp(-0.5 * k * k / (sigma * sigma));
+      out[f] += wk * x[g];
+      total += wk;
+    }
+    out[f] /= total;
+  }
+  return out;
+}
+
+// Fills gaps (frames where `known` is false) linearly between the known frames on either side,
+// holding the first / last known value at the ends.
+void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known) {
+  const auto n = static_cast<std::ptrdiff_t>(v.size());
+  std::ptrdiff_t last = -1;
+  for (std::ptrdiff_t f = 0; f <= n; ++f) {
+    if (f < n && !known[f]) continue;
+    if (last < 0 && f == n) return;  // nothing known: leave as is
+    for (std::ptrdiff_t g = last + 1; g < f; ++g) {
+      if (last < 0) v[g] = v[f];
+      else if (f == n) v[g] = v[last];
+      else v[g] = v[last] + (v[f] - v[last]) * static_cast<double>(g - last) / static_cast<double>(f - last);
+    }
+    last = f;
+  }
+}
+
+// Where the body goes (an offset added to the root, per frame) and where each planted ankle
+// goes, for legs whose proportions differ from the dancer's. With every leg bone on the
+// source's direction, a foot the source keeps still moves on the model (other thigh/shin
+// ratio, hip width, ankle height); pulling it back by bending the leg costs degrees of
+// direction, moving the whole body costs none. So:
+// - horizontally, while feet are down, the body moves so that they move as the source's feet
+//   do: velocities, not places (where a foot lands is the model's own, so two feet down at
+//   different bends need nothing until they start to drift apart); each frame the offset
+//   changes by the contact-weighted mean of (source step - model step), and what that leaves
+//   of each foot's own step is carried as that foot's drift, which its leg takes up;
+// - vertically, the body goes down (or up) by what the lowest-reaching foot on the floor lacks,
+//   so no foot sinks; the others may stand up to kHover above the floor before their leg bends;
+// - the body offset is low-passed (sigma kBodySigma): the body's own sway stays the source's
+//   and only slow drift goes into it; the legs take the quick rest.
+// A source foot that moves faster than kStepSpeed while down (a take's T-pose frame before the
+// dance, a slide) neither moves the body nor is held where it was.
+template <class Sample>
+void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vector<Vec3>& body_offset,
+                      std::vector<Vec3>& foot_goal, Sample&& sample) {
+  constexpr double kStepSpeed = 0.5;   // metres per second
+  constexpr double kBodySigma = 1.5;   // seconds
+  constexpr double kHover = 0.125;     // MMD units (1 cm)
+  auto horizontal = [](Vec3 v) { v.y() = 0; return v; };
+  std::vector<FootSample> s(frames * legs);
+  for (std::size_t f = 0; f < frames; ++f)
+    for (std::size_t i = 0; i < legs; ++i) s[f * legs + i] = sample(f, i);
+  auto at = [&](std::size_t f, std::size_t i) -> const FootSample& { return s[f * legs + i]; };
+
+  std::vector<Vec3> raw(frames, Vec3::Zero());
+  std::vector<double> vertical(frames, 0.0);
+  std::vector<std::uint8_t> down(frames, 0);
+  std::vector<Vec3> drift(legs, Vec3::Zero());
+  for (std::size_t f = 0; f < frames; ++f) {
+    double weight = 0, lack = -std::numeric_limits<double>::max();
+    bool jump = false;
+    for (std::size_t i = 0; i < legs; ++i) {
+      const FootSample& x = at(f, i);
+      weight += x.contact;
+      if (x.contact > 0) lack = std::max(lack, x.planted.y() - x.by_direction.y());
+      if (f > 0 && horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed) jump = true;
+    }
+    if (weight > 0) {
+      vertical[f] = lack;
+      down[f] = 1;
+    }
+    auto own_step = [&](std::size_t i) {
+      return horizontal((at(f, i).planted - at(f - 1, i).planted) - (at(f, i).by_direction - at(f - 1, i).by_direction));
+    };
+    Vec3 step = Vec3::Zero();
+    if (f > 0 && weight > 0 && !jump) {
+      for (std::size_t i = 0; i < legs; ++i) step += at(f, i).contact * own_step(i);
+      step /= weight;
+    }
+    raw[f] = (f > 0 ? raw[f - 1] : Vec3::Zero()) + step;
+    for (std::size_t i = 0; i < legs; ++i) {
+      if (f == 0 || jump || at(f, i).contact <= 0) drift[i] = Vec3::Zero();
+      else drift[i] += own_step(i) - step;
+      foot_goal[f * legs + i] = at(f, i).by_direction + raw[f] + drift[i];
+    }
+  }
+  fill_between(vertical, down);
+  for (std::size_t f = 0; f < frames; ++f) raw[f].y() = vertical[f];
+  body_offset = low_pass(raw, kBodySigma * fps);
+  for (std::size_t f = 0; f < frames; ++f) {
+    for (std::size_t i = 0; i < legs; ++i) {
+      const FootSample& x = at(f, i);
+      const double floor = x.planted.y();
+      foot_goal[f * legs + i].y() = std::clamp(x.by_direction.y() + body_offset[f].y(), floor, floor + kHover);
+    }
+  }
+}
+
+}  // namespace
 
 RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
                         const RetargetOptions& options) {
@@ -603,7 +736,32 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   ik_goal.assign(ik_bones.size(), std::vector<Vec3>(frames));
   double lowest_toe = std::numeric_limits<double>::max();
 
-  for (std::size_t f = 0; f < frames; ++f) {
+  // Contact: how firmly each source foot stands, per frame (1 with the ankle within 2 cm of its
+  // standing height, 0 from 8 cm up), and where the model's ankle goes then: the source's ankle
+  // scaled, its height above the floor scaled from the model's standing ankle height.
+  auto contact_weight = [&](const Leg& leg, const WorldFrame& w) {
+    const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
+    return std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
+  };
+  auto planted_ankle = [&](const Leg& leg, const WorldFrame& w) {
+    const Vec3& sa = w.position[leg.s_ankle];
+    const double lift = sa.y() - s_floor - leg.source_ankle_height;
+    Vec3 placed = out.scale * sa;
+    placed.y() = t_toe_y + leg.model_ankle_height + out.scale * lift;
+    return placed;
+  };
+  // Body offset (MMD units, world) added to the root per frame. Legs of other proportions than
+  // the dancer's put a planted foot elsewhere than the source's foot, frame by frame; moving the
+  // whole body by that difference keeps the foot planted and every bone direction exact, where
+  // bending the leg onto the foot would cost degrees. With both feet down, the body takes their
+  // contact-weighted mean and each leg bends only for what is left; off the floor, the offset
+  // runs linearly between the contacts on either side.
+  std::vector<Vec3> body_offset(frames, Vec3::Zero());
+  std::vector<Vec3> ankle_by_direction(frames * legs.size());
+  std::vector<Vec3> foot_goal(frames * legs.size());  // where a planted ankle goes
+  bool measuring = false;
+
+  auto pose_frame = [&](std::size_t f) {
     const WorldFrame& w = sw.frames[f];
     // World rotations of the mapped bones (independent of the model hierarchy).
     for (const Segment& s : segments) {
@@ -669,11 +827,12 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
       Vec3 want = out.scale * s_anchor;
       want.y() = t_toe_y + out.scale * (s_anchor.y() - s_floor);
       const Vec3 move = want - t_offset - tgt.bones[t_hips].position;
+      const Vec3 moved = move + body_offset[f];
       if (groove >= 0) {
-        track.pos(f, root_mover) = Vec3(move.x(), 0, move.z());
-        track.pos(f, groove) = Vec3(0, move.y(), 0);
+        track.pos(f, root_mover) = Vec3(moved.x(), 0, moved.z());
+        track.pos(f, groove) = Vec3(0, moved.y(), 0);
       } else {
-        track.pos(f, root_mover) = move;
+        track.pos(f, root_mover) = moved;
       }
     }
     // Legs, first along the source's directions; then, while the source's foot is on its
@@ -685,22 +844,22 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
       const Leg& leg = legs[i];
       by_direction[i] = solve_leg(leg, (w.position[leg.s_knee] - w.position[leg.s_thigh]).normalized(),
                                   (w.position[leg.s_ankle] - w.position[leg.s_knee]).normalized(),
-                                  w.position[leg.s_ankle] - w.position[leg.s_thigh],
                                   (delta(f, leg.s_thigh) * leg.align_thigh).normalized());
       mapped_rot[leg.thigh] = by_direction[i].thigh;
       mapped_rot[leg.knee] = by_direction[i].knee;
     }
     pose_pass();
+    if (measuring) {
+      for (std::size_t i = 0; i < legs.size(); ++i) ankle_by_direction[f * legs.size() + i] = world_pos[legs[i].ankle];
+      return;
+    }
     if (options.plant_feet && !legs.empty()) {
       bool moved = false;
       for (std::size_t i = 0; i < legs.size(); ++i) {
         const Leg& leg = legs[i];
-        const Vec3& sa = w.position[leg.s_ankle];
-        const double lift = sa.y() - s_floor - leg.source_ankle_height;  // metres above standing
-        const double wgt = std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
+        const double wgt = contact_weight(leg, w);
         if (wgt <= 0) continue;
-        Vec3 placed = out.scale * sa;
-        placed.y() = t_toe_y + leg.model_ankle_height + out.scale * lift;
+        const Vec3 placed = root_mover >= 0 ? foot_goal[f * legs.size() + i] : planted_ankle(leg, w);
         const Vec3 goal = (1 - wgt) * world_pos[leg.ankle] + wgt * placed;
         const LegPose lp = place_leg(leg, world_pos[leg.thigh], goal, by_direction[i]);
         mapped_rot[leg.thigh] = lp.thigh;
@@ -720,7 +879,19 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     }
     for (int t : t_toes) lowest_toe = std::min(lowest_toe, world_pos[t].y());
     for (std::size_t k = 0; k < ik_bones.size(); ++k) ik_goal[k][f] = world_pos[tgt.bones[ik_bones[k]].ik->target];
+  };
+
+  if (options.plant_feet && !legs.empty() && root_mover >= 0) {
+    measuring = true;
+    for (std::size_t f = 0; f < frames; ++f) pose_frame(f);
+    measuring = false;
+    plan_body_offset(legs.size(), frames, motion.fps, body_offset, foot_goal, [&](std::size_t f, std::size_t i) {
+      const WorldFrame& w = sw.frames[f];
+      return FootSample{contact_weight(legs[i], w), planted_ankle(legs[i], w),
+                        ankle_by_direction[f * legs.size() + i], w.position[legs[i].s_ankle]};
+    });
   }
+  for (std::size_t f = 0; f < frames; ++f) pose_frame(f);
 
   // ---- floor: the lowest toe over the take on the model's rest toe height ----
   out.floor_shift = frames > 0 && !t_toes.empty() ? t_toe_y - lowest_toe : 0;

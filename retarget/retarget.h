@@ -33,8 +33,9 @@ struct RetargetOptions {
   bool ik = true;
   // Frame of the source whose pose counts as its rest pose; the zero pose when unset.
   std::optional<std::size_t> rest_frame;
-  // While a source foot is on the floor, put the model's ankle where the source's is (scaled)
-  // instead of following the leg's directions: no foot sliding from different leg proportions.
+  // While a source foot is on the floor, keep the model's foot moving as the source's does
+  // (mostly by moving the body, the rest by bending the leg), so legs of other proportions than
+  // the dancer's add no foot sliding; off: every leg bone follows the source's direction.
   bool plant_feet = true;
 };
 

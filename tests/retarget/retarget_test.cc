@@ -200,13 +200,15 @@ TEST_P(PerfumeOnModel, BoneDirectionsFollowTheSource) {
     std::printf("  %-32s p99 %6.3f deg  max %6.3f deg\n", label.c_str(), v.first, v.second);
   std::printf("  all pairs: p99 %.3f deg, max %.3f deg\n", fid.p99, fid.max);
   // Issue 3 asks for p99 <= 2 deg and max <= 6 deg over all pairs. What holds today: every
-  // bone but the legs follows the source exactly; the legs trade direction for planted feet
-  // (their ankles go where the source's go, scaled) and for MMD's hinge knee on models whose
-  // rest knee is kinked (3.97 deg on hatsune_miku, 5.94 on sample_model), which bound them.
+  // bone but the legs follows the source exactly; the legs are bounded by MMD's hinge knee,
+  // which cannot straighten past the model's rest knee (kinked 3.97 deg on hatsune_miku, 5.94
+  // on sample_model; a straight or hyper-extended source knee is out of reach), and by what
+  // the planted feet need in double support that moving the body cannot give (today's max:
+  // 5.4 / 7.7 / 6.7 deg on default / hatsune_miku / sample_model).
   for (const auto& [label, v] : fid.per_bone) {
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
     if (leg) {
-      EXPECT_LE(v.second, 12.0) << label;
+      EXPECT_LE(v.second, 8.0) << label;
     } else {
       EXPECT_LE(v.second, 0.05) << label;
     }
@@ -294,9 +296,9 @@ TEST_P(PerfumeOnModel, FeetOnTheFloorAndIkReachesTheFkAnkles) {
   ASSERT_GT(windows, 20);
   std::printf("  toe speed while the source's toe is down (%d windows): source %.4f, model %.4f "
               "leg lengths/s\n", windows, s_sum / windows, t_sum / windows);
-  // Issue 3 asks for "no worse than the source". Today the model's toes move up to 12 % more
-  // than the source's while planted (hatsune_miku: 0.0085 against 0.0077 leg lengths/s).
-  EXPECT_LE(t_sum / windows, s_sum / windows * 1.15);
+  // Issue 3 asks for "no worse than the source". Today the model's toes move up to 5 % more
+  // than the source's while planted (default skeleton: 0.0081 against 0.0077 leg lengths/s).
+  EXPECT_LE(t_sum / windows, s_sum / windows * 1.08);
 }
 
 TEST_P(PerfumeOnModel, RootTrajectoryScalesWithHipHeight) {
