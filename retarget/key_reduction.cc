@@ -1,20 +1,24 @@
-// Key reduction on the beat grid and the shell error measure. See key_reduction.h for the rules.
+// Key reduction on the beat grid. See key_reduction.h for the rules; the error measure is in
+// shell_error.cc.
 #include "retarget/key_reduction.h"
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <thread>
 
 #include "formats/text.h"
 #include "retarget/bezier_fit.h"
 #include "retarget/mmd_eval.h"
+#include "retarget/shell_error.h"
 
 namespace odoru::retarget {
 namespace {
+
+using detail::parallel_for;
+using detail::ShellMeter;
+using detail::worker_count;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Each bone's first budget, as a fraction of the tolerance: a hand's error is the sum of about
@@ -53,146 +57,6 @@ bool valid_grid(const std::optional<BeatGrid>& g) {
   return g && std::isfinite(g->bpm) && std::isfinite(g->offset) && g->bpm > 0;
 }
 
-// ---- shell measure -----------------------------------------------------------------------------
-
-
-// Runs fn(i, worker) for i in [0, count) on up to `workers` threads (worker = 0 .. workers - 1),
-// handing out indices one at a time.
-template <class Fn>
-void parallel_for(std::size_t count, std::size_t workers, Fn&& fn) {
-  workers = std::max<std::size_t>(1, std::min(workers, count));
-  if (workers == 1) {
-    for (std::size_t i = 0; i < count; ++i) fn(i, std::size_t{0});
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  auto run = [&](std::size_t worker) {
-    for (std::size_t i; (i = next.fetch_add(1)) < count;) fn(i, worker);
-  };
-  std::vector<std::thread> threads;
-  for (std::size_t w = 1; w < workers; ++w) threads.emplace_back(run, w);
-  run(0);
-  for (std::thread& t : threads) t.join();
-}
-
-// Threads for the reduction and the measurements: the machine's, at most kMaxWorkers.
-constexpr std::size_t kMaxWorkers = 8;
-std::size_t worker_count() {
-  const unsigned n = std::thread::hardware_concurrency();
-  return std::clamp<std::size_t>(n == 0 ? 1 : n, 1, kMaxWorkers);
-}
-
-// The reference played once; candidates measured against it, all frames or some.
-class ShellMeter {
- public:
-  ShellMeter(const MmdSkeleton& model, const formats::VmdMotion& reference, std::size_t frames,
-             std::size_t workers)
-      : model_(model), frames_(frames), bones_(model.bones.size()) {
-    dist_.resize(bones_);
-    for (std::size_t b = 0; b < bones_; ++b) dist_[b] = shell_distance(model, static_cast<int>(b));
-    for (std::size_t w = 0; w < std::max<std::size_t>(1, workers); ++w)
-      scratch_.push_back(std::make_unique<Scratch>(model));
-    ref_pos_.resize(frames_ * bones_);
-    ref_rot_.resize(frames_ * bones_);
-    const VmdPlayer player(reference, model);
-    for_frames(nullptr, [&](std::size_t f, Scratch& s) {
-      player.sample(static_cast<double>(f), s.local, s.ik);
-      s.eval.evaluate(s.local, s.ik, s.pose);
-      std::copy(s.pose.position.begin(), s.pose.position.end(), ref_pos_.begin() + f * bones_);
-      std::copy(s.pose.rotation.begin(), s.pose.rotation.end(), ref_rot_.begin() + f * bones_);
-    });
-  }
-
-  // Plays the candidate at every frame whose flag is set in `which` (all frames when null) and
-  // writes each (bone, frame)'s error into errors[frame * bones + bone] (sized on first use).
-  void measure(const formats::VmdMotion& candidate, const std::vector<std::uint8_t>* which,
-               std::vector<float>& errors) const {
-    errors.resize(frames_ * bones_, 0.0f);
-    const VmdPlayer player(candidate, model_);
-    for_frames(which, [&](std::size_t f, Scratch& s) {
-      player.sample(static_cast<double>(f), s.local, s.ik);
-      s.eval.evaluate(s.local, s.ik, s.pose);
-      for (std::size_t b = 0; b < bones_; ++b) {
-        const std::size_t i = f * bones_ + b;
-        const Vec3 dp = ref_pos_[i] - s.pose.position[b];
-        double worst = 0;
-        for (int k = 0; k < 3; ++k) {
-          // The points at +d and -d along axis k: |dp + c| and |dp - c|.
-          const Vec3 c = dist_[b] * (axis_column(ref_rot_[i], k) - axis_column(s.pose.rotation[b], k));
-          worst = std::max(worst, dp.squaredNorm() + c.squaredNorm() + 2 * std::abs(dp.dot(c)));
-        }
-        errors[i] = static_cast<float>(std::sqrt(worst));
-      }
-    });
-  }
-
-  // Max, worst bone and frame, p99 of per-(bone, frame) errors.
-  ShellError summarize(const std::vector<float>& errors) const {
-    ShellError out;
-    out.samples = errors.size();
-    for (std::size_t i = 0; i < errors.size(); ++i) {
-      if (errors[i] > out.max_error) {
-        out.max_error = errors[i];
-        out.worst_bone = static_cast<int>(i % bones_);
-        out.worst_frame = static_cast<std::uint32_t>(i / bones_);
-      }
-    }
-    if (!errors.empty()) {
-      std::vector<float>& all = sorted_;  // kept between calls: no fresh pages each pass
-      all.assign(errors.begin(), errors.end());
-      const std::size_t k =
-          static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(all.size() - 1)));
-      std::nth_element(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
-      out.p99_error = all[k];
-    }
-    if (out.worst_bone >= 0) out.worst_bone_name = model_.bones[out.worst_bone].name;
-    return out;
-  }
-
-  // The reference's model-space bone position and rotation.
-  const Vec3& position(std::size_t frame, std::size_t bone) const {
-    return ref_pos_[frame * bones_ + bone];
-  }
-  const Quat& rotation(std::size_t frame, std::size_t bone) const {
-    return ref_rot_[frame * bones_ + bone];
-  }
-  // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone.
-  Vec3 shell_point(std::size_t frame, std::size_t bone, int k) const {
-    const std::size_t i = frame * bones_ + bone;
-    return ref_pos_[i] + ((k % 2 ? 1.0 : -1.0) * dist_[bone]) * axis_column(ref_rot_[i], k / 2);
-  }
-
- private:
-  struct Scratch {
-    explicit Scratch(const MmdSkeleton& model) : eval(model) {}
-    MmdEvaluator eval;
-    std::vector<BonePose> local;
-    std::vector<std::uint8_t> ik;
-    WorldPose pose;
-  };
-
-  // fn(frame, scratch) for the chosen frames, in contiguous blocks per worker.
-  template <class Fn>
-  void for_frames(const std::vector<std::uint8_t>* which, Fn&& fn) const {
-    std::vector<std::size_t> todo;
-    for (std::size_t f = 0; f < frames_; ++f)
-      if (!which || (*which)[f]) todo.push_back(f);
-    const std::size_t workers = scratch_.size();
-    const std::size_t block = std::max<std::size_t>(16, (todo.size() + workers - 1) / workers);
-    parallel_for((todo.size() + block - 1) / block, workers, [&](std::size_t i, std::size_t w) {
-      for (std::size_t k = i * block; k < std::min(todo.size(), (i + 1) * block); ++k)
-        fn(todo[k], *scratch_[w]);
-    });
-  }
-
-  const MmdSkeleton& model_;
-  std::size_t frames_, bones_;
-  std::vector<double> dist_;
-  std::vector<Vec3> ref_pos_;                      // frames x bones
-  std::vector<Quat> ref_rot_;                      // frames x bones
-  std::vector<std::unique_ptr<Scratch>> scratch_;  // one per worker (measure is logically const)
-  mutable std::vector<float> sorted_;
-};
 
 // ---- influence: which bones a bone moves -------------------------------------------------------
 
@@ -427,6 +291,12 @@ class Reducer {
   void finish_span(Track& t, int a, int b) {
     const SpanCheck c = check(t, a, b, Effort::kFinal);
     t.curve[b] = c.curves;
+    // No vertical start (x1 = 0 with y1 > 0, a step such as a capture's T-pose frame 0 gets):
+    // players that solve x(u) = s only to a tolerance (three.js: |x error| < 1e-5, run even at
+    // the key) read a key's own frame several per cent of the span's change off with it; x1 = 1
+    // bounds the start slope at 127 and that error at about 1e-3 of the change.
+    for (formats::Bezier& curve : t.curve[b])
+      if (curve.x1 == 0 && curve.y1 > 0) curve.x1 = 1;
     store_errors(t, a, b);
   }
 
@@ -949,20 +819,6 @@ int grid_level(const BeatGrid& grid, std::uint32_t frame) {
     }
   }
   return -1;
-}
-
-double shell_distance(const MmdSkeleton& model, int bone) {
-  if (bone < 0 || bone >= static_cast<int>(model.bones.size())) return 1.0;
-  const double length = (model.tail_position(bone) - model.bones[bone].position).norm();
-  return std::isfinite(length) ? std::max(1.0, length) : 1.0;
-}
-
-ShellError measure_shell_error(const MmdSkeleton& model, const formats::VmdMotion& reference,
-                               const formats::VmdMotion& candidate, std::size_t frames) {
-  const ShellMeter meter(model, reference, frames, worker_count());
-  std::vector<float> errors;
-  meter.measure(candidate, nullptr, errors);
-  return meter.summarize(errors);
 }
 
 formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,

@@ -58,6 +58,7 @@
 #include "formats/vmd.h"
 #include "retarget/mmd_skeleton.h"
 #include "retarget/retarget.h"
+#include "retarget/shell_error.h"
 
 namespace odoru::retarget {
 
@@ -93,27 +94,7 @@ struct ReductionReport {
   int passes = 0;              // reduce-then-measure rounds run
 };
 
-// The shell distance of a bone (MMD units): the length to its tail (tail bone or tail offset),
-// at least 1 unit (8 cm) so short and tail-less bones are still measured at a useful radius.
-double shell_distance(const MmdSkeleton& model, int bone);
-
-struct ShellError {
-  double max_error = 0;  // MMD units
-  double p99_error = 0;  // MMD units: 99th percentile of the per-(bone, frame) errors
-  int worst_bone = -1;
-  std::string worst_bone_name;  // UTF-8
-  std::uint32_t worst_frame = 0;
-  std::size_t samples = 0;  // bones x frames
-};
-
-// The independent error (ACL's measure): both motions are played for frames 0 .. frames - 1 on
-// the model (VmdPlayer, MmdEvaluator with IK on and the model's loop counts, show/IK keys
-// honoured); for every bone of the model (physics-driven ones too, as the evaluator poses them),
-// the six points at +-shell_distance along its model-space axes are compared; a (bone, frame)'s
-// error is the largest distance of its six points. p99: the value at rank ceil(0.99 (n - 1)) of
-// the n = bones x frames errors, ascending. Frames are played on the machine's threads.
-ShellError measure_shell_error(const MmdSkeleton& model, const formats::VmdMotion& reference,
-                               const formats::VmdMotion& candidate, std::size_t frames);
+// The error measure (shell_distance, ShellError, measure_shell_error): shell_error.h.
 
 // The dense track (dense.track, 30 fps) reduced for `model`. The result is to_vmd(dense, model)
 // with sparse bone keys.

@@ -7,12 +7,13 @@
 //   node play.mjs MODEL.pmx|MODEL.pmd MOTION.vmd
 //        [--frames 0,1,2,10..20 | --all] [--ik-iterations N] [--bones NAME,NAME]
 //        [--no-ik] [--no-grant] [--pmx-animation] [--float32-time] [--bezier-own-rows]
-//        [--timing]
+//        [--rotations] [--timing]
 //
 // stdout: one JSON object
 //   { "three": "0.171.0", "model": ..., "motion": ..., "frames": [f...],
 //     "bones": [name...], "indices": [model bone index...],
-//     "positions": [ [ [x,y,z] per bone ] per frame ] }
+//     "positions": [ [ [x,y,z] per bone ] per frame ],
+//     "rotations": [ [ [x,y,z,w] per bone ] per frame ] }   (with --rotations only)
 // Everything else (three's own warnings, the quirk notes below) goes to stderr.
 //
 // How a frame is evaluated
@@ -59,7 +60,7 @@ import { readFileSync } from 'node:fs';
 import { basename, dirname, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 
-import { LoopOnce, MeshBasicMaterial, Vector3, REVISION } from 'three';
+import { LoopOnce, MeshBasicMaterial, Quaternion, Vector3, REVISION } from 'three';
 import { MMDParser } from 'three/examples/jsm/libs/mmdparser.module.js';
 import { MMDLoader } from 'three/examples/jsm/loaders/MMDLoader.js';
 import { MMDAnimationHelper } from 'three/examples/jsm/animation/MMDAnimationHelper.js';
@@ -83,7 +84,7 @@ function usage(message) {
 	process.stderr.write(
 		'usage: node play.mjs MODEL.pmx|MODEL.pmd MOTION.vmd [--frames F,F,A..B | --all]\n' +
 		'                     [--ik-iterations N] [--bones NAME,NAME] [--no-ik] [--no-grant]\n' +
-		'                     [--pmx-animation] [--float32-time] [--bezier-own-rows] [--timing]\n');
+		'                     [--pmx-animation] [--float32-time] [--bezier-own-rows] [--rotations] [--timing]\n');
 	process.exit(2);
 }
 
@@ -119,6 +120,7 @@ const options = {
 	float32Time: false,
 	bezierOwnRows: false,
 	timing: false,
+	rotations: false,
 };
 const positional = [];
 {
@@ -150,6 +152,7 @@ const positional = [];
 		else if (a === '--float32-time') options.float32Time = true;
 		else if (a === '--bezier-own-rows') options.bezierOwnRows = true;
 		else if (a === '--timing') options.timing = true;
+		else if (a === '--rotations') options.rotations = true;
 		else if (a === '-h' || a === '--help') usage();
 		else if (a.startsWith('--')) usage(`unknown option ${a}`);
 		else positional.push(a);
@@ -473,16 +476,27 @@ function evaluate(frame) {
 
 const loadedTime = performance.now();
 const world = new Vector3();
+const turn = new Quaternion();
+const unitScale = new Vector3();
 const positions = [];
+const rotations = [];
 for (const frame of frames) {
 	evaluate(frame);
 	const row = [];
+	const turns = [];
 	for (const i of selected) {
 		// same as bones[i].getWorldPosition() now that the matrices are fresh
 		world.setFromMatrixPosition(bones[i].matrixWorld);
 		row.push([world.x, world.y, -world.z]);
+		if (options.rotations) {
+			// The bone's world rotation (its rest orientation is the identity, as in MMD), in
+			// MMD coordinates: mirroring z maps the quaternion (x, y, z, w) to (-x, -y, z, w).
+			bones[i].matrixWorld.decompose(world, turn, unitScale);
+			turns.push([-turn.x, -turn.y, turn.z, turn.w]);
+		}
 	}
 	positions.push(row);
+	if (options.rotations) rotations.push(turns);
 }
 
 const playedTime = performance.now();
@@ -513,7 +527,15 @@ out.push(',"positions":[');
 for (let k = 0; k < positions.length; k++) {
 	out.push((k > 0 ? ',\n' : '\n') + JSON.stringify(positions[k]));
 }
-out.push('\n]}\n');
+out.push('\n]');
+if (options.rotations) {
+	out.push(',"rotations":[');
+	for (let k = 0; k < rotations.length; k++) {
+		out.push((k > 0 ? ',\n' : '\n') + JSON.stringify(rotations[k]));
+	}
+	out.push('\n]');
+}
+out.push('}\n');
 process.stdout.write(out.join(''));
 
 if (options.timing) {

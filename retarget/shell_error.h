@@ -1,0 +1,118 @@
+// The shell error: an independent measure, like ACL's, of how far one motion strays from another
+// on a model. Key reduction (key_reduction.h) reports it and repairs its keys with it.
+//
+// Units: MMD's (1 unit = 8 cm), frames at 30 fps.
+//
+// Both motions are played for frames 0 .. frames - 1 on the model (VmdPlayer, MmdEvaluator with
+// IK on and the model's loop counts, show/IK keys honoured); for every bone of the model
+// (physics-driven ones too, as the evaluator poses them) the six points at +-shell_distance along
+// its model-space axes are compared; a (bone, frame)'s error is the largest distance of its six
+// points. p99: the value at rank ceil(0.99 (n - 1)) of the n = bones x frames errors, ascending.
+// Frames are played on the machine's threads (at most 8).
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "formats/vmd.h"
+#include "retarget/mmd_eval.h"
+#include "retarget/mmd_skeleton.h"
+
+namespace odoru::retarget {
+
+// The shell distance of a bone (MMD units): the length to its tail (tail bone or tail offset),
+// at least 1 unit (8 cm) so short and tail-less bones are still measured at a useful radius.
+double shell_distance(const MmdSkeleton& model, int bone);
+
+struct ShellError {
+  double max_error = 0;  // MMD units
+  double p99_error = 0;  // MMD units: 99th percentile of the per-(bone, frame) errors
+  int worst_bone = -1;
+  std::string worst_bone_name;  // UTF-8
+  std::uint32_t worst_frame = 0;
+  std::size_t samples = 0;  // bones x frames
+};
+
+// The measure above, of `candidate` against `reference`.
+ShellError measure_shell_error(const MmdSkeleton& model, const formats::VmdMotion& reference,
+                               const formats::VmdMotion& candidate, std::size_t frames);
+
+namespace detail {
+
+// Runs fn(i, worker) for i in [0, count) on up to `workers` threads (worker = 0 .. workers - 1),
+// handing out indices one at a time.
+template <class Fn>
+void parallel_for(std::size_t count, std::size_t workers, Fn&& fn) {
+  workers = std::max<std::size_t>(1, std::min(workers, count));
+  if (workers == 1) {
+    for (std::size_t i = 0; i < count; ++i) fn(i, std::size_t{0});
+    return;
+  }
+  std::atomic<std::size_t> next{0};
+  auto run = [&](std::size_t worker) {
+    for (std::size_t i; (i = next.fetch_add(1)) < count;) fn(i, worker);
+  };
+  std::vector<std::thread> threads;
+  for (std::size_t w = 1; w < workers; ++w) threads.emplace_back(run, w);
+  run(0);
+  for (std::thread& t : threads) t.join();
+}
+
+// Threads for the reduction and the measurements: the machine's, at most 8.
+std::size_t worker_count();
+
+// The measure with the reference played once: candidates measured against it, all frames or
+// some (the key reduction re-plays only the frames whose keys changed).
+class ShellMeter {
+ public:
+  ShellMeter(const MmdSkeleton& model, const formats::VmdMotion& reference, std::size_t frames,
+             std::size_t workers);
+  ~ShellMeter();
+  ShellMeter(const ShellMeter&) = delete;
+  ShellMeter& operator=(const ShellMeter&) = delete;
+
+  // Plays the candidate at every frame whose flag is set in `which` (all frames when null) and
+  // writes each (bone, frame)'s error into errors[frame * bones + bone] (sized on first use).
+  void measure(const formats::VmdMotion& candidate, const std::vector<std::uint8_t>* which,
+               std::vector<float>& errors) const;
+
+  // Max, worst bone and frame, p99 of per-(bone, frame) errors.
+  ShellError summarize(const std::vector<float>& errors) const;
+
+  // The reference's model-space bone position and rotation.
+  const Vec3& position(std::size_t frame, std::size_t bone) const {
+    return ref_pos_[frame * bones_ + bone];
+  }
+  const Quat& rotation(std::size_t frame, std::size_t bone) const {
+    return ref_rot_[frame * bones_ + bone];
+  }
+  // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone.
+  Vec3 shell_point(std::size_t frame, std::size_t bone, int k) const {
+    const std::size_t i = frame * bones_ + bone;
+    return ref_pos_[i] + ((k % 2 ? 1.0 : -1.0) * dist_[bone]) * axis_column(ref_rot_[i], k / 2);
+  }
+
+ private:
+  struct Scratch;
+
+  // fn(frame, scratch) for the chosen frames, in contiguous blocks per worker.
+  template <class Fn>
+  void for_frames(const std::vector<std::uint8_t>* which, Fn&& fn) const;
+
+  const MmdSkeleton& model_;
+  std::size_t frames_, bones_;
+  std::vector<double> dist_;
+  std::vector<Vec3> ref_pos_;                      // frames x bones
+  std::vector<Quat> ref_rot_;                      // frames x bones
+  std::vector<std::unique_ptr<Scratch>> scratch_;  // one per worker (measure is logically const)
+  mutable std::vector<float> sorted_;
+};
+
+}  // namespace detail
+}  // namespace odoru::retarget
