@@ -5,7 +5,7 @@ execute_process(COMMAND ${GENERATOR} ${WORK} RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "odoru_make_samples failed (${rc})")
 endif()
-foreach(f dance.bvh dance.vmd)
+foreach(f dance.bvh dance.vmd natural.bvh happy.bvh)
   execute_process(COMMAND ${CMAKE_COMMAND} -E compare_files ${WORK}/${f} ${SOURCE}/${f}
                   RESULT_VARIABLE diff)
   if(NOT diff EQUAL 0)

@@ -1,0 +1,104 @@
+// The joint-angle filter (METHOD.md section 3), in rotation space.
+//
+// Knee angle: the interior angle at the knee between knee->hip and knee->ankle (world positions
+// by FK), degrees: 180 = straight, smaller = more bent (the paper's dot-product angle).
+//
+// Filter: per knee, the extrema of the angle curve are found with a hysteresis (a zigzag: an
+// extremum counts once the curve has moved away from it by `hysteresis_deg`, so capture noise
+// of a degree or two makes none; minima and maxima alternate). The target ratio is `ratio` at
+// each minimum (most bent), 1 at each maximum (straightest), linear in frame count between them,
+// held before the first and after the last extremum. The knee is then flexed about its hinge
+// axis so the interior angle becomes target_ratio x original, by rotating only the lowerLeg
+// joint's local rotation: bone lengths are unchanged by construction and the result drives a
+// character directly (the paper's world-space filter could not be turned back into rotations).
+//
+// Hinge axis: the axis perpendicular to thigh and shin in the frame itself while the knee is
+// bent by 30 degrees or more; the take's own flexion axis (the mean over its frames bent by
+// 20 degrees or more, expressed in the thigh's frame, so it turns with the thigh) while it is
+// bent by 10 degrees or less, where thigh x shin is too short to give a direction; blended in
+// between. The rotation angle about that axis is solved exactly (not assumed equal to the angle
+// change), so the interior angle hits its target even when the axis is not perpendicular.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "retarget/canonical.h"
+
+namespace odoru::expressive {
+
+enum class Side : std::uint8_t { kLeft, kRight };
+
+// The leg's joints by Role (indices into Skeleton::joints; -1 when the role is absent).
+struct LegJoints {
+  int upper = -1;  // upperLeg: the hip joint
+  int lower = -1;  // lowerLeg: the knee joint
+  int foot = -1;   // foot: the ankle joint
+  int toes = -1;   // toes (optional)
+  bool valid() const { return upper >= 0 && lower >= 0 && foot >= 0; }
+};
+LegJoints leg_joints(const retarget::Skeleton& s, Side side);
+
+// Interior knee angle per frame, degrees (empty when the side's leg roles are missing).
+std::vector<double> knee_angle(const retarget::Skeleton& s, const retarget::Motion& m, Side side);
+
+// Interior angle at b of the points a-b-c, degrees, in [0, 180]; 180 when a segment is empty.
+double interior_angle_deg(const retarget::Vec3& a, const retarget::Vec3& b, const retarget::Vec3& c);
+
+struct KneeExtrema {
+  std::vector<std::size_t> minima;  // frames, ascending (most bent)
+  std::vector<std::size_t> maxima;  // frames, ascending (straightest)
+};
+// Zigzag extrema with hysteresis (degrees): an extremum is confirmed when the curve has since
+// moved `hysteresis_deg` away from it; the take's ends count as reversals (the last candidate is
+// kept when it lies `hysteresis_deg` or more from the last confirmed extremum). Minima and maxima
+// alternate; a flat run reports its first frame.
+KneeExtrema find_extrema(std::span<const double> angle_deg, double hysteresis_deg);
+
+// The knee's flexion axis in the thigh's (upperLeg joint's) frame, unit, oriented so that a
+// positive rotation about it bends the knee: the mean of thigh x shin over the frames bent by
+// 20 degrees or more. Without such frames: +X (the canonical model faces +Z, so a knee flexes
+// about the thigh's X axis in the rest pose).
+retarget::Vec3 knee_hinge_axis(const retarget::Skeleton& s, const retarget::Motion& m,
+                               const LegJoints& leg);
+
+// Rotates the lowerLeg's local rotation in frame f about the hinge (per frame / `stable_axis`
+// blended as described above) so the interior knee angle becomes `target_deg` (clamped to
+// [0, 180]). `w` is frame f's FK of `m`. Returns the interior angle reached, degrees (differs
+// from the target only when the target is out of the axis' reach). Does not touch other joints.
+double set_knee_angle(const retarget::Skeleton& s, retarget::Motion& m, std::size_t f,
+                      const retarget::WorldFrame& w, const LegJoints& leg,
+                      const retarget::Vec3& stable_axis, double target_deg);
+
+struct KneeOptions {
+  // Degrees the angle must move away from a candidate before it counts as an extremum. Capture
+  // jitter after resampling to 30 fps is well under a degree and a visible bend is 10 degrees or
+  // more; 5 keeps a sway of the leg from making pairs of extrema the ratio would pull apart.
+  double hysteresis_deg = 5.0;
+};
+
+struct KneeSideReport {
+  bool present = false;              // the side's leg roles were found
+  std::vector<double> before_deg;    // interior angle per frame, input
+  std::vector<double> after_deg;     // interior angle per frame, output (FK of the result)
+  std::vector<double> target_ratio;  // effective ratio per frame (1 = unchanged)
+  KneeExtrema extrema;               // of the input curve
+  retarget::Vec3 hinge_axis = retarget::Vec3::UnitX();  // stable axis, thigh frame
+  double max_error_deg = 0;  // max |after - target x before|: > 0 only when out of reach
+};
+struct KneeReport {
+  std::array<KneeSideReport, 2> side;  // [Side::kLeft], [Side::kRight]
+  double ratio = 1;           // effective ratio at minima: 1 + strength x (ratio - 1)
+  double hysteresis_deg = 0;  // the one used
+};
+
+// The filter, on both knees. ratio: interior angle at minima x ratio (0.88 for Happy); strength s:
+// effective ratio 1 + s (ratio - 1), s = 0 leaves `m` bit for bit unchanged (s > 1 exaggerates).
+// Quaternion tracks stay sign-continuous. `report` may be null.
+void apply_knee_filter(const retarget::Skeleton& s, retarget::Motion& m, double ratio,
+                       double strength, KneeReport* report, const KneeOptions& options = {});
+
+}  // namespace odoru::expressive

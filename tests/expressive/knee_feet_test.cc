@@ -1,0 +1,504 @@
+// The knee filter and the feet: hand-made legs of known geometry, the Perfume capture (30 fps as
+// the product resamples it) and the project's ground truth (samples/natural.bvh and happy.bvh,
+// made by make_samples.cc with known parameters). Every figure checked here is measured by this
+// file's own FK, toe point and contact detection, not by the code's report.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+
+#include "expressive/ground.h"
+#include "expressive/knee_filter.h"
+#include "formats/bvh.h"
+#include "retarget/bone_map.h"
+#include "retarget/bvh_source.h"
+#include "test_data.h"
+
+namespace odoru::expressive {
+namespace {
+
+namespace r = odoru::retarget;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180;
+
+// ---- this test's own measures -----------------------------------------------------------
+
+// World positions of every joint and of every End Site (appended after the joints), by walking
+// the hierarchy with rotation matrices (independent of retarget::forward_kinematics).
+struct Pose {
+  std::vector<Eigen::Vector3d> joint;
+  std::vector<Eigen::Matrix3d> frame;
+  std::vector<Eigen::Vector3d> end;  // per joint; NaN-free only where the joint has an End Site
+};
+
+Pose pose(const r::Skeleton& s, const r::Motion& m, std::size_t f) {
+  Pose p;
+  const std::size_t n = s.joints.size();
+  p.joint.resize(n);
+  p.frame.resize(n);
+  p.end.assign(n, Eigen::Vector3d::Zero());
+  for (std::size_t j = 0; j < n; ++j) {
+    const r::Joint& joint = s.joints[j];
+    const Eigen::Matrix3d local = m.rotation(f, j).normalized().toRotationMatrix();
+    if (joint.parent < 0) {
+      p.joint[j] = m.root_position(f, j);
+      p.frame[j] = local;
+    } else {
+      const auto q = static_cast<std::size_t>(joint.parent);
+      const Eigen::Vector3d offset = joint.animated_offset ? m.root_position(f, j) : joint.offset;
+      p.joint[j] = p.joint[q] + p.frame[q] * offset;
+      p.frame[j] = p.frame[q] * local;
+    }
+    if (joint.end_site) p.end[j] = p.joint[j] + p.frame[j] * *joint.end_site;
+  }
+  return p;
+}
+
+double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d u = (a - b).normalized(), v = (c - b).normalized();
+  return std::acos(std::clamp(u.dot(v), -1.0, 1.0)) / kDeg;
+}
+
+struct Leg {
+  int hip, knee, ankle, toe;
+};
+Leg leg(const r::Skeleton& s, int side) {
+  using R = r::Role;
+  return side == 0 ? Leg{s.find(R::kLeftUpperLeg), s.find(R::kLeftLowerLeg), s.find(R::kLeftFoot), s.find(R::kLeftToes)}
+                   : Leg{s.find(R::kRightUpperLeg), s.find(R::kRightLowerLeg), s.find(R::kRightFoot), s.find(R::kRightToes)};
+}
+
+std::vector<double> my_knee_angle(const r::Skeleton& s, const r::Motion& m, int side) {
+  const Leg l = leg(s, side);
+  std::vector<double> out(m.frames);
+  for (std::size_t f = 0; f < m.frames; ++f) {
+    const Pose p = pose(s, m, f);
+    out[f] = angle_deg(p.joint[static_cast<std::size_t>(l.hip)], p.joint[static_cast<std::size_t>(l.knee)],
+                       p.joint[static_cast<std::size_t>(l.ankle)]);
+  }
+  return out;
+}
+
+// The toe tip: the toes joint's End Site (both test skeletons have one).
+Eigen::Vector3d toe(const r::Skeleton& s, const Pose& p, int side) {
+  const auto t = static_cast<std::size_t>(leg(s, side).toe);
+  return s.joints[t].end_site ? p.end[t] : p.joint[t];
+}
+
+// Bone lengths: every joint to its parent and every End Site to its joint, metres.
+std::vector<double> bone_lengths(const r::Skeleton& s, const Pose& p) {
+  std::vector<double> out;
+  for (std::size_t j = 0; j < s.joints.size(); ++j) {
+    if (s.joints[j].parent >= 0)
+      out.push_back((p.joint[j] - p.joint[static_cast<std::size_t>(s.joints[j].parent)]).norm());
+    if (s.joints[j].end_site) out.push_back((p.end[j] - p.joint[j]).norm());
+  }
+  return out;
+}
+
+double max_bone_length_change(const r::Skeleton& s, const r::Motion& a, const r::Motion& b) {
+  double worst = 0;
+  for (std::size_t f = 0; f < a.frames; ++f) {
+    const auto la = bone_lengths(s, pose(s, a, f)), lb = bone_lengths(s, pose(s, b, f));
+    for (std::size_t i = 0; i < la.size(); ++i) worst = std::max(worst, std::abs(la[i] - lb[i]));
+  }
+  return worst;
+}
+
+// Feet, measured here: floor = the lowest toe tip of the input; a foot stands when its toe tip
+// is within 3 cm of that floor and moves horizontally slower than 0.3 m/s (central difference);
+// sliding = mean horizontal toe speed over frame pairs where it stands in both (input contact).
+struct Feet {
+  double floor = 0;
+  std::array<std::vector<bool>, 2> contact;
+};
+
+Feet detect(const r::Skeleton& s, const r::Motion& m) {
+  Feet out;
+  std::array<std::vector<Eigen::Vector3d>, 2> t;
+  out.floor = std::numeric_limits<double>::infinity();
+  for (std::size_t f = 0; f < m.frames; ++f) {
+    const Pose p = pose(s, m, f);
+    for (int k = 0; k < 2; ++k) {
+      t[static_cast<std::size_t>(k)].push_back(toe(s, p, k));
+      out.floor = std::min(out.floor, t[static_cast<std::size_t>(k)].back().y());
+    }
+  }
+  for (std::size_t k = 0; k < 2; ++k) {
+    out.contact[k].assign(m.frames, false);
+    for (std::size_t f = 1; f + 1 < m.frames; ++f) {
+      const Eigen::Vector3d d = t[k][f + 1] - t[k][f - 1];
+      const double speed = std::hypot(d.x(), d.z()) * m.fps / 2;
+      out.contact[k][f] = t[k][f].y() - out.floor <= 0.03 && speed < 0.3;
+    }
+  }
+  return out;
+}
+
+struct FeetFigures {
+  double penetration_cm = 0, sliding_cm_s = 0, root_range_cm = 0;
+};
+
+FeetFigures feet_figures(const r::Skeleton& s, const r::Motion& m, const Feet& feet) {
+  FeetFigures out;
+  double slide = 0, low = 1e9, high = -1e9;
+  std::size_t pairs = 0;
+  std::array<Eigen::Vector3d, 2> last = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  for (std::size_t f = 0; f < m.frames; ++f) {
+    const Pose p = pose(s, m, f);
+    low = std::min(low, p.joint[0].y());
+    high = std::max(high, p.joint[0].y());
+    for (std::size_t k = 0; k < 2; ++k) {
+      const Eigen::Vector3d t = toe(s, p, static_cast<int>(k));
+      out.penetration_cm = std::max(out.penetration_cm, (feet.floor - t.y()) * 100);
+      if (f > 0 && feet.contact[k][f] && feet.contact[k][f - 1]) {
+        slide += std::hypot(t.x() - last[k].x(), t.z() - last[k].z());
+        ++pairs;
+      }
+      last[k] = t;
+    }
+  }
+  out.sliding_cm_s = pairs ? slide * 100 * m.fps / static_cast<double>(pairs) : 0;
+  out.root_range_cm = (high - low) * 100;
+  return out;
+}
+
+// ---- loading ------------------------------------------------------------------------------
+
+struct Loaded {
+  r::Skeleton skeleton;
+  r::Motion motion;  // 30 fps
+};
+
+Loaded load_bvh(const std::filesystem::path& p) {
+  Loaded out;
+  const auto bytes = odoru::test::slurp(p);
+  formats::Warnings w;
+  auto bvh = formats::read_bvh(bytes, w);
+  EXPECT_TRUE(bvh.ok()) << p.string();
+  if (!bvh.ok()) return out;
+  r::BvhSource src = r::bvh_to_canonical(bvh.value());
+  r::assign_roles(src.skeleton);
+  out.motion = r::resample(src.skeleton, src.motion, 30.0);
+  out.skeleton = std::move(src.skeleton);
+  return out;
+}
+
+// ---- a hand-made leg ----------------------------------------------------------------------
+
+struct HandLeg {
+  r::Skeleton s;
+  r::Motion m;
+};
+
+// Hips at 1 m, left thigh 0.4 m and shin 0.5 m straight down; the right leg mirrored.
+HandLeg hand_leg(std::size_t frames) {
+  HandLeg h;
+  auto add = [&](const char* name, int parent, r::Vec3 offset, r::Role role) {
+    r::Joint j;
+    j.name = name;
+    j.parent = parent;
+    j.offset = offset;
+    j.role = role;
+    h.s.joints.push_back(j);
+    return static_cast<int>(h.s.joints.size()) - 1;
+  };
+  const int hips = add("hips", -1, {0, 0, 0}, r::Role::kHips);
+  for (int side = 0; side < 2; ++side) {
+    const double x = side == 0 ? 0.1 : -0.1;
+    const int u = add("thigh", hips, {x, 0, 0}, side == 0 ? r::Role::kLeftUpperLeg : r::Role::kRightUpperLeg);
+    const int k = add("knee", u, {0, -0.4, 0}, side == 0 ? r::Role::kLeftLowerLeg : r::Role::kRightLowerLeg);
+    const int a = add("ankle", k, {0, -0.5, 0}, side == 0 ? r::Role::kLeftFoot : r::Role::kRightFoot);
+    const int t = add("toe", a, {0, -0.05, 0.12}, side == 0 ? r::Role::kLeftToes : r::Role::kRightToes);
+    h.s.joints[static_cast<std::size_t>(t)].end_site = r::Vec3(0, 0, 0.05);
+  }
+  h.m.fps = 30;
+  h.m.resize(frames, h.s.joints.size());
+  for (std::size_t f = 0; f < frames; ++f) h.m.root_position(f, 0) = r::Vec3(0, 1, 0);
+  return h;
+}
+
+TEST(knee_feet_test, knee_angle_of_hand_made_legs) {
+  HandLeg h = hand_leg(5);
+  const std::size_t lk = 2, rk = 6, lt = 1;  // left knee, right knee, left thigh
+  // Frame 0: straight: 180. Frame 1: left knee 60 degrees about X: 120.
+  h.m.rotation(1, lk) = r::Quat(Eigen::AngleAxisd(60 * kDeg, r::Vec3::UnitX()));
+  // Frame 2: left knee 90 degrees about (1,1,0)/sqrt2, 45 degrees off the shin: the shin turns
+  // by 2 asin(sin 45 sin 45) = 60 degrees, so 120; the right knee 30 about Z: 150.
+  h.m.rotation(2, lk) = r::Quat(Eigen::AngleAxisd(90 * kDeg, r::Vec3(1, 1, 0).normalized()));
+  h.m.rotation(2, rk) = r::Quat(Eigen::AngleAxisd(30 * kDeg, r::Vec3::UnitZ()));
+  // Frame 3: the whole left leg turned by an arbitrary rotation and the knee by 100: 80.
+  h.m.rotation(3, lt) = r::Quat(Eigen::AngleAxisd(1.1, r::Vec3(0.3, -0.5, 0.8).normalized()));
+  h.m.rotation(3, lk) = r::Quat(Eigen::AngleAxisd(100 * kDeg, r::Vec3::UnitX()));
+  // Frame 4: twist of the shin about its own axis does not bend: 180.
+  h.m.rotation(4, lk) = r::Quat(Eigen::AngleAxisd(70 * kDeg, r::Vec3::UnitY()));
+  const auto left = knee_angle(h.s, h.m, Side::kLeft);
+  const auto right = knee_angle(h.s, h.m, Side::kRight);
+  ASSERT_EQ(left.size(), 5u);
+  const double want_left[] = {180, 120, 120, 80, 180};
+  const double want_right[] = {180, 180, 150, 180, 180};
+  for (std::size_t f = 0; f < 5; ++f) {
+    EXPECT_NEAR(left[f], want_left[f], 1e-9) << "frame " << f;
+    EXPECT_NEAR(right[f], want_right[f], 1e-9) << "frame " << f;
+  }
+  std::printf("  hand-made legs: left %.6f %.6f %.6f %.6f %.6f, right %.6f %.6f\n", left[0], left[1],
+              left[2], left[3], left[4], right[1], right[2]);
+  // A leg whose rest pose is already bent: hip (0,1,0), knee (0,0.7,0.4), ankle (0,0.3,0.1):
+  // knee->hip (0,0.3,-0.4) and knee->ankle (0,-0.4,-0.3) are perpendicular: 90.
+  HandLeg g = hand_leg(1);
+  g.s.joints[2].offset = r::Vec3(0, -0.3, 0.4);
+  g.s.joints[3].offset = r::Vec3(0, -0.4, -0.3);
+  EXPECT_NEAR(knee_angle(g.s, g.m, Side::kLeft)[0], 90.0, 1e-9);
+}
+
+TEST(knee_feet_test, extrema_with_hysteresis) {
+  // 3 degrees of wiggle (< 5) make no extrema; the swings of 40 do.
+  const std::vector<double> a = {170, 160, 150, 140, 143, 141, 150, 165, 172, 169, 171, 160, 131, 135, 150};
+  const KneeExtrema e = find_extrema(a, 5.0);
+  EXPECT_EQ(e.maxima, (std::vector<std::size_t>{0, 8, 14}));  // 14: the take ends rising
+  EXPECT_EQ(e.minima, (std::vector<std::size_t>{3, 12}));
+  // The start and the end are reversals: frame 0 (10 above the next minimum) and the last frame
+  // of the final rise are maxima.
+  const std::vector<double> b = {150, 140, 150, 160};
+  const KneeExtrema eb = find_extrema(b, 5.0);
+  EXPECT_EQ(eb.minima, (std::vector<std::size_t>{1}));
+  EXPECT_EQ(eb.maxima, (std::vector<std::size_t>{0, 3}));
+  EXPECT_TRUE(find_extrema(std::vector<double>{150, 152, 149, 151}, 5.0).minima.empty());
+}
+
+// The filter alone: ratio at every reported extremum (measured here), extrema that are the real
+// extremes between their neighbours, bone lengths, and the report's curve equal to ours.
+void check_knee_filter(const Loaded& in, const char* what) {
+  r::Motion out = in.motion;
+  KneeReport report;
+  apply_knee_filter(in.skeleton, out, 0.88, 1.0, &report);
+  for (int side = 0; side < 2; ++side) {
+    const KneeSideReport& rs = report.side[static_cast<std::size_t>(side)];
+    ASSERT_TRUE(rs.present);
+    const auto a = my_knee_angle(in.skeleton, in.motion, side);
+    const auto b = my_knee_angle(in.skeleton, out, side);
+    ASSERT_GE(rs.extrema.minima.size(), 2u);
+    double worst_min = 0, worst_max = 0, lo = 1e9, hi = -1e9;
+    for (std::size_t f : rs.extrema.minima) {
+      const double q = b[f] / a[f];
+      worst_min = std::max(worst_min, std::abs(q - 0.88));
+      lo = std::min(lo, a[f]);
+      EXPECT_NEAR(q, 0.88, 0.005) << what << " side " << side << " minimum at frame " << f;
+    }
+    for (std::size_t f : rs.extrema.maxima) {
+      const double q = b[f] / a[f];
+      worst_max = std::max(worst_max, std::abs(q - 1));
+      hi = std::max(hi, a[f]);
+      EXPECT_NEAR(q, 1.0, 0.005) << what << " side " << side << " maximum at frame " << f;
+    }
+    // Each minimum is the lowest input angle between the maxima around it, and vice versa.
+    std::vector<std::pair<std::size_t, int>> all;
+    for (std::size_t f : rs.extrema.minima) all.emplace_back(f, -1);
+    for (std::size_t f : rs.extrema.maxima) all.emplace_back(f, +1);
+    std::sort(all.begin(), all.end());
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      if (i > 0) {
+        EXPECT_NE(all[i].second, all[i - 1].second) << "extrema alternate";
+      }
+      const std::size_t from = i > 0 ? all[i - 1].first : 0;
+      const std::size_t to = i + 1 < all.size() ? all[i + 1].first : a.size() - 1;
+      for (std::size_t f = from; f <= to; ++f) {
+        if (all[i].second < 0) {
+          EXPECT_GE(a[f], a[all[i].first]) << what << " frame " << f;
+        } else {
+          EXPECT_LE(a[f], a[all[i].first]) << what << " frame " << f;
+        }
+      }
+    }
+    double curve = 0;
+    for (std::size_t f = 0; f < a.size(); ++f) curve = std::max(curve, std::abs(rs.after_deg[f] - b[f]));
+    EXPECT_LT(curve, 1e-6);
+    std::printf("  %s %s knee: %zu minima (input %.1f deg at the deepest), %zu maxima (up to %.1f): "
+                "|after/before - 0.88| <= %.2e at minima, |after/before - 1| <= %.2e at maxima\n",
+                what, side == 0 ? "left" : "right", rs.extrema.minima.size(), lo,
+                rs.extrema.maxima.size(), hi, worst_min, worst_max);
+  }
+  const double bones = max_bone_length_change(in.skeleton, in.motion, out);
+  std::printf("  %s: bone lengths change by %.2e m at most\n", what, bones);
+  EXPECT_LT(bones, 1e-5);
+  // Only the knees turned: every other joint and the root translation are bit for bit the same.
+  const int knees[2] = {leg(in.skeleton, 0).knee, leg(in.skeleton, 1).knee};
+  for (std::size_t f = 0; f < out.frames; ++f) {
+    for (std::size_t j = 0; j < out.joints; ++j) {
+      if (static_cast<int>(j) == knees[0] || static_cast<int>(j) == knees[1]) continue;
+      ASSERT_EQ(out.rotation(f, j).coeffs(), in.motion.rotation(f, j).coeffs());
+    }
+  }
+  EXPECT_EQ(out.root_positions, in.motion.root_positions);
+  // Sign-continuous tracks.
+  for (std::size_t f = 1; f < out.frames; ++f)
+    for (int k : knees)
+      EXPECT_GE(out.rotation(f, static_cast<std::size_t>(k)).dot(out.rotation(f - 1, static_cast<std::size_t>(k))), 0);
+}
+
+TEST(knee_feet_test, knee_filter_on_perfume) {
+  ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
+  const Loaded l = load_bvh(path);
+  ASSERT_EQ(l.motion.frames, 975u);
+  check_knee_filter(l, "perfume_A_test");
+}
+
+TEST(knee_feet_test, knee_filter_on_natural_sample) {
+  const Loaded l = load_bvh(odoru::test::source_dir() / "samples" / "natural.bvh");
+  ASSERT_EQ(l.motion.frames, 241u);
+  check_knee_filter(l, "natural.bvh");
+  // make_samples.cc: the left knee is most bent on even beats, straightest on odd ones (15
+  // frames a beat); the right the other way.
+  KneeReport report;
+  r::Motion out = l.motion;
+  apply_knee_filter(l.skeleton, out, 0.88, 1.0, &report);
+  std::vector<std::size_t> even, odd;
+  for (std::size_t f = 0; f <= 240; f += 30) even.push_back(f);
+  for (std::size_t f = 15; f <= 240; f += 30) odd.push_back(f);
+  EXPECT_EQ(report.side[0].extrema.minima, even);
+  EXPECT_EQ(report.side[0].extrema.maxima, odd);
+  EXPECT_EQ(report.side[1].extrema.minima, odd);
+  EXPECT_EQ(report.side[1].extrema.maxima, even);
+}
+
+TEST(knee_feet_test, strength_zero_is_identity) {
+  ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
+  const Loaded l = load_bvh(path);
+  r::Motion out = l.motion;
+  KneeReport report;
+  apply_knee_filter(l.skeleton, out, 0.88, 0.0, &report);
+  ASSERT_EQ(out.rotations.size(), l.motion.rotations.size());
+  EXPECT_EQ(0, std::memcmp(out.rotations.data(), l.motion.rotations.data(),
+                           out.rotations.size() * sizeof(r::Quat)));
+  EXPECT_EQ(0, std::memcmp(out.root_positions.data(), l.motion.root_positions.data(),
+                           out.root_positions.size() * sizeof(r::Vec3)));
+  EXPECT_EQ(report.ratio, 1.0);
+  // Half strength: 0.94 at the minima.
+  r::Motion half = l.motion;
+  apply_knee_filter(l.skeleton, half, 0.88, 0.5, &report);
+  const auto a = my_knee_angle(l.skeleton, l.motion, 0), b = my_knee_angle(l.skeleton, half, 0);
+  for (std::size_t f : report.side[0].extrema.minima) EXPECT_NEAR(b[f] / a[f], 0.94, 1e-6);
+}
+
+// Knee filter, then the feet.
+void check_feet(const Loaded& in, const char* what) {
+  r::Motion knees = in.motion;
+  apply_knee_filter(in.skeleton, knees, 0.88, 1.0, nullptr);
+  r::Motion out = knees;
+  FeetReport report;
+  fix_feet(in.skeleton, in.motion, out, FeetOptions{}, &report);
+  const Feet feet = detect(in.skeleton, in.motion);
+  const FeetFigures b = feet_figures(in.skeleton, in.motion, feet);
+  const FeetFigures k = feet_figures(in.skeleton, knees, feet);
+  const FeetFigures a = feet_figures(in.skeleton, out, feet);
+  std::size_t contact[2] = {0, 0};
+  for (std::size_t s = 0; s < 2; ++s) contact[s] = static_cast<std::size_t>(std::count(feet.contact[s].begin(), feet.contact[s].end(), true));
+  // The body offset's largest change in a frame and its largest second difference (a pop is a
+  // spike in the second), against the input root's own second difference.
+  double speed = 0, pop = 0, input_accel = 0;
+  auto offset = [&](std::size_t f) { return r::Vec3(out.root_position(f, 0) - in.motion.root_position(f, 0)); };
+  for (std::size_t f = 1; f < out.frames; ++f) {
+    speed = std::max(speed, (offset(f) - offset(f - 1)).norm() * 100);
+    if (f + 1 < out.frames) {
+      pop = std::max(pop, (offset(f + 1) - 2 * offset(f) + offset(f - 1)).norm() * 100);
+      input_accel = std::max(input_accel, (in.motion.root_position(f + 1, 0) - 2 * in.motion.root_position(f, 0) +
+                                           in.motion.root_position(f - 1, 0)).norm() * 100);
+    }
+  }
+  std::printf("  %s (%zu frames; contact frames L %zu R %zu here, %zu %zu in the report):\n"
+              "    penetration max: input %.3f cm, knee filter only %.3f cm, after fix_feet %.3f cm\n"
+              "    toe sliding in contact: input %.3f cm/s, knee filter only %.3f cm/s, after %.3f cm/s\n"
+              "    root height range: input %.2f cm, after %.2f cm; body offset max %.2f cm, its largest "
+              "change in a frame %.3f cm, largest second difference %.3f cm (input root's own: %.3f cm); "
+              "IK miss max %.4f cm\n"
+              "    report: penetration %.3f -> %.3f cm, sliding %.3f -> %.3f cm/s\n",
+              what, out.frames, contact[0], contact[1], report.contact_frames[0], report.contact_frames[1],
+              b.penetration_cm, k.penetration_cm, a.penetration_cm, b.sliding_cm_s, k.sliding_cm_s,
+              a.sliding_cm_s, b.root_range_cm, a.root_range_cm, report.max_offset_cm, speed, pop, input_accel,
+              report.max_ik_miss_cm, report.before.penetration_max_cm, report.after.penetration_max_cm,
+              report.before.sliding_cm_per_s, report.after.sliding_cm_per_s);
+  EXPECT_LE(a.penetration_cm, 0.5) << what;
+  EXPECT_LE(a.sliding_cm_s, b.sliding_cm_s + 0.2) << what;
+  EXPECT_GE(a.root_range_cm, b.root_range_cm) << what << ": the body should move up and down more";
+  EXPECT_LT(max_bone_length_change(in.skeleton, in.motion, out), 1e-5) << what;
+  // No pop: the offset's second difference stays within the input root's own plus 0.5 cm.
+  EXPECT_LE(pop, input_accel + 0.5) << what;
+}
+
+TEST(knee_feet_test, feet_after_knee_filter_on_perfume) {
+  ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
+  check_feet(load_bvh(path), "perfume_A_test");
+}
+
+TEST(knee_feet_test, feet_after_knee_filter_on_natural_sample) {
+  check_feet(load_bvh(odoru::test::source_dir() / "samples" / "natural.bvh"), "natural.bvh");
+}
+
+// The warp make_samples.cc documents: Happy frame f shows Natural time w(f).
+double happy_source_time(std::size_t frame) {
+  const std::size_t segment = std::min<std::size_t>(frame / 15, 15);
+  const double x = static_cast<double>(frame - 15 * segment) / 15;
+  const double bump = 729.0 / 16.0 * x * x * std::pow(1 - x, 4);
+  return static_cast<double>(frame) + (segment % 2 == 0 ? 2.0 : -2.0) * bump;
+}
+
+double rms(const std::vector<double>& a, const std::vector<double>& b) {
+  double sum = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) sum += (a[i] - b[i]) * (a[i] - b[i]);
+  return std::sqrt(sum / static_cast<double>(a.size()));
+}
+
+TEST(knee_feet_test, ground_truth_natural_to_happy) {
+  const Loaded natural = load_bvh(odoru::test::source_dir() / "samples" / "natural.bvh");
+  const Loaded happy = load_bvh(odoru::test::source_dir() / "samples" / "happy.bvh");
+  ASSERT_EQ(natural.motion.frames, happy.motion.frames);
+  r::Motion filtered = natural.motion;
+  KneeReport report;
+  apply_knee_filter(natural.skeleton, filtered, 0.88, 1.0, &report);
+  for (int side = 0; side < 2; ++side) {
+    const auto n = my_knee_angle(natural.skeleton, natural.motion, side);
+    const auto f = my_knee_angle(natural.skeleton, filtered, side);
+    const auto h = my_knee_angle(happy.skeleton, happy.motion, side);
+    // (1) At the extrema: the timing warp keeps the beats, where both takes have their extrema,
+    // so the curves can be compared frame for frame there.
+    std::vector<double> ne, fe, he;
+    for (const auto* list : {&report.side[static_cast<std::size_t>(side)].extrema.minima,
+                             &report.side[static_cast<std::size_t>(side)].extrema.maxima}) {
+      for (std::size_t x : *list) {
+        ne.push_back(n[x]);
+        fe.push_back(f[x]);
+        he.push_back(h[x]);
+      }
+    }
+    // (2) Whole curve, aligned: Happy frame g against the curve at Natural time w(g) (linear
+    // interpolation between frames), w the documented warp.
+    auto at = [](const std::vector<double>& c, double t) {
+      const auto i = std::min(static_cast<std::size_t>(std::floor(t)), c.size() - 2);
+      const double a = t - static_cast<double>(i);
+      return (1 - a) * c[i] + a * c[i + 1];
+    };
+    std::vector<double> na, fa;
+    for (std::size_t g = 0; g < h.size(); ++g) {
+      na.push_back(at(n, happy_source_time(g)));
+      fa.push_back(at(f, happy_source_time(g)));
+    }
+    // (3) Not aligned at all, for information: the timing differs, so the filter alone cannot
+    // close this gap.
+    const double e1n = rms(ne, he), e1f = rms(fe, he);
+    const double e2n = rms(na, h), e2f = rms(fa, h);
+    const double e3n = rms(n, h), e3f = rms(f, h);
+    std::printf("  ground truth, %s knee: RMS vs happy.bvh at the %zu extrema %.3f -> %.3f deg "
+                "(-%.1f %%); aligned by the known warp %.3f -> %.3f deg (-%.1f %%); unaligned "
+                "%.3f -> %.3f deg (-%.1f %%)\n",
+                side == 0 ? "left" : "right", ne.size(), e1n, e1f, 100 * (1 - e1f / e1n), e2n, e2f,
+                100 * (1 - e2f / e2n), e3n, e3f, 100 * (1 - e3f / e3n));
+    EXPECT_LE(e1f, 0.5 * e1n);
+    EXPECT_LE(e2f, 0.5 * e2n);
+  }
+}
+
+}  // namespace
+}  // namespace odoru::expressive
