@@ -1,0 +1,137 @@
+#include "expressive/dtw.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace odoru::expressive {
+
+DtwResult dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const DtwOptions& options) {
+  DtwResult out;
+  const Eigen::Index n = a.rows(), m = b.rows();
+  if (n == 0 || m == 0 || a.cols() != b.cols()) return out;
+  const double slope = n > 1 ? static_cast<double>(m - 1) / static_cast<double>(n - 1) : 0.0;
+  double band = options.band;
+  // The diagonal moves `slope` b-frames per a-frame; a path step moves at most one, so the band
+  // must cover the part of that beyond 1 (and one frame for rounding) to connect the corners.
+  if (band >= 0) band = std::max(band, 1.0 + std::max(0.0, slope - 1.0));
+  const double inf = std::numeric_limits<double>::infinity();
+  const auto un = static_cast<std::size_t>(n), um = static_cast<std::size_t>(m);
+  std::vector<double> acc(un * um, inf);  // accumulated cost, row i = frame of a
+  auto at = [&](Eigen::Index i, Eigen::Index j) -> double& {
+    return acc[static_cast<std::size_t>(i) * um + static_cast<std::size_t>(j)];
+  };
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Eigen::Index j0 = 0, j1 = m - 1;
+    if (band >= 0) {
+      const double centre = static_cast<double>(i) * slope;
+      j0 = std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil(centre - band)));
+      j1 = std::min<Eigen::Index>(m - 1, static_cast<Eigen::Index>(std::floor(centre + band)));
+    }
+    for (Eigen::Index j = j0; j <= j1; ++j) {
+      const double local = (a.row(i) - b.row(j)).norm();
+      double best = (i == 0 && j == 0) ? 0.0 : inf;
+      if (i > 0) best = std::min(best, at(i - 1, j));
+      if (j > 0) best = std::min(best, at(i, j - 1));
+      if (i > 0 && j > 0) best = std::min(best, at(i - 1, j - 1));
+      at(i, j) = best + local;
+    }
+  }
+  if (!std::isfinite(at(n - 1, m - 1))) return out;
+  out.cost = at(n - 1, m - 1);
+  // Back from the end; on ties the diagonal first, so equal-cost paths stay near the diagonal.
+  Eigen::Index i = n - 1, j = m - 1;
+  out.path.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  while (i > 0 || j > 0) {
+    if (i == 0) {
+      --j;
+    } else if (j == 0) {
+      --i;
+    } else {
+      const double diag = at(i - 1, j - 1), up = at(i - 1, j), left = at(i, j - 1);
+      if (diag <= up && diag <= left) {
+        --i;
+        --j;
+      } else if (up <= left) {
+        --i;
+      } else {
+        --j;
+      }
+    }
+    out.path.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  }
+  std::reverse(out.path.begin(), out.path.end());
+  return out;
+}
+
+std::vector<double> measured_warp(std::span<const std::pair<int, int>> path, int a_frames) {
+  const auto n = static_cast<std::size_t>(std::max(a_frames, 0));
+  std::vector<double> sum(n, 0.0), count(n, 0.0);
+  for (const auto& [i, j] : path) {
+    if (i < 0 || static_cast<std::size_t>(i) >= n) continue;
+    sum[static_cast<std::size_t>(i)] += j;
+    count[static_cast<std::size_t>(i)] += 1;
+  }
+  std::vector<double> out(n, 0.0);
+  double last = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (count[i] > 0) last = std::max(last, sum[i] / count[i]);
+    out[i] = last;
+  }
+  return out;
+}
+
+Eigen::MatrixXd pose_features(const retarget::Motion& motion, std::span<const double> weights) {
+  std::vector<std::size_t> used;
+  for (std::size_t j = 0; j < motion.joints && j < weights.size(); ++j)
+    if (weights[j] > 0) used.push_back(j);
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(motion.frames), static_cast<Eigen::Index>(9 * used.size()));
+  for (std::size_t f = 0; f < motion.frames; ++f) {
+    for (std::size_t u = 0; u < used.size(); ++u) {
+      const Eigen::Matrix3d r = motion.rotation(f, used[u]).normalized().toRotationMatrix();
+      const double s = std::sqrt(weights[used[u]]);
+      for (int e = 0; e < 9; ++e)
+        out(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(9 * u) + e) = s * r(e / 3, e % 3);
+    }
+  }
+  return out;
+}
+
+Eigen::MatrixXd upsample_cubic(const Eigen::MatrixXd& samples, int factor) {
+  const Eigen::Index n = samples.rows();
+  if (factor < 1 || n < 2) return samples;
+  const Eigen::Index rows = (n - 1) * factor + 1;
+  Eigen::MatrixXd out(rows, samples.cols());
+  const auto un = static_cast<std::size_t>(n);
+  for (Eigen::Index c = 0; c < samples.cols(); ++c) {
+    // Second derivatives M_i of the natural spline (M_0 = M_{n-1} = 0), unit spacing:
+    // M_{i-1} + 4 M_i + M_{i+1} = 6 (y_{i+1} - 2 y_i + y_{i-1}); Thomas algorithm.
+    std::vector<double> y(un), m2(un, 0.0), cp(un, 0.0), dp(un, 0.0);
+    for (std::size_t i = 0; i < un; ++i) y[i] = samples(static_cast<Eigen::Index>(i), c);
+    for (std::size_t i = 1; i + 1 < un; ++i) {
+      const double rhs = 6.0 * (y[i + 1] - 2.0 * y[i] + y[i - 1]);
+      const double denom = 4.0 - (i > 1 ? cp[i - 1] : 0.0);
+      cp[i] = 1.0 / denom;
+      dp[i] = (rhs - (i > 1 ? dp[i - 1] : 0.0)) / denom;
+    }
+    for (std::size_t i = un - 2; i >= 1; --i) {
+      m2[i] = dp[i] - cp[i] * m2[i + 1];
+      if (i == 1) break;
+    }
+    for (Eigen::Index r = 0; r < rows; ++r) {
+      const Eigen::Index i = std::min<Eigen::Index>(r / factor, n - 2);
+      const double x = static_cast<double>(r - i * factor) / factor;  // 0..1 within [i, i+1]
+      const auto ui = static_cast<std::size_t>(i);
+      if (x == 0.0) {
+        out(r, c) = y[ui];
+        continue;
+      }
+      const double a = 1.0 - x;
+      out(r, c) = a * y[ui] + x * y[ui + 1] +
+                  ((a * a * a - a) * m2[ui] + (x * x * x - x) * m2[ui + 1]) / 6.0;
+    }
+  }
+  return out;
+}
+
+}  // namespace odoru::expressive
