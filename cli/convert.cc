@@ -16,6 +16,7 @@
 #include "formats/vmd.h"
 #include "retarget/bone_map.h"
 #include "expressive/tempo.h"
+#include "expressive/style.h"
 #include "retarget/bvh_source.h"
 #include "retarget/key_reduction.h"
 #include "retarget/mmd_source.h"
@@ -59,6 +60,28 @@ f::Result<rt::MmdSkeleton> load_model(const fs::path& path) {
 
 }  // namespace
 
+f::Result<expressive::StylePreset> load_style(const std::string& style) {
+  if (auto builtin = expressive::builtin_style(style)) return *builtin;
+  const fs::path path(std::u8string(style.begin(), style.end()));
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    std::string names;
+    for (auto n : expressive::builtin_style_names()) names += fmt::format("{}{}", names.empty() ? "" : ", ", n);
+    return f::Diagnostic{fmt::format("--style {}: no such built-in style ({}) and no such file", style, names),
+                         "options", 0, 0};
+  }
+  auto bytes = f::read_file(path);
+  if (!bytes.ok()) return bytes.error();
+  auto preset = expressive::parse_style(std::string_view(reinterpret_cast<const char*>(bytes.value().data()),
+                                                         bytes.value().size()));
+  if (!preset.ok()) {
+    f::Diagnostic d = preset.error();
+    d.what = fmt::format("{}: {}", f::path_utf8(path), d.what);
+    return d;
+  }
+  return preset;
+}
+
 int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& o) {
   std::error_code ec;
   if (fs::exists(out, ec) && fs::equivalent(in, out, ec)) {
@@ -88,6 +111,19 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     user_map = std::move(parsed.value());
   }
 
+  auto style = load_style(o.style);
+  if (!style.ok()) return fail(in, style.error());
+  expressive::StylePreset preset = style.value();
+  expressive::StyleOptions style_options;
+  style_options.strength = o.strength;
+  if (!o.part.empty()) style_options.part = expressive::part_choice_from_name(o.part);
+  if (o.bpm) {
+    style_options.bpm = o.bpm;
+    style_options.beat_offset = o.beat_offset.value_or(0.0);
+  }
+  const bool styled = !expressive::is_identity(preset, o.strength);
+  expressive::StyleReport style_report;
+
   auto bytes = f::read_file(in);
   if (!bytes.ok()) return fail(in, bytes.error());
   f::Warnings warnings;
@@ -108,23 +144,32 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     if (!input.ok()) return fail(in, input.error());
     warn_all(in, warnings);
     if (o.rest_frame) return fail(in, {"--rest-frame applies to BVH input only", "options", 0, 0});
-    if (o.source_model.empty()) {
+    if (o.source_model.empty() && !styled) {
       result = rt::bake_vmd(input.value(), *target, ro);
       if (estimate) {
         const rt::MmdSource as_played = rt::mmd_to_canonical(input.value(), *target);
         tempo = expressive::estimate_tempo(as_played.skeleton, as_played.motion);
       }
     } else {
-      // Onto another model's proportions: played on the model it was made for, then retargeted
-      // like a capture; bones without a humanoid role carry over by name.
-      auto source_model = load_model(o.source_model);
-      if (!source_model.ok()) return fail(o.source_model, source_model.error());
-      const rt::MmdSource source = rt::mmd_to_canonical(input.value(), source_model.value());
+      // Onto another model's proportions, or through the expressive filter: played on the model
+      // it was made for, then retargeted like a capture (the filtered legs come out as 足ＩＫ
+      // keys); bones without a humanoid role carry over by name.
+      rt::MmdSkeleton source_model_skeleton;
+      const rt::MmdSkeleton* made_for = target;
+      if (!o.source_model.empty()) {
+        auto source_model = load_model(o.source_model);
+        if (!source_model.ok()) return fail(o.source_model, source_model.error());
+        source_model_skeleton = std::move(source_model.value());
+        made_for = &source_model_skeleton;
+      }
+      const rt::MmdSource source = rt::mmd_to_canonical(input.value(), *made_for);
       rt::Skeleton skeleton = source.skeleton;
       map = rt::assign_roles(skeleton, user_map);
       if (estimate) tempo = expressive::estimate_tempo(skeleton, source.motion);
-      result = rt::retarget(skeleton, source.motion, *target, ro);
-      rt::pass_through(source, source_model.value(), *target, result.scale * rt::kMetresPerMmdUnit, result);
+      const rt::Motion motion =
+          styled ? expressive::apply_style(skeleton, source.motion, preset, style_options, &style_report) : source.motion;
+      result = rt::retarget(skeleton, motion, *target, ro);
+      rt::pass_through(source, *made_for, *target, result.scale * rt::kMetresPerMmdUnit, result);
     }
     vmd = rt::to_vmd(result, *target);
     vmd.morphs = input.value().morphs;
@@ -152,7 +197,13 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
           std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
     }
     if (estimate) tempo = expressive::estimate_tempo(source.skeleton, at30);
-    result = rt::retarget(source.skeleton, at30, *target, ro);
+    if (styled) {
+      style_options.euler_orders = expressive::bvh_euler_orders(bvh.value());
+      const rt::Motion filtered = expressive::apply_style(source.skeleton, at30, preset, style_options, &style_report);
+      result = rt::retarget(source.skeleton, filtered, *target, ro);
+    } else {
+      result = rt::retarget(source.skeleton, at30, *target, ro);
+    }
     vmd = rt::to_vmd(result, *target);
     source_summary = fmt::format("{}: {} joints, {} frames at {:.4g} fps, units {} ({:.3f} m tall), bone names: {}",
                                  f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
@@ -192,7 +243,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     std::string mapped;
     for (const auto& [name, role] : map.mapped) mapped += fmt::format(" {}={}", name, rt::role_name(role));
     if (!mapped.empty()) fmt::print("  mapped:{}\n", mapped);
-    if (!map.ignored.empty() && o.source_model.empty()) {
+    if (!map.ignored.empty() && !f::looks_like_vmd(bytes.value())) {
       std::string ignored;
       for (const auto& n : map.ignored) ignored += " " + n;
       fmt::print("  ignored (no role; their motion reaches the model through their children):{}\n", ignored);
@@ -203,6 +254,22 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
                f::path_utf8(out), vmd.bones.size(), result.track.frames,
                o.model.empty() ? std::string("odoru's default skeleton") : f::path_utf8(o.model),
                target->model_name, result.scale, o.ik ? "on" : "off");
+    if (styled) {
+      fmt::print("  style {}{} at strength {:.2f}: {} segments cut at the Weight Effort minima of the {}, "
+                 "timing {}, knees x{:.3f} at each deepest bend",
+                 preset.name, preset.from_paper ? " (the paper's)" : " (an approximation, not from the paper)",
+                 o.strength, style_report.segments.size(), style_report.part,
+                 style_report.letters.size() > 12 ? style_report.letters.substr(0, 12) + "..." : style_report.letters,
+                 style_report.knee.ratio);
+      if (preset.fix_feet && style_report.knee.ratio != 1.0)
+        fmt::print("; feet: floor penetration {:.2f} cm, toe sliding {:.2f} cm/s (input {:.2f}), body up-down {:.1f} cm (input {:.1f})",
+                   style_report.feet.after.penetration_max_cm, style_report.feet.after.sliding_cm_per_s,
+                   style_report.feet.before.sliding_cm_per_s, style_report.feet.after.root_height_range_cm,
+                   style_report.feet.before.root_height_range_cm);
+      fmt::print("\n");
+    } else if (o.style != "none") {
+      fmt::print("  style {} at strength {:.2f} changes nothing: the plain conversion\n", preset.name, o.strength);
+    }
     if (!o.dense_keys) {
       fmt::print("  {}\n", tempo_line);
       fmt::print("  keys {} -> {} ({:.1f} %), {:.0f} % on quarter beats; error max {:.4f} units "
@@ -216,7 +283,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     }
   }
   if (!o.report.empty()) {
-    const nlohmann::json report = {
+    nlohmann::json report = {
         {"input", f::path_utf8(in)},
         {"output", f::path_utf8(out)},
         {"frames", result.track.frames},
@@ -235,7 +302,15 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
         {"worst_frame", reduction.worst_frame},
         {"on_quarter_beat", reduction.on_quarter_beat},
         {"scale_units_per_metre", result.scale},
+        {"style", styled ? preset.name : std::string("none")},
+        {"strength", o.strength},
     };
+    if (styled) {
+      nlohmann::json segs = nlohmann::json::array();
+      for (const auto& sg : style_report.segments) segs.push_back({sg.first, sg.last});
+      report["segments"] = segs;
+      report["letters"] = style_report.letters;
+    }
     const std::string text = report.dump(2) + "\n";
     auto written = f::write_file_atomic(o.report, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()),
                                         o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);

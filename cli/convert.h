@@ -6,6 +6,9 @@
 #include <optional>
 #include <string>
 
+#include "expressive/style.h"
+#include "formats/diagnostics.h"
+
 namespace odoru::cli {
 
 struct ConvertOptions {
@@ -19,11 +22,17 @@ struct ConvertOptions {
   std::optional<double> beat_offset;  // --offset, frames at 30 fps
   double tolerance = 0.05;            // --tolerance, MMD units of shell error
   std::filesystem::path report;       // --report OUT.json
+  std::string style = "none";         // --style: a built-in preset's name or a JSON file
+  double strength = 1;                // --strength: 0 identity, 1 the preset, > 1 exaggerates
+  std::string part;                   // --part paper|auto|legs|arms|trunk; empty: the preset's
   bool force = false;
   bool quiet = false;
 };
 
 // Returns the exit code: 0 written, 1 failed (nothing written).
+// The preset `style` names: a built-in one (happy, none, sharp, flowing, lonely) or a JSON file.
+formats::Result<expressive::StylePreset> load_style(const std::string& style);
+
 int convert_file(const std::filesystem::path& in, const std::filesystem::path& out,
                  const ConvertOptions& options);
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/analyze.h"
 #include "cli/convert.h"
 #include "cli/inspect.h"
 #include "cli/rewrite.h"
@@ -85,9 +86,50 @@ int run(int argc, char** argv) {
                       "Largest error allowed from reducing keys, in MMD units measured on a shell "
                       "around each bone (1 unit = 8 cm; default 0.05 = 4 mm, below what a viewer sees)")
       ->check(CLI::PositiveNumber);
+  convert->add_option("--style", convert_options.style,
+                      "Expressive style: happy (the paper's Happy filter: sharper accents, held "
+                      "anticipation, knees bent to 0.88 of their angle at each bend, a livelier "
+                      "centre of gravity; the song's tempo is kept exactly), none (plain "
+                      "conversion), sharp, flowing, lonely (approximations, NOT from the paper), "
+                      "or a preset JSON file")
+      ->capture_default_str();
+  convert->add_option("--strength", convert_options.strength,
+                      "How much of the style: 0 = none, 1 = the preset, above 1 exaggerates")
+      ->check(CLI::Range(0.0, 3.0))
+      ->capture_default_str();
+  convert->add_option("--part", convert_options.part,
+                      "Body part whose Weight Effort cuts the dance into beats: paper (the right "
+                      "leg's hip, knee and ankle, as the paper), auto (the part with the strongest "
+                      "beat), legs, arms, trunk (default: the preset's)")
+      ->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
   convert->add_option("--report", convert_report, "Write the key reduction's report (JSON) here");
   convert->add_flag("--force", convert_options.force, "Overwrite the output (and report) if it exists");
   convert->add_flag("-q,--quiet", convert_options.quiet, "Print nothing but errors");
+
+  std::string analyze_in, analyze_model, analyze_svg;
+  odoru::cli::AnalyzeOptions analyze_options;
+  double analyze_bpm = 0, analyze_offset = -1e300;
+  CLI::App* analyze = app.add_subcommand(
+      "analyze", "Show what the expressive filter sees and does: Weight Effort with the segment "
+                 "boundaries, each segment's filter letter, knee angles before and after, tempo");
+  analyze->add_option("input", analyze_in, "BVH or VMD file")->required();
+  analyze->add_option("--model", analyze_model, "VMD input: the model it plays on (PMX or PMD; default: odoru's skeleton)");
+  analyze->add_option("--style", analyze_options.style, "Style whose filter is analysed (as convert --style)")
+      ->capture_default_str();
+  analyze->add_option("--strength", analyze_options.strength, "As convert --strength")
+      ->check(CLI::Range(0.0, 3.0))
+      ->capture_default_str();
+  analyze->add_option("--part", analyze_options.part, "As convert --part")
+      ->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
+  analyze->add_option("--bpm", analyze_bpm, "Song tempo (beats per minute): boundaries snap to beats and half beats")
+      ->check(CLI::Range(20.0, 400.0));
+  analyze->add_option("--offset", analyze_offset, "Frame (30 fps) of the first beat (default 0 with --bpm)");
+  analyze->add_flag("--json", analyze_options.json,
+                    "Print JSON: fps, frames, segments ([first, last] frames), letters, "
+                    "weight_effort (deg/frame per frame), knee_angle and knee_angle_after (left, "
+                    "right: degrees per frame), bpm, bpm_confidence, beat_offset (frames)");
+  analyze->add_option("--svg", analyze_svg, "Write the plot (W with boundaries; knee angles) as SVG here");
+  analyze->add_flag("--force", analyze_options.force, "Overwrite the SVG if it exists");
 
   try {
     app.parse(argc, argv);
@@ -120,6 +162,13 @@ int run(int argc, char** argv) {
     if (offset > -1e299) convert_options.beat_offset = offset;
     if (!convert_report.empty()) convert_options.report = utf8_path(convert_report);
     return odoru::cli::convert_file(utf8_path(convert_in), utf8_path(convert_out), convert_options);
+  }
+  if (*analyze) {
+    if (!analyze_model.empty()) analyze_options.model = utf8_path(analyze_model);
+    if (!analyze_svg.empty()) analyze_options.svg = utf8_path(analyze_svg);
+    if (analyze_bpm > 0) analyze_options.bpm = analyze_bpm;
+    if (analyze_offset > -1e299) analyze_options.beat_offset = analyze_offset;
+    return odoru::cli::analyze_file(utf8_path(analyze_in), analyze_options);
   }
   if (*rewrite) {
     return odoru::cli::rewrite_file(utf8_path(rewrite_in), utf8_path(rewrite_out),

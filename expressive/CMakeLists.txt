@@ -2,7 +2,24 @@
 # Works on retarget's canonical Motion + Skeleton; depends on retarget only.
 add_library(odoru_expressive STATIC
   tempo.cc
+  weight_effort.cc
+  segments.cc
+  time_warp.cc
+  dtw.cc
+  knee_filter.cc
+  ground.cc
+  style.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/expressive/builtin_styles.h
 )
+file(GLOB ODORU_STYLE_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/styles/*.json)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/expressive/builtin_styles.h
+  COMMAND ${CMAKE_COMMAND} -DSTYLES=${CMAKE_CURRENT_SOURCE_DIR}/styles
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/generated/expressive/builtin_styles.h
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_styles.cmake
+  DEPENDS ${ODORU_STYLE_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/embed_styles.cmake
+  COMMENT "Embedding the style presets")
 target_include_directories(odoru_expressive PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(odoru_expressive PUBLIC odoru::retarget)
+target_include_directories(odoru_expressive PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(odoru_expressive PUBLIC odoru::retarget PRIVATE nlohmann_json::nlohmann_json)
 add_library(odoru::expressive ALIAS odoru_expressive)

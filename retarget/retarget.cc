@@ -672,7 +672,16 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
       }
     }
   }
-  for (std::size_t j = 0; j < nj; ++j) {
+  // The source's rest floor: its toe joints when it is an MMD model (heel and toe-tip helper
+  // bones such as かかと and 足先EX sit lower than つま先, the point the model's side is measured
+  // at, so the same model would not come out at scale 1); otherwise its lowest joint or End Site.
+  const bool mmd_source = src.find("センター") >= 0;
+  for (Role r : {Role::kLeftToes, Role::kRightToes}) {
+    const int j = src.find(r);
+    if (mmd_source && j >= 0) s_toe_y = std::min(s_toe_y, sw.rest.position[j].y());
+  }
+  const bool toes_found = s_toe_y < std::numeric_limits<double>::max();
+  for (std::size_t j = 0; j < nj && !toes_found; ++j) {
     s_toe_y = std::min(s_toe_y, sw.rest.position[j].y());
     if (src.joints[j].end_site) s_toe_y = std::min(s_toe_y, end_point(src, sw.rest, static_cast<int>(j), -1).y());
   }

@@ -1,3 +1,9 @@
 # Tempo estimation on synthetic dances, the project's sample and a real capture.
 odoru_gtest(tempo_test tempo_test.cc)
 target_link_libraries(tempo_test PRIVATE odoru::expressive)
+# Knee filter and feet on hand-made legs, the real Perfume take and the synthetic ground truth.
+odoru_gtest(knee_feet_test knee_feet_test.cc)
+target_link_libraries(knee_feet_test PRIVATE odoru::expressive)
+# Weight Effort, segments, timing filters A/B and DTW: hand-made rotations, synthetic dances, Perfume.
+odoru_gtest(timing_test timing_test.cc)
+target_link_libraries(timing_test PRIVATE odoru::expressive)
