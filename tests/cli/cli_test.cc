@@ -11,6 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "test_data.h"
 
@@ -375,6 +376,99 @@ TEST(Samples, DanceBvhIsAPerfumeStyleSkeleton) {
   EXPECT_EQ(s["channels"], 72);  // 6 on the root + 3 on 22 joints, as Perfume's files
   EXPECT_EQ(s["frames"], 161);   // 8 beats at 120 BPM and 40 fps, both ends included
   EXPECT_DOUBLE_EQ(s["frame_time"].get<double>(), 0.025);
+}
+
+// ---- styles (issue 4) -------------------------------------------------------------------------
+
+std::vector<std::uint8_t> bytes_of(const fs::path& p) { return odoru::test::slurp(p); }
+
+// A style that changes nothing writes exactly the plain conversion's bytes, for BVH and VMD input.
+TEST(ConvertStyle, StrengthZeroAndNoneAreThePlainConversion) {
+  const fs::path dir = temp_dir("style-identity");
+  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "dance.bvh").string());
+  const std::string plain = quote((dir / "plain.vmd").string());
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + plain).exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "none.vmd").string()) + " --style none").exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "zero.vmd").string()) + " --style happy --strength 0").exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "happy.vmd").string()) + " --style happy").exit_code, 0);
+  const auto p = bytes_of(dir / "plain.vmd");
+  EXPECT_EQ(bytes_of(dir / "none.vmd"), p);
+  EXPECT_EQ(bytes_of(dir / "zero.vmd"), p);
+  EXPECT_NE(bytes_of(dir / "happy.vmd"), p);  // and the style does change something
+  ODORU_REAL_FILE(walk, "mmd/mmdagent-ex__example__walk.vmd");
+  ODORU_REAL_FILE(model, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  const std::string common = " --keys dense --model " + quote(model.string());
+  ASSERT_EQ(odoru("convert " + quote(walk.string()) + " -o " + quote((dir / "wplain.vmd").string()) + common).exit_code, 0);
+  ASSERT_EQ(odoru("convert " + quote(walk.string()) + " -o " + quote((dir / "wzero.vmd").string()) + common +
+                  " --style happy --strength 0").exit_code, 0);
+  EXPECT_EQ(bytes_of(dir / "wzero.vmd"), bytes_of(dir / "wplain.vmd"));
+}
+
+// The song's tempo is kept: the styled VMD ends on the plain one's last frame (walk.vmd: its
+// keys end at frame 96; Perfume: 1300 frames at 40 fps are 975 at 30 fps, frames 0-974).
+TEST(ConvertStyle, HappyKeepsTheFrameCount) {
+  ODORU_REAL_FILE(walk, "mmd/mmdagent-ex__example__walk.vmd");
+  ODORU_REAL_FILE(perfume, "bvh/perfume_A_test.bvh");
+  ODORU_REAL_FILE(model, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  const fs::path dir = temp_dir("style-frames");
+  CliRun r = odoru("convert " + quote(walk.string()) + " -o " + quote((dir / "walk.vmd").string()) +
+                   " --style happy --model " + quote(model.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("style happy (the paper's)"), std::string::npos) << r.output;
+  EXPECT_EQ(inspect(dir / "walk.vmd")["last_frame"], 96);
+  r = odoru("convert " + quote(perfume.string()) + " -o " + quote((dir / "perfume.vmd").string()) +
+            " --style happy --keys dense");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(inspect(dir / "perfume.vmd")["last_frame"], 974);
+}
+
+TEST(ConvertStyle, PresetFilesAndErrors) {
+  const fs::path dir = temp_dir("style-files");
+  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "dance.bvh").string());
+  // The built-in happy, written out as a file, gives the same bytes as the name.
+  fs::copy_file(odoru::test::source_dir() / "expressive" / "styles" / "happy.json", dir / "mine.json");
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "a.vmd").string()) + " --style happy").exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "b.vmd").string()) + " --style " +
+                  quote((dir / "mine.json").string())).exit_code, 0);
+  EXPECT_EQ(bytes_of(dir / "a.vmd"), bytes_of(dir / "b.vmd"));
+  std::ofstream(dir / "bad.json") << R"({"name": "x", "knee": {"ratio": 7}})";
+  CliRun r = odoru("convert " + bvh + " -o " + quote((dir / "c.vmd").string()) + " --style " + quote((dir / "bad.json").string()));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("\"ratio\" is 7; expected 0.5 to 1.5"), std::string::npos) << r.output;
+  r = odoru("convert " + bvh + " -o " + quote((dir / "c.vmd").string()) + " --style joyful");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("no such built-in style (flowing, happy, lonely, none, sharp)"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "c.vmd"));
+}
+
+// analyze --json gives what the issue lists, consistent with the take: natural.bvh is 16 beats
+// at 120 BPM, 30 fps (241 frames).
+TEST(Analyze, JsonAndSvg) {
+  const fs::path dir = temp_dir("analyze");
+  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "natural.bvh").string());
+  const CliRun r = odoru("analyze " + bvh + " --json --svg " + quote((dir / "plot.svg").string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json j = json::parse(r.output);
+  EXPECT_EQ(j["fps"], 30.0);
+  EXPECT_EQ(j["frames"], 241);
+  ASSERT_TRUE(j["segments"].is_array());
+  ASSERT_GE(j["segments"].size(), 2u);
+  EXPECT_EQ(j["segments"].front()[0], 0);
+  EXPECT_EQ(j["segments"].back()[1], 240);
+  for (std::size_t k = 1; k < j["segments"].size(); ++k) EXPECT_EQ(j["segments"][k][0], j["segments"][k - 1][1]);
+  EXPECT_EQ(j["letters"].get<std::string>().size(), j["segments"].size());
+  EXPECT_EQ(j["letters"].get<std::string>().substr(0, 2), "AB");
+  EXPECT_EQ(j["weight_effort"].size(), 241u);
+  EXPECT_EQ(j["knee_angle"]["left"].size(), 241u);
+  EXPECT_EQ(j["knee_angle"]["right"].size(), 241u);
+  EXPECT_NEAR(j["bpm"].get<double>(), 120.0, 1.0);
+  std::ifstream in(dir / "plot.svg");
+  const std::string svg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
+  EXPECT_NE(svg.find("Weight Effort W (deg/frame)"), std::string::npos);
+  EXPECT_NE(svg.find("knee angle (deg, 180 = straight)"), std::string::npos);
+  EXPECT_NE(svg.find("<polyline"), std::string::npos);
+  EXPECT_NE(svg.find("</svg>"), std::string::npos);
 }
 
 }  // namespace
