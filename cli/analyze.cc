@@ -10,13 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "cli/common.h"
 #include "cli/convert.h"
 #include "expressive/style.h"
 #include "expressive/tempo.h"
 #include "formats/bvh.h"
 #include "formats/file_io.h"
-#include "formats/pmd.h"
-#include "formats/pmx.h"
 #include "formats/vmd.h"
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
@@ -30,11 +29,6 @@ namespace ex = odoru::expressive;
 namespace fs = std::filesystem;
 
 namespace {
-
-int fail(const fs::path& file, const f::Diagnostic& d) {
-  fmt::print(stderr, "error: {}\n", f::describe(d, f::path_utf8(file)));
-  return 1;
-}
 
 // ---- the SVG plot ------------------------------------------------------------------------
 
@@ -169,20 +163,9 @@ int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
     if (!vmd.ok()) return fail(in, vmd.error());
     rt::MmdSkeleton model_skeleton = rt::default_skeleton();
     if (!o.model.empty()) {
-      auto mb = f::read_file(o.model);
-      if (!mb.ok()) return fail(o.model, mb.error());
-      f::Warnings mw;
-      if (f::looks_like_pmx(mb.value())) {
-        auto m = f::read_pmx(mb.value(), mw);
-        if (!m.ok()) return fail(o.model, m.error());
-        model_skeleton = rt::skeleton_from_pmx(m.value());
-      } else if (f::looks_like_pmd(mb.value())) {
-        auto m = f::read_pmd(mb.value(), mw);
-        if (!m.ok()) return fail(o.model, m.error());
-        model_skeleton = rt::skeleton_from_pmd(m.value());
-      } else {
-        return fail(o.model, {"--model takes a PMX or PMD file", "signature", 0, 0});
-      }
+      auto m = load_model(o.model);
+      if (!m.ok()) return fail(o.model, m.error());
+      model_skeleton = std::move(m.value());
     }
     rt::MmdSource source = rt::mmd_to_canonical(vmd.value(), model_skeleton);
     skeleton = std::move(source.skeleton);
@@ -191,7 +174,7 @@ int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
   } else {
     return fail(in, {"analyze reads BVH and VMD files; this is neither", "signature", 0, 0});
   }
-  for (const f::Diagnostic& w : warnings) fmt::print(stderr, "warning: {}\n", f::describe(w, f::path_utf8(in)));
+  warn_all(in, warnings);
 
   const ex::TempoEstimate tempo = ex::estimate_tempo(skeleton, motion);
   if (o.bpm) {

@@ -1,5 +1,7 @@
 #include "cli/convert.h"
 
+#include "cli/common.h"
+
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
@@ -28,37 +30,6 @@ namespace f = odoru::formats;
 namespace rt = odoru::retarget;
 namespace fs = std::filesystem;
 
-namespace {
-
-int fail(const fs::path& file, const f::Diagnostic& d) {
-  fmt::print(stderr, "error: {}\n", f::describe(d, f::path_utf8(file)));
-  return 1;
-}
-
-void warn_all(const fs::path& file, const f::Warnings& warnings) {
-  for (const f::Diagnostic& w : warnings) fmt::print(stderr, "warning: {}\n", f::describe(w, f::path_utf8(file)));
-}
-
-// A PMX or PMD model's skeleton; warnings go to stderr.
-f::Result<rt::MmdSkeleton> load_model(const fs::path& path) {
-  auto bytes = f::read_file(path);
-  if (!bytes.ok()) return bytes.error();
-  f::Warnings w;
-  f::Result<rt::MmdSkeleton> out = f::Diagnostic{"--model takes a PMX or PMD file", "signature", 0, 0};
-  if (f::looks_like_pmx(bytes.value())) {
-    auto m = f::read_pmx(bytes.value(), w);
-    if (!m.ok()) return m.error();
-    out = rt::skeleton_from_pmx(m.value());
-  } else if (f::looks_like_pmd(bytes.value())) {
-    auto m = f::read_pmd(bytes.value(), w);
-    if (!m.ok()) return m.error();
-    out = rt::skeleton_from_pmd(m.value());
-  }
-  warn_all(path, w);
-  return out;
-}
-
-}  // namespace
 
 f::Result<expressive::StylePreset> load_style(const std::string& style) {
   if (auto builtin = expressive::builtin_style(style)) return *builtin;

@@ -1,5 +1,7 @@
 #include "cli/rewrite.h"
 
+#include "cli/common.h"
+
 #include <fmt/format.h>
 
 #include <cstdio>
@@ -13,20 +15,6 @@ namespace odoru::cli {
 namespace f = odoru::formats;
 namespace fs = std::filesystem;
 
-namespace {
-
-void print_warnings(const fs::path& in, const f::Warnings& warnings) {
-  for (const f::Diagnostic& w : warnings) {
-    fmt::print(stderr, "warning: {}\n", f::describe(w, f::path_utf8(in)));
-  }
-}
-
-int fail(const fs::path& file, const f::Diagnostic& d) {
-  fmt::print(stderr, "error: {}\n", f::describe(d, f::path_utf8(file)));
-  return 1;
-}
-
-}  // namespace
 
 int rewrite_file(const fs::path& in, const fs::path& out, const RewriteOptions& options) {
   std::error_code ec;
@@ -51,7 +39,7 @@ int rewrite_file(const fs::path& in, const fs::path& out, const RewriteOptions& 
   } else {
     return fail(in, {"rewrite reads VMD and BVH files; this is neither", "signature", 0, 0});
   }
-  print_warnings(in, warnings);
+  warn_all(in, warnings);
   auto done = f::write_file_atomic(out, written,
                                    options.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);
   if (!done.ok()) return fail(out, done.error());
