@@ -11,6 +11,7 @@
 
 #include "cli/analyze.h"
 #include "cli/convert.h"
+#include "cli/drop.h"
 #include "cli/inspect.h"
 #include "cli/rewrite.h"
 
@@ -23,10 +24,33 @@ fs::path utf8_path(const std::string& s) {
   return fs::path(std::u8string(s.begin(), s.end()));
 }
 
+// Where odoru.toml is looked for: beside the executable.
+fs::path settings_beside_executable(const char* argv0) {
+  std::error_code ec;
+  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec || exe.empty()) exe = fs::absolute(utf8_path(argv0), ec);
+  return exe.parent_path() / "odoru.toml";
+}
+
 int run(int argc, char** argv) {
+  // Drag-and-drop: files and no subcommand.
+  if (argc >= 2) {
+    const std::string first = argv[1];
+    const bool subcommand = first == "inspect" || first == "rewrite" || first == "convert" || first == "analyze";
+    if (!subcommand && !first.empty() && first[0] != '-') {
+      std::vector<fs::path> files;
+      for (int i = 1; i < argc; ++i) files.push_back(utf8_path(argv[i]));
+      return odoru::cli::drop_files(files, settings_beside_executable(argv[0]));
+    }
+  }
   CLI::App app{"odoru (踊る) — dance motion for MikuMikuDance: read, check and convert VMD, PMX, "
                "PMD and BVH files."};
   app.require_subcommand(1);
+  app.footer("Drag and drop: `odoru FILE...` with no subcommand turns each BVH or VMD dance into "
+             "<name>_happy.vmd beside it (a BVH also into <name>.vmd, the plain conversion); a "
+             ".pmx or .pmd among the files is the target model. Settings (style, strength, part, "
+             "bpm, offset, keys, tolerance, ik, model) come from odoru.toml beside the executable. "
+             "Existing files are never overwritten: a new name gets \" (2)\".");
   app.set_version_flag("--version", "odoru 0.1.0");
 
   std::vector<std::string> inspect_files;

@@ -543,4 +543,52 @@ TEST(Convert, BadInputsWriteNothing) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// ---- drag and drop ----------------------------------------------------------------------------
+
+// Files dropped on the executable: a BVH gives the plain conversion and the styled one beside
+// it, never overwriting; settings come from odoru.toml beside the executable.
+TEST(DragAndDrop, BvhGivesPlainAndHappyBesideItNeverOverwriting) {
+  const fs::path dir = temp_dir("drop");
+  fs::copy_file(odoru::test::source_dir() / "samples" / "dance.bvh", dir / "踊り.bvh");
+  CliRun r = odoru(quote((dir / "踊り.bvh").string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "踊り.vmd"));
+  EXPECT_TRUE(fs::exists(dir / "踊り_happy.vmd"));
+  r = odoru(quote((dir / "踊り.bvh").string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "踊り (2).vmd"));
+  EXPECT_TRUE(fs::exists(dir / "踊り_happy (2).vmd"));
+  // The same bytes as convert with the same settings.
+  ASSERT_EQ(odoru("convert " + quote((dir / "踊り.bvh").string()) + " -o " + quote((dir / "c.vmd").string()) +
+                  " --style happy").exit_code, 0);
+  EXPECT_EQ(odoru::test::slurp(dir / "c.vmd"), odoru::test::slurp(dir / "踊り_happy.vmd"));
+}
+
+TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
+  const fs::path dir = temp_dir("drop-toml");
+  const char* env = std::getenv("ODORU_BIN");
+  fs::copy_file(env ? env : ODORU_BIN, dir / "odoru");
+  fs::permissions(dir / "odoru", fs::perms::owner_all);
+  fs::copy_file(odoru::test::source_dir() / "samples" / "dance.bvh", dir / "dance.bvh");
+  std::ofstream(dir / "odoru.toml") << "style = \"lonely\"\nstrength = 0.5\nkeys = \"dense\"\n";
+  const std::string exe = quote((dir / "odoru").string());
+  FILE* p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " 2>&1").c_str(), "r");
+  std::string out;
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  ASSERT_EQ(pclose(p), 0) << out;
+  EXPECT_NE(out.find("style lonely (an approximation, not from the paper) at strength 0.50"), std::string::npos) << out;
+  ASSERT_TRUE(fs::exists(dir / "dance_lonely.vmd"));
+  EXPECT_EQ(inspect(dir / "dance_lonely.vmd")["bone_keys"], 25 * 121);  // dense: a key per frame
+  // A bad setting names the key and its line, and nothing is written.
+  std::ofstream(dir / "odoru.toml") << "style = \"happy\"\nstrength = \"lots\"\n";
+  p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " 2>&1").c_str(), "r");
+  out.clear();
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  EXPECT_NE(pclose(p), 0);
+  EXPECT_NE(out.find("\"strength\" must be a number from 0 to 3"), std::string::npos) << out;
+  EXPECT_NE(out.find("line 2"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir / "dance_happy.vmd"));
+}
+
 }  // namespace
