@@ -203,6 +203,10 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     rt::ReductionOptions ropt;
     if (bpm > 0) ropt.grid = rt::BeatGrid{bpm, offset};
     ropt.tolerance = o.tolerance;
+    // The expressive filter's segment boundaries are keys too: the poses it keeps exactly.
+    if (styled)
+      for (std::size_t k = 1; k < style_report.segments.size(); ++k)
+        ropt.forced_frames.push_back(static_cast<std::uint32_t>(style_report.segments[k].first));
     vmd = rt::reduce_keys(result, *target, ropt, reduction, vmd);
   }
   const std::vector<std::uint8_t> file = f::write_vmd(vmd);

@@ -80,6 +80,7 @@ struct SpineBone {
 struct Leg {
   int thigh = -1, knee = -1, ankle = -1;      // target
   int s_thigh = -1, s_knee = -1, s_ankle = -1; // source
+  int s_toe = -1;                               // source toes joint, -1 without
   Vec3 u1, u2;                                  // target rest thigh / shin directions
   double thigh_length = 0, shin_length = 0;     // target, MMD units
   double model_ankle_height = 0;   // rest ankle over the rest toe, MMD units
@@ -563,6 +564,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   for (auto [th, kn, an] : {std::tuple{Role::kLeftUpperLeg, Role::kLeftLowerLeg, Role::kLeftFoot},
                             std::tuple{Role::kRightUpperLeg, Role::kRightLowerLeg, Role::kRightFoot}}) {
     Leg leg{tbone(th), tbone(kn), tbone(an), src.find(th), src.find(kn), src.find(an), {}, {}, {}};
+    leg.s_toe = src.find(th == Role::kLeftUpperLeg ? Role::kLeftToes : Role::kRightToes);
     if (leg.thigh < 0 || leg.knee < 0 || leg.ankle < 0 || leg.s_thigh < 0 || leg.s_knee < 0 ||
         leg.s_ankle < 0 || tgt.bones[leg.knee].parent != leg.thigh) {
       out.notes.push_back(fmt::format("{} leg not mapped (missing bones)", role_name(th)));
@@ -748,9 +750,13 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   // Contact: how firmly each source foot stands, per frame (1 with the ankle within 2 cm of its
   // standing height, 0 from 8 cm up), and where the model's ankle goes then: the source's ankle
   // scaled, its height above the floor scaled from the model's standing ankle height.
+  // A foot on tiptoe (heel up, toes down) stands too: full weight with the toes within 2 cm of
+  // the floor, none from 4 cm.
   auto contact_weight = [&](const Leg& leg, const WorldFrame& w) {
     const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
-    return std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
+    double c = std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
+    if (leg.s_toe >= 0) c = std::max(c, std::clamp((0.04 - (w.position[leg.s_toe].y() - s_floor)) / 0.02, 0.0, 1.0));
+    return c;
   };
   auto planted_ankle = [&](const Leg& leg, const WorldFrame& w) {
     const Vec3& sa = w.position[leg.s_ankle];

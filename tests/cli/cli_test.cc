@@ -10,9 +10,13 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <cstring>
+#include <map>
+#include <set>
 #include <string>
 #include <vector>
 
+#include "formats/vmd.h"
 #include "test_data.h"
 
 namespace {
@@ -420,6 +424,30 @@ TEST(ConvertStyle, HappyKeepsTheFrameCount) {
             " --style happy --keys dense");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(inspect(dir / "perfume.vmd")["last_frame"], 974);
+}
+
+// With beat keys, the style's segment boundaries are keys of every keyed bone (the poses the
+// timing filter keeps exactly), as listed in the report.
+TEST(ConvertStyle, SegmentBoundariesAreKeys) {
+  const fs::path dir = temp_dir("style-keys");
+  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "natural.bvh").string());
+  const CliRun r = odoru("convert " + bvh + " -o " + quote((dir / "n.vmd").string()) + " --style happy --bpm 120 --report " +
+                         quote((dir / "r.json").string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(dir / "r.json");
+  const json rep = json::parse(in);
+  ASSERT_GE(rep["segments"].size(), 2u);
+  odoru::formats::Warnings w;
+  const auto vmd = odoru::formats::read_vmd(odoru::test::slurp(dir / "n.vmd"), w);
+  ASSERT_TRUE(vmd.ok());
+  std::map<std::string, std::set<std::uint32_t>> frames;
+  for (const auto& k : vmd.value().bones)
+    frames[std::string(reinterpret_cast<const char*>(k.name.data()), strnlen(reinterpret_cast<const char*>(k.name.data()), k.name.size()))].insert(k.frame);
+  ASSERT_FALSE(frames.empty());
+  for (std::size_t s = 1; s < rep["segments"].size(); ++s) {
+    const auto boundary = rep["segments"][s][0].get<std::uint32_t>();
+    for (const auto& [name, keyed] : frames) EXPECT_TRUE(keyed.count(boundary)) << "boundary " << boundary;
+  }
 }
 
 TEST(ConvertStyle, PresetFilesAndErrors) {
