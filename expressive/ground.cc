@@ -15,6 +15,12 @@ using retarget::WorldFrame;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kFootChoiceScale = 0.01;  // metres: the lower-toe weighting of the paper's rule
+// Metres: the largest horizontal body offset double support may use to keep both knees.
+constexpr double kMaxHorizontalOffset = 0.10;
+// Radians added to a knee's flexion when weighing what changing it costs (see the double support).
+constexpr double kFlexionCostOffset = 0.75;
+// Metres: a contact leg whose hip->target distance is the filtered leg's within this keeps its knee.
+constexpr double kKneeKeptTolerance = 1e-6;
 
 std::size_t idx(int j) { return static_cast<std::size_t>(j); }
 
@@ -78,21 +84,25 @@ FeetMeasure measure(const Skeleton& s, const Motion& m, const std::array<LegJoin
   return out;
 }
 
-// 2-bone IK: hip and knee so that the toe reaches `target` with the foot's world orientation
-// unchanged. `w` is the frame's current FK and is refreshed. Returns the miss, metres.
+// 2-bone IK: hip (and, with change_knee, the knee) so that the toe reaches `target` with the
+// foot's world orientation unchanged; without change_knee the thigh only swings to point
+// hip->ankle at the target. `w` is the frame's current FK and is refreshed. Returns the miss,
+// metres.
 double reach(const Skeleton& s, Motion& m, std::size_t f, WorldFrame& w, const LegJoints& leg,
-             const Vec3& stable_axis, const Vec3& target) {
+             const Vec3& stable_axis, const Vec3& target, bool change_knee) {
   const Vec3 hip = w.position[idx(leg.upper)];
   const Vec3 knee = w.position[idx(leg.lower)];
   const Vec3 ankle = w.position[idx(leg.foot)];
   const Quat foot = w.rotation[idx(leg.foot)];
   const Vec3 ankle_target = target - (toe_point(s, w, leg) - ankle);
-  const double l1 = (knee - hip).norm(), l2 = (ankle - knee).norm();
-  // The law of cosines for the hip-ankle distance wanted (clamped to what the leg can span).
-  const double d = std::clamp((ankle_target - hip).norm(), std::abs(l1 - l2) + 1e-9, l1 + l2);
-  const double c = std::clamp((l1 * l1 + l2 * l2 - d * d) / (2 * l1 * l2), -1.0, 1.0);
-  set_knee_angle(s, m, f, w, leg, stable_axis, std::acos(c) * 180 / kPi);
-  retarget::forward_kinematics(s, m, f, w);
+  if (change_knee) {
+    const double l1 = (knee - hip).norm(), l2 = (ankle - knee).norm();
+    // The law of cosines for the hip-ankle distance wanted (clamped to what the leg can span).
+    const double d = std::clamp((ankle_target - hip).norm(), std::abs(l1 - l2) + 1e-9, l1 + l2);
+    const double c = std::clamp((l1 * l1 + l2 * l2 - d * d) / (2 * l1 * l2), -1.0, 1.0);
+    set_knee_angle(s, m, f, w, leg, stable_axis, std::acos(c) * 180 / kPi);
+    retarget::forward_kinematics(s, m, f, w);
+  }
 
   // Swing the thigh so hip->ankle points at the target: the smallest rotation, about the hip.
   const Vec3 now = w.position[idx(leg.foot)] - hip, want = ankle_target - hip;
@@ -182,71 +192,161 @@ void fix_feet(const Skeleton& s, const Motion& before, Motion& after, const Feet
     }
   }
 
-  // Step 4: body offset.
+  // Step 4: body offset. Per frame and leg, in the space of the offset t (added to the root
+  // translation, so it moves the hip rigidly): the leg, its knee at the filtered angle, reaches
+  // its ankle target (where `before` had the ankle, less the foot's toe offset) exactly when
+  // |t - centre| = radius, centre = ankle target - hip, radius = the filtered hip->ankle distance.
+  struct Sphere {
+    Vec3 centre = Vec3::Zero();
+    double radius = 0;
+    double thigh = 0, shin = 0;  // bone lengths, for the knee angle a distance needs
+  };
+  std::array<std::vector<Sphere>, 2> sphere;
   std::array<std::vector<Vec3>, 2> gap;  // toe in `before` - toe now, per side per frame
-  // The body's vertical offset that makes hip->ankle (the ankle where `before` had it) as long as
-  // the filtered leg's: with it the leg's IK only swings the thigh (a plie: the foot stays under
-  // the body) and keeps the knee at the filter's angle.
-  std::array<std::vector<double>, 2> drop;
   for (std::size_t k = 0; k < 2; ++k) {
     gap[k].assign(n, Vec3::Zero());
-    drop[k].assign(n, 0.0);
+    sphere[k].assign(n, Sphere{});
   }
-  WorldFrame wb;
   for (std::size_t f = 0; f < n; ++f) {
     retarget::forward_kinematics(s, after, f, w);
-    retarget::forward_kinematics(s, before, f, wb);
     for (std::size_t k = 0; k < 2; ++k) {
       if (!legs[k].valid()) continue;
-      gap[k][f] = toe_before[k][f] - toe_point(s, w, legs[k]);
-      const Vec3 v = wb.position[idx(legs[k].foot)] - w.position[idx(legs[k].upper)];
-      const double length = (w.position[idx(legs[k].foot)] - w.position[idx(legs[k].upper)]).norm();
-      // |v - drop y| = length, the root nearer zero.
-      drop[k][f] = v.y() + std::sqrt(std::max(0.0, v.y() * v.y() - v.squaredNorm() + length * length));
+      const Vec3 hip = w.position[idx(legs[k].upper)], knee = w.position[idx(legs[k].lower)];
+      const Vec3 ankle = w.position[idx(legs[k].foot)];
+      const Vec3 toe = toe_point(s, w, legs[k]);
+      gap[k][f] = toe_before[k][f] - toe;
+      Vec3 target = toe_before[k][f];
+      target.y() = std::max(target.y(), floor);
+      Sphere& sp = sphere[k][f];
+      sp.centre = target - (toe - ankle) - hip;
+      sp.radius = (ankle - hip).norm();
+      sp.thigh = (knee - hip).norm();
+      sp.shin = (ankle - knee).norm();
     }
+  }
+  // The point of sphere (k, f) nearest to t (the hip straight above the ankle when t is its centre).
+  auto onto_sphere = [&](std::size_t k, std::size_t f, const Vec3& t) -> Vec3 {
+    const Sphere& sp = sphere[k][f];
+    const Vec3 d = t - sp.centre;
+    const double dn = d.norm();
+    return sp.centre + sp.radius * (dn > 1e-12 ? Vec3(d / dn) : Vec3::UnitY());
+  };
+  // Double support: the circle where both spheres meet, or, when they do not meet (or only with
+  // the body more than kMaxHorizontalOffset off its horizontal path), the leg that keeps its knee
+  // (the other's knee changes by the least).
+  struct Both {
+    bool meet = false;
+    Vec3 centre = Vec3::Zero(), normal = Vec3::UnitX();
+    double radius = 0;
+    std::size_t keep = 0;  // when !meet: the leg that keeps its knee
+    Vec3 fallback = Vec3::Zero();
+  };
+  auto circle_point = [](const Both& b, const Vec3& t) -> Vec3 {
+    Vec3 u = t - b.centre;
+    u -= u.dot(b.normal) * b.normal;
+    if (u.norm() < 1e-12) {
+      u = Vec3::UnitY() - b.normal.y() * b.normal;
+      if (u.norm() < 1e-12) u = b.normal.unitOrthogonal();
+    }
+    return b.centre + b.radius * u.normalized();
+  };
+  auto knee_for = [](const Sphere& sp, double distance) {  // interior angle (rad) for a distance
+    const double l1 = sp.thigh, l2 = sp.shin;
+    if (l1 < 1e-12 || l2 < 1e-12) return kPi;
+    const double d = std::clamp(distance, std::abs(l1 - l2), l1 + l2);
+    return std::acos(std::clamp((l1 * l1 + l2 * l2 - d * d) / (2 * l1 * l2), -1.0, 1.0));
+  };
+  auto single = [&](std::size_t k, std::size_t f) { return onto_sphere(k, f, Vec3::Zero()); };
+  // The start of double support's solve: the mean of the two single-support offsets (each leg's
+  // smallest), about the old vertical drop averaged over the feet.
+  auto mean_single = [&](std::size_t f) { return Vec3(0.5 * (single(0, f) + single(1, f))); };
+  std::vector<Both> both(n);
+  for (std::size_t f = 0; f < n; ++f) {
+    if (!legs[0].valid() || !legs[1].valid()) continue;
+    Both& b = both[f];
+    const Sphere &s0 = sphere[0][f], &s1 = sphere[1][f];
+    const Vec3 start = mean_single(f);
+    const Vec3 between = s1.centre - s0.centre;
+    const double d = between.norm();
+    if (d > 1e-12) {
+      b.normal = between / d;
+      const double a = (d * d + s0.radius * s0.radius - s1.radius * s1.radius) / (2 * d);
+      const double h2 = s0.radius * s0.radius - a * a;
+      if (h2 >= 0) {
+        b.centre = s0.centre + a * b.normal;
+        b.radius = std::sqrt(h2);
+        const Vec3 t = circle_point(b, start);
+        b.meet = std::hypot(t.x() - start.x(), t.z() - start.z()) <= kMaxHorizontalOffset;
+      }
+    }
+    if (b.meet) continue;
+    // No common solution near: one leg keeps its knee, the other's changes (step 5). The cost of
+    // changing a knee is the change times (kFlexionCostOffset + its flexion, radians): a bend is
+    // what the knee filter made, so a deeply bent leg keeps it and a straighter support leg
+    // gives; the offset keeps the choice from flipping between frames where both are about as
+    // bent (Perfume and the natural sample keep every bend and no pop anywhere from 0.5 to 1).
+    double cost[2];
+    for (std::size_t j = 0; j < 2; ++j) {
+      const Sphere& sk = sphere[1 - j][f];
+      const Vec3 t = onto_sphere(j, f, start);
+      const double flexion = kPi - knee_for(sk, sk.radius);
+      cost[j] = std::abs(knee_for(sk, (t - sk.centre).norm()) - knee_for(sk, sk.radius)) * (kFlexionCostOffset + flexion);
+    }
+    b.keep = cost[0] <= cost[1] ? 0 : 1;
+    b.fallback = onto_sphere(b.keep, f, start);
   }
   auto contact_set = [&](std::size_t f) {
     return (contact[0][f] ? 1u : 0u) | (contact[1][f] ? 2u : 0u);
   };
+  // The offset that puts the contact feet of `set` on their targets with their knees kept: the
+  // smallest one; none in contact (the paper's rule): the lower toe back where `before` had it.
   auto rule = [&](unsigned set, std::size_t f) -> Vec3 {
+    if (set == 1u || set == 2u) return single(set == 1u ? 0 : 1, f);
+    if (set == 3u) return both[f].meet ? circle_point(both[f], mean_single(f)) : both[f].fallback;
     Vec3 sum = Vec3::Zero();
     double weight = 0;
-    if (set != 0) {
-      for (std::size_t k = 0; k < 2; ++k) {
-        if ((set >> k & 1u) == 0) continue;
-        sum += Vec3(0, drop[k][f], 0);
-        weight += 1;
-      }
-    } else {
-      double low = std::numeric_limits<double>::infinity();
-      for (std::size_t k = 0; k < 2; ++k)
-        if (legs[k].valid()) low = std::min(low, toe_before[k][f].y());
-      for (std::size_t k = 0; k < 2; ++k) {
-        if (!legs[k].valid()) continue;
-        const double wk = std::exp(-(toe_before[k][f].y() - low) / kFootChoiceScale);
-        sum += wk * gap[k][f];
-        weight += wk;
-      }
+    double low = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < 2; ++k)
+      if (legs[k].valid()) low = std::min(low, toe_before[k][f].y());
+    for (std::size_t k = 0; k < 2; ++k) {
+      if (!legs[k].valid()) continue;
+      const double wk = std::exp(-(toe_before[k][f].y() - low) / kFootChoiceScale);
+      sum += wk * gap[k][f];
+      weight += wk;
     }
     return weight > 0 ? Vec3(sum / weight) : Vec3::Zero();
   };
+  // The offset nearest t that keeps the contact feet of `set` on their targets.
+  auto project = [&](unsigned set, std::size_t f, const Vec3& t) -> Vec3 {
+    if (set == 1u || set == 2u) return onto_sphere(set == 1u ? 0 : 1, f, t);
+    if (set == 3u) return both[f].meet ? circle_point(both[f], t) : onto_sphere(both[f].keep, f, t);
+    return t;
+  };
   std::vector<Vec3> offset(n);
   for (std::size_t f = 0; f < n; ++f) offset[f] = rule(contact_set(f), f);
+  // Ramps at the contact changes, on the side where fewer feet stand: a foot lands with the body
+  // already where its contact needs it, and leaves before the body moves on; a change that only
+  // swaps feet is ramped centred on it.
   const auto k_blend = static_cast<std::ptrdiff_t>(options.blend_frames);
   if (k_blend > 0) {
+    const auto nn = static_cast<std::ptrdiff_t>(n);
+    const double span = static_cast<double>(2 * k_blend + 1);
     for (std::size_t c = 1; c < n; ++c) {
       const unsigned was = contact_set(c - 1), is = contact_set(c);
       if (was == is) continue;
-      const Vec3 jump = rule(is, c) - rule(was, c);
+      const Vec3 jump = rule(is, c) - rule(was, c - 1);
       const auto cc = static_cast<std::ptrdiff_t>(c);
-      for (std::ptrdiff_t g = cc - k_blend; g < cc + k_blend; ++g) {
-        if (g < 0 || g >= static_cast<std::ptrdiff_t>(n)) continue;
-        const double ramp = smoothstep((static_cast<double>(g - (cc - k_blend)) + 0.5) /
-                                       static_cast<double>(2 * k_blend));
+      std::ptrdiff_t first = cc - k_blend;  // the ramp's frames: [first, first + 2 k_blend)
+      if ((was & is) == was) first = cc - 2 * k_blend;  // a foot lands: ramp before
+      else if ((was & is) == is) first = cc;            // a foot leaves: ramp after
+      for (std::ptrdiff_t g = first; g < first + 2 * k_blend; ++g) {
+        if (g < 0 || g >= nn) continue;
+        const double ramp = smoothstep(static_cast<double>(g - first + 1) / span);
         const double step = g >= cc ? 1.0 : 0.0;
         offset[static_cast<std::size_t>(g)] += (ramp - step) * jump;
       }
     }
+    for (std::size_t f = 0; f < n; ++f) offset[f] = project(contact_set(f), f, offset[f]);
   }
   double max_offset = 0;
   for (std::size_t f = 0; f < n; ++f) {
@@ -254,7 +354,11 @@ void fix_feet(const Skeleton& s, const Motion& before, Motion& after, const Feet
     max_offset = std::max(max_offset, offset[f].norm());
   }
 
-  // Step 5: IK, weight 1 in contact, ramping over blend_frames on either side.
+  // Step 5: the legs. A contact foot whose hip->target distance is the filtered leg's (every
+  // contact frame the offset solves) only swings the thigh; otherwise its knee changes too. Around
+  // a contact the foot's target blends from where it swings freely to its `before` position over
+  // blend_frames, reached by swinging the thigh alone. A foot below the floor is lifted onto it
+  // with hip and knee.
   std::array<std::vector<double>, 2> ik_weight;
   for (std::size_t k = 0; k < 2; ++k) {
     ik_weight[k].assign(n, 0.0);
@@ -279,11 +383,26 @@ void fix_feet(const Skeleton& s, const Motion& before, Motion& after, const Feet
     retarget::forward_kinematics(s, after, f, w);
     for (std::size_t k = 0; k < 2; ++k) {
       if (!legs[k].valid()) continue;
-      const Vec3 free = toe_point(s, w, legs[k]);
-      Vec3 target = free + ik_weight[k][f] * (toe_before[k][f] - free);
-      target.y() = std::max(target.y(), floor);
-      if ((target - free).norm() < 1e-9) continue;
-      max_miss = std::max(max_miss, reach(s, after, f, w, legs[k], axis[k], target));
+      const LegJoints& leg = legs[k];
+      const Vec3 free = toe_point(s, w, leg);
+      if (contact[k][f]) {
+        Vec3 target = toe_before[k][f];
+        target.y() = std::max(target.y(), floor);
+        const Vec3 hip = w.position[idx(leg.upper)], ankle = w.position[idx(leg.foot)];
+        const double wanted = (target - (free - ankle) - hip).norm();
+        const bool keep_knee = std::abs(wanted - (ankle - hip).norm()) <= kKneeKeptTolerance;
+        if ((target - free).norm() < 1e-12) continue;
+        max_miss = std::max(max_miss, reach(s, after, f, w, leg, axis[k], target, !keep_knee));
+        continue;
+      }
+      if (ik_weight[k][f] > 0) {
+        const Vec3 target = free + ik_weight[k][f] * (toe_before[k][f] - free);
+        if ((target - free).norm() > 1e-12) reach(s, after, f, w, leg, axis[k], target, false);
+      }
+      const Vec3 toe = toe_point(s, w, leg);
+      if (toe.y() < floor) {
+        max_miss = std::max(max_miss, reach(s, after, f, w, leg, axis[k], Vec3(toe.x(), floor, toe.z()), true));
+      }
     }
   }
   for (const LegJoints& leg : legs) {

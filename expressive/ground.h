@@ -11,24 +11,27 @@
 //     `min_run_frames` are absorbed by their neighbours.
 //  3. Each foot keeps its world orientation from `before` (the knee filter turned it with the
 //     shin; a flat foot stays flat), so the toe sits where the ankle puts it.
-//  4. Body offset (added to the root translation), per frame:
-//     - some foot in contact: vertical only, the mean over the contact feet of the drop that
-//       makes the hip->ankle distance (the ankle where `before` had it) equal to the filtered
-//       leg's: the support leg then reaches its `before` toe position with the knee exactly at
-//       the filter's angle by swinging the thigh (a plie: the foot stays under the body instead
-//       of the body chasing the foot); the body's horizontal path is the choreography's;
+//  4. Body offset (added to the root translation), per frame. A contact leg, its knee at the
+//     filtered angle, reaches its ankle target (where `before` had the ankle) when
+//     |hip + t - target| = the filtered hip->ankle distance (a sphere of offsets t):
+//     - one foot in contact: the smallest t on its sphere (mostly vertical);
+//     - both: the point of the two spheres' circle nearest the mean of the two single-support
+//       offsets; when the spheres do not meet or that point lies more than 10 cm horizontally
+//       from the mean, one leg keeps its knee and the other's changes (step 5): the choice
+//       with the least change weighted by (0.75 + the changed knee's flexion in radians), so a
+//       deep bend (the filter's work) is kept and a straighter support leg gives;
 //     - no foot in contact (the paper's rule): the lower toe (in `before`) goes back to its
-//       position in `before`; the two feet are weighted by exp(-height difference / 1 cm) so
-//       the choice does not flip between frames when they are at about the same height.
-//     At each change of the contact set the step in the offset is replaced by a smoothstep ramp
-//     over 2 x `blend_frames` frames centred on the change, so the body never pops.
-//  5. Every foot in contact is then put exactly on its `before` toe position by a 2-bone
-//     analytic IK on hip and knee: the knee's interior angle from the law of cosines, set about
-//     its hinge (the knee filter's set_knee_angle), then the thigh swung by the smallest rotation
-//     that points hip->ankle at the target (the hinge plane turns with the thigh); the foot's
-//     world orientation is kept. The IK's weight ramps from 0 to 1 over `blend_frames` before a
-//     contact and back after it, so a foot lands and leaves without a jump. A free foot that
-//     would go below the floor is lifted onto it the same way.
+//       position in `before`; the two feet are weighted by exp(-height difference / 1 cm).
+//     At each change of the contact set the step is replaced by a smoothstep ramp over
+//     2 x `blend_frames` frames: before the change when a foot lands, after it when one leaves,
+//     centred otherwise; each frame's offset is then projected back onto its contact set's
+//     spheres, so the body never pops and contact legs keep their knees through the ramps.
+//  5. A contact foot whose hip->target distance is the filtered leg's only swings its thigh (the
+//     smallest rotation pointing hip->ankle at the target; the knee is untouched); otherwise its
+//     knee is set by the law of cosines first. Over `blend_frames` before and after a contact the
+//     foot's target blends from where it swings freely to its `before` position, reached by
+//     swinging the thigh alone (the knee keeps the filter's angle). The foot's world orientation
+//     is kept. A foot that would go below the floor is lifted onto it with hip and knee.
 #pragma once
 
 #include <array>

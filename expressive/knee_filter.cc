@@ -38,6 +38,20 @@ Quat thigh_rotation(const Skeleton& s, const WorldFrame& w, const LegJoints& leg
 
 }  // namespace
 
+std::pair<std::size_t, std::size_t> maximum_run(std::span<const double> a,
+                                                std::span<const std::size_t> minima,
+                                                std::size_t maximum, double hysteresis_deg) {
+  // Kept strictly between the neighbouring minima (which lie hysteresis or more below).
+  const auto next_min = std::lower_bound(minima.begin(), minima.end(), maximum);
+  const std::size_t lo = next_min == minima.begin() ? 0 : *(next_min - 1) + 1;
+  const std::size_t hi = next_min == minima.end() ? a.size() - 1 : *next_min - 1;
+  const double edge = a[maximum] - hysteresis_deg;
+  std::size_t first = maximum, last = maximum;
+  while (first > lo && a[first - 1] > edge) --first;
+  while (last < hi && a[last + 1] > edge) ++last;
+  return {first, last};
+}
+
 LegJoints leg_joints(const Skeleton& s, Side side) {
   const bool left = side == Side::kLeft;
   LegJoints leg;
@@ -136,52 +150,100 @@ Vec3 knee_hinge_axis(const Skeleton& s, const Motion& m, const LegJoints& leg) {
   return sum.normalized();
 }
 
-double set_knee_angle(const Skeleton& s, Motion& m, std::size_t f, const WorldFrame& w,
-                      const LegJoints& leg, const Vec3& stable_axis, double target_deg) {
+namespace {
+
+// Frame f's knee: unit knee->hip `u` and knee->ankle `v` (world), the interior angle, the hinge
+// (world, per frame / stable blend) and the signed flexion about it.
+struct KneeHinge {
+  Vec3 u, v, axis;
+  Quat thigh;
+  double before_deg = 180;
+  double flexion = 0;  // radians, about `axis` in its plane: > 0 forward, < 0 hyperextended
+};
+
+KneeHinge knee_hinge(const Skeleton& s, const WorldFrame& w, const LegJoints& leg,
+                     const Vec3& stable_axis) {
+  KneeHinge h;
   const Vec3& hip = w.position[static_cast<std::size_t>(leg.upper)];
   const Vec3& knee = w.position[static_cast<std::size_t>(leg.lower)];
   const Vec3& ankle = w.position[static_cast<std::size_t>(leg.foot)];
-  const Vec3 u = (hip - knee).normalized(), v = (ankle - knee).normalized();
-  const double before = interior_angle_deg(hip, knee, ankle);
-  const double target = std::clamp(target_deg, 0.0, 180.0) * kDeg;
-  const Quat thigh = thigh_rotation(s, w, leg);
+  h.u = (hip - knee).normalized();
+  h.v = (ankle - knee).normalized();
+  h.before_deg = interior_angle_deg(hip, knee, ankle);
+  h.thigh = thigh_rotation(s, w, leg);
 
   // The hinge, world: the frame's own where the knee is bent, the take's where it is straight.
-  const Vec3 stable = thigh * stable_axis;
-  Vec3 axis = stable;
-  const double weight = smoothstep((180 - before - kStableAxisBend) / (kFrameAxisBend - kStableAxisBend));
+  const Vec3 stable = h.thigh * stable_axis;
+  h.axis = stable;
+  const double weight =
+      smoothstep((180 - h.before_deg - kStableAxisBend) / (kFrameAxisBend - kStableAxisBend));
   if (weight > 0) {
-    Vec3 own = v.cross(u);
+    Vec3 own = h.v.cross(h.u);
     if (own.norm() > 1e-12) {
       own.normalize();
       if (own.dot(stable) < 0) own = -own;  // a hyperextended knee: keep the take's orientation
-      axis = ((1 - weight) * stable + weight * own).normalized();
+      h.axis = ((1 - weight) * stable + weight * own).normalized();
     }
   }
+  // Flexion: the angle from the thigh line (-u) to the shin, measured about the axis in its plane.
+  const Vec3 up = h.u - h.axis.dot(h.u) * h.axis, vp = h.v - h.axis.dot(h.v) * h.axis;
+  h.flexion = std::atan2(h.axis.dot((-up).cross(vp)), (-up).dot(vp));
+  return h;
+}
 
+// Rotates the shin about the hinge by `angle` (radians, positive bends): left-multiplying the
+// knee's local rotation by the same rotation expressed in the thigh's frame. Returns the interior
+// angle reached, degrees.
+double rotate_knee(Motion& m, std::size_t f, const LegJoints& leg, const KneeHinge& h, double angle) {
+  Quat& local = m.rotation(f, static_cast<std::size_t>(leg.lower));
+  local = (Quat(Eigen::AngleAxisd(angle, h.thigh.conjugate() * h.axis)) * local).normalized();
+  const Vec3 v_new = Eigen::AngleAxisd(angle, h.axis) * h.v;
+  return interior_angle_deg(h.u, Vec3::Zero(), v_new);
+}
+
+// The exact solve of set_knee_angle on a prepared hinge.
+double solve_knee_angle(Motion& m, std::size_t f, const LegJoints& leg, const KneeHinge& h,
+                        double target_deg) {
+  const double target = std::clamp(target_deg, 0.0, 180.0) * kDeg;
+  const Vec3& axis = h.axis;
   // Rotating v about the axis by phi: cos(interior) = A + B cos(phi) + C sin(phi).
-  const Vec3 along = axis.dot(v) * axis, across = v - along;
-  const double a = u.dot(along), b = u.dot(across), c = u.dot(axis.cross(v));
+  const Vec3 along = axis.dot(h.v) * axis, across = h.v - along;
+  const double a = h.u.dot(along), b = h.u.dot(across), c = h.u.dot(axis.cross(h.v));
   const double reach = std::hypot(b, c);
-  if (reach < 1e-12) return before;  // the shin lies on the axis: no rotation changes the angle
+  if (reach < 1e-12) return h.before_deg;  // the shin lies on the axis: no rotation changes it
   const double psi = std::atan2(c, b);
   const double x = std::clamp((std::cos(target) - a) / reach, -1.0, 1.0);
   // Two rotations reach the angle: one bends the knee forward of the thigh line, one back. Take
   // the one nearest the flexion wanted, measured about the axis in its plane (signed: positive =
   // flexed), so a leg passing through straight never flips to the hyperextended solution.
-  const Vec3 up = u - axis.dot(u) * axis, vp = v - axis.dot(v) * axis;
-  const double bend_now = std::atan2(axis.dot((-up).cross(vp)), (-up).dot(vp));
-  const double wanted = (kPi - target) - bend_now;
+  const double wanted = (kPi - target) - h.flexion;
   auto wrap = [](double t) { return std::remainder(t, 2 * kPi); };
   const double p1 = wrap(psi + std::acos(x)), p2 = wrap(psi - std::acos(x));
   const double phi = std::abs(wrap(p1 - wanted)) <= std::abs(wrap(p2 - wanted)) ? p1 : p2;
+  return rotate_knee(m, f, leg, h, phi);
+}
 
-  // Rotation about the world axis through the knee = left-multiplying the knee's local rotation
-  // by the same rotation expressed in the thigh's frame.
-  Quat& local = m.rotation(f, static_cast<std::size_t>(leg.lower));
-  local = (Quat(Eigen::AngleAxisd(phi, thigh.conjugate() * axis)) * local).normalized();
-  const Vec3 v_new = Eigen::AngleAxisd(phi, axis) * v;
-  return interior_angle_deg(u, Vec3::Zero(), v_new);
+}  // namespace
+
+double set_knee_angle(const Skeleton& s, Motion& m, std::size_t f, const WorldFrame& w,
+                      const LegJoints& leg, const Vec3& stable_axis, double target_deg) {
+  return solve_knee_angle(m, f, leg, knee_hinge(s, w, leg, stable_axis), target_deg);
+}
+
+KneeScaled scale_knee_angle(const Skeleton& s, Motion& m, std::size_t f, const WorldFrame& w,
+                            const LegJoints& leg, const Vec3& stable_axis, double ratio) {
+  const KneeHinge h = knee_hinge(s, w, leg, stable_axis);
+  KneeScaled out;
+  out.flexion_deg = h.flexion / kDeg;
+  if (h.flexion >= 0) {
+    out.reached_deg = solve_knee_angle(m, f, leg, h, ratio * h.before_deg);
+  } else {
+    // Hyperextended: the in-plane forward formula, (1 - ratio) (180 - flexion), continued below
+    // 0 so the rotation is continuous through straight and vanishes as the ratio reaches 1.
+    out.hyperextended = true;
+    out.reached_deg = rotate_knee(m, f, leg, h, (1 - ratio) * (kPi - h.flexion));
+  }
+  return out;
 }
 
 void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double strength,
@@ -198,10 +260,23 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
     before[k] = knee_angle(s, m, k == 0 ? Side::kLeft : Side::kRight);
     extrema[k] = find_extrema(before[k], options.hysteresis_deg);
     axis[k] = knee_hinge_axis(s, m, legs[k]);
-    // Extrema in time order with their ratio; then linear in frame count between them.
+    // Keys in time order with their ratio; then linear in frame count between them. A minimum is
+    // one key; a maximum is its frame, or, when its run lasts standing_seconds or more, the run
+    // keyed 1 at both ends, so the ratio is exactly 1 across it.
+    const std::vector<double>& a = before[k];
+    const std::vector<std::size_t>& minima = extrema[k].minima;
     std::vector<std::pair<std::size_t, double>> keys;
-    for (std::size_t f : extrema[k].minima) keys.emplace_back(f, effective);
-    for (std::size_t f : extrema[k].maxima) keys.emplace_back(f, 1.0);
+    for (std::size_t f : minima) keys.emplace_back(f, effective);
+    for (std::size_t f : extrema[k].maxima) {
+      const auto [first, last] = maximum_run(a, minima, f, options.hysteresis_deg);
+      const double seconds = static_cast<double>(last - first + 1) / m.fps;
+      if (last != first && seconds >= options.standing_seconds) {
+        keys.emplace_back(first, 1.0);
+        keys.emplace_back(last, 1.0);
+      } else {
+        keys.emplace_back(f, 1.0);
+      }
+    }
     std::sort(keys.begin(), keys.end());
     std::vector<double>& r = target_ratio[k];
     r.assign(m.frames, 1.0);
@@ -226,6 +301,7 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
   // strength 0 (or ratio 1): the motion is not touched at all, bit for bit.
   const bool identity = effective == 1.0;
   std::array<double, 2> max_error = {0, 0};
+  std::array<std::size_t, 2> hyperextended = {0, 0};
   if (!identity) {
     WorldFrame w;
     for (std::size_t f = 0; f < m.frames; ++f) {
@@ -236,9 +312,13 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
       retarget::forward_kinematics(s, m, f, w);
       for (std::size_t k = 0; k < 2; ++k) {
         if (!legs[k].valid() || target_ratio[k][f] == 1.0) continue;
-        const double target = target_ratio[k][f] * before[k][f];
-        const double reached = set_knee_angle(s, m, f, w, legs[k], axis[k], target);
-        max_error[k] = std::max(max_error[k], std::abs(reached - std::clamp(target, 0.0, 180.0)));
+        const KneeScaled done = scale_knee_angle(s, m, f, w, legs[k], axis[k], target_ratio[k][f]);
+        if (done.hyperextended) {
+          ++hyperextended[k];
+          continue;  // not aimed at ratio x before (see scale_knee_angle)
+        }
+        const double target = std::clamp(target_ratio[k][f] * before[k][f], 0.0, 180.0);
+        max_error[k] = std::max(max_error[k], std::abs(done.reached_deg - target));
       }
     }
     // Sign continuity of the changed tracks (the rotation added is under 180 degrees, but keep
@@ -267,6 +347,7 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
     r.extrema = extrema[k];
     r.hinge_axis = axis[k];
     r.max_error_deg = max_error[k];
+    r.hyperextended_frames = hyperextended[k];
   }
 }
 

@@ -6,11 +6,32 @@
 // Filter: per knee, the extrema of the angle curve are found with a hysteresis (a zigzag: an
 // extremum counts once the curve has moved away from it by `hysteresis_deg`, so capture noise
 // of a degree or two makes none; minima and maxima alternate). The target ratio is `ratio` at
-// each minimum (most bent), 1 at each maximum (straightest), linear in frame count between them,
-// held before the first and after the last extremum. The knee is then flexed about its hinge
-// axis so the interior angle becomes target_ratio x original, by rotating only the lowerLeg
-// joint's local rotation: bone lengths are unchanged by construction and the result drives a
-// character directly (the paper's world-space filter could not be turned back into rotations).
+// each minimum (most bent) and 1 at each maximum (straightest), linear in frame count between
+// them, held before the first and after the last key. A maximum is its single frame, unless it
+// is standing: its run (the contiguous frames around it whose angle stays above the maximum's
+// value minus `hysteresis_deg`, never reaching a neighbouring minimum, which lies that far or
+// farther below) lasts `standing_seconds` or more; then the ratio is exactly 1 across the whole
+// run and the ramps start at its ends. (A flat straight stretch reports only its first frame as
+// the maximum; ramping from that frame alone would bend a leg that stands straight for seconds
+// between far-apart extrema. A bounce at dance tempos passes its straightest point faster than
+// that and keeps the single-frame rule. Frames at ratio 1 are not touched at all.) The knee is
+// then flexed about its hinge axis so the interior angle becomes target_ratio x original (for a
+// knee bent forward; see Hyperextension below), by rotating only the lowerLeg joint's local
+// rotation: bone lengths are unchanged by construction and the result drives a character
+// directly (the paper's world-space filter could not be turned back into rotations).
+//
+// Hyperextension: let phi be the knee's signed flexion about the hinge (measured in the plane
+// perpendicular to it from the thigh line to the shin: positive = bent forward, 0 = straight,
+// negative = bent backwards). For phi >= 0 the interior angle is solved exactly to
+// ratio x original. A hyperextended knee (phi < 0) is instead rotated forward about the hinge by
+// (1 - ratio) x (180 deg - phi): the rotation the in-plane forward case gives (there 180 - phi is
+// the interior angle), continued below 0, so it is continuous through straight and vanishes as
+// the ratio reaches 1. Scaling the interior angle of such a knee would swing the shin through
+// straight to the forward side (17-24 degrees at a ratio of 0.998) and snap back when the ratio
+// reaches 1. Minima are of the interior angle, which bending backwards lowers too, so a minimum
+// can be hyperextended (Perfume: 8 of the left knee's 17 minima, 1 of the right's 13, flexion -7
+// to -17 degrees); there the rule above applies too, and the ratio reached differs from `ratio`
+// (the knee straightens toward or past 180 instead of bending to ratio x original).
 //
 // Hinge axis: the axis perpendicular to thigh and shin in the frame itself while the knee is
 // bent by 30 degrees or more; the take's own flexion axis (the mean over its frames bent by
@@ -24,6 +45,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "retarget/canonical.h"
@@ -73,11 +95,35 @@ double set_knee_angle(const retarget::Skeleton& s, retarget::Motion& m, std::siz
                       const retarget::WorldFrame& w, const LegJoints& leg,
                       const retarget::Vec3& stable_axis, double target_deg);
 
+// The filter's step on one frame: with phi the signed flexion about the hinge (see the top of this
+// file), phi >= 0: set_knee_angle to ratio x the interior angle; phi < 0: the shin rotated
+// forward about the hinge by (1 - ratio) x (180 deg - phi). Does not touch other joints.
+struct KneeScaled {
+  double reached_deg = 180;    // interior angle reached
+  double flexion_deg = 0;      // phi of the input frame, degrees
+  bool hyperextended = false;  // phi < 0: the rotation rule was used
+};
+KneeScaled scale_knee_angle(const retarget::Skeleton& s, retarget::Motion& m, std::size_t f,
+                            const retarget::WorldFrame& w, const LegJoints& leg,
+                            const retarget::Vec3& stable_axis, double ratio);
+
+// A maximum's run in `angle_deg`: the first and last frame of the contiguous frames around
+// `maximum` with angle > angle[maximum] - hysteresis_deg, kept strictly between the neighbouring
+// `minima` (ascending).
+std::pair<std::size_t, std::size_t> maximum_run(std::span<const double> angle_deg,
+                                                std::span<const std::size_t> minima,
+                                                std::size_t maximum, double hysteresis_deg);
+
 struct KneeOptions {
   // Degrees the angle must move away from a candidate before it counts as an extremum. Capture
   // jitter after resampling to 30 fps is well under a degree and a visible bend is 10 degrees or
   // more; 5 keeps a sway of the leg from making pairs of extrema the ratio would pull apart.
+  // Also the depth of a maximum's run (frames within this of the maximum).
   double hysteresis_deg = 5.0;
+  // A maximum whose run lasts this long or longer (frames in the run / fps) is standing: ratio 1
+  // across the run. A leg straight for half a second is standing, not bending; a bounce at dance
+  // tempos (Happy: a beat of 0.5 s, its straightest stretch a fraction of that) passes faster.
+  double standing_seconds = 0.5;
 };
 
 struct KneeSideReport {
@@ -87,7 +133,9 @@ struct KneeSideReport {
   std::vector<double> target_ratio;  // effective ratio per frame (1 = unchanged)
   KneeExtrema extrema;               // of the input curve
   retarget::Vec3 hinge_axis = retarget::Vec3::UnitX();  // stable axis, thigh frame
-  double max_error_deg = 0;  // max |after - target x before|: > 0 only when out of reach
+  double max_error_deg = 0;  // max |after - target x before|, frames not hyperextended: > 0
+                             // only when out of reach
+  std::size_t hyperextended_frames = 0;  // frames changed by the hyperextension rule
 };
 struct KneeReport {
   std::array<KneeSideReport, 2> side;  // [Side::kLeft], [Side::kRight]

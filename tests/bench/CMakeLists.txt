@@ -11,3 +11,8 @@ target_compile_definitions(odoru_retarget_bench PRIVATE ODORU_SHARED_DATA="${ODO
 add_executable(odoru_reduction_bench reduction_bench.cc)
 target_link_libraries(odoru_reduction_bench PRIVATE odoru::retarget benchmark::benchmark)
 target_compile_definitions(odoru_reduction_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
+
+# The whole expressive filter (apply_style "happy") on perfume_A_test.bvh at 30 fps (issue 4).
+add_executable(odoru_style_bench style_bench.cc)
+target_link_libraries(odoru_style_bench PRIVATE odoru::expressive odoru::retarget benchmark::benchmark)
+target_compile_definitions(odoru_style_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")

@@ -7,3 +7,6 @@ target_link_libraries(knee_feet_test PRIVATE odoru::expressive)
 # Weight Effort, segments, timing filters A/B and DTW: hand-made rotations, synthetic dances, Perfume.
 odoru_gtest(timing_test timing_test.cc)
 target_link_libraries(timing_test PRIVATE odoru::expressive)
+# Issue 4's acceptance list, point by point: Perfume, walk.vmd and the synthetic ground truth.
+odoru_gtest(style_accept_test style_accept_test.cc)
+target_link_libraries(style_accept_test PRIVATE odoru::expressive)

@@ -82,6 +82,27 @@ std::vector<double> my_knee_angle(const r::Skeleton& s, const r::Motion& m, int 
   return out;
 }
 
+// Signed flexion of the knee in frame f, degrees, measured here: the angle from the thigh line
+// (hip->knee continued) to the shin about `hinge` (thigh frame, as the report gives it), in the
+// plane perpendicular to it: > 0 bent forward, < 0 hyperextended.
+double my_flexion(const r::Skeleton& s, const r::Motion& m, std::size_t f, int side, const r::Vec3& hinge) {
+  const Leg l = leg(s, side);
+  const Pose p = pose(s, m, f);
+  const auto k = static_cast<std::size_t>(l.knee);
+  const Eigen::Vector3d axis = p.frame[static_cast<std::size_t>(s.joints[k].parent)] * hinge;
+  const Eigen::Vector3d knee = p.joint[k];
+  Eigen::Vector3d thigh = knee - p.joint[static_cast<std::size_t>(l.hip)];
+  Eigen::Vector3d shin = p.joint[static_cast<std::size_t>(l.ankle)] - knee;
+  thigh -= axis.dot(thigh) * axis;
+  shin -= axis.dot(shin) * axis;
+  return std::atan2(axis.dot(thigh.cross(shin)), thigh.dot(shin)) / kDeg;
+}
+
+// Angle between two rotations, degrees.
+double turn_deg(const r::Quat& a, const r::Quat& b) {
+  return 2 * std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) / kDeg;
+}
+
 // The toe tip: the toes joint's End Site (both test skeletons have one).
 Eigen::Vector3d toe(const r::Skeleton& s, const Pose& p, int side) {
   const auto t = static_cast<std::size_t>(leg(s, side).toe);
@@ -282,12 +303,34 @@ void check_knee_filter(const Loaded& in, const char* what) {
     const auto b = my_knee_angle(in.skeleton, out, side);
     ASSERT_GE(rs.extrema.minima.size(), 2u);
     double worst_min = 0, worst_max = 0, lo = 1e9, hi = -1e9;
+    // A minimum bent forward: 0.88 x its angle. A hyperextended one (the curve's minima are of
+    // the interior angle, which a knee bent backwards lowers too): the knee turned forward about
+    // the hinge by (1 - 0.88) x (180 - flexion), so the ratio stays continuous through straight.
+    std::size_t hyper = 0;
+    double worst_hyper = 0;
+    const int knee = leg(in.skeleton, side).knee;
     for (std::size_t f : rs.extrema.minima) {
+      const double phi = my_flexion(in.skeleton, in.motion, f, side, rs.hinge_axis);
+      if (phi < 0) {
+        ++hyper;
+        const double turn = turn_deg(out.rotation(f, static_cast<std::size_t>(knee)),
+                                     in.motion.rotation(f, static_cast<std::size_t>(knee)));
+        const double want = (1 - 0.88) * (180 - phi);
+        worst_hyper = std::max(worst_hyper, std::abs(turn - want));
+        // 0.05: beyond 10 degrees of bend the filter's hinge blends in the frame's own thigh x shin,
+        // this file measures the flexion about the take's stable axis alone.
+        EXPECT_NEAR(turn, want, 0.05) << what << " side " << side << " hyperextended minimum at frame " << f;
+        EXPECT_GT(my_flexion(in.skeleton, out, f, side, rs.hinge_axis), phi) << what << " frame " << f;
+        continue;
+      }
       const double q = b[f] / a[f];
       worst_min = std::max(worst_min, std::abs(q - 0.88));
       lo = std::min(lo, a[f]);
       EXPECT_NEAR(q, 0.88, 0.005) << what << " side " << side << " minimum at frame " << f;
     }
+    std::printf("  %s %s knee: %zu of %zu minima hyperextended, turned forward by (1 - 0.88) x (180 - "
+                "flexion) within %.2e deg\n", what, side == 0 ? "left" : "right", hyper,
+                rs.extrema.minima.size(), worst_hyper);
     for (std::size_t f : rs.extrema.maxima) {
       const double q = b[f] / a[f];
       worst_max = std::max(worst_max, std::abs(q - 1));
@@ -380,7 +423,277 @@ TEST(knee_feet_test, strength_zero_is_identity) {
   r::Motion half = l.motion;
   apply_knee_filter(l.skeleton, half, 0.88, 0.5, &report);
   const auto a = my_knee_angle(l.skeleton, l.motion, 0), b = my_knee_angle(l.skeleton, half, 0);
-  for (std::size_t f : report.side[0].extrema.minima) EXPECT_NEAR(b[f] / a[f], 0.94, 1e-6);
+  const auto knee = static_cast<std::size_t>(leg(l.skeleton, 0).knee);
+  for (std::size_t f : report.side[0].extrema.minima) {
+    const double phi = my_flexion(l.skeleton, l.motion, f, 0, report.side[0].hinge_axis);
+    if (phi >= 0) {
+      EXPECT_NEAR(b[f] / a[f], 0.94, 1e-6) << f;
+    } else {  // hyperextended: turned forward by (1 - 0.94) (180 - flexion)
+      EXPECT_NEAR(turn_deg(half.rotation(f, knee), l.motion.rotation(f, knee)), 0.06 * (180 - phi), 0.05) << f;
+    }
+  }
+}
+
+// ---- a straight leg between far-apart extrema ---------------------------------------------
+
+// The frames of each standing maximum's run as this file measures it: the contiguous frames
+// around the maximum whose input angle stays above (maximum - hysteresis), never reaching a
+// neighbouring minimum, when they are `min_frames` or more. Returns per frame: true inside one.
+std::vector<bool> maximum_runs(const std::vector<double>& a, const KneeExtrema& e, double hysteresis,
+                               std::size_t min_frames) {
+  std::vector<bool> in(a.size(), false);
+  for (std::size_t m : e.maxima) {
+    const auto prev = std::lower_bound(e.minima.begin(), e.minima.end(), m);
+    const std::size_t lo = prev == e.minima.begin() ? 0 : *(prev - 1) + 1;
+    const std::size_t hi = prev == e.minima.end() ? a.size() - 1 : *prev - 1;
+    const double edge = a[m] - hysteresis;
+    std::size_t s = m, t = m;
+    while (s > lo && a[s - 1] > edge) --s;
+    while (t < hi && a[t + 1] > edge) ++t;
+    if (t - s + 1 < min_frames) continue;
+    for (std::size_t f = s; f <= t; ++f) in[f] = true;
+  }
+  return in;
+}
+
+// The rule before maximum runs, for comparison: 1 at the maximum's frame alone (the first of a
+// flat run), `ratio` at minima, linear between, held at the ends.
+std::vector<double> point_maximum_ratio(std::size_t frames, const KneeExtrema& e, double ratio) {
+  std::vector<std::pair<std::size_t, double>> keys;
+  for (std::size_t f : e.minima) keys.emplace_back(f, ratio);
+  for (std::size_t f : e.maxima) keys.emplace_back(f, 1.0);
+  std::sort(keys.begin(), keys.end());
+  std::vector<double> r(frames, 1.0);
+  if (keys.empty()) return r;
+  for (std::size_t f = 0; f < frames; ++f) {
+    if (f <= keys.front().first) {
+      r[f] = keys.front().second;
+    } else if (f >= keys.back().first) {
+      r[f] = keys.back().second;
+    } else {
+      std::size_t i = 0;
+      while (keys[i + 1].first < f) ++i;
+      const double t = static_cast<double>(f - keys[i].first) /
+                       static_cast<double>(keys[i + 1].first - keys[i].first);
+      r[f] = keys[i].second + t * (keys[i + 1].second - keys[i].second);
+    }
+  }
+  return r;
+}
+
+TEST(knee_feet_test, straight_leg_between_far_extrema) {
+  // Left knee: 178 degrees for frames 0-59, down to 120 at frame 90 and back to 178 at frame 120
+  // (half cosines), 178 to the end (frame 149). The right leg stays straight.
+  constexpr std::size_t kFrames = 150;
+  HandLeg h = hand_leg(kFrames);
+  const std::size_t lk = 2;
+  std::vector<double> want(kFrames, 178.0);
+  for (std::size_t f = 60; f <= 120; ++f)
+    want[f] = 178 - 58 * (1 - std::cos(kPi * static_cast<double>(f - 60) / 30)) / 2;
+  for (std::size_t f = 0; f < kFrames; ++f)
+    h.m.rotation(f, lk) = r::Quat(Eigen::AngleAxisd((180 - want[f]) * kDeg, r::Vec3::UnitX()));
+  const auto a = my_knee_angle(h.s, h.m, 0);
+  r::Motion out = h.m;
+  KneeReport report;
+  apply_knee_filter(h.s, out, 0.88, 1.0, &report);
+  const auto b = my_knee_angle(h.s, out, 0);
+  const KneeSideReport& rs = report.side[0];
+  EXPECT_EQ(rs.extrema.minima, (std::vector<std::size_t>{90}));
+  EXPECT_EQ(rs.extrema.maxima, (std::vector<std::size_t>{0, 120}));
+  double worst_straight = 0;
+  for (std::size_t f = 0; f < 60; ++f) {
+    EXPECT_NEAR(a[f], 178.0, 1e-9) << "frame " << f;
+    EXPECT_NEAR(rs.target_ratio[f], 1.0, 1e-9) << "frame " << f;
+    EXPECT_NEAR(b[f], a[f], 1e-9) << "frame " << f;
+    worst_straight = std::max(worst_straight, std::abs(b[f] - a[f]));
+  }
+  for (std::size_t f = 120; f < kFrames; ++f) EXPECT_NEAR(b[f], a[f], 1e-9) << "frame " << f;
+  EXPECT_NEAR(a[90], 120.0, 1e-9);
+  EXPECT_NEAR(b[90], 0.88 * 120.0, 1e-9);
+  // Between the run's end and the minimum the ratio falls monotonically from 1 to 0.88.
+  for (std::size_t f = 60; f < 90; ++f) EXPECT_GE(rs.target_ratio[f], rs.target_ratio[f + 1]) << f;
+  const std::vector<double> old = point_maximum_ratio(kFrames, rs.extrema, 0.88);
+  double old_worst = 0;
+  for (std::size_t f = 0; f < 60; ++f) old_worst = std::max(old_worst, std::abs(old[f] - 1) * a[f]);
+  std::printf("  straight hand-made leg (178 deg for 60 frames, then 120 at frame 90): straight frames "
+              "changed by %.2e deg at most (point-maximum ramp: %.2f deg); minimum %.6f -> %.6f "
+              "(0.88 x 120 = %.6f)\n",
+              worst_straight, old_worst, a[90], b[90], 0.88 * 120);
+}
+
+// Only a maximum whose run lasts standing_seconds (0.5 s = 15 frames) is held at ratio 1.
+TEST(knee_feet_test, short_maximum_runs_keep_the_single_frame_rule) {
+  for (const std::size_t flat : {std::size_t{8}, std::size_t{12}}) {
+    // Left knee 178 for `flat` frames, down to 120 over 30 frames (half cosine), back over 30,
+    // then 178 for 30 more. The run of the maximum at frame 0: the flat frames and the first 5
+    // of the descent (above 173), so 13 frames (0.43 s) or 17 (0.57 s).
+    const std::size_t frames = flat + 90;
+    HandLeg h = hand_leg(frames);
+    std::vector<double> want(frames, 178.0);
+    for (std::size_t f = flat; f <= flat + 60; ++f)
+      want[f] = 178 - 58 * (1 - std::cos(kPi * static_cast<double>(f - flat + 1) / 30)) / 2;
+    for (std::size_t f = 0; f < frames; ++f)
+      h.m.rotation(f, 2) = r::Quat(Eigen::AngleAxisd((180 - want[f]) * kDeg, r::Vec3::UnitX()));
+    const auto a = my_knee_angle(h.s, h.m, 0);
+    r::Motion out = h.m;
+    KneeReport report;
+    apply_knee_filter(h.s, out, 0.88, 1.0, &report);
+    const KneeSideReport& rs = report.side[0];
+    ASSERT_EQ(rs.extrema.maxima.front(), 0u);
+    std::size_t run = 0;
+    while (a[run] > a[0] - 5) ++run;
+    const std::vector<double> point = point_maximum_ratio(frames, rs.extrema, 0.88);
+    double held = 0;
+    for (std::size_t f = 0; f < run; ++f) held = std::max(held, std::abs(rs.target_ratio[f] - 1));
+    if (run >= 15) {
+      EXPECT_EQ(held, 0.0) << flat;
+    } else {
+      for (std::size_t f = 0; f < run; ++f) EXPECT_NEAR(rs.target_ratio[f], point[f], 1e-12) << flat << " " << f;
+      EXPECT_LT(rs.target_ratio[run - 1], 1.0);
+    }
+    std::printf("  maximum run of %zu frames (%.2f s): ratio across it within %.4f of 1 (%s)\n", run,
+                static_cast<double>(run) / 30, held, run >= 15 ? "standing" : "single-frame rule");
+  }
+}
+
+// A hyperextended knee is turned forward by (1 - ratio) x (180 - flexion), not swung through
+// straight to the forward solution of ratio x angle.
+TEST(knee_feet_test, hyperextended_knee_turns_by_the_continued_formula) {
+  HandLeg h = hand_leg(1);
+  const std::size_t lk = 2;
+  // -8 degrees about +X: the shin swings forward (+Z, the canonical model faces +Z): bent
+  // backwards by 8, interior 172.
+  h.m.rotation(0, lk) = r::Quat(Eigen::AngleAxisd(-8 * kDeg, r::Vec3::UnitX()));
+  const LegJoints lj = leg_joints(h.s, Side::kLeft);
+  const r::Vec3 hinge = knee_hinge_axis(h.s, h.m, lj);
+  EXPECT_NEAR((hinge - r::Vec3::UnitX()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(my_flexion(h.s, h.m, 0, 0, hinge), -8.0, 1e-9);
+  r::Motion out = h.m;
+  r::WorldFrame w;
+  r::forward_kinematics(h.s, out, 0, w);
+  const double ratio = 0.9978;
+  const KneeScaled k = scale_knee_angle(h.s, out, 0, w, lj, hinge, ratio);
+  const double want = (1 - ratio) * 188;  // 0.41 degrees
+  const double turn = turn_deg(out.rotation(0, lk), h.m.rotation(0, lk));
+  const double phi_after = my_flexion(h.s, out, 0, 0, hinge);
+  EXPECT_TRUE(k.hyperextended);
+  EXPECT_NEAR(k.flexion_deg, -8.0, 1e-9);
+  EXPECT_NEAR(turn, want, 0.01);
+  EXPECT_NEAR(phi_after, -8.0 + want, 0.01);
+  EXPECT_NEAR(my_knee_angle(h.s, out, 0)[0], 172.0 + want, 0.01);
+  EXPECT_NEAR(k.reached_deg, 172.0 + want, 0.01);
+  // The exact solve, for comparison: ratio x 172 on the forward side, a swing through straight.
+  r::Motion exact = h.m;
+  set_knee_angle(h.s, exact, 0, w, lj, hinge, ratio * 172);
+  const double exact_turn = turn_deg(exact.rotation(0, lk), h.m.rotation(0, lk));
+  EXPECT_GT(exact_turn, 15.0);
+  std::printf("  knee hyperextended by 8 deg, ratio %.4f: turned %.4f deg (want (1 - ratio) x 188 = "
+              "%.4f), flexion -8 -> %.4f; the exact solve would turn it %.2f deg\n",
+              ratio, turn, want, phi_after, exact_turn);
+
+  // A bent-forward knee keeps the exact solve: interior = ratio x original.
+  HandLeg g = hand_leg(1);
+  g.m.rotation(0, lk) = r::Quat(Eigen::AngleAxisd(8 * kDeg, r::Vec3::UnitX()));
+  r::forward_kinematics(g.s, g.m, 0, w);
+  const KneeScaled kg = scale_knee_angle(g.s, g.m, 0, w, lj, hinge, ratio);
+  EXPECT_FALSE(kg.hyperextended);
+  EXPECT_NEAR(my_knee_angle(g.s, g.m, 0)[0], ratio * 172, 1e-9);
+}
+
+// Left knee hyperextended throughout, flexion between -2 (interior 178: maxima) and -10 (170:
+// minima), 240 frames a cycle: the ratio ramps from the minima to 1 over the standing runs. No
+// frame-to-frame jump in the knee's rotation beyond the input's own + 0.5 degrees.
+TEST(knee_feet_test, hyperextended_knee_has_no_snap_as_the_ratio_reaches_1) {
+  constexpr std::size_t kFrames = 481;
+  HandLeg h = hand_leg(kFrames);
+  const std::size_t lk = 2;
+  for (std::size_t f = 0; f < kFrames; ++f) {
+    const double phi = -2 - 8 * (1 - std::cos(2 * kPi * static_cast<double>(f) / 240)) / 2;
+    h.m.rotation(f, lk) = r::Quat(Eigen::AngleAxisd(phi * kDeg, r::Vec3::UnitX()));
+  }
+  const double ratio = 0.95;
+  r::Motion out = h.m;
+  KneeReport report;
+  apply_knee_filter(h.s, out, ratio, 1.0, &report);
+  const KneeSideReport& rs = report.side[0];
+  EXPECT_EQ(rs.extrema.minima, (std::vector<std::size_t>{120, 360}));
+  EXPECT_EQ(rs.hyperextended_frames, kFrames - static_cast<std::size_t>(std::count(
+                                                   rs.target_ratio.begin(), rs.target_ratio.end(), 1.0)));
+  // The exact solve of ratio x angle on the same frames, for comparison.
+  r::Motion exact = h.m;
+  const LegJoints lj = leg_joints(h.s, Side::kLeft);
+  r::WorldFrame w;
+  for (std::size_t f = 0; f < kFrames; ++f) {
+    if (rs.target_ratio[f] == 1.0) continue;
+    r::forward_kinematics(h.s, exact, f, w);
+    set_knee_angle(h.s, exact, f, w, lj, rs.hinge_axis, rs.target_ratio[f] * rs.before_deg[f]);
+  }
+  double input_jump = 0, jump = 0, exact_jump = 0, ramp_end = 0;
+  std::size_t at = 0;
+  for (std::size_t f = 1; f < kFrames; ++f) {
+    input_jump = std::max(input_jump, turn_deg(h.m.rotation(f, lk), h.m.rotation(f - 1, lk)));
+    const double j = turn_deg(out.rotation(f, lk), out.rotation(f - 1, lk));
+    if (j > jump) {
+      jump = j;
+      at = f;
+    }
+    exact_jump = std::max(exact_jump, turn_deg(exact.rotation(f, lk), exact.rotation(f - 1, lk)));
+    if (rs.target_ratio[f] == 1.0 && rs.target_ratio[f - 1] < 1.0)
+      ramp_end = std::max(ramp_end, turn_deg(out.rotation(f - 1, lk), h.m.rotation(f - 1, lk)));
+  }
+  EXPECT_LE(jump, input_jump + 0.5);
+  EXPECT_GT(exact_jump, input_jump + 0.5);  // the test sees the snap the exact solve makes
+  // At a minimum: turned by (1 - ratio) x (180 - flexion) = 0.05 x 190.
+  EXPECT_NEAR(turn_deg(out.rotation(120, lk), h.m.rotation(120, lk)), (1 - ratio) * 190, 0.01);
+  std::printf("  hyperextended knee, ratio %.2f ramping to 1: largest frame-to-frame knee turn %.3f deg "
+              "(frame %zu; input's own %.3f); exact solve %.3f; turn on the last frame before ratio 1 "
+              "%.3f deg\n", ratio, jump, at, input_jump, exact_jump, ramp_end);
+}
+
+TEST(knee_feet_test, straight_perfume_legs_stay_straight) {
+  ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
+  const Loaded l = load_bvh(path);
+  r::Motion out = l.motion;
+  KneeReport report;
+  apply_knee_filter(l.skeleton, out, 0.88, 1.0, &report);
+  std::size_t straight_total = 0, before_total = 0, after_total = 0;
+  for (int side = 0; side < 2; ++side) {
+    const KneeSideReport& rs = report.side[static_cast<std::size_t>(side)];
+    ASSERT_TRUE(rs.present);
+    const auto a = my_knee_angle(l.skeleton, l.motion, side);
+    const auto b = my_knee_angle(l.skeleton, out, side);
+    // Standing: 0.5 s (KneeOptions' default) = 15 frames at 30 fps.
+    ASSERT_EQ(l.motion.fps, 30.0);
+    const std::vector<bool> run = maximum_runs(a, rs.extrema, report.hysteresis_deg, 15);
+    const std::vector<double> old = point_maximum_ratio(a.size(), rs.extrema, report.ratio);
+    std::size_t straight = 0, before = 0, after = 0, in_runs = 0;
+    double old_worst = 0, after_worst = 0;
+    for (std::size_t f = 0; f < a.size(); ++f) {
+      if (run[f]) {
+        ++in_runs;
+        EXPECT_EQ(rs.target_ratio[f], 1.0) << "side " << side << " frame " << f;
+        EXPECT_NEAR(b[f], a[f], 1e-9) << "side " << side << " frame " << f;
+      }
+      if (a[f] < 175) continue;
+      ++straight;
+      const double old_change = std::abs(old[f] - 1) * a[f];  // the target reached exactly
+      const double new_change = std::abs(b[f] - a[f]);
+      old_worst = std::max(old_worst, old_change);
+      after_worst = std::max(after_worst, new_change);
+      if (old_change > 1) ++before;
+      if (new_change > 1) ++after;
+    }
+    straight_total += straight;
+    before_total += before;
+    after_total += after;
+    std::printf("  perfume_A_test %s knee: %zu frames at >= 175 deg, changed by > 1 deg: %zu with the "
+                "point-maximum ramp (up to %.2f deg), %zu with standing runs (up to %.2f deg); %zu "
+                "frames in standing runs (>= 0.5 s), all unchanged\n",
+                side == 0 ? "left" : "right", straight, before, old_worst, after, after_worst, in_runs);
+  }
+  std::printf("  perfume_A_test both knees: %zu of %zu straight frames changed by > 1 deg before, %zu "
+              "after\n", before_total, straight_total, after_total);
+  EXPECT_LT(after_total, before_total);
 }
 
 // Knee filter, then the feet.
@@ -497,6 +810,9 @@ TEST(knee_feet_test, ground_truth_natural_to_happy) {
                 100 * (1 - e2f / e2n), e3n, e3f, 100 * (1 - e3f / e3n));
     EXPECT_LE(e1f, 0.5 * e1n);
     EXPECT_LE(e2f, 0.5 * e2n);
+    // happy.bvh was made with the single-frame rule at maxima (a bounce's runs are shorter than
+    // standing_seconds): reproduced to a tenth of a degree once aligned.
+    EXPECT_LE(e2f, 0.1);
   }
 }
 
