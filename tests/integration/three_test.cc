@@ -71,27 +71,44 @@ double p99(std::vector<double> v) {
   return v[static_cast<std::size_t>(0.99 * static_cast<double>(v.size() - 1))];
 }
 
-TEST(ThreeJs, PlaysOdorusVmdLikeOdorusEvaluator) {
-  const fs::path three = fs::path(ODORU_SOURCE_DIR) / "tests/integration/three";
-  int status = 0;
-  run("node --version > /dev/null 2>&1", status);
-  if (status != 0) GTEST_SKIP() << "node is not installed; the three.js comparison is skipped";
-  if (!fs::exists(three / "node_modules/three/package.json"))
-    GTEST_SKIP() << "three.js is not installed: run `npm ci` in " << three.string();
-  ODORU_REAL_FILE(bvh_path, "bvh/perfume_A_test.bvh");
-  ODORU_REAL_FILE(model_path, "mmd/miu200521358__mlib_go__sample_model.pmx");
+// The skips both comparisons share: node, three.js and the real files.
+#define ODORU_NEED_THREE_AND_FILES()                                                              \
+  const fs::path three = fs::path(ODORU_SOURCE_DIR) / "tests/integration/three";                 \
+  {                                                                                              \
+    int node_status = 0;                                                                         \
+    run("node --version > /dev/null 2>&1", node_status);                                         \
+    if (node_status != 0) GTEST_SKIP() << "node is not installed; the three.js comparison is skipped"; \
+  }                                                                                              \
+  if (!fs::exists(three / "node_modules/three/package.json"))                                    \
+    GTEST_SKIP() << "three.js is not installed: run `npm ci` in " << three.string();             \
+  ODORU_REAL_FILE(bvh_path, "bvh/perfume_A_test.bvh");                                           \
+  ODORU_REAL_FILE(model_path, "mmd/miu200521358__mlib_go__sample_model.pmx")
 
-  // Convert as the CLI does and write the VMD where node can read it.
+// Perfume onto the sample model as the CLI converts it (dense keys).
+struct PerfumeOnSample {
+  MmdSkeleton model;
+  RetargetResult result;
+};
+PerfumeOnSample convert_perfume(const fs::path& bvh_path, const fs::path& model_path) {
+  PerfumeOnSample c;
   f::Warnings w;
   auto bvh = f::read_bvh(odoru::test::slurp(bvh_path), w);
-  ASSERT_TRUE(bvh.ok());
+  EXPECT_TRUE(bvh.ok());
   BvhSource src = bvh_to_canonical(bvh.value());
   assign_roles(src.skeleton);
   const Motion at30 = resample(src.skeleton, src.motion, 30.0);
   auto pmx = f::read_pmx(odoru::test::slurp(model_path), w);
-  ASSERT_TRUE(pmx.ok());
-  const MmdSkeleton model = skeleton_from_pmx(pmx.value());
-  const RetargetResult result = retarget(src.skeleton, at30, model);
+  EXPECT_TRUE(pmx.ok());
+  c.model = skeleton_from_pmx(pmx.value());
+  c.result = retarget(src.skeleton, at30, c.model);
+  return c;
+}
+
+TEST(ThreeJs, PlaysOdorusVmdLikeOdorusEvaluator) {
+  ODORU_NEED_THREE_AND_FILES();
+
+  // Convert as the CLI does and write the VMD where node can read it.
+  const auto [model, result] = convert_perfume(bvh_path, model_path);
   const std::vector<std::uint8_t> file = f::write_vmd(to_vmd(result, model));
   const fs::path vmd_path = fs::temp_directory_path() / ("odoru-three-" + std::to_string(getpid()) + ".vmd");
   {
@@ -112,6 +129,7 @@ TEST(ThreeJs, PlaysOdorusVmdLikeOdorusEvaluator) {
   const std::string cmd = "node '" + (three / "play.mjs").string() + "' '" + model_path.string() + "' '" +
                           vmd_path.string() + "' --frames " + frames +
                           " --ik-iterations 2000 --float32-time 2>/dev/null";
+  int status = 0;
   const std::string out = run(cmd, status);
   fs::remove(vmd_path);
   ASSERT_EQ(status, 0) << "play.mjs failed";
@@ -120,7 +138,9 @@ TEST(ThreeJs, PlaysOdorusVmdLikeOdorusEvaluator) {
   const auto& positions = played["positions"];
   ASSERT_EQ(positions.size(), frame_list.size());
 
+  f::Warnings w;
   auto vmd = f::read_vmd(file, w);
+  ASSERT_TRUE(vmd.ok());
   const VmdPlayer player(vmd.value(), model);
   const MmdEvaluator eval(model);
   EvalOptions converged;
@@ -212,25 +232,9 @@ bool play_in_three(const std::filesystem::path& model, const std::filesystem::pa
 // them on different swivels (0.25 units apart at the knee on this capture), which is not how
 // the file plays in MMD. This measures with another runtime's Bézier solver, IK and grants.
 TEST(ThreeJs, PlaysTheReducedVmdLikeTheDenseWithinTheTolerance) {
-  const fs::path three = fs::path(ODORU_SOURCE_DIR) / "tests/integration/three";
-  int status = 0;
-  run("node --version > /dev/null 2>&1", status);
-  if (status != 0) GTEST_SKIP() << "node is not installed; the three.js comparison is skipped";
-  if (!fs::exists(three / "node_modules/three/package.json"))
-    GTEST_SKIP() << "three.js is not installed: run `npm ci` in " << three.string();
-  ODORU_REAL_FILE(bvh_path, "bvh/perfume_A_test.bvh");
-  ODORU_REAL_FILE(model_path, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  ODORU_NEED_THREE_AND_FILES();
 
-  f::Warnings w;
-  auto bvh = f::read_bvh(odoru::test::slurp(bvh_path), w);
-  ASSERT_TRUE(bvh.ok());
-  BvhSource src = bvh_to_canonical(bvh.value());
-  assign_roles(src.skeleton);
-  const Motion at30 = resample(src.skeleton, src.motion, 30.0);
-  auto pmx = f::read_pmx(odoru::test::slurp(model_path), w);
-  ASSERT_TRUE(pmx.ok());
-  const MmdSkeleton model = skeleton_from_pmx(pmx.value());
-  const RetargetResult result = retarget(src.skeleton, at30, model);
+  const auto [model, result] = convert_perfume(bvh_path, model_path);
   // The grid: 128 BPM from frame 0 (as key_reduction_accept assumes; the grid only moves keys).
   ReductionOptions options;
   options.grid = BeatGrid{128, 0};
