@@ -225,6 +225,26 @@ double solve_knee_angle(Motion& m, std::size_t f, const LegJoints& leg, const Kn
 
 }  // namespace
 
+std::vector<double> signed_knee_angle(const Skeleton& s, const Motion& m, Side side,
+                                      const Vec3& stable_axis) {
+  const LegJoints leg = leg_joints(s, side);
+  std::vector<double> out;
+  if (!leg.valid()) return out;
+  out.resize(m.frames);
+  WorldFrame w;
+  for (std::size_t f = 0; f < m.frames; ++f) {
+    retarget::forward_kinematics(s, m, f, w);
+    out[f] = 180 - knee_hinge(s, w, leg, stable_axis).flexion / kDeg;
+  }
+  return out;
+}
+
+std::vector<double> signed_knee_angle(const Skeleton& s, const Motion& m, Side side) {
+  const LegJoints leg = leg_joints(s, side);
+  if (!leg.valid()) return {};
+  return signed_knee_angle(s, m, side, knee_hinge_axis(s, m, leg));
+}
+
 double set_knee_angle(const Skeleton& s, Motion& m, std::size_t f, const WorldFrame& w,
                       const LegJoints& leg, const Vec3& stable_axis, double target_deg) {
   return solve_knee_angle(m, f, leg, knee_hinge(s, w, leg, stable_axis), target_deg);
@@ -251,24 +271,41 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
   const double effective = 1 + strength * (ratio - 1);
   std::array<LegJoints, 2> legs = {leg_joints(s, Side::kLeft), leg_joints(s, Side::kRight)};
   std::array<std::vector<double>, 2> target_ratio;
-  std::array<std::vector<double>, 2> before;
+  std::array<std::vector<double>, 2> before, theta;
   std::array<KneeExtrema, 2> extrema;
   std::array<Vec3, 2> axis = {Vec3::UnitX(), Vec3::UnitX()};
+  std::array<std::size_t, 2> unbent = {0, 0};
 
   for (std::size_t k = 0; k < 2; ++k) {
     if (!legs[k].valid()) continue;
-    before[k] = knee_angle(s, m, k == 0 ? Side::kLeft : Side::kRight);
-    extrema[k] = find_extrema(before[k], options.hysteresis_deg);
+    const Side side = k == 0 ? Side::kLeft : Side::kRight;
+    before[k] = knee_angle(s, m, side);
     axis[k] = knee_hinge_axis(s, m, legs[k]);
+    // Extrema and standing runs of the signed angle: a knee bent backwards is straighter than
+    // straight (above 180), so it lies at or near a maximum, never at a minimum.
+    theta[k] = signed_knee_angle(s, m, side, axis[k]);
+    extrema[k] = find_extrema(theta[k], options.hysteresis_deg);
     // Keys in time order with their ratio; then linear in frame count between them. A minimum is
     // one key; a maximum is its frame, or, when its run lasts standing_seconds or more, the run
     // keyed 1 at both ends, so the ratio is exactly 1 across it.
-    const std::vector<double>& a = before[k];
+    const std::vector<double>& a = theta[k];
     const std::vector<std::size_t>& minima = extrema[k].minima;
     std::vector<std::pair<std::size_t, double>> keys;
-    for (std::size_t f : minima) keys.emplace_back(f, effective);
+    // A minimum of theta above 180 - hysteresis_deg is not a bend (a dip between backward bends,
+    // the knee relaxing from hyperextended toward straight, or a straight take start): keyed 1,
+    // so nothing bends a straight leg there.
+    for (std::size_t f : minima) {
+      const bool bend = a[f] <= 180 - options.hysteresis_deg;
+      keys.emplace_back(f, bend ? effective : 1.0);
+      if (!bend) ++unbent[k];
+    }
+    // Standing runs on the angle clamped at 180: a leg straight or bent backwards stands,
+    // however far backwards (a run on the signed angle would drop the frames just short of a
+    // backward peak and ramp a straight leg there).
+    std::vector<double> upright(a.size());
+    for (std::size_t f = 0; f < a.size(); ++f) upright[f] = std::min(a[f], 180.0);
     for (std::size_t f : extrema[k].maxima) {
-      const auto [first, last] = maximum_run(a, minima, f, options.hysteresis_deg);
+      const auto [first, last] = maximum_run(upright, minima, f, options.hysteresis_deg);
       const double seconds = static_cast<double>(last - first + 1) / m.fps;
       if (last != first && seconds >= options.standing_seconds) {
         keys.emplace_back(first, 1.0);
@@ -342,12 +379,16 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
     r.present = legs[k].valid();
     if (!r.present) continue;
     r.before_deg = before[k];
-    r.after_deg = identity ? before[k] : knee_angle(s, m, k == 0 ? Side::kLeft : Side::kRight);
+    const Side side = k == 0 ? Side::kLeft : Side::kRight;
+    r.after_deg = identity ? before[k] : knee_angle(s, m, side);
+    r.before_signed_deg = theta[k];
+    r.after_signed_deg = identity ? theta[k] : signed_knee_angle(s, m, side, axis[k]);
     r.target_ratio = target_ratio[k];
     r.extrema = extrema[k];
     r.hinge_axis = axis[k];
     r.max_error_deg = max_error[k];
     r.hyperextended_frames = hyperextended[k];
+    r.unbent_minima = unbent[k];
   }
 }
 

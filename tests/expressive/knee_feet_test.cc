@@ -98,6 +98,14 @@ double my_flexion(const r::Skeleton& s, const r::Motion& m, std::size_t f, int s
   return std::atan2(axis.dot(thigh.cross(shin)), thigh.dot(shin)) / kDeg;
 }
 
+// This file's signed knee angle theta = 180 - flexion per frame, degrees, about `hinge` (thigh
+// frame): the interior angle for an in-plane forward bend, above 180 for a knee bent backwards.
+std::vector<double> my_signed_angle(const r::Skeleton& s, const r::Motion& m, int side, const r::Vec3& hinge) {
+  std::vector<double> out(m.frames);
+  for (std::size_t f = 0; f < m.frames; ++f) out[f] = 180 - my_flexion(s, m, f, side, hinge);
+  return out;
+}
+
 // Angle between two rotations, degrees.
 double turn_deg(const r::Quat& a, const r::Quat& b) {
   return 2 * std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) / kDeg;
@@ -302,42 +310,86 @@ void check_knee_filter(const Loaded& in, const char* what) {
     const auto a = my_knee_angle(in.skeleton, in.motion, side);
     const auto b = my_knee_angle(in.skeleton, out, side);
     ASSERT_GE(rs.extrema.minima.size(), 2u);
+    // The filter's signed angle against this file's: where the knee is bent by 30 degrees or more
+    // its hinge is the frame's own (theta = the interior angle, the knee bent forward); within 10
+    // of straight it is the take's axis alone (theta = 180 - this file's flexion about it).
+    const auto theta = my_signed_angle(in.skeleton, in.motion, side, rs.hinge_axis);
+    ASSERT_EQ(rs.before_signed_deg.size(), a.size());
+    double signed_far = 0, signed_near = 0;
+    for (std::size_t f = 0; f < a.size(); ++f) {
+      if (a[f] <= 150 && theta[f] < 180) signed_far = std::max(signed_far, std::abs(rs.before_signed_deg[f] - a[f]));
+      if (a[f] >= 170) signed_near = std::max(signed_near, std::abs(rs.before_signed_deg[f] - theta[f]));
+    }
+    EXPECT_LT(signed_far, 1e-6) << what;
+    EXPECT_LT(signed_near, 1e-6) << what;
     double worst_min = 0, worst_max = 0, lo = 1e9, hi = -1e9;
-    // A minimum bent forward: 0.88 x its angle. A hyperextended one (the curve's minima are of
-    // the interior angle, which a knee bent backwards lowers too): the knee turned forward about
-    // the hinge by (1 - 0.88) x (180 - flexion), so the ratio stays continuous through straight.
-    std::size_t hyper = 0;
-    double worst_hyper = 0;
+    // Minima of theta are bends: every one bent forward, at 0.88 x its angle.
     const int knee = leg(in.skeleton, side).knee;
+    std::size_t unbent = 0;
     for (std::size_t f : rs.extrema.minima) {
       const double phi = my_flexion(in.skeleton, in.motion, f, side, rs.hinge_axis);
-      if (phi < 0) {
-        ++hyper;
-        const double turn = turn_deg(out.rotation(f, static_cast<std::size_t>(knee)),
-                                     in.motion.rotation(f, static_cast<std::size_t>(knee)));
-        const double want = (1 - 0.88) * (180 - phi);
-        worst_hyper = std::max(worst_hyper, std::abs(turn - want));
-        // 0.05: beyond 10 degrees of bend the filter's hinge blends in the frame's own thigh x shin,
-        // this file measures the flexion about the take's stable axis alone.
-        EXPECT_NEAR(turn, want, 0.05) << what << " side " << side << " hyperextended minimum at frame " << f;
-        EXPECT_GT(my_flexion(in.skeleton, out, f, side, rs.hinge_axis), phi) << what << " frame " << f;
+      if (theta[f] > 180 - report.hysteresis_deg) {
+        // Not a bend (within 5 degrees of straight or bent backwards): keyed 1, not touched.
+        ++unbent;
+        EXPECT_EQ(rs.target_ratio[f], 1.0) << what << " side " << side << " frame " << f;
+        EXPECT_EQ(out.rotation(f, static_cast<std::size_t>(knee)).coeffs(),
+                  in.motion.rotation(f, static_cast<std::size_t>(knee)).coeffs()) << what << " frame " << f;
         continue;
       }
+      EXPECT_GT(phi, 0.0) << what << " side " << side << " minimum at frame " << f << " bent backwards";
       const double q = b[f] / a[f];
       worst_min = std::max(worst_min, std::abs(q - 0.88));
       lo = std::min(lo, a[f]);
       EXPECT_NEAR(q, 0.88, 0.005) << what << " side " << side << " minimum at frame " << f;
     }
-    std::printf("  %s %s knee: %zu of %zu minima hyperextended, turned forward by (1 - 0.88) x (180 - "
-                "flexion) within %.2e deg\n", what, side == 0 ? "left" : "right", hyper,
-                rs.extrema.minima.size(), worst_hyper);
+    // Maxima keep their angle; a hyperextended one (flexion < 0: theta above 180) is not touched.
+    std::size_t hyper = 0;
+    double hyper_lo = 0;
     for (std::size_t f : rs.extrema.maxima) {
       const double q = b[f] / a[f];
       worst_max = std::max(worst_max, std::abs(q - 1));
       hi = std::max(hi, a[f]);
       EXPECT_NEAR(q, 1.0, 0.005) << what << " side " << side << " maximum at frame " << f;
+      EXPECT_EQ(rs.target_ratio[f], 1.0) << what << " side " << side << " maximum at frame " << f;
+      const double phi = my_flexion(in.skeleton, in.motion, f, side, rs.hinge_axis);
+      if (phi < 0) {
+        ++hyper;
+        hyper_lo = std::min(hyper_lo, phi);
+        EXPECT_EQ(out.rotation(f, static_cast<std::size_t>(knee)).coeffs(),
+                  in.motion.rotation(f, static_cast<std::size_t>(knee)).coeffs())
+            << what << " side " << side << " hyperextended maximum at frame " << f;
+      }
     }
-    // Each minimum is the lowest input angle between the maxima around it, and vice versa.
+    // Elsewhere, frames bent backwards follow theta' = r theta: rotated forward about the hinge by
+    // (1 - r)(180 - flexion). 0.05: beyond 10 degrees of bend the filter's hinge blends in the
+    // frame's own thigh x shin, this file measures the flexion about the take's stable axis alone.
+    std::size_t hyper_frames = 0;
+    double worst_hyper = 0;
+    for (std::size_t f = 0; f < a.size(); ++f) {
+      const double phi = 180 - theta[f];
+      if (phi >= 0 || rs.target_ratio[f] == 1.0) continue;
+      ++hyper_frames;
+      const double turn = turn_deg(out.rotation(f, static_cast<std::size_t>(knee)),
+                                   in.motion.rotation(f, static_cast<std::size_t>(knee)));
+      const double want = (1 - rs.target_ratio[f]) * (180 - phi);
+      worst_hyper = std::max(worst_hyper, std::abs(turn - want));
+      EXPECT_NEAR(turn, want, 0.05) << what << " side " << side << " hyperextended frame " << f;
+    }
+    EXPECT_EQ(unbent, rs.unbent_minima) << what;
+    std::printf("  %s %s knee: %zu minima, %zu of them not bends (theta > 175: unchanged), the others bent "
+                "forward; %zu of %zu maxima hyperextended (flexion down "
+                "to %.1f deg), unchanged; %zu other hyperextended frames at ratio < 1 (deepest ratio "
+                "%.4f), turned by (1 - r)(180 - flexion) within %.2e deg; theta = interior within %.1e "
+                "(bent 30+), = 180 - flexion about the take's axis within %.1e (within 10 of straight)\n",
+                what, side == 0 ? "left" : "right", rs.extrema.minima.size(), unbent, hyper, rs.extrema.maxima.size(),
+                hyper_lo, hyper_frames, [&] {
+                  double d = 1;
+                  for (std::size_t f = 0; f < a.size(); ++f)
+                    if (theta[f] > 180) d = std::min(d, rs.target_ratio[f]);
+                  return d;
+                }(), worst_hyper, signed_far, signed_near);
+    // Each minimum is the lowest theta between the maxima around it, and vice versa.
+    const std::vector<double>& t = rs.before_signed_deg;
     std::vector<std::pair<std::size_t, int>> all;
     for (std::size_t f : rs.extrema.minima) all.emplace_back(f, -1);
     for (std::size_t f : rs.extrema.maxima) all.emplace_back(f, +1);
@@ -350,9 +402,9 @@ void check_knee_filter(const Loaded& in, const char* what) {
       const std::size_t to = i + 1 < all.size() ? all[i + 1].first : a.size() - 1;
       for (std::size_t f = from; f <= to; ++f) {
         if (all[i].second < 0) {
-          EXPECT_GE(a[f], a[all[i].first]) << what << " frame " << f;
+          EXPECT_GE(t[f], t[all[i].first]) << what << " frame " << f;
         } else {
-          EXPECT_LE(a[f], a[all[i].first]) << what << " frame " << f;
+          EXPECT_LE(t[f], t[all[i].first]) << what << " frame " << f;
         }
       }
     }
@@ -425,13 +477,15 @@ TEST(knee_feet_test, strength_zero_is_identity) {
   const auto a = my_knee_angle(l.skeleton, l.motion, 0), b = my_knee_angle(l.skeleton, half, 0);
   const auto knee = static_cast<std::size_t>(leg(l.skeleton, 0).knee);
   for (std::size_t f : report.side[0].extrema.minima) {
-    const double phi = my_flexion(l.skeleton, l.motion, f, 0, report.side[0].hinge_axis);
-    if (phi >= 0) {
-      EXPECT_NEAR(b[f] / a[f], 0.94, 1e-6) << f;
-    } else {  // hyperextended: turned forward by (1 - 0.94) (180 - flexion)
-      EXPECT_NEAR(turn_deg(half.rotation(f, knee), l.motion.rotation(f, knee)), 0.06 * (180 - phi), 0.05) << f;
+    if (report.side[0].before_signed_deg[f] > 175) {  // not a bend: unchanged
+      EXPECT_EQ(half.rotation(f, knee).coeffs(), l.motion.rotation(f, knee).coeffs()) << f;
+      continue;
     }
+    EXPECT_GT(my_flexion(l.skeleton, l.motion, f, 0, report.side[0].hinge_axis), 0.0) << f;
+    EXPECT_NEAR(b[f] / a[f], 0.94, 1e-6) << f;
   }
+  for (std::size_t f : report.side[0].extrema.maxima)
+    EXPECT_EQ(half.rotation(f, knee).coeffs(), l.motion.rotation(f, knee).coeffs()) << f;
 }
 
 // ---- a straight leg between far-apart extrema ---------------------------------------------
@@ -582,6 +636,10 @@ TEST(knee_feet_test, hyperextended_knee_turns_by_the_continued_formula) {
   EXPECT_NEAR(phi_after, -8.0 + want, 0.01);
   EXPECT_NEAR(my_knee_angle(h.s, out, 0)[0], 172.0 + want, 0.01);
   EXPECT_NEAR(k.reached_deg, 172.0 + want, 0.01);
+  // In the signed angle: theta = 180 - phi = 188 becomes ratio x 188, the library's and this file's.
+  EXPECT_NEAR(signed_knee_angle(h.s, h.m, Side::kLeft, hinge)[0], 188.0, 1e-9);
+  EXPECT_NEAR(signed_knee_angle(h.s, out, Side::kLeft, hinge)[0], ratio * 188, 1e-9);
+  EXPECT_NEAR(180 - phi_after, ratio * 188, 1e-9);
   // The exact solve, for comparison: ratio x 172 on the forward side, a swing through straight.
   r::Motion exact = h.m;
   set_knee_angle(h.s, exact, 0, w, lj, hinge, ratio * 172);
@@ -600,15 +658,20 @@ TEST(knee_feet_test, hyperextended_knee_turns_by_the_continued_formula) {
   EXPECT_NEAR(my_knee_angle(g.s, g.m, 0)[0], ratio * 172, 1e-9);
 }
 
-// Left knee hyperextended throughout, flexion between -2 (interior 178: maxima) and -10 (170:
-// minima), 240 frames a cycle: the ratio ramps from the minima to 1 over the standing runs. No
-// frame-to-frame jump in the knee's rotation beyond the input's own + 0.5 degrees.
-TEST(knee_feet_test, hyperextended_knee_has_no_snap_as_the_ratio_reaches_1) {
-  constexpr std::size_t kFrames = 481;
+// Left knee bouncing between bent backwards by 8 degrees (theta 188: the maxima) and bent forward
+// by 60 (theta 120: the minima), 80 frames a cycle: a maximum's run (within 5 degrees of 188) is
+// 13 frames, shorter than standing, so the ratio ramps from 1 at each maximum to 0.95 at each
+// minimum and the frames around a maximum, bent backwards, are at a ratio just under 1.
+// At the maxima the knee is not touched; on every frame theta' = r theta (this file's signed
+// angle), the forward frames' interior angle r x its input; no frame-to-frame jump in the knee's
+// rotation beyond the input's own + 0.5 degrees, where the exact solve of r x interior on the
+// frames bent backwards would snap.
+TEST(knee_feet_test, hyperextended_knee_follows_the_signed_angle_without_a_snap) {
+  constexpr std::size_t kFrames = 321;
   HandLeg h = hand_leg(kFrames);
   const std::size_t lk = 2;
   for (std::size_t f = 0; f < kFrames; ++f) {
-    const double phi = -2 - 8 * (1 - std::cos(2 * kPi * static_cast<double>(f) / 240)) / 2;
+    const double phi = 26 - 34 * std::cos(2 * kPi * static_cast<double>(f) / 80);
     h.m.rotation(f, lk) = r::Quat(Eigen::AngleAxisd(phi * kDeg, r::Vec3::UnitX()));
   }
   const double ratio = 0.95;
@@ -616,10 +679,35 @@ TEST(knee_feet_test, hyperextended_knee_has_no_snap_as_the_ratio_reaches_1) {
   KneeReport report;
   apply_knee_filter(h.s, out, ratio, 1.0, &report);
   const KneeSideReport& rs = report.side[0];
-  EXPECT_EQ(rs.extrema.minima, (std::vector<std::size_t>{120, 360}));
-  EXPECT_EQ(rs.hyperextended_frames, kFrames - static_cast<std::size_t>(std::count(
-                                                   rs.target_ratio.begin(), rs.target_ratio.end(), 1.0)));
-  // The exact solve of ratio x angle on the same frames, for comparison.
+  EXPECT_EQ(rs.extrema.minima, (std::vector<std::size_t>{40, 120, 200, 280}));
+  EXPECT_EQ(rs.extrema.maxima, (std::vector<std::size_t>{0, 80, 160, 240, 320}));
+  EXPECT_NEAR((rs.hinge_axis - r::Vec3::UnitX()).norm(), 0.0, 1e-9);
+  const auto a = my_knee_angle(h.s, h.m, 0), b = my_knee_angle(h.s, out, 0);
+  const auto ta = my_signed_angle(h.s, h.m, 0, rs.hinge_axis), tb = my_signed_angle(h.s, out, 0, rs.hinge_axis);
+  // Maxima: hyperextended, not touched.
+  for (std::size_t f : rs.extrema.maxima) {
+    EXPECT_NEAR(ta[f], 188.0, 1e-9) << f;
+    EXPECT_EQ(out.rotation(f, lk).coeffs(), h.m.rotation(f, lk).coeffs()) << f;
+  }
+  // Minima: 0.95 x 120.
+  for (std::size_t f : rs.extrema.minima) EXPECT_NEAR(b[f], ratio * a[f], 1e-9) << f;
+  double worst_signed = 0, worst_interior = 0, lowest_hyper_ratio = 1;
+  std::size_t hyper = 0;
+  for (std::size_t f = 0; f < kFrames; ++f) {
+    const double rf = rs.target_ratio[f];
+    worst_signed = std::max(worst_signed, std::abs(tb[f] - rf * ta[f]));
+    EXPECT_NEAR(tb[f], rf * ta[f], 1e-9) << f;
+    EXPECT_NEAR(rs.after_signed_deg[f], tb[f], 1e-9) << f;
+    if (ta[f] > 180) {
+      if (rf < 1) ++hyper;
+      lowest_hyper_ratio = std::min(lowest_hyper_ratio, rf);
+    } else {
+      worst_interior = std::max(worst_interior, std::abs(b[f] - rf * a[f]));
+    }
+  }
+  EXPECT_EQ(hyper, rs.hyperextended_frames);
+  EXPECT_GT(hyper, 0u);
+  // The exact solve of ratio x interior on the same frames, for comparison.
   r::Motion exact = h.m;
   const LegJoints lj = leg_joints(h.s, Side::kLeft);
   r::WorldFrame w;
@@ -628,7 +716,7 @@ TEST(knee_feet_test, hyperextended_knee_has_no_snap_as_the_ratio_reaches_1) {
     r::forward_kinematics(h.s, exact, f, w);
     set_knee_angle(h.s, exact, f, w, lj, rs.hinge_axis, rs.target_ratio[f] * rs.before_deg[f]);
   }
-  double input_jump = 0, jump = 0, exact_jump = 0, ramp_end = 0;
+  double input_jump = 0, jump = 0, exact_jump = 0;
   std::size_t at = 0;
   for (std::size_t f = 1; f < kFrames; ++f) {
     input_jump = std::max(input_jump, turn_deg(h.m.rotation(f, lk), h.m.rotation(f - 1, lk)));
@@ -638,16 +726,14 @@ TEST(knee_feet_test, hyperextended_knee_has_no_snap_as_the_ratio_reaches_1) {
       at = f;
     }
     exact_jump = std::max(exact_jump, turn_deg(exact.rotation(f, lk), exact.rotation(f - 1, lk)));
-    if (rs.target_ratio[f] == 1.0 && rs.target_ratio[f - 1] < 1.0)
-      ramp_end = std::max(ramp_end, turn_deg(out.rotation(f - 1, lk), h.m.rotation(f - 1, lk)));
   }
   EXPECT_LE(jump, input_jump + 0.5);
   EXPECT_GT(exact_jump, input_jump + 0.5);  // the test sees the snap the exact solve makes
-  // At a minimum: turned by (1 - ratio) x (180 - flexion) = 0.05 x 190.
-  EXPECT_NEAR(turn_deg(out.rotation(120, lk), h.m.rotation(120, lk)), (1 - ratio) * 190, 0.01);
-  std::printf("  hyperextended knee, ratio %.2f ramping to 1: largest frame-to-frame knee turn %.3f deg "
-              "(frame %zu; input's own %.3f); exact solve %.3f; turn on the last frame before ratio 1 "
-              "%.3f deg\n", ratio, jump, at, input_jump, exact_jump, ramp_end);
+  std::printf("  knee bouncing between -8 (theta 188, maxima: unchanged) and +60 deg of flexion, ratio %.2f: "
+              "|theta' - r theta| <= %.2e deg on every frame, forward frames |after - r before| <= %.2e; %zu "
+              "frames bent backwards at r < 1 (lowest r %.4f); largest frame-to-frame knee turn %.3f deg (frame "
+              "%zu; input's own %.3f); the exact solve of r x interior %.3f\n",
+              ratio, worst_signed, worst_interior, hyper, lowest_hyper_ratio, jump, at, input_jump, exact_jump);
 }
 
 TEST(knee_feet_test, straight_perfume_legs_stay_straight) {
@@ -664,7 +750,10 @@ TEST(knee_feet_test, straight_perfume_legs_stay_straight) {
     const auto b = my_knee_angle(l.skeleton, out, side);
     // Standing: 0.5 s (KneeOptions' default) = 15 frames at 30 fps.
     ASSERT_EQ(l.motion.fps, 30.0);
-    const std::vector<bool> run = maximum_runs(a, rs.extrema, report.hysteresis_deg, 15);
+    // The runs are of the signed angle theta, as the extrema (this file's, about the take's axis:
+    // within 5 degrees of a straight maximum the filter's hinge is that axis).
+    const std::vector<bool> run = maximum_runs(my_signed_angle(l.skeleton, l.motion, side, rs.hinge_axis),
+                                               rs.extrema, report.hysteresis_deg, 15);
     const std::vector<double> old = point_maximum_ratio(a.size(), rs.extrema, report.ratio);
     std::size_t straight = 0, before = 0, after = 0, in_runs = 0;
     double old_worst = 0, after_worst = 0;

@@ -597,7 +597,11 @@ void check_knee_only(const Take& t) {
     const Flexion fout = flexion(t.skeleton, out, &fin.axis);
     for (std::size_t side = 0; side < 2; ++side) {
       const int knee = leg(t.skeleton, static_cast<int>(side)).knee;
-      const Extrema e = zigzag(in.knee[side], 5.0);
+      // This file's signed angle theta = 180 - flexion: the zigzag's minima are bends, a knee bent
+      // backwards (theta > 180) lies at or near a maximum.
+      std::vector<double> theta;
+      for (double phi : fin.deg[side]) theta.push_back(180 - phi);
+      const Extrema e = zigzag(theta, 5.0);
       const KneeExtrema& lib = rep.knee.side[side].extrema;
       const bool same = e.minima == lib.minima && e.maxima == lib.maxima;
       std::string differ;
@@ -613,50 +617,39 @@ void check_knee_only(const Take& t) {
         differ = "; this file's minima" + list(e.minima) + ", maxima" + list(e.maxima) + "; the filter's minima" +
                  list(lib.minima) + ", maxima" + list(lib.maxima);
       }
-      double wfwd = 0, wmax = 0, deepest = 180, wturn = 0, wdphi = 0, min_fwd_phi = kInf;
-      double hyper_lo = kInf, hyper_hi = -kInf;
-      std::size_t n_fwd = 0, n_hyper = 0, bad_fwd = 0, bad_hyper = 0, bad_max = 0;
+      double wfwd = 0, wmax = 0, deepest = 180;
+      std::size_t n_fwd = 0, n_unbent = 0, bad_fwd = 0, bad_max = 0, n_hyper_max = 0;
       for (std::size_t f : e.minima) {
-        const double phi = fin.deg[side][f];
         const double q = o.knee[side][f] / in.knee[side][f];
-        if (phi > 0) {
-          ++n_fwd;
-          min_fwd_phi = std::min(min_fwd_phi, phi);
-          wfwd = std::max(wfwd, std::abs(q - ratio));
-          deepest = std::min(deepest, in.knee[side][f]);
-          if (std::abs(q - ratio) > 0.005) ++bad_fwd;
+        if (theta[f] > 175) {
+          // Within 5 degrees of straight or bent backwards: not a bend, left unchanged.
+          ++n_unbent;
           if (!feet) {
-            EXPECT_NEAR(q, ratio, 0.005) << t.name << " side " << side << " forward minimum at frame " << f
-                                         << " (flexion " << phi << " deg)";
+            EXPECT_EQ(rot_angle(t.motion.rotation(f, uz(knee)), out.rotation(f, uz(knee))), 0.0)
+                << t.name << " side " << side << " minimum at frame " << f << " (theta " << theta[f] << ") changed";
           }
-        } else {
-          ++n_hyper;
-          hyper_lo = std::min(hyper_lo, phi);
-          hyper_hi = std::max(hyper_hi, phi);
-          const double want = (1 - ratio) * (180 - phi);
-          const double turned = rot_angle(t.motion.rotation(f, uz(knee)), out.rotation(f, uz(knee))) * 180 / kPi;
-          const double dphi = fout.deg[side][f] - phi;
-          wturn = std::max(wturn, std::abs(turned - want));
-          wdphi = std::max(wdphi, std::abs(dphi - want));
-          if (std::abs(turned - want) > 0.05 || dphi <= 0) ++bad_hyper;
-          if (!feet) {
-            EXPECT_NEAR(turned, want, 0.05) << t.name << " side " << side << " hyperextended minimum at frame " << f
-                                            << " (flexion " << phi << " deg)";
-            EXPECT_GT(dphi, 0.0) << t.name << " side " << side << " hyperextended minimum at frame " << f
-                                 << " not turned forward";
-          }
+          continue;
+        }
+        ++n_fwd;
+        wfwd = std::max(wfwd, std::abs(q - ratio));
+        deepest = std::min(deepest, in.knee[side][f]);
+        if (std::abs(q - ratio) > 0.005) ++bad_fwd;
+        if (!feet) {
+          EXPECT_NEAR(q, ratio, 0.005) << t.name << " side " << side << " minimum at frame " << f << " (flexion "
+                                       << fin.deg[side][f] << " deg)";
         }
       }
       for (std::size_t f : e.maxima) {
         const double q = o.knee[side][f] / in.knee[side][f];
         wmax = std::max(wmax, std::abs(q - 1));
         if (std::abs(q - 1) > 0.005) ++bad_max;
+        if (fin.deg[side][f] < 0) ++n_hyper_max;
         if (!feet) {
           EXPECT_NEAR(q, 1.0, 0.005) << t.name << " side " << side << " maximum at frame " << f;
         }
       }
       // Standing runs: the knee's local rotation and angle unchanged on every frame of the run.
-      const auto runs = standing_runs(in.knee[side], e, t.motion.fps);
+      const auto runs = standing_runs(theta, e, t.motion.fps);
       std::size_t run_frames = 0;
       double run_rot = 0, run_angle = 0;
       std::string run_list;
@@ -668,20 +661,15 @@ void check_knee_only(const Take& t) {
           run_angle = std::max(run_angle, std::abs(o.knee[side][f] - in.knee[side][f]));
         }
       }
-      std::printf("  %s, knee only, feet %s, %s knee: %zu minima, %zu maxima (hysteresis 5 deg, %s the filter's own "
-                  "extrema%s)\n"
-                  "    %zu forward minima (flexion > 0; smallest %.1f deg; deepest %.1f deg): worst |after/before - "
-                  "0.88| %.4f (%zu over 0.005)\n"
-                  "    %zu hyperextended minima (flexion %.2f to %.2f deg): worst |turned - 0.12 (180 - phi)| %.4f deg "
-                  "(this file's flexion change: worst |dphi - 0.12 (180 - phi)| %.3f deg), %zu off by > 0.05 deg or "
-                  "not forward\n"
-                  "    maxima: worst |after/before - 1| %.4f (%zu over 0.005); %zu standing runs (%zu frames%s): knee "
-                  "rotation changed by %.2e rad, angle by %.2e deg at most\n",
+      std::printf("  %s, knee only, feet %s, %s knee: %zu minima, %zu maxima of theta = 180 - flexion (hysteresis 5 "
+                  "deg, %s the filter's own extrema%s)\n"
+                  "    %zu bends (theta <= 175; deepest %.1f deg): worst |after/before - 0.88| %.4f (%zu over 0.005); "
+                  "%zu minima not bends (theta > 175), unchanged\n"
+                  "    maxima: %zu hyperextended (flexion < 0); worst |after/before - 1| %.4f (%zu over 0.005); %zu "
+                  "standing runs (%zu frames%s): knee rotation changed by %.2e rad, angle by %.2e deg at most\n",
                   t.name.c_str(), feet ? "fixed" : "off", side == 0 ? "left" : "right", e.minima.size(),
-                  e.maxima.size(), same ? "same as" : "DIFFERENT from", differ.c_str(), n_fwd,
-                  n_fwd ? min_fwd_phi : 0.0, deepest, wfwd, bad_fwd, n_hyper, n_hyper ? hyper_lo : 0.0,
-                  n_hyper ? hyper_hi : 0.0, wturn, wdphi, bad_hyper, wmax, bad_max, runs.size(), run_frames,
-                  run_list.c_str(), run_rot, run_angle);
+                  e.maxima.size(), same ? "same as" : "DIFFERENT from", differ.c_str(), n_fwd, deepest, wfwd, bad_fwd,
+                  n_unbent, n_hyper_max, wmax, bad_max, runs.size(), run_frames, run_list.c_str(), run_rot, run_angle);
       if (!feet) {
         EXPECT_GE(n_fwd, 1u) << t.name;
         EXPECT_EQ(run_rot, 0.0) << t.name << " side " << side << ": a standing run changed";
@@ -728,6 +716,7 @@ void check_knee_full(const Take& t) {
   // output's knee curve, and there the full output's knees are the timing-only output's.
   const r::Motion timed = apply_style(t.skeleton, t.motion, timing_only(), options_for(t), nullptr);
   const Measured tm = measure(t.skeleton, timed);
+  const Flexion ftm = flexion(t.skeleton, timed);
   for (bool feet : {true, false}) {
     StylePreset preset = happy();
     preset.fix_feet = feet;
@@ -738,7 +727,11 @@ void check_knee_full(const Take& t) {
     const Measured o = measure(t.skeleton, out);
     const char* what = feet ? "full happy" : "happy without the feet part";
     for (std::size_t side = 0; side < 2; ++side) {
-      const Extrema e = zigzag(in.knee[side], 5.0);
+      std::vector<double> theta;  // this file's signed angle, 180 - flexion
+      for (double phi : fin.deg[side]) theta.push_back(180 - phi);
+      const Extrema e = zigzag(theta, 5.0);
+      std::size_t n_hyper_max = 0;
+      for (std::size_t f : e.maxima) n_hyper_max += fin.deg[side][f] < 0;
       std::vector<std::size_t> ext;  // sorted extrema frames
       ext.insert(ext.end(), e.minima.begin(), e.minima.end());
       ext.insert(ext.end(), e.maxima.begin(), e.maxima.end());
@@ -755,9 +748,9 @@ void check_knee_full(const Take& t) {
           if (rep.warp[f] >= x0 && rep.warp[f] <= x1) low = std::min(low, o.knee[side][f]);
         const double q = low / in.knee[side][mframe];
         const double phi = fin.deg[side][mframe];
-        if (phi <= 0) {
-          // Bent backwards: not a bend; turned forward by the filter (checked on the knee part
-          // alone). Printed.
+        if (theta[mframe] > 175) {
+          // Within 5 degrees of straight or bent backwards: not a bend (unchanged, checked on the
+          // knee part alone). Printed.
           ++n_hyper;
           hyper_lo = std::min(hyper_lo, phi);
           hyper_hi = std::max(hyper_hi, phi);
@@ -783,7 +776,9 @@ void check_knee_full(const Take& t) {
       }
       // Standing runs of the filter's input (the timed curve), against the timing-only output.
       const int knee = leg(t.skeleton, static_cast<int>(side)).knee;
-      const auto runs = standing_runs(tm.knee[side], zigzag(tm.knee[side], 5.0), t.motion.fps);
+      std::vector<double> ttm;  // the timed curve's theta
+      for (double phi : ftm.deg[side]) ttm.push_back(180 - phi);
+      const auto runs = standing_runs(ttm, zigzag(ttm, 5.0), t.motion.fps);
       std::size_t run_frames = 0;
       double run_rot = 0, run_angle = 0;
       for (const auto& [a, b] : runs) {
@@ -793,16 +788,17 @@ void check_knee_full(const Take& t) {
           run_angle = std::max(run_angle, std::abs(o.knee[side][f] - tm.knee[side][f]));
         }
       }
-      std::printf("  %s, %s, %s knee: %zu minima; %zu bends (flexion > 0): lowest output angle / input's: mean "
+      std::printf("  %s, %s, %s knee: %zu minima; %zu bends (theta <= 175): lowest output angle / input's: mean "
                   "%.4f, worst |q - 0.88| %.4f, %zu bends outside 0.88 +- 0.01%s\n"
-                  "    %zu hyperextended minima (flexion %.2f to %.2f deg; not bends, not asserted here)%s%s\n"
+                  "    %zu minima not bends (theta > 175; flexion %.2f to %.2f deg; not asserted here)%s%s; %zu of %zu maxima "
+                  "hyperextended\n"
                   "    %zu standing runs of the timed curve (%zu frames): knee rotation differs from the timing-only "
                   "output by %.2e rad, angle by %.2e deg at most\n",
                   t.name.c_str(), what, side == 0 ? "left" : "right", e.minima.size(), n_fwd,
                   n_fwd ? sum / dbl(n_fwd) : 0.0, worst, bad,
                   list.empty() ? "" : (" (input frame:deg->deg=ratio" + list + ")").c_str(), n_hyper,
                   n_hyper ? hyper_lo : 0.0, n_hyper ? hyper_hi : 0.0, hyper_list.empty() ? "" : ": frame(phi):deg->deg",
-                  hyper_list.c_str(), runs.size(), run_frames, run_rot, run_angle);
+                  hyper_list.c_str(), n_hyper_max, e.maxima.size(), runs.size(), run_frames, run_rot, run_angle);
       if (feet) {
         EXPECT_GE(n_fwd, 1u) << t.name;
       } else {
