@@ -15,6 +15,7 @@
 #include "formats/bvh.h"
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
+#include "takes.h"
 #include "test_data.h"
 
 namespace odoru::expressive {
@@ -197,24 +198,8 @@ FeetFigures feet_figures(const r::Skeleton& s, const r::Motion& m, const Feet& f
 
 // ---- loading ------------------------------------------------------------------------------
 
-struct Loaded {
-  r::Skeleton skeleton;
-  r::Motion motion;  // 30 fps
-};
-
-Loaded load_bvh(const std::filesystem::path& p) {
-  Loaded out;
-  const auto bytes = odoru::test::slurp(p);
-  formats::Warnings w;
-  auto bvh = formats::read_bvh(bytes, w);
-  EXPECT_TRUE(bvh.ok()) << p.string();
-  if (!bvh.ok()) return out;
-  r::BvhSource src = r::bvh_to_canonical(bvh.value());
-  r::assign_roles(src.skeleton);
-  out.motion = r::resample(src.skeleton, src.motion, 30.0);
-  out.skeleton = std::move(src.skeleton);
-  return out;
-}
+using Loaded = odoru::test::Take30;  // 30 fps
+Loaded load_bvh(const std::filesystem::path& p) { return odoru::test::load_take_30fps(p); }
 
 // ---- a hand-made leg ----------------------------------------------------------------------
 
@@ -227,13 +212,7 @@ struct HandLeg {
 HandLeg hand_leg(std::size_t frames) {
   HandLeg h;
   auto add = [&](const char* name, int parent, r::Vec3 offset, r::Role role) {
-    r::Joint j;
-    j.name = name;
-    j.parent = parent;
-    j.offset = offset;
-    j.role = role;
-    h.s.joints.push_back(j);
-    return static_cast<int>(h.s.joints.size()) - 1;
+    return odoru::test::add_joint(h.s, name, parent, offset, role);
   };
   const int hips = add("hips", -1, {0, 0, 0}, r::Role::kHips);
   for (int side = 0; side < 2; ++side) {

@@ -12,6 +12,7 @@
 #include "formats/bvh.h"
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
+#include "takes.h"
 #include "test_data.h"
 
 namespace odoru::expressive {
@@ -23,47 +24,8 @@ constexpr double kDeg = kPi / 180;
 
 // ---- a small humanoid and the dances it does ----------------------------------------------
 
-struct Body {
-  r::Skeleton skeleton;
-  int hips, spine, chest, neck, head;
-  int upper_arm[2], lower_arm[2], hand[2];
-  int upper_leg[2], lower_leg[2], foot[2];
-};
-
-Body make_body() {
-  Body b;
-  auto add = [&](const char* name, int parent, r::Vec3 offset, r::Role role) {
-    r::Joint j;
-    j.name = name;
-    j.parent = parent;
-    j.offset = offset;
-    j.role = role;
-    b.skeleton.joints.push_back(j);
-    return static_cast<int>(b.skeleton.joints.size()) - 1;
-  };
-  // Metres, T-pose facing +Z, the character's left is +X.
-  b.hips = add("hips", -1, {0, 0.95, 0}, r::Role::kHips);
-  b.spine = add("spine", b.hips, {0, 0.12, 0}, r::Role::kSpine);
-  b.chest = add("chest", b.spine, {0, 0.15, 0}, r::Role::kChest);
-  b.neck = add("neck", b.chest, {0, 0.22, 0}, r::Role::kNeck);
-  b.head = add("head", b.neck, {0, 0.10, 0}, r::Role::kHead);
-  const r::Role arm_roles[2][3] = {
-      {r::Role::kLeftUpperArm, r::Role::kLeftLowerArm, r::Role::kLeftHand},
-      {r::Role::kRightUpperArm, r::Role::kRightLowerArm, r::Role::kRightHand}};
-  const r::Role leg_roles[2][3] = {
-      {r::Role::kLeftUpperLeg, r::Role::kLeftLowerLeg, r::Role::kLeftFoot},
-      {r::Role::kRightUpperLeg, r::Role::kRightLowerLeg, r::Role::kRightFoot}};
-  for (int s = 0; s < 2; ++s) {
-    const double x = s == 0 ? 1.0 : -1.0;
-    b.upper_arm[s] = add(s == 0 ? "l_arm" : "r_arm", b.chest, {0.18 * x, 0.18, 0}, arm_roles[s][0]);
-    b.lower_arm[s] = add(s == 0 ? "l_elbow" : "r_elbow", b.upper_arm[s], {0.28 * x, 0, 0}, arm_roles[s][1]);
-    b.hand[s] = add(s == 0 ? "l_hand" : "r_hand", b.lower_arm[s], {0.25 * x, 0, 0}, arm_roles[s][2]);
-    b.upper_leg[s] = add(s == 0 ? "l_thigh" : "r_thigh", b.hips, {0.09 * x, -0.05, 0}, leg_roles[s][0]);
-    b.lower_leg[s] = add(s == 0 ? "l_knee" : "r_knee", b.upper_leg[s], {0, -0.42, 0}, leg_roles[s][1]);
-    b.foot[s] = add(s == 0 ? "l_foot" : "r_foot", b.lower_leg[s], {0, -0.42, 0}, leg_roles[s][2]);
-  }
-  return b;
-}
+using odoru::test::Body;
+using odoru::test::make_body;
 
 enum class Style {
   kBounce,      // knees bend on every beat, arms swing and hips sway over two beats
@@ -329,24 +291,8 @@ TEST(tempo_test, noise_has_low_confidence) {
 
 // ---- files, converted as a user's conversion does -------------------------------------------
 
-struct Loaded {
-  r::Skeleton skeleton;
-  r::Motion motion;  // 30 fps
-};
-
-Loaded load_bvh(const std::filesystem::path& p) {
-  Loaded out;
-  const auto bytes = odoru::test::slurp(p);
-  formats::Warnings w;
-  auto bvh = formats::read_bvh(bytes, w);
-  EXPECT_TRUE(bvh.ok()) << p.string();
-  if (!bvh.ok()) return out;
-  r::BvhSource src = r::bvh_to_canonical(bvh.value());
-  r::assign_roles(src.skeleton);
-  out.motion = r::resample(src.skeleton, src.motion, 30.0);
-  out.skeleton = std::move(src.skeleton);
-  return out;
-}
+using Loaded = odoru::test::Take30;  // 30 fps
+Loaded load_bvh(const std::filesystem::path& p) { return odoru::test::load_take_30fps(p); }
 
 TEST(tempo_test, own_sample_dance_at_120_bpm) {
   const auto path = odoru::test::source_dir() / "samples" / "dance.bvh";
