@@ -83,7 +83,9 @@ std::string axes(const Panel& p, const std::string& y_label, const std::string& 
 }
 
 std::string legend(const Panel& p, const std::vector<std::pair<std::string, std::string>>& entries) {
-  std::string s;
+  std::string s = fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"190\" height=\"{:.1f}\" fill=\"#fff\" "
+                              "fill-opacity=\"0.85\" stroke=\"#999\"/>\n",
+                              p.left + p.width - 195, p.top + 4, 15.0 * static_cast<double>(entries.size()) + 6);
   double y = p.top + 14;
   for (const auto& [colour, label] : entries) {
     s += fmt::format("<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{2:.1f}\" y2=\"{1:.1f}\" stroke=\"{3}\" stroke-width=\"2\"/>"
