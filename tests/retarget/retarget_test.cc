@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
@@ -474,6 +475,75 @@ TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
   }
   std::printf("  %zu bones keyed by role, %zu with the ones carried over by name\n", mapped, keyed);
   EXPECT_GT(keyed, mapped + 10);
+}
+
+
+// The path a VMD takes through the expressive filter: played on its own model, turned into the
+// canonical motion and retargeted back onto the same model. With the filter at strength 0 that
+// path is skipped (the plain conversion is written); this bounds what it changes by itself:
+// world positions of the body against the input played by the same evaluator.
+TEST(VmdOntoItsOwnModel, WalkThroughTheCanonicalMotionPlaysTheSame) {
+  ODORU_REAL_FILE(walk, "mmd/mmdagent-ex__example__walk.vmd");
+  ODORU_REAL_FILE(sample, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  const MmdSkeleton model = load_model("miu200521358__mlib_go__sample_model.pmx");
+  f::Warnings w;
+  auto input = f::read_vmd(odoru::test::slurp(walk), w);
+  ASSERT_TRUE(input.ok());
+  MmdSource source = mmd_to_canonical(input.value(), model);
+  assign_roles(source.skeleton);
+  RetargetResult result = retarget(source.skeleton, source.motion, model);
+  pass_through(source, model, model, result.scale * kMetresPerMmdUnit, result);
+  EXPECT_NEAR(result.scale, 1 / kMetresPerMmdUnit, 1e-9);  // the same model: scale 1
+  auto output = f::read_vmd(f::write_vmd(to_vmd(result, model)), w);
+  ASSERT_TRUE(output.ok());
+  const VmdPlayer in_player(input.value(), model), out_player(output.value(), model);
+  const MmdEvaluator eval(model);
+  std::vector<BonePose> local;
+  std::vector<std::uint8_t> ik;
+  WorldPose a, b;
+  // The retarget puts the take's lowest toe on the model's rest toe height; walk.vmd's toes
+  // dip below it, so the whole take comes out lifted by that much (one vertical shift).
+  double lowest_toe = 1e9;
+  const int toes[2] = {model.find("左つま先"), model.find("右つま先")};
+  for (std::uint32_t fr = 0; fr <= in_player.last_frame(); ++fr) {
+    in_player.sample(fr, local, ik);
+    eval.evaluate(local, ik, a);
+    for (int t : toes) lowest_toe = std::min(lowest_toe, a.position[t].y());
+  }
+  const double lift = std::max(0.0, model.bones[toes[0]].position.y() - lowest_toe);
+  // The body: the bones below グルーブ (root-level helpers such as 全ての親, 足IK親 and display
+  // bones stay where they are; センター and グルーブ may share the height differently).
+  std::vector<std::uint8_t> on_the_body(model.bones.size(), 0);
+  const int groove = model.find("グルーブ");
+  for (std::size_t i = 0; i < model.bones.size(); ++i)
+    for (int p = model.bones[i].parent; p >= 0; p = model.bones[p].parent)
+      if (p == groove) on_the_body[i] = 1;
+  std::vector<double> body, legs;
+  std::string worst_bone;
+  double worst = 0;
+  for (std::uint32_t fr = 0; fr <= in_player.last_frame(); ++fr) {
+    in_player.sample(fr, local, ik);
+    eval.evaluate(local, ik, a);
+    out_player.sample(fr, local, ik);
+    eval.evaluate(local, ik, b);
+    for (std::size_t i = 0; i < model.bones.size(); ++i) {
+      if (model.bones[i].ik || !on_the_body[i]) continue;
+      const double d = (b.position[i] - a.position[i] - Eigen::Vector3d(0, lift, 0)).norm();
+      const std::string& n = model.bones[i].name;
+      const bool leg = n.find("足") != std::string::npos || n.find("ひざ") != std::string::npos ||
+                       n.find("つま先") != std::string::npos || n.find("かかと") != std::string::npos;
+      (leg ? legs : body).push_back(d);
+      if (d > worst) {
+        worst = d;
+        worst_bone = n;
+      }
+    }
+  }
+  std::printf("  walk.vmd through the canonical motion onto its own model: input's lowest toe %.4f units below the "
+              "rest toe (the lift); then body p99 %.4f units, legs p99 %.4f, max %.4f at %s\n", lift, percentile(body, 0.99),
+              percentile(legs, 0.99), worst, worst_bone.c_str());
+  EXPECT_LE(percentile(body, 0.99), 0.05);
+  EXPECT_LE(percentile(legs, 0.99), 0.05);
 }
 
 }  // namespace
