@@ -697,9 +697,14 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     out.notes.push_back("no legs to measure: scale is 1:1 in metres");
     if (t_toe_y == std::numeric_limits<double>::max()) t_toe_y = 0;
   }
-  // The source's floor: its lowest toe over the take.
+  // The source's floor: a capture's is wherever its feet were, its lowest toe over the take. An
+  // MMD dance already stands on MMD's ground: heights are measured from its model's rest toe
+  // height, as the model's own are, and the take is not lifted or lowered (a VMD put back on its
+  // own model plays as it did, toes that dip below the ground included).
   double s_floor = std::numeric_limits<double>::max();
-  {
+  if (mmd_source) {
+    s_floor = s_toe_y;
+  } else {
     std::vector<int> s_toes;
     for (Role r : {Role::kLeftToes, Role::kRightToes, Role::kLeftFoot, Role::kRightFoot}) {
       const int j = src.find(r);
@@ -909,7 +914,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   for (std::size_t f = 0; f < frames; ++f) pose_frame(f);
 
   // ---- floor: the lowest toe over the take on the model's rest toe height ----
-  out.floor_shift = frames > 0 && !t_toes.empty() ? t_toe_y - lowest_toe : 0;
+  out.floor_shift = !mmd_source && frames > 0 && !t_toes.empty() ? t_toe_y - lowest_toe : 0;
   const int height_bone = groove >= 0 ? groove : root_mover;
   if (height_bone >= 0) {
     for (std::size_t f = 0; f < frames; ++f) track.pos(f, height_bone).y() += out.floor_shift;

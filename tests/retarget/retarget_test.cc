@@ -471,7 +471,7 @@ TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
   for (const auto& [label, deg] : worst) {
     std::printf("  %-28s max %7.3f deg\n", label.c_str(), deg);
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
-    EXPECT_LE(deg, leg ? 12.0 : 0.05) << label;
+    EXPECT_LE(deg, leg ? 1.0 : 0.05) << label;  // legs today: max 0.73 deg
   }
   std::printf("  %zu bones keyed by role, %zu with the ones carried over by name\n", mapped, keyed);
   EXPECT_GT(keyed, mapped + 10);
@@ -501,8 +501,8 @@ TEST(VmdOntoItsOwnModel, WalkThroughTheCanonicalMotionPlaysTheSame) {
   std::vector<BonePose> local;
   std::vector<std::uint8_t> ik;
   WorldPose a, b;
-  // The retarget puts the take's lowest toe on the model's rest toe height; walk.vmd's toes
-  // dip below it, so the whole take comes out lifted by that much (one vertical shift).
+  // walk.vmd's toes dip below the rest toe height; an MMD dance keeps its own ground (a capture
+  // would be lifted onto the floor), so no vertical shift is expected.
   double lowest_toe = 1e9;
   const int toes[2] = {model.find("左つま先"), model.find("右つま先")};
   for (std::uint32_t fr = 0; fr <= in_player.last_frame(); ++fr) {
@@ -510,7 +510,7 @@ TEST(VmdOntoItsOwnModel, WalkThroughTheCanonicalMotionPlaysTheSame) {
     eval.evaluate(local, ik, a);
     for (int t : toes) lowest_toe = std::min(lowest_toe, a.position[t].y());
   }
-  const double lift = std::max(0.0, model.bones[toes[0]].position.y() - lowest_toe);
+  const double dip = model.bones[toes[0]].position.y() - lowest_toe;
   // The body: the bones below グルーブ (root-level helpers such as 全ての親, 足IK親 and display
   // bones stay where they are; センター and グルーブ may share the height differently).
   std::vector<std::uint8_t> on_the_body(model.bones.size(), 0);
@@ -528,7 +528,7 @@ TEST(VmdOntoItsOwnModel, WalkThroughTheCanonicalMotionPlaysTheSame) {
     eval.evaluate(local, ik, b);
     for (std::size_t i = 0; i < model.bones.size(); ++i) {
       if (model.bones[i].ik || !on_the_body[i]) continue;
-      const double d = (b.position[i] - a.position[i] - Eigen::Vector3d(0, lift, 0)).norm();
+      const double d = (b.position[i] - a.position[i]).norm();
       const std::string& n = model.bones[i].name;
       const bool leg = n.find("足") != std::string::npos || n.find("ひざ") != std::string::npos ||
                        n.find("つま先") != std::string::npos || n.find("かかと") != std::string::npos;
@@ -539,8 +539,8 @@ TEST(VmdOntoItsOwnModel, WalkThroughTheCanonicalMotionPlaysTheSame) {
       }
     }
   }
-  std::printf("  walk.vmd through the canonical motion onto its own model: input's lowest toe %.4f units below the "
-              "rest toe (the lift); then body p99 %.4f units, legs p99 %.4f, max %.4f at %s\n", lift, percentile(body, 0.99),
+  std::printf("  walk.vmd through the canonical motion onto its own model: the input's toes dip %.4f units below "
+              "the rest toe; body p99 %.4f units, legs p99 %.4f, max %.4f at %s\n", dip, percentile(body, 0.99),
               percentile(legs, 0.99), worst, worst_bone.c_str());
   EXPECT_LE(percentile(body, 0.99), 0.05);
   EXPECT_LE(percentile(legs, 0.99), 0.05);
