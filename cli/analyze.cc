@@ -147,36 +147,17 @@ int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
   so.strength = o.strength;
   if (!o.part.empty()) so.part = ex::part_choice_from_name(o.part);
 
-  auto bytes = f::read_file(in);
-  if (!bytes.ok()) return fail(in, bytes.error());
-  f::Warnings warnings;
-  rt::Skeleton skeleton;
-  rt::Motion motion;
-  if (f::looks_like_bvh(bytes.value())) {
-    auto bvh = f::read_bvh(bytes.value(), warnings);
-    if (!bvh.ok()) return fail(in, bvh.error());
-    rt::BvhSource source = rt::bvh_to_canonical(bvh.value());
-    rt::assign_roles(source.skeleton);
-    skeleton = std::move(source.skeleton);
-    motion = rt::resample(skeleton, source.motion, 30.0);
-    so.euler_orders = ex::bvh_euler_orders(bvh.value());
-  } else if (f::looks_like_vmd(bytes.value())) {
-    auto vmd = f::read_vmd(bytes.value(), warnings);
-    if (!vmd.ok()) return fail(in, vmd.error());
-    rt::MmdSkeleton model_skeleton = rt::default_skeleton();
-    if (!o.model.empty()) {
-      auto m = load_model(o.model);
-      if (!m.ok()) return fail(o.model, m.error());
-      model_skeleton = std::move(m.value());
-    }
-    rt::MmdSource source = rt::mmd_to_canonical(vmd.value(), model_skeleton);
-    skeleton = std::move(source.skeleton);
-    rt::assign_roles(skeleton);
-    motion = std::move(source.motion);
-  } else {
-    return fail(in, {"analyze reads BVH and VMD files; this is neither", "signature", 0, 0});
+  rt::MmdSkeleton model_skeleton = rt::default_skeleton();
+  if (!o.model.empty()) {
+    auto m = load_model(o.model);
+    if (!m.ok()) return fail(o.model, m.error());
+    model_skeleton = std::move(m.value());
   }
-  warn_all(in, warnings);
+  auto take = load_take(in, model_skeleton, "analyze");
+  if (!take.ok()) return fail(in, take.error());
+  const rt::Skeleton& skeleton = take.value().skeleton;
+  const rt::Motion& motion = take.value().motion;
+  so.euler_orders = take.value().orders;
 
   const ex::TempoEstimate tempo = ex::estimate_tempo(skeleton, motion);
   if (o.bpm) {

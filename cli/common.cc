@@ -2,9 +2,14 @@
 
 #include <fmt/format.h>
 
+#include "formats/bvh.h"
 #include "formats/file_io.h"
 #include "formats/pmd.h"
 #include "formats/pmx.h"
+#include "formats/vmd.h"
+#include "retarget/bone_map.h"
+#include "retarget/bvh_source.h"
+#include "retarget/mmd_source.h"
 
 namespace odoru::cli {
 namespace f = odoru::formats;
@@ -35,6 +40,33 @@ f::Result<rt::MmdSkeleton> load_model(const std::filesystem::path& path) {
   }
   warn_all(path, w);
   return out;
+}
+
+f::Result<Take> load_take(const std::filesystem::path& in, const rt::MmdSkeleton& model, std::string_view command) {
+  auto bytes = f::read_file(in);
+  if (!bytes.ok()) return bytes.error();
+  f::Warnings warnings;
+  Take t;
+  if (f::looks_like_bvh(bytes.value())) {
+    auto bvh = f::read_bvh(bytes.value(), warnings);
+    if (!bvh.ok()) return bvh.error();
+    rt::BvhSource source = rt::bvh_to_canonical(bvh.value());
+    rt::assign_roles(source.skeleton);
+    t.motion = rt::resample(source.skeleton, source.motion, 30.0);
+    t.skeleton = std::move(source.skeleton);
+    t.orders = expressive::bvh_euler_orders(bvh.value());
+  } else if (f::looks_like_vmd(bytes.value())) {
+    auto vmd = f::read_vmd(bytes.value(), warnings);
+    if (!vmd.ok()) return vmd.error();
+    rt::MmdSource source = rt::mmd_to_canonical(vmd.value(), model);
+    t.skeleton = std::move(source.skeleton);
+    rt::assign_roles(t.skeleton);
+    t.motion = std::move(source.motion);
+  } else {
+    return f::Diagnostic{fmt::format("{} reads BVH and VMD files; this is neither", command), "signature", 0, 0};
+  }
+  warn_all(in, warnings);
+  return t;
 }
 
 }  // namespace odoru::cli

@@ -2,8 +2,12 @@
 #pragma once
 
 #include <filesystem>
+#include <string_view>
+#include <vector>
 
+#include "expressive/weight_effort.h"
 #include "formats/diagnostics.h"
+#include "retarget/canonical.h"
 #include "retarget/mmd_skeleton.h"
 
 namespace odoru::cli {
@@ -15,5 +19,16 @@ int fail(const std::filesystem::path& file, const formats::Diagnostic& d);
 void warn_all(const std::filesystem::path& file, const formats::Warnings& warnings);
 // A PMX or PMD model's skeleton; the reader's warnings go to stderr.
 formats::Result<retarget::MmdSkeleton> load_model(const std::filesystem::path& path);
+
+// A dance as the expressive filter takes it: a BVH resampled to 30 fps (with its channel orders
+// for eq. (1)), or a VMD played on `model` (MMD plays at 30 fps); roles assigned. `command`
+// names the subcommand in the error for other files.
+struct Take {
+  retarget::Skeleton skeleton;
+  retarget::Motion motion;                     // 30 fps
+  std::vector<expressive::EulerOrder> orders;  // BVH channel orders; empty for VMD
+};
+formats::Result<Take> load_take(const std::filesystem::path& in, const retarget::MmdSkeleton& model,
+                                std::string_view command);
 
 }  // namespace odoru::cli

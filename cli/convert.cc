@@ -232,7 +232,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     if (styled) {
       fmt::print("  style {}{} at strength {:.2f}: {} segments cut at the Weight Effort minima of the {}, "
                  "timing {}, knees x{:.3f} at each deepest bend",
-                 preset.name, preset.from_paper ? " (the paper's)" : " (an approximation, not from the paper)",
+                 preset.name, preset.from_paper ? " (the paper's)" : " (not from the paper)",
                  o.strength, style_report.segments.size(), style_report.part,
                  style_report.letters.size() > 12 ? style_report.letters.substr(0, 12) + "..." : style_report.letters,
                  style_report.knee.ratio);

@@ -13,6 +13,7 @@
 #include "cli/convert.h"
 #include "cli/drop.h"
 #include "cli/inspect.h"
+#include "cli/learn.h"
 #include "cli/rewrite.h"
 
 namespace {
@@ -36,7 +37,8 @@ int run(int argc, char** argv) {
   // Drag-and-drop: files and no subcommand.
   if (argc >= 2) {
     const std::string first = argv[1];
-    const bool subcommand = first == "inspect" || first == "rewrite" || first == "convert" || first == "analyze";
+    const bool subcommand = first == "inspect" || first == "rewrite" || first == "convert" || first == "analyze" ||
+                            first == "learn";
     if (!subcommand && !first.empty() && first[0] != '-') {
       std::vector<fs::path> files;
       for (int i = 1; i < argc; ++i) files.push_back(utf8_path(argv[i]));
@@ -155,6 +157,20 @@ int run(int argc, char** argv) {
   analyze->add_option("--svg", analyze_svg, "Write the plot (W with boundaries; knee angles) as SVG here");
   analyze->add_flag("--force", analyze_options.force, "Overwrite the SVG if it exists");
 
+  std::string learn_natural, learn_styled, learn_out;
+  odoru::cli::LearnCliOptions learn_options;
+  CLI::App* learn = app.add_subcommand(
+      "learn", "Learn a style preset from a Natural and a styled take of the same choreography (30 fps "
+               "after loading, same length): DTW on the right knee per segment gives the timing filters "
+               "A/B, the knee angles at the bends give the knee ratio; writes a preset JSON for "
+               "convert --style FILE");
+  learn->add_option("natural", learn_natural, "The Natural take (BVH or VMD)")->required();
+  learn->add_option("styled", learn_styled, "The styled take of the same choreography (BVH or VMD)")->required();
+  learn->add_option("-o,--output", learn_out, "Preset JSON file to write")->required();
+  learn->add_option("--name", learn_options.name, "The preset's name (default: the output file's stem)");
+  learn->add_flag("--force", learn_options.force, "Overwrite the output if it exists");
+  learn->add_flag("-q,--quiet", learn_options.quiet, "Print nothing but errors");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -193,6 +209,10 @@ int run(int argc, char** argv) {
     if (analyze_bpm > 0) analyze_options.bpm = analyze_bpm;
     if (analyze_offset > -1e299) analyze_options.beat_offset = analyze_offset;
     return odoru::cli::analyze_file(utf8_path(analyze_in), analyze_options);
+  }
+  if (*learn) {
+    return odoru::cli::learn_files(utf8_path(learn_natural), utf8_path(learn_styled), utf8_path(learn_out),
+                                   learn_options);
   }
   if (*rewrite) {
     return odoru::cli::rewrite_file(utf8_path(rewrite_in), utf8_path(rewrite_out),

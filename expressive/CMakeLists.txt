@@ -9,6 +9,7 @@ add_library(odoru_expressive STATIC
   knee_filter.cc
   ground.cc
   style.cc
+  learn.cc
   ${CMAKE_CURRENT_BINARY_DIR}/generated/expressive/builtin_styles.h
 )
 file(GLOB ODORU_STYLE_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/styles/*.json)

@@ -605,7 +605,7 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
   char buf[4096];
   for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
   ASSERT_EQ(pclose(p), 0) << out;
-  EXPECT_NE(out.find("style lonely (an approximation, not from the paper) at strength 0.50"), std::string::npos) << out;
+  EXPECT_NE(out.find("style lonely (not from the paper) at strength 0.50"), std::string::npos) << out;
   ASSERT_TRUE(fs::exists(dir / "dance_lonely.vmd"));
   EXPECT_EQ(inspect(dir / "dance_lonely.vmd")["bone_keys"], 25 * 121);  // dense: a key per frame
   // A bad setting names the key and its line, and nothing is written.
@@ -617,6 +617,47 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
   EXPECT_NE(out.find("\"strength\" must be a number from 0 to 3"), std::string::npos) << out;
   EXPECT_NE(out.find("line 2"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "dance_happy.vmd"));
+}
+
+// ---- learn ------------------------------------------------------------------------------------
+
+TEST(Learn, WritesAPresetConvertAcceptsAndNeverOverwritesWithoutForce) {
+  const fs::path dir = temp_dir("learn");
+  const fs::path samples = odoru::test::source_dir() / "samples";
+  const std::string natural = quote((samples / "natural.bvh").string()), happy = quote((samples / "happy.bvh").string());
+  const fs::path preset = dir / "mine.json";
+  CliRun r = odoru("learn " + natural + " " + happy + " -o " + quote(preset.string()) + " --name learned-happy");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("16 segments (ABABABABABABABAB)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("knee ratio 0.880"), std::string::npos) << r.output;
+  std::ifstream in(preset);
+  const json j = json::parse(in);
+  EXPECT_EQ(j["name"], "learned-happy");
+  EXPECT_EQ(j["from_paper"], false);
+  EXPECT_EQ(j["timing"]["start_with"], "A");
+  EXPECT_NEAR(j["knee"]["ratio"].get<double>(), 0.88, 0.01);
+  EXPECT_NEAR(j["timing"]["amount_seconds"].get<double>() * 30, 2.0, 0.5);
+  // convert takes it.
+  const fs::path vmd = dir / "natural_learned.vmd";
+  r = odoru("convert " + natural + " --style " + quote(preset.string()) + " -o " + quote(vmd.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("style learned-happy"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(vmd));
+  // No overwrite without --force: the file is left as it was.
+  std::ofstream(preset) << "{\"name\": \"keep\"}";
+  r = odoru("learn " + natural + " " + happy + " -o " + quote(preset.string()));
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
+  EXPECT_EQ(json::parse(std::ifstream(preset))["name"], "keep");
+  r = odoru("learn " + natural + " " + happy + " -o " + quote(preset.string()) + " --force");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(json::parse(std::ifstream(preset))["name"], "mine");  // the output's stem
+  // A take of another length is refused, and nothing is written.
+  const fs::path other = dir / "other.json";
+  r = odoru("learn " + natural + " " + quote((samples / "dance.bvh").string()) + " -o " + quote(other.string()));
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("frames"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(other));
 }
 
 }  // namespace

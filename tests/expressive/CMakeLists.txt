@@ -10,3 +10,6 @@ target_link_libraries(timing_test PRIVATE odoru::expressive)
 # Issue 4's acceptance list, point by point: Perfume, walk.vmd and the synthetic ground truth.
 odoru_gtest(style_accept_test style_accept_test.cc)
 target_link_libraries(style_accept_test PRIVATE odoru::expressive)
+# learn: a preset from the ground truth's Natural/Happy pair (samples/natural.bvh, happy.bvh).
+odoru_gtest(learn_test learn_test.cc)
+target_link_libraries(learn_test PRIVATE odoru::expressive)
