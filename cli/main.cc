@@ -12,6 +12,7 @@
 #include "cli/analyze.h"
 #include "cli/convert.h"
 #include "cli/drop.h"
+#include "cli/preview.h"
 #include "cli/inspect.h"
 #include "cli/learn.h"
 #include "cli/rewrite.h"
@@ -37,7 +38,7 @@ int run(int argc, char** argv) {
   // Drag-and-drop: files and no subcommand.
   if (argc >= 2) {
     const std::string first = argv[1];
-    const bool subcommand = first == "inspect" || first == "rewrite" || first == "convert" || first == "analyze" ||
+    const bool subcommand = first == "inspect" || first == "rewrite" || first == "convert" || first == "analyze" || first == "preview" ||
                             first == "learn";
     if (!subcommand && !first.empty() && first[0] != '-') {
       std::vector<fs::path> files;
@@ -171,6 +172,26 @@ int run(int argc, char** argv) {
   learn->add_flag("--force", learn_options.force, "Overwrite the output if it exists");
   learn->add_flag("-q,--quiet", learn_options.quiet, "Print nothing but errors");
 
+  std::string preview_in, preview_out, preview_model;
+  odoru::cli::AnalyzeOptions preview_options;
+  double preview_bpm = 0, preview_offset = -1e300;
+  CLI::App* preview = app.add_subcommand(
+      "preview", "Write an HTML page playing the dance before and after the style side by side "
+                 "(stick figures, front and side views; open it in a browser)");
+  preview->add_option("input", preview_in, "BVH or VMD file")->required();
+  preview->add_option("-o,--output", preview_out, "HTML file to write")->required();
+  preview->add_option("--model", preview_model, "VMD input: the model it plays on (PMX or PMD; default: odoru's skeleton)");
+  preview->add_option("--style", preview_options.style, "As convert --style")->capture_default_str();
+  preview->add_option("--strength", preview_options.strength, "As convert --strength")
+      ->check(CLI::Range(0.0, 3.0))
+      ->capture_default_str();
+  preview->add_option("--part", preview_options.part, "As convert --part")
+      ->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
+  preview->add_option("--bpm", preview_bpm, "Song tempo (beats per minute): boundaries snap to beats and half beats")
+      ->check(CLI::Range(20.0, 400.0));
+  preview->add_option("--offset", preview_offset, "Frame (30 fps) of the first beat (default 0 with --bpm)");
+  preview->add_flag("--force", preview_options.force, "Overwrite the output if it exists");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -213,6 +234,12 @@ int run(int argc, char** argv) {
   if (*learn) {
     return odoru::cli::learn_files(utf8_path(learn_natural), utf8_path(learn_styled), utf8_path(learn_out),
                                    learn_options);
+  }
+  if (*preview) {
+    if (!preview_model.empty()) preview_options.model = utf8_path(preview_model);
+    if (preview_bpm > 0) preview_options.bpm = preview_bpm;
+    if (preview_offset > -1e299) preview_options.beat_offset = preview_offset;
+    return odoru::cli::preview_file(utf8_path(preview_in), utf8_path(preview_out), preview_options);
   }
   if (*rewrite) {
     return odoru::cli::rewrite_file(utf8_path(rewrite_in), utf8_path(rewrite_out),

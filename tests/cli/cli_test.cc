@@ -660,4 +660,34 @@ TEST(Learn, WritesAPresetConvertAcceptsAndNeverOverwritesWithoutForce) {
   EXPECT_FALSE(fs::exists(other));
 }
 
+// preview: one self-contained HTML page with both takes' joint positions for every frame
+// (natural.bvh: 241 frames, 23 joints, x y z each) and the segments analyze reports.
+TEST(Preview, WritesASelfContainedPageWithBothTakes) {
+  const fs::path dir = temp_dir("preview");
+  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "natural.bvh").string());
+  const std::string out = quote((dir / "p.html").string());
+  CliRun r = odoru("preview " + bvh + " -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(dir / "p.html");
+  const std::string page((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(page.rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_EQ(page.find("http"), std::string::npos);  // nothing fetched from anywhere
+  const std::string open = "<script id=\"data\" type=\"application/json\">";
+  const auto a = page.find(open);
+  ASSERT_NE(a, std::string::npos);
+  const auto b = page.find("</script>", a);
+  const json d = json::parse(page.substr(a + open.size(), b - a - open.size()));
+  EXPECT_EQ(d["frames"], 241);
+  EXPECT_EQ(d["parents"].size(), 23u);
+  EXPECT_EQ(d["before"].size(), 241u * 23 * 3);
+  EXPECT_EQ(d["after"].size(), 241u * 23 * 3);
+  EXPECT_NE(d["before"], d["after"]);
+  const json analysed = json::parse(odoru("analyze " + bvh + " --json").output);
+  EXPECT_EQ(d["letters"], analysed["letters"]);
+  EXPECT_EQ(d["segments"], analysed["segments"]);
+  r = odoru("preview " + bvh + " -o " + out);  // exists: refused
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
+}
+
 }  // namespace
