@@ -143,27 +143,16 @@ std::string plot_svg(const ex::StyleReport& r, const std::string& title) {
 int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
   auto style = load_style(o.style);
   if (!style.ok()) return fail(in, style.error());
-  ex::StyleOptions so;
-  so.strength = o.strength;
-  if (!o.part.empty()) so.part = ex::part_choice_from_name(o.part);
-
-  rt::MmdSkeleton model_skeleton = rt::default_skeleton();
-  if (!o.model.empty()) {
-    auto m = load_model(o.model);
-    if (!m.ok()) return fail(o.model, m.error());
-    model_skeleton = std::move(m.value());
-  }
-  auto take = load_take(in, model_skeleton, "analyze");
+  ex::StyleOptions so = style_options(o.strength, o.part, o.bpm, o.beat_offset);
+  auto model = load_model_or_default(o.model);
+  if (!model.ok()) return fail(o.model, model.error());
+  auto take = load_take(in, model.value(), "analyze");
   if (!take.ok()) return fail(in, take.error());
   const rt::Skeleton& skeleton = take.value().skeleton;
   const rt::Motion& motion = take.value().motion;
   so.euler_orders = take.value().orders;
 
   const ex::TempoEstimate tempo = ex::estimate_tempo(skeleton, motion);
-  if (o.bpm) {
-    so.bpm = o.bpm;
-    so.beat_offset = o.beat_offset.value_or(0.0);
-  }
   ex::StyleReport r;
   (void)ex::apply_style(skeleton, motion, style.value(), so, &r);
   // The "after" knee angles of an identity style are the input's.

@@ -42,6 +42,23 @@ f::Result<rt::MmdSkeleton> load_model(const std::filesystem::path& path) {
   return out;
 }
 
+f::Result<rt::MmdSkeleton> load_model_or_default(const std::filesystem::path& path) {
+  if (path.empty()) return rt::default_skeleton();
+  return load_model(path);
+}
+
+expressive::StyleOptions style_options(double strength, const std::string& part, std::optional<double> bpm,
+                                       std::optional<double> beat_offset) {
+  expressive::StyleOptions so;
+  so.strength = strength;
+  if (!part.empty()) so.part = expressive::part_choice_from_name(part);
+  if (bpm) {
+    so.bpm = bpm;
+    so.beat_offset = beat_offset.value_or(0.0);
+  }
+  return so;
+}
+
 f::Result<Take> load_take(const std::filesystem::path& in, const rt::MmdSkeleton& model, std::string_view command) {
   auto bytes = f::read_file(in);
   if (!bytes.ok()) return bytes.error();

@@ -2,9 +2,12 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
+#include "expressive/style.h"
 #include "expressive/weight_effort.h"
 #include "formats/diagnostics.h"
 #include "retarget/canonical.h"
@@ -19,6 +22,13 @@ int fail(const std::filesystem::path& file, const formats::Diagnostic& d);
 void warn_all(const std::filesystem::path& file, const formats::Warnings& warnings);
 // A PMX or PMD model's skeleton; the reader's warnings go to stderr.
 formats::Result<retarget::MmdSkeleton> load_model(const std::filesystem::path& path);
+// The same, or odoru's default skeleton for an empty path.
+formats::Result<retarget::MmdSkeleton> load_model_or_default(const std::filesystem::path& path);
+
+// The filter's options from the command line's: strength, part (empty: the preset's), and with
+// a BPM the beat grid its boundaries snap to (offset: frame of the first beat, default 0).
+expressive::StyleOptions style_options(double strength, const std::string& part, std::optional<double> bpm,
+                                       std::optional<double> beat_offset);
 
 // A dance as the expressive filter takes it: a BVH resampled to 30 fps (with its channel orders
 // for eq. (1)), or a VMD played on `model` (MMD plays at 30 fps); roles assigned. `command`

@@ -85,13 +85,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
   auto style = load_style(o.style);
   if (!style.ok()) return fail(in, style.error());
   expressive::StylePreset preset = style.value();
-  expressive::StyleOptions style_options;
-  style_options.strength = o.strength;
-  if (!o.part.empty()) style_options.part = expressive::part_choice_from_name(o.part);
-  if (o.bpm) {
-    style_options.bpm = o.bpm;
-    style_options.beat_offset = o.beat_offset.value_or(0.0);
-  }
+  expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
   const bool styled = !expressive::is_identity(preset, o.strength);
   expressive::StyleReport style_report;
 
@@ -138,7 +132,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
       map = rt::assign_roles(skeleton, user_map);
       if (estimate) tempo = expressive::estimate_tempo(skeleton, source.motion);
       const rt::Motion motion =
-          styled ? expressive::apply_style(skeleton, source.motion, preset, style_options, &style_report) : source.motion;
+          styled ? expressive::apply_style(skeleton, source.motion, preset, filter_options, &style_report) : source.motion;
       result = rt::retarget(skeleton, motion, *target, ro);
       rt::pass_through(source, *made_for, *target, result.scale * rt::kMetresPerMmdUnit, result);
     }
@@ -169,8 +163,8 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
     }
     if (estimate) tempo = expressive::estimate_tempo(source.skeleton, at30);
     if (styled) {
-      style_options.euler_orders = expressive::bvh_euler_orders(bvh.value());
-      const rt::Motion filtered = expressive::apply_style(source.skeleton, at30, preset, style_options, &style_report);
+      filter_options.euler_orders = expressive::bvh_euler_orders(bvh.value());
+      const rt::Motion filtered = expressive::apply_style(source.skeleton, at30, preset, filter_options, &style_report);
       result = rt::retarget(source.skeleton, filtered, *target, ro);
     } else {
       result = rt::retarget(source.skeleton, at30, *target, ro);

@@ -120,22 +120,12 @@ int preview_file(const fs::path& in, const fs::path& out, const AnalyzeOptions& 
     return fail(out, {"the output is the input; odoru never overwrites an input", "write", 0, 0});
   auto style = load_style(o.style);
   if (!style.ok()) return fail(in, style.error());
-  rt::MmdSkeleton model = rt::default_skeleton();
-  if (!o.model.empty()) {
-    auto m = load_model(o.model);
-    if (!m.ok()) return fail(o.model, m.error());
-    model = std::move(m.value());
-  }
-  auto take = load_take(in, model, "preview");
+  auto model = load_model_or_default(o.model);
+  if (!model.ok()) return fail(o.model, model.error());
+  auto take = load_take(in, model.value(), "preview");
   if (!take.ok()) return fail(in, take.error());
   const Take& t = take.value();
-  ex::StyleOptions so;
-  so.strength = o.strength;
-  if (!o.part.empty()) so.part = ex::part_choice_from_name(o.part);
-  if (o.bpm) {
-    so.bpm = o.bpm;
-    so.beat_offset = o.beat_offset.value_or(0.0);
-  }
+  ex::StyleOptions so = style_options(o.strength, o.part, o.bpm, o.beat_offset);
   so.euler_orders = t.orders;
   ex::StyleReport r;
   const rt::Motion after = ex::apply_style(t.skeleton, t.motion, style.value(), so, &r);
