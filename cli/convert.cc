@@ -133,6 +133,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
       if (estimate) tempo = expressive::estimate_tempo(skeleton, source.motion);
       const rt::Motion motion =
           styled ? expressive::apply_style(skeleton, source.motion, preset, filter_options, &style_report) : source.motion;
+      ro.source_on_mmd_ground = true;
       result = rt::retarget(skeleton, motion, *target, ro);
       rt::pass_through(source, *made_for, *target, result.scale * rt::kMetresPerMmdUnit, result);
     }

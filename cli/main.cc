@@ -26,6 +26,30 @@ fs::path utf8_path(const std::string& s) {
   return fs::path(std::u8string(s.begin(), s.end()));
 }
 
+// The options analyze and preview share with convert's filter: the model a VMD plays on, the
+// style, its strength and part, and the beat grid. CLI11 fills these; apply() moves them into
+// AnalyzeOptions once parsed.
+struct FilterArgs {
+  std::string model;
+  double bpm = 0;
+  double offset = -1e300;  // unset
+  void apply(odoru::cli::AnalyzeOptions& o) const {
+    if (!model.empty()) o.model = utf8_path(model);
+    if (bpm > 0) o.bpm = bpm;
+    if (offset > -1e299) o.beat_offset = offset;
+  }
+};
+
+void add_filter_options(CLI::App* cmd, odoru::cli::AnalyzeOptions& o, FilterArgs& args) {
+  cmd->add_option("--model", args.model, "VMD input: the model it plays on (PMX or PMD; default: odoru's skeleton)");
+  cmd->add_option("--style", o.style, "As convert --style")->capture_default_str();
+  cmd->add_option("--strength", o.strength, "As convert --strength")->check(CLI::Range(0.0, 3.0))->capture_default_str();
+  cmd->add_option("--part", o.part, "As convert --part")->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
+  cmd->add_option("--bpm", args.bpm, "Song tempo (beats per minute): boundaries snap to beats and half beats")
+      ->check(CLI::Range(20.0, 400.0));
+  cmd->add_option("--offset", args.offset, "Frame (30 fps) of the first beat (default 0 with --bpm)");
+}
+
 // Where odoru.toml is looked for: beside the executable.
 fs::path settings_beside_executable(const char* argv0) {
   std::error_code ec;
@@ -133,24 +157,14 @@ int run(int argc, char** argv) {
   convert->add_flag("--force", convert_options.force, "Overwrite the output (and report) if it exists");
   convert->add_flag("-q,--quiet", convert_options.quiet, "Print nothing but errors");
 
-  std::string analyze_in, analyze_model, analyze_svg;
+  std::string analyze_in, analyze_svg;
   odoru::cli::AnalyzeOptions analyze_options;
-  double analyze_bpm = 0, analyze_offset = -1e300;
+  FilterArgs analyze_args;
   CLI::App* analyze = app.add_subcommand(
       "analyze", "Show what the expressive filter sees and does: Weight Effort with the segment "
                  "boundaries, each segment's filter letter, knee angles before and after, tempo");
   analyze->add_option("input", analyze_in, "BVH or VMD file")->required();
-  analyze->add_option("--model", analyze_model, "VMD input: the model it plays on (PMX or PMD; default: odoru's skeleton)");
-  analyze->add_option("--style", analyze_options.style, "Style whose filter is analysed (as convert --style)")
-      ->capture_default_str();
-  analyze->add_option("--strength", analyze_options.strength, "As convert --strength")
-      ->check(CLI::Range(0.0, 3.0))
-      ->capture_default_str();
-  analyze->add_option("--part", analyze_options.part, "As convert --part")
-      ->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
-  analyze->add_option("--bpm", analyze_bpm, "Song tempo (beats per minute): boundaries snap to beats and half beats")
-      ->check(CLI::Range(20.0, 400.0));
-  analyze->add_option("--offset", analyze_offset, "Frame (30 fps) of the first beat (default 0 with --bpm)");
+  add_filter_options(analyze, analyze_options, analyze_args);
   analyze->add_flag("--json", analyze_options.json,
                     "Print JSON: fps, frames, segments ([first, last] frames), letters, "
                     "weight_effort (deg/frame per frame), knee_angle and knee_angle_after (left, "
@@ -172,24 +186,15 @@ int run(int argc, char** argv) {
   learn->add_flag("--force", learn_options.force, "Overwrite the output if it exists");
   learn->add_flag("-q,--quiet", learn_options.quiet, "Print nothing but errors");
 
-  std::string preview_in, preview_out, preview_model;
+  std::string preview_in, preview_out;
   odoru::cli::AnalyzeOptions preview_options;
-  double preview_bpm = 0, preview_offset = -1e300;
+  FilterArgs preview_args;
   CLI::App* preview = app.add_subcommand(
       "preview", "Write an HTML page playing the dance before and after the style side by side "
                  "(stick figures, front and side views; open it in a browser)");
   preview->add_option("input", preview_in, "BVH or VMD file")->required();
   preview->add_option("-o,--output", preview_out, "HTML file to write")->required();
-  preview->add_option("--model", preview_model, "VMD input: the model it plays on (PMX or PMD; default: odoru's skeleton)");
-  preview->add_option("--style", preview_options.style, "As convert --style")->capture_default_str();
-  preview->add_option("--strength", preview_options.strength, "As convert --strength")
-      ->check(CLI::Range(0.0, 3.0))
-      ->capture_default_str();
-  preview->add_option("--part", preview_options.part, "As convert --part")
-      ->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
-  preview->add_option("--bpm", preview_bpm, "Song tempo (beats per minute): boundaries snap to beats and half beats")
-      ->check(CLI::Range(20.0, 400.0));
-  preview->add_option("--offset", preview_offset, "Frame (30 fps) of the first beat (default 0 with --bpm)");
+  add_filter_options(preview, preview_options, preview_args);
   preview->add_flag("--force", preview_options.force, "Overwrite the output if it exists");
 
   try {
@@ -225,10 +230,8 @@ int run(int argc, char** argv) {
     return odoru::cli::convert_file(utf8_path(convert_in), utf8_path(convert_out), convert_options);
   }
   if (*analyze) {
-    if (!analyze_model.empty()) analyze_options.model = utf8_path(analyze_model);
+    analyze_args.apply(analyze_options);
     if (!analyze_svg.empty()) analyze_options.svg = utf8_path(analyze_svg);
-    if (analyze_bpm > 0) analyze_options.bpm = analyze_bpm;
-    if (analyze_offset > -1e299) analyze_options.beat_offset = analyze_offset;
     return odoru::cli::analyze_file(utf8_path(analyze_in), analyze_options);
   }
   if (*learn) {
@@ -236,9 +239,7 @@ int run(int argc, char** argv) {
                                    learn_options);
   }
   if (*preview) {
-    if (!preview_model.empty()) preview_options.model = utf8_path(preview_model);
-    if (preview_bpm > 0) preview_options.bpm = preview_bpm;
-    if (preview_offset > -1e299) preview_options.beat_offset = preview_offset;
+    preview_args.apply(preview_options);
     return odoru::cli::preview_file(utf8_path(preview_in), utf8_path(preview_out), preview_options);
   }
   if (*rewrite) {

@@ -66,6 +66,16 @@ inline Basis basis(double u) {
 // SSE(y) = A11 y1^2 + 2 A12 y1 y2 + A22 y2^2 + 2 g1 y1 + 2 g2 y2 + C.
 struct Quadratic {
   double a11 = 0, a12 = 0, a22 = 0, g1 = 0, g2 = 0, c = 0;
+  // One sample: the curve's value b1 y1 + b2 y2 + b3 against the wanted progress p.
+  void add(const Basis& b, double p) {
+    const double r = b.b3 - p;
+    a11 += b.b1 * b.b1;
+    a12 += b.b1 * b.b2;
+    a22 += b.b2 * b.b2;
+    g1 += b.b1 * r;
+    g2 += b.b2 * r;
+    c += r * r;
+  }
   double at(double y1, double y2) const {
     return a11 * y1 * y1 + 2 * a12 * y1 * y2 + a22 * y2 * y2 + 2 * g1 * y1 + 2 * g2 * y2 + c;
   }
@@ -101,6 +111,13 @@ struct Scored {
   int x1 = 0, x2 = 0, y1 = 0, y2 = 0;
   double sse = kInf;
 };
+
+// The quadratic's least value on [0, 1]^2.
+double minimum_value(const Quadratic& q) {
+  double y1 = 0, y2 = 0;
+  box_minimum(q, y1, y2);
+  return q.at(y1, y2);
+}
 
 // The best integer (y1, y2) for a quadratic: the continuous optimum's 3 x 3 integer
 // neighbourhood (the optimum rounded, +-1 each way, inside 0..127).
@@ -138,14 +155,7 @@ Scored score_pair(const Problem& pr, int x1, int x2, std::vector<double>& u) {
   Quadratic q;
   for (std::size_t i = 0; i < pr.s.size(); ++i) {
     u[i] = solve_u(x, pr.s[i], u[i]);
-    const Basis b = basis(u[i]);
-    const double c = b.b3 - pr.p[i];
-    q.a11 += b.b1 * b.b1;
-    q.a12 += b.b1 * b.b2;
-    q.a22 += b.b2 * b.b2;
-    q.g1 += b.b1 * c;
-    q.g2 += b.b2 * c;
-    q.c += c * c;
+    q.add(basis(u[i]), pr.p[i]);
   }
   Scored out;
   out.x1 = x1;
@@ -281,14 +291,7 @@ Point4 with_best_y(const Problem& pr, int x1, int x2, std::vector<double>& u) {
   Quadratic q;
   for (std::size_t i = 0; i < pr.s.size(); ++i) {
     u[i] = solve_u(x, pr.s[i], u[i]);
-    const Basis b = basis(u[i]);
-    const double c = b.b3 - pr.p[i];
-    q.a11 += b.b1 * b.b1;
-    q.a12 += b.b1 * b.b2;
-    q.a22 += b.b2 * b.b2;
-    q.g1 += b.b1 * c;
-    q.g2 += b.b2 * c;
-    q.c += c * c;
+    q.add(basis(u[i]), pr.p[i]);
   }
   double y1 = 0, y2 = 0;
   box_minimum(q, y1, y2);
@@ -477,9 +480,7 @@ BezierFit BezierFitter::fit_span(std::span<const double> progress, FitEffort eff
     q.g1 = m[3] - d1;
     q.g2 = m[4] - d2;
     q.c = m[5] - 2 * d3 + sp1;
-    double y1 = 0, y2 = 0;
-    box_minimum(q, y1, y2);
-    coarse[pair] = q.at(y1, y2);
+    coarse[pair] = minimum_value(q);
   };
   constexpr std::size_t side = kCoarse.size();
   if (effort == FitEffort::kThorough) {
@@ -512,18 +513,9 @@ BezierFit BezierFitter::fit(std::span<const double> s, std::span<const double> p
     const Cubic x(kCoarse[pair / kCoarse.size()] / 127.0, kCoarse[pair % kCoarse.size()] / 127.0);
     Quadratic q;
     for (std::size_t i = 0; i < n; ++i) {
-      const Basis b = basis(solve_u(x, s[i], s[i]));
-      const double c = b.b3 - progress[i];
-      q.a11 += b.b1 * b.b1;
-      q.a12 += b.b1 * b.b2;
-      q.a22 += b.b2 * b.b2;
-      q.g1 += b.b1 * c;
-      q.g2 += b.b2 * c;
-      q.c += c * c;
+      q.add(basis(solve_u(x, s[i], s[i])), progress[i]);
     }
-    double y1 = 0, y2 = 0;
-    box_minimum(q, y1, y2);
-    coarse[pair] = q.at(y1, y2);
+    coarse[pair] = minimum_value(q);
   }
   return finish(pr, coarse, effort, nullptr, nullptr);
 }

@@ -677,7 +677,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   // The source's rest floor: its toe joints when it is an MMD model (heel and toe-tip helper
   // bones such as かかと and 足先EX sit lower than つま先, the point the model's side is measured
   // at, so the same model would not come out at scale 1); otherwise its lowest joint or End Site.
-  const bool mmd_source = src.find("センター") >= 0;
+  const bool mmd_source = options.source_on_mmd_ground;
   for (Role r : {Role::kLeftToes, Role::kRightToes}) {
     const int j = src.find(r);
     if (mmd_source && j >= 0) s_toe_y = std::min(s_toe_y, sw.rest.position[j].y());

@@ -37,6 +37,11 @@ struct RetargetOptions {
   // (mostly by moving the body, the rest by bending the leg), so legs of other proportions than
   // the dancer's add no foot sliding; off: every leg bone follows the source's direction.
   bool plant_feet = true;
+  // The source is an MMD dance (mmd_to_canonical): it already stands on MMD's ground, so its
+  // heights are measured from its model's rest toes (つま先; heel and toe-tip helper bones sit
+  // lower) and the take is not put back on the floor. Off: a capture, whose floor is its lowest
+  // toe over the take.
+  bool source_on_mmd_ground = false;
 };
 
 // A mapped bone: the model's bone and the point its direction is measured to, against the

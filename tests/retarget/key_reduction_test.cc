@@ -23,6 +23,7 @@
 #include "retarget/bvh_source.h"
 #include "retarget/mmd_eval.h"
 #include "retarget/retarget.h"
+#include "pipeline.h"
 #include "test_data.h"
 
 namespace odoru::retarget {
@@ -33,14 +34,7 @@ constexpr double kPi = 3.14159265358979323846;
 
 // ---- helpers ----------------------------------------------------------------------------------
 
-MmdSkeleton load_model(const std::string& name) {
-  if (name.empty()) return default_skeleton();
-  const auto bytes = odoru::test::slurp(odoru::test::shared_data() / "mmd" / name);
-  f::Warnings w;
-  auto pmx = f::read_pmx(bytes, w);
-  EXPECT_TRUE(pmx.ok());
-  return skeleton_from_pmx(pmx.value());
-}
+using test::load_model;
 
 // The pipeline as the CLI runs it (tests/retarget/retarget_test.cc's convert()).
 RetargetResult convert(const std::filesystem::path& bvh_path, const MmdSkeleton& model) {

@@ -19,6 +19,7 @@
 #include "retarget/mmd_source.h"
 #include "retarget/mmd_eval.h"
 #include "retarget/retarget.h"
+#include "pipeline.h"
 #include "test_data.h"
 
 namespace odoru::retarget {
@@ -88,14 +89,7 @@ struct Converted {
   std::vector<WorldPose> played_fk;  // IK off
 };
 
-MmdSkeleton load_model(const std::string& name) {
-  if (name.empty()) return default_skeleton();
-  const auto bytes = odoru::test::slurp(odoru::test::shared_data() / "mmd" / name);
-  f::Warnings w;
-  auto pmx = f::read_pmx(bytes, w);
-  EXPECT_TRUE(pmx.ok());
-  return skeleton_from_pmx(pmx.value());
-}
+using test::load_model;
 
 Converted convert(const std::filesystem::path& bvh_path, const std::string& model, bool ik = true) {
   Converted c;
@@ -439,11 +433,10 @@ TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
   f::Warnings w;
   auto input = f::read_vmd(odoru::test::slurp(walk), w);
   ASSERT_TRUE(input.ok());
-  MmdSource source = mmd_to_canonical(input.value(), from);
-  assign_roles(source.skeleton);
-  RetargetResult result = retarget(source.skeleton, source.motion, to);
-  const std::size_t mapped = static_cast<std::size_t>(std::count(result.track.keyed.begin(), result.track.keyed.end(), 1));
-  pass_through(source, from, to, result.scale * kMetresPerMmdUnit, result);
+  const test::VmdOnto onto = test::vmd_onto(input.value(), from, to);
+  const MmdSource& source = onto.source;
+  const RetargetResult& result = onto.result;
+  const std::size_t mapped = onto.mapped;
   const std::size_t keyed = static_cast<std::size_t>(std::count(result.track.keyed.begin(), result.track.keyed.end(), 1));
   auto output = f::read_vmd(f::write_vmd(to_vmd(result, to)), w);
   ASSERT_TRUE(output.ok());
@@ -489,10 +482,7 @@ TEST(VmdOntoItsOwnModel, WalkThroughTheCanonicalMotionPlaysTheSame) {
   f::Warnings w;
   auto input = f::read_vmd(odoru::test::slurp(walk), w);
   ASSERT_TRUE(input.ok());
-  MmdSource source = mmd_to_canonical(input.value(), model);
-  assign_roles(source.skeleton);
-  RetargetResult result = retarget(source.skeleton, source.motion, model);
-  pass_through(source, model, model, result.scale * kMetresPerMmdUnit, result);
+  const RetargetResult result = test::vmd_onto(input.value(), model, model).result;
   EXPECT_NEAR(result.scale, 1 / kMetresPerMmdUnit, 1e-9);  // the same model: scale 1
   auto output = f::read_vmd(f::write_vmd(to_vmd(result, model)), w);
   ASSERT_TRUE(output.ok());
