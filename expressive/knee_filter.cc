@@ -91,38 +91,17 @@ KneeExtrema find_extrema(std::span<const double> a, double hysteresis_deg) {
   enum class Trend { kNone, kUp, kDown } trend = Trend::kNone;
   std::size_t hi = 0, lo = 0;  // running candidates since the last confirmed extremum
   for (std::size_t i = 1; i < a.size(); ++i) {
-    switch (trend) {
-      case Trend::kNone:
-        if (a[i] > a[hi]) hi = i;
-        if (a[i] < a[lo]) lo = i;
-        if (a[i] - a[lo] >= hysteresis_deg) {
-          e.minima.push_back(lo);
-          trend = Trend::kUp;
-          hi = i;
-        } else if (a[hi] - a[i] >= hysteresis_deg) {
-          e.maxima.push_back(hi);
-          trend = Trend::kDown;
-          lo = i;
-        }
-        break;
-      case Trend::kUp:
-        if (a[i] > a[hi]) {
-          hi = i;
-        } else if (a[hi] - a[i] >= hysteresis_deg) {
-          e.maxima.push_back(hi);
-          trend = Trend::kDown;
-          lo = i;
-        }
-        break;
-      case Trend::kDown:
-        if (a[i] < a[lo]) {
-          lo = i;
-        } else if (a[i] - a[lo] >= hysteresis_deg) {
-          e.minima.push_back(lo);
-          trend = Trend::kUp;
-          hi = i;
-        }
-        break;
+    // Rising (or not yet known): follow the high; falling (or not yet known): follow the low.
+    if (trend != Trend::kDown && a[i] > a[hi]) hi = i;
+    if (trend != Trend::kUp && a[i] < a[lo]) lo = i;
+    if (trend != Trend::kUp && a[i] - a[lo] >= hysteresis_deg) {
+      e.minima.push_back(lo);
+      trend = Trend::kUp;
+      hi = i;
+    } else if (trend != Trend::kDown && a[hi] - a[i] >= hysteresis_deg) {
+      e.maxima.push_back(hi);
+      trend = Trend::kDown;
+      lo = i;
     }
   }
   // The take's end is a reversal: the pending candidate is hysteresis_deg or more from the last
