@@ -8,6 +8,7 @@
 
 #include "expressive/style.h"
 #include "formats/diagnostics.h"
+#include "retarget/key_reduction.h"
 
 namespace odoru::cli {
 
@@ -20,7 +21,7 @@ struct ConvertOptions {
   bool dense_keys = false;            // --keys dense: one key per frame
   std::optional<double> bpm;          // --bpm; estimated from the motion when unset
   std::optional<double> beat_offset;  // --offset, frames at 30 fps
-  double tolerance = 0.05;            // --tolerance, MMD units of shell error
+  double tolerance = retarget::kDefaultTolerance;  // --tolerance, MMD units of shell error
   std::filesystem::path report;       // --report OUT.json
   std::string style = "none";         // --style: a built-in preset's name or a JSON file
   double strength = 1;                // --strength: 0 identity, 1 the preset, > 1 exaggerates

@@ -9,7 +9,7 @@
 //   bpm = 128.0          # the song's tempo; absent: estimated from the motion
 //   offset = 0.0         # frame (30 fps) of the first beat
 //   keys = "beat"        # or "dense"
-//   tolerance = 0.05     # MMD units
+//   tolerance = 0.035    # MMD units
 //   ik = true
 //   model = "C:/MMD/model.pmx"   # used when no model is dropped
 //

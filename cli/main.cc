@@ -135,7 +135,7 @@ int run(int argc, char** argv) {
                       "Frame (30 fps, may be fractional) of the first beat (default: estimated, or 0 with --bpm)");
   convert->add_option("--tolerance", convert_options.tolerance,
                       "Largest error allowed from reducing keys, in MMD units measured on a shell "
-                      "around each bone (1 unit = 8 cm; default 0.05 = 4 mm, below what a viewer sees)")
+                      "around each bone (1 unit = 8 cm; default 0.035 = 2.8 mm, below what a viewer sees; 99 % of errors then stay within about 0.03)")
       ->check(CLI::PositiveNumber);
   convert->add_option("--style", convert_options.style,
                       "Expressive style: happy (the paper's Happy filter: sharper accents, held "

@@ -914,7 +914,9 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
       t.optimize = false;  // its keys are where the IK starts from, not a pose to fit
     }
     t.scale.assign(frames, 1.0);
-    t.mandatory.assign(frames, reduce ? 0 : 1);
+    const bool dense_bone = std::find(options.dense_bones.begin(), options.dense_bones.end(),
+                                      static_cast<int>(b)) != options.dense_bones.end();
+    t.mandatory.assign(frames, reduce && !dense_bone ? 0 : 1);
     if (frames > 0) {
       t.mandatory.front() = 1;
       t.mandatory.back() = 1;

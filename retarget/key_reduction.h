@@ -10,7 +10,8 @@
 //
 // What reduce_keys does:
 //  1. Per keyed bone (RetargetResult::track.keyed), mandatory keys: its first and last frame and
-//     every ReductionOptions::forced_frames frame inside the motion.
+//     every ReductionOptions::forced_frames frame inside the motion (every frame for the
+//     ReductionOptions::dense_bones).
 //  2. Between them, greedily: from each key, the farthest next key whose span meets the bone's
 //     budget, looked for among the 1/4-beat grid frames first (between that reach and 70 % of
 //     it a frame of a coarser level wins: keys on the beat where it costs nothing), then among
@@ -71,16 +72,20 @@ struct BeatGrid {
 // invalid).
 int grid_level(const BeatGrid& grid, std::uint32_t frame);
 
-// 0.05 units = 4 mm, the largest distance of any shell point: a 20-unit (1.6 m) model filling
-// a 1080-pixel-high frame has 54 px per unit, so 4 mm is 2.7 px in that full-body close-up and
-// about 1 px in a usual stage shot (the model at a third of the frame height): below what a
-// viewer sees in motion.
-inline constexpr double kDefaultTolerance = 0.05;
+// 0.035 units = 2.8 mm, the largest distance of any shell point: a 20-unit (1.6 m) model filling
+// a 1080-pixel-high frame has 54 px per unit, so 2.8 mm is 1.9 px in that full-body close-up and
+// well under 1 px in a usual stage shot (the model at a third of the frame height): below what
+// a viewer sees in motion. The errors crowd below the tolerance (the reduction uses what it is
+// allowed), so the 99th percentile comes out at about 0.8 of it: 0.026-0.029 units on the
+// project's dances and Perfume, within the 0.03 (2.4 mm) the key-reduction issue asks for.
+// Figures per tolerance: tests/bench/reduction_limits.cc.
+inline constexpr double kDefaultTolerance = 0.035;
 
 struct ReductionOptions {
   std::optional<BeatGrid> grid;              // no grid: keys wherever the error wants them
   double tolerance = kDefaultTolerance;      // MMD units, max shell distance (see above)
   std::vector<std::uint32_t> forced_frames;  // keys for every keyed bone (segment boundaries)
+  std::vector<int> dense_bones;              // model bone indices keyed on every frame (exact)
 };
 
 struct ReductionReport {

@@ -9,10 +9,15 @@ target_link_libraries(odoru_retarget_bench PRIVATE odoru::retarget benchmark::be
 target_compile_definitions(odoru_retarget_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
 
 add_executable(odoru_reduction_bench reduction_bench.cc)
-target_link_libraries(odoru_reduction_bench PRIVATE odoru::retarget benchmark::benchmark)
+target_link_libraries(odoru_reduction_bench PRIVATE odoru::expressive odoru::retarget benchmark::benchmark)
 target_compile_definitions(odoru_reduction_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
 
 # The whole expressive filter (apply_style "happy") on perfume_A_test.bvh at 30 fps (issue 4).
 add_executable(odoru_style_bench style_bench.cc)
 target_link_libraries(odoru_style_bench PRIVATE odoru::expressive odoru::retarget benchmark::benchmark)
 target_compile_definitions(odoru_style_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
+
+# What key reduction can reach (tolerance sweep, the no-accumulation bound): figures for issue 5.
+add_executable(odoru_reduction_limits reduction_limits.cc)
+target_link_libraries(odoru_reduction_limits PRIVATE odoru::expressive odoru::retarget)
+target_compile_definitions(odoru_reduction_limits PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")

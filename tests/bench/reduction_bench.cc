@@ -1,6 +1,7 @@
 // Key reduction cost: perfume_A_test.bvh (975 frames at 30 fps after resampling) converted onto
-// sample_model.pmx once, outside the timing; then reduce_keys on the dense result, on a 128 BPM
-// grid from frame 0 (Perfume's tempo is not given yet; the CLI will pass the estimated one).
+// sample_model.pmx once, outside the timing, with its tempo estimated as `odoru convert` does
+// (114.85 BPM, first beat at frame 3.48); then reduce_keys on the dense result at the default
+// tolerance on that grid.
 // The figure includes the measurements reduce_keys runs (the dense and the reduced motion
 // played with IK on the model).
 #include <benchmark/benchmark.h>
@@ -12,6 +13,7 @@
 #include <optional>
 #include <vector>
 
+#include "expressive/tempo.h"
 #include "formats/bvh.h"
 #include "formats/pmx.h"
 #include "retarget/bone_map.h"
@@ -35,6 +37,7 @@ namespace fs = std::filesystem;
 struct Perfume {
   rt::MmdSkeleton model;
   rt::RetargetResult dense;
+  rt::BeatGrid grid;
 };
 
 // The conversion, once.
@@ -53,6 +56,8 @@ const std::optional<Perfume>& perfume() {
     rt::assign_roles(src.skeleton);
     const rt::Motion at30 = rt::resample(src.skeleton, src.motion, 30.0);
     out.dense = rt::retarget(src.skeleton, at30, out.model);
+    const auto tempo = odoru::expressive::estimate_tempo(src.skeleton, at30);
+    out.grid = rt::BeatGrid{tempo.bpm, tempo.beat_offset};
     return out;
   }();
   return p;
@@ -65,7 +70,7 @@ void BM_ReducePerfumeOnSampleModel(benchmark::State& state) {
     return;
   }
   rt::ReductionOptions o;
-  o.grid = rt::BeatGrid{128, 0};
+  o.grid = p->grid;
   rt::ReductionReport report;
   for (auto _ : state) benchmark::DoNotOptimize(rt::reduce_keys(p->dense, p->model, o, report));
   state.counters["keys_before"] = static_cast<double>(report.keys_before);
@@ -73,6 +78,7 @@ void BM_ReducePerfumeOnSampleModel(benchmark::State& state) {
   state.counters["max_units"] = report.max_error;
   state.counters["p99_units"] = report.p99_error;
   state.counters["passes"] = report.passes;
+  state.counters["bpm"] = p->grid.bpm;
 }
 BENCHMARK(BM_ReducePerfumeOnSampleModel)->Unit(benchmark::kMillisecond);
 

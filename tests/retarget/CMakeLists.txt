@@ -7,4 +7,4 @@ target_link_libraries(retarget_accept_test PRIVATE odoru::retarget)
 
 # Key reduction on the beat grid: Bézier fitting, the shell error, acceptance on real files.
 odoru_gtest(key_reduction_test key_reduction_test.cc)
-target_link_libraries(key_reduction_test PRIVATE odoru::retarget)
+target_link_libraries(key_reduction_test PRIVATE odoru::retarget odoru::expressive)

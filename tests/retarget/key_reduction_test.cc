@@ -18,6 +18,7 @@
 #include "formats/pmx.h"
 #include "formats/text.h"
 #include "formats/vmd.h"
+#include "expressive/tempo.h"
 #include "retarget/bezier_fit.h"
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
@@ -516,10 +517,13 @@ TEST(key_reduction, works_without_a_grid) {
 
 // ---- acceptance ---------------------------------------------------------------------------------
 // The issue's targets: keys <= 1/6 of the dense count, max shell error <= 0.1 units, p99 <= 0.03
-// units, >= 90 % of the sample dance's keys on 1/4-beat frames, and the reported error
-// reproduced from the written file within 1 %. The targets the reduction meets are asserted in
-// key_reduction_accept.*; those it does not (yet) are kept, unchanged, in DISABLED_ tests so
-// they stay visible (gtest lists them) and can be switched on.
+// units, >= 90 % of the synthetic dances' keys on 1/4-beat frames, and the reported error
+// reproduced from the written file within 1 %. What the reduction meets at its default
+// tolerance is asserted in key_reduction_accept.*; what it does not is kept, unchanged, in
+// DISABLED_ tests so it stays visible (gtest lists them). Why those are out of reach (figures:
+// build/tests/bench/odoru_reduction_limits): on Perfume even each bone reduced alone, the
+// others exact, needs 1/3.95 of the keys at the p99-meeting tolerance; on samples/dance.bvh the
+// arms alone need a key on every frame within 2 frames of each beat (32 off-grid keys each).
 
 struct Acceptance {
   ReductionReport report;
@@ -548,10 +552,12 @@ Acceptance accept(const RetargetResult& dense, const MmdSkeleton& model, const B
     }
     last[name] = &k;
   }
-  // What holds for every motion: the tolerance (and so the issue's 0.1) is met, the file says
-  // what the report says, quaternion signs are continuous.
+  // What holds for every motion: the tolerance (and so the issue's 0.1) is met, 99 % of the
+  // errors are within the issue's 0.03, the file says what the report says, quaternion signs are
+  // continuous.
   EXPECT_LE(a.report.max_error, o.tolerance);
   EXPECT_LE(a.report.max_error, 0.1);
+  EXPECT_LE(a.report.p99_error, 0.03);
   EXPECT_NEAR(a.own.max, a.report.max_error, 0.01 * a.report.max_error);
   EXPECT_EQ(a.own.bone, a.report.worst_bone);
   EXPECT_EQ(a.own.frame, a.report.worst_frame);
@@ -559,14 +565,28 @@ Acceptance accept(const RetargetResult& dense, const MmdSkeleton& model, const B
   return a;
 }
 
+std::filesystem::path sample(const char* name) {
+  return odoru::test::source_dir() / "samples" / name;
+}
+
+// The synthetic dances of samples/ are at 120 BPM from frame 0 (samples/make_samples.cc): 15
+// frames a beat at 30 fps.
+constexpr BeatGrid kSampleGrid{120, 0};
+
 const Acceptance& dance_on_default() {
   static const Acceptance a =
-      accept(convert(odoru::test::source_dir() / "samples" / "dance.bvh", default_skeleton()),
-             default_skeleton(), BeatGrid{120, 0});
+      accept(convert(sample("dance.bvh"), default_skeleton()), default_skeleton(), kSampleGrid);
   return a;
 }
 
-// samples/dance.bvh: 120 BPM from frame 0 (samples/make_samples.cc), 15 frames a beat at 30 fps.
+const Acceptance& dance_on_sample_model() {
+  static const Acceptance a = [] {
+    const MmdSkeleton s = load_model("miu200521358__mlib_go__sample_model.pmx");
+    return accept(convert(sample("dance.bvh"), s), s, kSampleGrid);
+  }();
+  return a;
+}
+
 TEST(key_reduction_accept, sample_dance_on_the_default_skeleton) {
   const Acceptance& a = dance_on_default();
   print_report("dance.bvh -> default skeleton, 120 BPM", a.report);
@@ -576,57 +596,74 @@ TEST(key_reduction_accept, sample_dance_on_the_default_skeleton) {
 
 TEST(key_reduction_accept, sample_dance_on_sample_model) {
   ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
-  const MmdSkeleton s = load_model("miu200521358__mlib_go__sample_model.pmx");
-  const Acceptance a =
-      accept(convert(odoru::test::source_dir() / "samples" / "dance.bvh", s), s, BeatGrid{120, 0});
+  const Acceptance& a = dance_on_sample_model();
   print_report("dance.bvh -> sample_model, 120 BPM", a.report);
-  EXPECT_LE(a.report.keys_after * 5, a.report.keys_before);
+  EXPECT_LE(a.report.keys_after * 6, a.report.keys_before);
   EXPECT_GE(a.report.on_quarter_beat, 0.8);
 }
 
-// Perfume: no tempo given yet (the CLI will pass the estimated one); the grid here is 128 BPM
-// from frame 0, an assumption of this test.
-TEST(key_reduction_accept, perfume_on_sample_model_at_128_bpm) {
-  ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
-  ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
-  const MmdSkeleton s = load_model("miu200521358__mlib_go__sample_model.pmx");
-  const Acceptance a = accept(convert(path, s), s, BeatGrid{128, 0});
-  print_report("perfume_A_test.bvh -> sample_model, 128 BPM (assumed)", a.report);
-  EXPECT_LE(a.report.keys_after * 3, a.report.keys_before);
+// The other synthetic dances: natural.bvh meets every target. happy.bvh is natural.bvh with its
+// timing warped by up to 2 frames inside each beat (make_samples.cc), so its accents are off the
+// grid by construction: 89 % / 86 % of its keys on 1/4 beats.
+TEST(key_reduction_accept, natural_and_happy_on_both_skeletons) {
+  for (const char* file : {"natural.bvh", "happy.bvh"}) {
+    const bool warped = std::string(file) == "happy.bvh";
+    for (const char* pmx : {"", "miu200521358__mlib_go__sample_model.pmx"}) {
+      if (*pmx && !std::filesystem::exists(odoru::test::shared_data() / "mmd" / pmx)) continue;
+      SCOPED_TRACE(std::string(file) + " on " + (*pmx ? pmx : "the default skeleton"));
+      const MmdSkeleton s = load_model(pmx);
+      const Acceptance a = accept(convert(sample(file), s), s, kSampleGrid);
+      print_report(file, a.report);
+      EXPECT_LE(a.report.keys_after * 6, a.report.keys_before);
+      EXPECT_GE(a.report.on_quarter_beat, warped ? 0.85 : 0.9);
+    }
+  }
 }
 
-// The issue's targets not met yet (see the report): p99 <= 0.03 with keys <= 1/6 everywhere,
-// and 90 % of the sample dance's keys on 1/4 beats.
+// Perfume at the tempo the CLI estimates (expressive/tempo.h), as `odoru convert` runs it.
+const Acceptance& perfume_on_sample_model() {
+  static const Acceptance a = [] {
+    const auto path = odoru::test::shared_data() / "bvh/perfume_A_test.bvh";
+    const MmdSkeleton s = load_model("miu200521358__mlib_go__sample_model.pmx");
+    const auto bytes = odoru::test::slurp(path);
+    f::Warnings w;
+    auto bvh = f::read_bvh(bytes, w);
+    EXPECT_TRUE(bvh.ok());
+    BvhSource source = bvh_to_canonical(bvh.value());
+    assign_roles(source.skeleton);
+    const Motion at30 = resample(source.skeleton, source.motion, 30.0);
+    const auto tempo = expressive::estimate_tempo(source.skeleton, at30);
+    std::printf("  estimated tempo %.2f BPM, first beat at frame %.2f\n", tempo.bpm,
+                tempo.beat_offset);
+    EXPECT_GT(tempo.bpm, 0);
+    return accept(convert(path, s), s, BeatGrid{tempo.bpm, tempo.beat_offset});
+  }();
+  return a;
+}
+
+TEST(key_reduction_accept, perfume_on_sample_model_at_the_estimated_tempo) {
+  ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
+  ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  const Acceptance& a = perfume_on_sample_model();
+  print_report("perfume_A_test.bvh -> sample_model, estimated tempo", a.report);
+  EXPECT_LE(a.report.keys_after * 2.8, a.report.keys_before);  // today 1/2.95
+}
+
+// The issue's targets out of reach (see the comment above the acceptance tests).
 TEST(key_reduction_accept, DISABLED_issue_targets_sample_dance) {
-  const Acceptance& a = dance_on_default();
-  EXPECT_LE(a.report.keys_after * 6, a.report.keys_before);
-  EXPECT_LE(a.report.p99_error, 0.03);
-  EXPECT_GE(a.report.on_quarter_beat, 0.9);
+  EXPECT_GE(dance_on_default().report.on_quarter_beat, 0.9);
 }
 
 TEST(key_reduction_accept, DISABLED_issue_targets_sample_dance_on_sample_model) {
   ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
-  const MmdSkeleton s = load_model("miu200521358__mlib_go__sample_model.pmx");
-  ReductionOptions o;
-  o.grid = BeatGrid{120, 0};
-  ReductionReport r;
-  reduce_keys(convert(odoru::test::source_dir() / "samples" / "dance.bvh", s), s, o, r);
-  EXPECT_LE(r.keys_after * 6, r.keys_before);
-  EXPECT_LE(r.p99_error, 0.03);
-  EXPECT_GE(r.on_quarter_beat, 0.9);
+  EXPECT_GE(dance_on_sample_model().report.on_quarter_beat, 0.9);
 }
 
 TEST(key_reduction_accept, DISABLED_issue_targets_perfume) {
   ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
   ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
-  const MmdSkeleton s = load_model("miu200521358__mlib_go__sample_model.pmx");
-  ReductionOptions o;
-  o.grid = BeatGrid{128, 0};
-  ReductionReport r;
-  reduce_keys(convert(path, s), s, o, r);
-  EXPECT_LE(r.keys_after * 6, r.keys_before);
-  EXPECT_LE(r.max_error, 0.1);
-  EXPECT_LE(r.p99_error, 0.03);
+  EXPECT_LE(perfume_on_sample_model().report.keys_after * 6,
+            perfume_on_sample_model().report.keys_before);
 }
 
 }  // namespace
