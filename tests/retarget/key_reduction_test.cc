@@ -452,6 +452,44 @@ TEST(key_reduction, forced_frames_are_keys_of_every_keyed_bone) {
   }
 }
 
+// dense_bones: those bones keep a key on every frame with the dense VMD's values (so they play
+// exactly), the others are still reduced.
+TEST(key_reduction, dense_bones_keep_every_frame) {
+  const MmdSkeleton& s = default_skeleton();
+  const RetargetResult dense = convert(odoru::test::source_dir() / "samples" / "dance.bvh", s);
+  const int arm = s.find("左腕"), center = s.find("センター");
+  ASSERT_GE(arm, 0);
+  ASSERT_GE(center, 0);
+  ReductionOptions o;
+  o.grid = BeatGrid{120, 0};
+  o.dense_bones = {arm, center};
+  ReductionReport r;
+  const f::VmdMotion out = reduce_keys(dense, s, o, r);
+  std::map<std::string, std::map<std::uint32_t, const f::BoneKey*>> keys;
+  for (const f::BoneKey& k : out.bones) keys[utf8(k.name)][k.frame] = &k;
+  const f::VmdMotion reference = to_vmd(dense, s);
+  std::size_t compared = 0;
+  for (const f::BoneKey& k : reference.bones) {
+    const std::string name = utf8(k.name);
+    if (name != "左腕" && name != "センター") continue;
+    const auto it = keys[name].find(k.frame);
+    ASSERT_NE(it, keys[name].end()) << name << " frame " << k.frame;
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(it->second->position[i], k.position[i]);
+    // The quaternion, up to its sign (the reduction keeps signs continuous key to key).
+    double dot = 0;
+    for (int i = 0; i < 4; ++i) dot += it->second->rotation[i] * k.rotation[i];
+    EXPECT_NEAR(std::abs(dot), 1.0, 1e-6) << name << " frame " << k.frame;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2 * dense.track.frames);
+  EXPECT_EQ(keys["左腕"].size(), dense.track.frames);
+  for (const auto& [name, frames] : keys) {
+    if (name != "左腕" && name != "センター") EXPECT_LT(frames.size(), dense.track.frames) << name;
+  }
+  EXPECT_LT(keys["右ひじ"].size(), dense.track.frames / 4);  // 17 of 121 on the beats
+  EXPECT_LE(r.max_error, o.tolerance);
+}
+
 // A tighter tolerance is met and costs keys; no tolerance keeps the dense keys.
 TEST(key_reduction, tolerance_is_met_and_trades_keys) {
   const MmdSkeleton& s = default_skeleton();
