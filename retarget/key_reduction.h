@@ -76,9 +76,10 @@ int grid_level(const BeatGrid& grid, std::uint32_t frame);
 // a 1080-pixel-high frame has 54 px per unit, so 2.8 mm is 1.9 px in that full-body close-up and
 // well under 1 px in a usual stage shot (the model at a third of the frame height): below what
 // a viewer sees in motion. The errors crowd below the tolerance (the reduction uses what it is
-// allowed), so the 99th percentile comes out at about 0.8 of it: 0.026-0.029 units on the
-// project's dances and Perfume, within the 0.03 (2.4 mm) the key-reduction issue asks for.
-// Figures per tolerance: tests/bench/reduction_limits.cc.
+// allowed), so the 99th percentile comes out at 0.67-0.87 of it: Perfume onto sample_model
+// 0.028 units, the samples/ dances 0.023-0.029 (within the 0.03 = 2.4 mm the key-reduction
+// issue asks for), walk.vmd onto sample_model 0.031. Figures per tolerance:
+// tests/bench/reduction_limits.cc.
 inline constexpr double kDefaultTolerance = 0.035;
 
 struct ReductionOptions {

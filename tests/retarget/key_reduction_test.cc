@@ -37,16 +37,27 @@ constexpr double kPi = 3.14159265358979323846;
 
 using test::load_model;
 
-// The pipeline as the CLI runs it (tests/retarget/retarget_test.cc's convert()).
-RetargetResult convert(const std::filesystem::path& bvh_path, const MmdSkeleton& model) {
+// The pipeline as the CLI runs it (tests/retarget/retarget_test.cc's convert()): the BVH as the
+// canonical motion at 30 fps, then retargeted.
+struct Take {
+  BvhSource source;
+  Motion at30;
+};
+Take read_take(const std::filesystem::path& bvh_path) {
   const auto bytes = odoru::test::slurp(bvh_path);
   f::Warnings w;
   auto bvh = f::read_bvh(bytes, w);
-  EXPECT_TRUE(bvh.ok());
-  BvhSource source = bvh_to_canonical(bvh.value());
-  assign_roles(source.skeleton);
-  const Motion at30 = resample(source.skeleton, source.motion, 30.0);
-  return retarget(source.skeleton, at30, model);
+  EXPECT_TRUE(bvh.ok()) << bvh_path;
+  if (!bvh.ok()) return {};
+  Take t{bvh_to_canonical(bvh.value()), {}};
+  assign_roles(t.source.skeleton);
+  t.at30 = resample(t.source.skeleton, t.source.motion, 30.0);
+  return t;
+}
+
+RetargetResult convert(const std::filesystem::path& bvh_path, const MmdSkeleton& model) {
+  const Take t = read_take(bvh_path);
+  return retarget(t.source.skeleton, t.at30, model);
 }
 
 std::string utf8(const std::array<std::uint8_t, 15>& name) {
@@ -663,18 +674,12 @@ const Acceptance& perfume_on_sample_model() {
   static const Acceptance a = [] {
     const auto path = odoru::test::shared_data() / "bvh/perfume_A_test.bvh";
     const MmdSkeleton s = load_model("miu200521358__mlib_go__sample_model.pmx");
-    const auto bytes = odoru::test::slurp(path);
-    f::Warnings w;
-    auto bvh = f::read_bvh(bytes, w);
-    EXPECT_TRUE(bvh.ok());
-    BvhSource source = bvh_to_canonical(bvh.value());
-    assign_roles(source.skeleton);
-    const Motion at30 = resample(source.skeleton, source.motion, 30.0);
-    const auto tempo = expressive::estimate_tempo(source.skeleton, at30);
+    const Take t = read_take(path);
+    const auto tempo = expressive::estimate_tempo(t.source.skeleton, t.at30);
     std::printf("  estimated tempo %.2f BPM, first beat at frame %.2f\n", tempo.bpm,
                 tempo.beat_offset);
     EXPECT_GT(tempo.bpm, 0);
-    return accept(convert(path, s), s, BeatGrid{tempo.bpm, tempo.beat_offset});
+    return accept(retarget(t.source.skeleton, t.at30, s), s, BeatGrid{tempo.bpm, tempo.beat_offset});
   }();
   return a;
 }
