@@ -495,7 +495,9 @@ TEST(key_reduction, dense_bones_keep_every_frame) {
   EXPECT_EQ(compared, 2 * dense.track.frames);
   EXPECT_EQ(keys["左腕"].size(), dense.track.frames);
   for (const auto& [name, frames] : keys) {
-    if (name != "左腕" && name != "センター") EXPECT_LT(frames.size(), dense.track.frames) << name;
+    if (name != "左腕" && name != "センター") {
+      EXPECT_LT(frames.size(), dense.track.frames) << name;
+    }
   }
   EXPECT_LT(keys["右ひじ"].size(), dense.track.frames / 4);  // 17 of 121 on the beats
   EXPECT_LE(r.max_error, o.tolerance);
@@ -689,7 +691,7 @@ TEST(key_reduction_accept, perfume_on_sample_model_at_the_estimated_tempo) {
   ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
   const Acceptance& a = perfume_on_sample_model();
   print_report("perfume_A_test.bvh -> sample_model, estimated tempo", a.report);
-  EXPECT_LE(a.report.keys_after * 2.8, a.report.keys_before);  // today 1/2.95
+  EXPECT_LE(a.report.keys_after * 14, a.report.keys_before * 5);  // <= 1/2.8; today 1/2.95
 }
 
 // The targets out of reach (see the comment above the acceptance tests).
