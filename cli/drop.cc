@@ -1,11 +1,13 @@
 #include "cli/drop.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <toml++/toml.h>
 
 #include <algorithm>
 #include <cctype>
+#include <optional>
 #include <system_error>
 
 #include "cli/common.h"
@@ -41,64 +43,68 @@ f::Result<DropSettings> read_drop_settings(const fs::path& toml_file) {
   } catch (const toml::parse_error& e) {
     return f::Diagnostic{std::string(e.description()), "odoru.toml", 0, e.source().begin.line};
   }
-  auto bad = [&](const char* key, const char* expected) {
+  auto line_of = [&](const char* key) {
     const auto* node = t.get(key);
-    return f::Diagnostic{fmt::format("\"{}\" must be {}", key, expected), "odoru.toml", 0,
-                         node ? node->source().begin.line : 0};
+    return node ? node->source().begin.line : 0;
   };
+  static constexpr const char* kKnown[] = {"style", "strength",  "part", "bpm",  "offset",
+                                           "keys",  "tolerance", "ik",   "model"};
   for (auto&& [key, node] : t) {
     const std::string k(key.str());
-    static const char* known[] = {"style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model"};
-    if (std::none_of(std::begin(known), std::end(known), [&](const char* n) { return k == n; }))
-      return f::Diagnostic{fmt::format("unknown setting \"{}\" (known: style, strength, part, bpm, offset, keys, "
-                                       "tolerance, ik, model)", k), "odoru.toml", 0, node.source().begin.line};
+    if (std::none_of(std::begin(kKnown), std::end(kKnown), [&](const char* n) { return k == n; }))
+      return f::Diagnostic{fmt::format("unknown setting \"{}\" (known: {})", k,
+                                       fmt::join(std::begin(kKnown), std::end(kKnown), ", ")),
+                           "odoru.toml", 0, node.source().begin.line};
   }
+  // Each setting present is read as T and handed to `take`, which stores it and says whether it
+  // is acceptable; the first one that is not (or is not a T) is the error.
+  std::optional<f::Diagnostic> error;
+  auto read = [&]<class T>(const char* key, const char* expected, auto&& take) {
+    if (error || !t.contains(key)) return;
+    const std::optional<T> v = t[key].template value<T>();
+    if (!v || !take(*v))
+      error = f::Diagnostic{fmt::format("\"{}\" must be {}", key, expected), "odoru.toml", 0,
+                            line_of(key)};
+  };
   ConvertOptions& c = s.convert;
-  if (t.contains("style")) {
-    auto v = t["style"].value<std::string>();
-    if (!v) return bad("style", "a string");
-    c.style = *v;
-  }
-  if (t.contains("strength")) {
-    auto v = t["strength"].value<double>();
-    if (!v || *v < 0 || *v > 3) return bad("strength", "a number from 0 to 3");
-    c.strength = *v;
-  }
-  if (t.contains("part")) {
-    auto v = t["part"].value<std::string>();
-    if (!v || !expressive::part_choice_from_name(*v)) return bad("part", "\"paper\", \"auto\", \"legs\", \"arms\" or \"trunk\"");
-    c.part = *v;
-  }
-  if (t.contains("bpm")) {
-    auto v = t["bpm"].value<double>();
-    if (!v || *v < 20 || *v > 400) return bad("bpm", "a number from 20 to 400");
-    c.bpm = *v;
-  }
-  if (t.contains("offset")) {
-    auto v = t["offset"].value<double>();
-    if (!v) return bad("offset", "a number (frames at 30 fps)");
-    c.beat_offset = *v;
-  }
-  if (t.contains("keys")) {
-    auto v = t["keys"].value<std::string>();
-    if (!v || (*v != "beat" && *v != "dense")) return bad("keys", "\"beat\" or \"dense\"");
-    c.dense_keys = *v == "dense";
-  }
-  if (t.contains("tolerance")) {
-    auto v = t["tolerance"].value<double>();
-    if (!v || !(*v > 0)) return bad("tolerance", "a positive number (MMD units)");
-    c.tolerance = *v;
-  }
-  if (t.contains("ik")) {
-    auto v = t["ik"].value<bool>();
-    if (!v) return bad("ik", "true or false");
-    c.ik = *v;
-  }
-  if (t.contains("model")) {
-    auto v = t["model"].value<std::string>();
-    if (!v) return bad("model", "a string (a PMX or PMD path)");
-    c.model = from_utf8(*v);
-  }
+  read.operator()<std::string>("style", "a string", [&](const std::string& v) {
+    c.style = v;
+    return true;
+  });
+  read.operator()<double>("strength", "a number from 0 to 3", [&](double v) {
+    c.strength = v;
+    return v >= 0 && v <= 3;
+  });
+  read.operator()<std::string>("part", "\"paper\", \"auto\", \"legs\", \"arms\" or \"trunk\"",
+                               [&](const std::string& v) {
+                                 c.part = v;
+                                 return expressive::part_choice_from_name(v).has_value();
+                               });
+  read.operator()<double>("bpm", "a number from 20 to 400", [&](double v) {
+    c.bpm = v;
+    return v >= 20 && v <= 400;
+  });
+  read.operator()<double>("offset", "a number (frames at 30 fps)", [&](double v) {
+    c.beat_offset = v;
+    return true;
+  });
+  read.operator()<std::string>("keys", "\"beat\" or \"dense\"", [&](const std::string& v) {
+    c.dense_keys = v == "dense";
+    return v == "beat" || v == "dense";
+  });
+  read.operator()<double>("tolerance", "a positive number (MMD units)", [&](double v) {
+    c.tolerance = v;
+    return v > 0;
+  });
+  read.operator()<bool>("ik", "true or false", [&](bool v) {
+    c.ik = v;
+    return true;
+  });
+  read.operator()<std::string>("model", "a string (a PMX or PMD path)", [&](const std::string& v) {
+    c.model = from_utf8(v);
+    return true;
+  });
+  if (error) return *error;
   return s;
 }
 

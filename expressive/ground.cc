@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <limits>
 
 namespace odoru::expressive {
@@ -13,7 +14,7 @@ using retarget::Skeleton;
 using retarget::Vec3;
 using retarget::WorldFrame;
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = std::numbers::pi;
 constexpr double kFootChoiceScale = 0.01;  // metres: the lower-toe weighting of the paper's rule
 // Metres: the largest horizontal body offset double support may use to keep both knees.
 constexpr double kMaxHorizontalOffset = 0.10;

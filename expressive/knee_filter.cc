@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <utility>
 
 namespace odoru::expressive {
@@ -14,8 +15,8 @@ using retarget::Skeleton;
 using retarget::Vec3;
 using retarget::WorldFrame;
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180;
+constexpr double kPi = std::numbers::pi;
+constexpr double kRadPerDeg = kPi / 180;
 // Bend (180 - interior angle), degrees: at and above kFrameAxisBend the frame's own thigh x shin
 // is the hinge; at and below kStableAxisBend the take's stable axis is (thigh x shin of a leg bent
 // 10 degrees is sin(10) = 0.17 of the bones' product: still a direction, but one that a few
@@ -67,10 +68,13 @@ double interior_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
   const double nu = u.norm(), nv = v.norm();
   if (nu == 0 || nv == 0) return 180;
   // atan2 of |u x v| and u.v: accurate near 0 and 180 where acos of the dot product is not.
-  return std::atan2(u.cross(v).norm(), u.dot(v)) / kDeg;
+  return std::atan2(u.cross(v).norm(), u.dot(v)) / kRadPerDeg;
 }
 
-std::vector<double> knee_angle(const Skeleton& s, const Motion& m, Side side) {
+namespace {
+// angle(world pose, leg) at every frame; empty when the side's leg is not mapped.
+template <class Angle>
+std::vector<double> per_frame(const Skeleton& s, const Motion& m, Side side, Angle&& angle) {
   const LegJoints leg = leg_joints(s, side);
   std::vector<double> out;
   if (!leg.valid()) return out;
@@ -78,11 +82,18 @@ std::vector<double> knee_angle(const Skeleton& s, const Motion& m, Side side) {
   WorldFrame w;
   for (std::size_t f = 0; f < m.frames; ++f) {
     retarget::forward_kinematics(s, m, f, w);
-    out[f] = interior_angle_deg(w.position[static_cast<std::size_t>(leg.upper)],
-                                w.position[static_cast<std::size_t>(leg.lower)],
-                                w.position[static_cast<std::size_t>(leg.foot)]);
+    out[f] = angle(w, leg);
   }
   return out;
+}
+}  // namespace
+
+std::vector<double> knee_angle(const Skeleton& s, const Motion& m, Side side) {
+  return per_frame(s, m, side, [](const WorldFrame& w, const LegJoints& leg) {
+    return interior_angle_deg(w.position[static_cast<std::size_t>(leg.upper)],
+                              w.position[static_cast<std::size_t>(leg.lower)],
+                              w.position[static_cast<std::size_t>(leg.foot)]);
+  });
 }
 
 KneeExtrema find_extrema(std::span<const double> a, double hysteresis_deg) {
@@ -183,7 +194,7 @@ double rotate_knee(Motion& m, std::size_t f, const LegJoints& leg, const KneeHin
 // The exact solve of set_knee_angle on a prepared hinge.
 double solve_knee_angle(Motion& m, std::size_t f, const LegJoints& leg, const KneeHinge& h,
                         double target_deg) {
-  const double target = std::clamp(target_deg, 0.0, 180.0) * kDeg;
+  const double target = std::clamp(target_deg, 0.0, 180.0) * kRadPerDeg;
   const Vec3& axis = h.axis;
   // Rotating v about the axis by phi: cos(interior) = A + B cos(phi) + C sin(phi).
   const Vec3 along = axis.dot(h.v) * axis, across = h.v - along;
@@ -206,16 +217,9 @@ double solve_knee_angle(Motion& m, std::size_t f, const LegJoints& leg, const Kn
 
 std::vector<double> signed_knee_angle(const Skeleton& s, const Motion& m, Side side,
                                       const Vec3& stable_axis) {
-  const LegJoints leg = leg_joints(s, side);
-  std::vector<double> out;
-  if (!leg.valid()) return out;
-  out.resize(m.frames);
-  WorldFrame w;
-  for (std::size_t f = 0; f < m.frames; ++f) {
-    retarget::forward_kinematics(s, m, f, w);
-    out[f] = 180 - knee_hinge(s, w, leg, stable_axis).flexion / kDeg;
-  }
-  return out;
+  return per_frame(s, m, side, [&](const WorldFrame& w, const LegJoints& leg) {
+    return 180 - knee_hinge(s, w, leg, stable_axis).flexion / kRadPerDeg;
+  });
 }
 
 std::vector<double> signed_knee_angle(const Skeleton& s, const Motion& m, Side side) {
@@ -233,7 +237,7 @@ KneeScaled scale_knee_angle(const Skeleton& s, Motion& m, std::size_t f, const W
                             const LegJoints& leg, const Vec3& stable_axis, double ratio) {
   const KneeHinge h = knee_hinge(s, w, leg, stable_axis);
   KneeScaled out;
-  out.flexion_deg = h.flexion / kDeg;
+  out.flexion_deg = h.flexion / kRadPerDeg;
   if (h.flexion >= 0) {
     out.reached_deg = solve_knee_angle(m, f, leg, h, ratio * h.before_deg);
   } else {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 #include <complex>
 #include <span>
 #include <vector>
@@ -14,7 +15,7 @@ using retarget::Quat;
 using retarget::Role;
 using retarget::Vec3;
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = std::numbers::pi;
 constexpr int kMaxTeeth = 4;  // comb teeth: lags up to 4 beats (fewer on a short take)
 // Harmonics of the beat frequency in the refinement and the confidence: the two-beat period's
 // (h = 1/2, 3/2, 5/2: arms and sways over two beats) and the beat's own (1, 2, 3).

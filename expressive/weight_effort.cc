@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <complex>
 
 #include "expressive/tempo.h"
@@ -13,8 +14,8 @@ using retarget::Quat;
 using retarget::Role;
 using retarget::Vec3;
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = 180.0 / kPi;  // degrees per radian
+constexpr double kPi = std::numbers::pi;
+constexpr double kDegPerRad = 180.0 / kPi;
 
 int axis_index(Axis a) { return static_cast<int>(a); }
 
@@ -56,7 +57,7 @@ double weight(std::span<const double> gamma, std::size_t j) { return j < gamma.s
 double rotation_angle_degrees(const Quat& a, const Quat& b) {
   const Quat d = a.conjugate() * b;
   // 2 atan2(|v|, |w|): accurate for small angles, and the shortest way round (q and -q alike).
-  return 2.0 * std::atan2(d.vec().norm(), std::abs(d.w())) * kDeg;
+  return 2.0 * std::atan2(d.vec().norm(), std::abs(d.w())) * kDegPerRad;
 }
 
 bool in_part(Role r, BodyPart part) {
@@ -101,7 +102,7 @@ std::vector<EulerOrder> bvh_euler_orders(const formats::BvhMotion& bvh) {
 std::array<double, 3> euler_degrees(const Quat& q, EulerOrder order) {
   if (!is_tait_bryan(order)) order = kDefaultEulerOrder;
   const std::array<double, 3> r = decompose(q.normalized().toRotationMatrix(), order, 0.0);
-  return {r[0] * kDeg, r[1] * kDeg, r[2] * kDeg};
+  return {r[0] * kDegPerRad, r[1] * kDegPerRad, r[2] * kDegPerRad};
 }
 
 std::vector<double> euler_track(const retarget::Motion& motion, std::size_t joint, EulerOrder order) {
@@ -111,8 +112,8 @@ std::vector<double> euler_track(const retarget::Motion& motion, std::size_t join
   std::array<double, 3> prev{};
   for (std::size_t f = 0; f < motion.frames; ++f) {
     const Eigen::Matrix3d m = motion.rotation(f, joint).normalized().toRotationMatrix();
-    std::array<double, 3> r = decompose(m, order, f == 0 ? 0.0 : prev[2] / kDeg);
-    for (double& v : r) v *= kDeg;
+    std::array<double, 3> r = decompose(m, order, f == 0 ? 0.0 : prev[2] / kDegPerRad);
+    for (double& v : r) v *= kDegPerRad;
     std::array<double, 3> pick = r;
     if (f > 0) {
       // The two triples of the same rotation; each unwrapped to the previous frame.

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numbers>
 
 #include "formats/text.h"
 #include "retarget/bezier_fit.h"
@@ -703,7 +704,7 @@ class Reducer {
     }
   }
 
-  static constexpr double kPi = 3.14159265358979323846;
+  static constexpr double kPi = std::numbers::pi;
   std::vector<int> levels_;
   std::vector<int> quarter_, eighth_;    // frames of levels 0..2 and 0..3, ascending
   static constexpr int kFirstGuess = 4;  // frames: where a stretch's first search starts

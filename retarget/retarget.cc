@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "formats/text.h"
 #include "retarget/bone_map.h"
@@ -14,8 +15,8 @@ namespace odoru::retarget {
 namespace {
 
 constexpr double kEps = 1e-9;
-constexpr double kKneeMax = -0.5 * 3.14159265358979323846 / 180;  // MMD's knee limit, radians
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kKneeMax = -0.5 * std::numbers::pi / 180;  // MMD's knee limit, radians
+constexpr double kPi = std::numbers::pi;
 
 // Rotation taking the orthonormal frame built from (u, v) onto the one built from (a, b):
 // maps u onto a exactly and v into the plane of a and b.

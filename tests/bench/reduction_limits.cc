@@ -1,11 +1,12 @@
 // What key reduction can reach on a dance, as figures (a measurement, not a test): the figures
 // behind the key-reduction issue's note.
 //
-//   odoru_reduction_limits [BVH [PMX]]   (default: ../shared/data's perfume_A_test.bvh onto
-//                                          sample_model.pmx; PMX "-" = the default skeleton)
+//   odoru_reduction_limits [BVH [PMX [BPM]]]   (default: ../shared/data's perfume_A_test.bvh
+//                                                onto sample_model.pmx; PMX "-" = the default
+//                                                skeleton; samples/ dances: BPM 120)
 //
-// The dance is converted as `odoru convert` does (30 fps, the tempo estimated from the motion,
-// or 120 BPM from frame 0 for a file of samples/, their known tempo), then:
+// The dance is converted as `odoru convert` does (30 fps; the grid at BPM from frame 0, or the
+// tempo estimated from the motion), then:
 //  1. Tolerance sweep: reduce_keys at each tolerance; keys, ratio, max, p99, share on 1/4 beats.
 //  2. The no-accumulation bound: each keyed bone reduced alone, every other bone keyed on every
 //     frame (exact), at the tolerance; the sum over bones of those key counts. A reduction of
@@ -13,8 +14,10 @@
 //     shell point: the errors of a bone's own shell points and of the bones between it and the
 //     next keyed bone cannot be cancelled by its descendants. Printed with and without the grid.
 //  3. For each bone alone at the tolerance: its keys and how many are off the 1/4-beat grid.
+#include <array>
 #include <cstdio>
-#include <cstring>
+#include <cstdlib>
+#include <optional>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -22,6 +25,7 @@
 #include "expressive/tempo.h"
 #include "formats/bvh.h"
 #include "formats/pmx.h"
+#include "formats/text.h"
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
 #include "retarget/key_reduction.h"
@@ -35,16 +39,36 @@ namespace f = odoru::formats;
 namespace rt = odoru::retarget;
 namespace fs = std::filesystem;
 
-std::size_t off_grid(const f::VmdMotion& m, const rt::BeatGrid& g, const std::string& bone) {
+// Keys of `bone` (all bones when < 0) off the 1/4-beat grid.
+std::size_t off_grid(const f::VmdMotion& m, const rt::BeatGrid& g, const rt::MmdSkeleton& model,
+                     int bone) {
+  const auto name = bone >= 0 ? f::text::to_field<15>(model.bones[bone].name_cp932)
+                              : std::array<std::uint8_t, 15>{};
   std::size_t n = 0;
   for (const f::BoneKey& k : m.bones) {
-    const std::string name(reinterpret_cast<const char*>(k.name.data()),
-                           strnlen(reinterpret_cast<const char*>(k.name.data()), k.name.size()));
-    if (!bone.empty() && name != bone) continue;
+    if (bone >= 0 && k.name != name) continue;
     const int l = rt::grid_level(g, k.frame);
     if (l < 0 || l > 2) ++n;
   }
   return n;
+}
+
+// One keyed bone reduced alone: every other keyed bone keeps all its frames.
+struct Alone {
+  std::size_t keys = 0, off_grid = 0;
+};
+Alone reduce_alone(const rt::RetargetResult& dense, const rt::MmdSkeleton& model,
+                   const std::vector<int>& keyed, int bone, double tolerance,
+                   const std::optional<rt::BeatGrid>& grid) {
+  rt::ReductionOptions o;
+  o.grid = grid;
+  o.tolerance = tolerance;
+  for (int other : keyed)
+    if (other != bone) o.dense_bones.push_back(other);
+  rt::ReductionReport r;
+  const f::VmdMotion m = rt::reduce_keys(dense, model, o, r);
+  return {r.keys_after - (keyed.size() - 1) * dense.track.frames,
+          grid ? off_grid(m, *grid, model, bone) : 0};
 }
 
 }  // namespace
@@ -77,16 +101,16 @@ int main(int argc, char** argv) {
   rt::assign_roles(src.skeleton);
   const rt::Motion at30 = rt::resample(src.skeleton, src.motion, 30.0);
   const rt::RetargetResult dense = rt::retarget(src.skeleton, at30, model);
-  rt::BeatGrid grid{120, 0};  // samples/: their known tempo
-  const bool sample = bvh_path.parent_path().filename() == "samples";
-  if (!sample) {
+  const bool known = argc > 3;
+  rt::BeatGrid grid{known ? std::atof(argv[3]) : 0.0, 0};
+  if (!known) {
     const auto tempo = odoru::expressive::estimate_tempo(src.skeleton, at30);
     grid = {tempo.bpm, tempo.beat_offset};
   }
   std::printf("%s onto %s: %zu frames, grid %.2f BPM from frame %.2f (%s)\n\n",
               bvh_path.filename().string().c_str(),
               pmx_arg == "-" ? "the default skeleton" : fs::path(pmx_arg).filename().string().c_str(),
-              dense.track.frames, grid.bpm, grid.offset, sample ? "known" : "estimated");
+              dense.track.frames, grid.bpm, grid.offset, known ? "given" : "estimated");
 
   std::printf("1. tolerance sweep\n%9s %7s %7s %8s %8s %8s\n", "tolerance", "keys", "1/ratio",
               "max", "p99", "on 1/4");
@@ -106,20 +130,17 @@ int main(int argc, char** argv) {
     if (dense.track.keyed[b]) keyed.push_back(static_cast<int>(b));
   const std::size_t dense_keys = keyed.size() * dense.track.frames;
   std::printf("\n2. no-accumulation bound (each bone alone, the others exact)\n");
-  for (double tol : {0.035, 0.05, 0.1}) {
+  constexpr double kShown = 0.035;  // the tolerance whose per-bone figures part 3 lists
+  std::vector<Alone> shown;
+  for (double tol : {kShown, 0.05, 0.1}) {
     for (bool with_grid : {true, false}) {
       std::size_t sum = 0, off = 0;
       for (int b : keyed) {
-        rt::ReductionOptions o;
-        if (with_grid) o.grid = grid;
-        o.tolerance = tol;
-        for (int other : keyed)
-          if (other != b) o.dense_bones.push_back(other);
-        rt::ReductionReport r;
-        const f::VmdMotion m = rt::reduce_keys(dense, model, o, r);
-        const std::size_t own = r.keys_after - (keyed.size() - 1) * dense.track.frames;
-        sum += own;
-        if (with_grid) off += off_grid(m, grid, model.bones[b].name_cp932);
+        const Alone a = reduce_alone(dense, model, keyed, b, tol,
+                                     with_grid ? std::optional(grid) : std::nullopt);
+        sum += a.keys;
+        off += a.off_grid;
+        if (tol == kShown && with_grid) shown.push_back(a);
       }
       std::printf("  tolerance %.3f %-9s: %zu keys (1/%.2f of %zu)", tol,
                   with_grid ? "on grid" : "no grid", sum,
@@ -131,18 +152,10 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::printf("\n3. each bone alone at tolerance 0.035 on the grid: keys, off the 1/4-beat grid\n");
-  for (int b : keyed) {
-    rt::ReductionOptions o;
-    o.grid = grid;
-    o.tolerance = 0.035;
-    for (int other : keyed)
-      if (other != b) o.dense_bones.push_back(other);
-    rt::ReductionReport r;
-    const f::VmdMotion m = rt::reduce_keys(dense, model, o, r);
-    std::printf("  %-14s %5zu %5zu\n", model.bones[b].name.c_str(),
-                r.keys_after - (keyed.size() - 1) * dense.track.frames,
-                off_grid(m, grid, model.bones[b].name_cp932));
-  }
+  std::printf("\n3. each bone alone at tolerance %.3f on the grid: keys, off the 1/4-beat grid\n",
+              kShown);
+  for (std::size_t i = 0; i < keyed.size(); ++i)
+    std::printf("  %-14s %5zu %5zu\n", model.bones[keyed[i]].name.c_str(), shown[i].keys,
+                shown[i].off_grid);
   return 0;
 }

@@ -69,6 +69,7 @@ std::string utf8(const std::array<std::uint8_t, 15>& name) {
 // bone the six points at +-d along its axes, d = max(1, length to its tail).
 struct OwnShell {
   double max = 0;
+  double p99 = 0;  // the (bone, frame) errors' value at rank ceil(0.99 (n - 1)), ascending
   std::string bone;
   std::uint32_t frame = 0;
 };
@@ -80,6 +81,7 @@ OwnShell own_shell_error(const MmdSkeleton& model, const f::VmdMotion& ref,
   std::vector<std::uint8_t> ir, ic;
   WorldPose wr, wc;
   OwnShell out;
+  std::vector<double> all;  // per (bone, frame): the farthest of its six points
   for (std::size_t fr = 0; fr < frames; ++fr) {
     pr.sample(static_cast<double>(fr), lr, ir);
     pc.sample(static_cast<double>(fr), lc, ic);
@@ -90,12 +92,14 @@ OwnShell own_shell_error(const MmdSkeleton& model, const f::VmdMotion& ref,
       const Vec3 tail = bone.tail_bone >= 0 ? model.bones[bone.tail_bone].position
                                             : Vec3(bone.position + bone.tail_offset);
       const double d = std::max(1.0, (tail - bone.position).norm());
+      double worst = 0;
       for (int k = 0; k < 3; ++k) {
         for (double sign : {-1.0, 1.0}) {
           const Vec3 local = sign * d * Vec3::Unit(k);
           const Vec3 a = wr.position[b] + wr.rotation[b] * local;
           const Vec3 c = wc.position[b] + wc.rotation[b] * local;
           const double e = (a - c).norm();
+          worst = std::max(worst, e);
           if (e > out.max) {
             out.max = e;
             out.bone = bone.name;
@@ -103,7 +107,13 @@ OwnShell own_shell_error(const MmdSkeleton& model, const f::VmdMotion& ref,
           }
         }
       }
+      all.push_back(worst);
     }
+  }
+  if (!all.empty()) {
+    const auto k = static_cast<std::ptrdiff_t>(std::ceil(0.99 * static_cast<double>(all.size() - 1)));
+    std::nth_element(all.begin(), all.begin() + k, all.end());
+    out.p99 = all[static_cast<std::size_t>(k)];
   }
   return out;
 }
@@ -590,8 +600,8 @@ Acceptance accept(const RetargetResult& dense, const MmdSkeleton& model, const B
   // The independent re-measure: the file as written, read back, played, against the dense file.
   const f::VmdMotion back = through_file(out);
   a.own = own_shell_error(model, through_file(to_vmd(dense, model)), back, dense.track.frames);
-  std::printf("  re-measured from the file: max %.4f units (%s, frame %u)\n", a.own.max,
-              a.own.bone.c_str(), a.own.frame);
+  std::printf("  re-measured from the file: max %.4f units (%s, frame %u), p99 %.4f\n", a.own.max,
+              a.own.bone.c_str(), a.own.frame, a.own.p99);
   std::map<std::string, const f::BoneKey*> last;
   for (const f::BoneKey& k : back.bones) {
     const std::string name = utf8(k.name);
@@ -609,7 +619,18 @@ Acceptance accept(const RetargetResult& dense, const MmdSkeleton& model, const B
   EXPECT_LE(a.report.max_error, o.tolerance);
   EXPECT_LE(a.report.max_error, 0.1);
   EXPECT_LE(a.report.p99_error, 0.03);
+  EXPECT_LE(a.own.p99, 0.03);
   EXPECT_NEAR(a.own.max, a.report.max_error, 0.01 * a.report.max_error);
+  EXPECT_NEAR(a.own.p99, a.report.p99_error, 0.01 * a.report.p99_error);
+  // The key count and the share on 1/4 beats, from the file's keys.
+  EXPECT_EQ(back.bones.size(), a.report.keys_after);
+  std::size_t on = 0;
+  for (const f::BoneKey& k : back.bones) {
+    const int level = grid_level(grid, k.frame);
+    on += level >= 0 && level <= 2;
+  }
+  EXPECT_NEAR(static_cast<double>(on) / static_cast<double>(back.bones.size()),
+              a.report.on_quarter_beat, 1e-12);
   EXPECT_EQ(a.own.bone, a.report.worst_bone);
   EXPECT_EQ(a.own.frame, a.report.worst_frame);
   EXPECT_EQ(a.sign_flips, 0u);
