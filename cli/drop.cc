@@ -9,6 +9,7 @@
 #include <cctype>
 #include <optional>
 #include <system_error>
+#include <type_traits>
 
 #include "cli/common.h"
 #include "formats/file_io.h"
@@ -57,11 +58,14 @@ f::Result<DropSettings> read_drop_settings(const fs::path& toml_file) {
                            "odoru.toml", 0, node.source().begin.line};
   }
   // Each setting present is read as T and handed to `take`, which stores it and says whether it
-  // is acceptable; the first one that is not (or is not a T) is the error.
+  // is acceptable; the first one that is not (or is not a T) is the error. Numbers may be
+  // written as integers (bpm = 120); a yes/no or a name must be exactly that (toml++'s value()
+  // would take ik = 3 for true).
   std::optional<f::Diagnostic> error;
   auto read = [&]<class T>(const char* key, const char* expected, auto&& take) {
     if (error || !t.contains(key)) return;
-    const std::optional<T> v = t[key].template value<T>();
+    const std::optional<T> v = std::is_same_v<T, double> ? t[key].template value<T>()
+                                                         : t[key].template value_exact<T>();
     if (!v || !take(*v))
       error = f::Diagnostic{fmt::format("\"{}\" must be {}", key, expected), "odoru.toml", 0,
                             line_of(key)};

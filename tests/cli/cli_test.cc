@@ -617,6 +617,20 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
   EXPECT_NE(out.find("\"strength\" must be a number from 0 to 3"), std::string::npos) << out;
   EXPECT_NE(out.find("line 2"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "dance_happy.vmd"));
+  // No silent conversions: 3 is not a yes/no, 5 is not a name; an unknown key says which are known.
+  for (const auto& [toml, message] : std::vector<std::pair<std::string, std::string>>{
+           {"ik = 3\n", "\"ik\" must be true or false"},
+           {"style = 5\n", "\"style\" must be a string"},
+           {"speed = 2\n", "unknown setting \"speed\" (known: style, strength, part, bpm, offset, keys, "
+                           "tolerance, ik, model)"}}) {
+    std::ofstream(dir / "odoru.toml") << toml;
+    p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " 2>&1").c_str(), "r");
+    out.clear();
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+    EXPECT_NE(pclose(p), 0) << toml;
+    EXPECT_NE(out.find(message), std::string::npos) << out;
+    EXPECT_FALSE(fs::exists(dir / "dance_happy.vmd")) << toml;
+  }
 }
 
 // ---- learn ------------------------------------------------------------------------------------
