@@ -6,33 +6,20 @@
 // played with IK on the model).
 #include <benchmark/benchmark.h>
 
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <optional>
-#include <vector>
 
 #include "expressive/tempo.h"
-#include "formats/bvh.h"
-#include "formats/pmx.h"
-#include "retarget/bone_map.h"
-#include "retarget/bvh_source.h"
 #include "retarget/key_reduction.h"
 #include "retarget/retarget.h"
 
 #include "tests/bench/bench_data.h"
+#include "tests/bench/bench_takes.h"
 
 namespace {
 
 using odoru::bench::data_dir;
-using odoru::bench::slurp;
 
-namespace f = odoru::formats;
 namespace rt = odoru::retarget;
-namespace fs = std::filesystem;
-
-
 
 struct Perfume {
   rt::MmdSkeleton model;
@@ -43,20 +30,13 @@ struct Perfume {
 // The conversion, once.
 const std::optional<Perfume>& perfume() {
   static const std::optional<Perfume> p = []() -> std::optional<Perfume> {
-    const auto bvh_bytes = slurp(data_dir() / "bvh/perfume_A_test.bvh");
-    const auto pmx_bytes = slurp(data_dir() / "mmd/miu200521358__mlib_go__sample_model.pmx");
-    if (bvh_bytes.empty() || pmx_bytes.empty()) return std::nullopt;
-    f::Warnings w;
-    auto bvh = f::read_bvh(bvh_bytes, w);
-    auto pmx = f::read_pmx(pmx_bytes, w);
-    if (!bvh.ok() || !pmx.ok()) return std::nullopt;
+    const auto take = odoru::bench::read_take_at_30fps(data_dir() / "bvh/perfume_A_test.bvh");
+    auto model = odoru::bench::read_pmx_model(data_dir() / "mmd/miu200521358__mlib_go__sample_model.pmx");
+    if (!take || !model) return std::nullopt;
     Perfume out;
-    out.model = rt::skeleton_from_pmx(pmx.value());
-    rt::BvhSource src = rt::bvh_to_canonical(bvh.value());
-    rt::assign_roles(src.skeleton);
-    const rt::Motion at30 = rt::resample(src.skeleton, src.motion, 30.0);
-    out.dense = rt::retarget(src.skeleton, at30, out.model);
-    const auto tempo = odoru::expressive::estimate_tempo(src.skeleton, at30);
+    out.model = std::move(*model);
+    out.dense = rt::retarget(take->source.skeleton, take->at30, out.model);
+    const auto tempo = odoru::expressive::estimate_tempo(take->source.skeleton, take->at30);
     out.grid = rt::BeatGrid{tempo.bpm, tempo.beat_offset};
     return out;
   }();

@@ -23,15 +23,12 @@
 #include <vector>
 
 #include "expressive/tempo.h"
-#include "formats/bvh.h"
-#include "formats/pmx.h"
 #include "formats/text.h"
-#include "retarget/bone_map.h"
-#include "retarget/bvh_source.h"
 #include "retarget/key_reduction.h"
 #include "retarget/retarget.h"
 
 #include "tests/bench/bench_data.h"
+#include "tests/bench/bench_takes.h"
 
 namespace {
 
@@ -79,32 +76,28 @@ int main(int argc, char** argv) {
   const std::string pmx_arg =
       argc > 2 ? argv[2]
                : (odoru::bench::data_dir() / "mmd/miu200521358__mlib_go__sample_model.pmx").string();
-  f::Warnings w;
-  const auto bvh_bytes = odoru::bench::slurp(bvh_path);
-  auto bvh = f::read_bvh(bvh_bytes, w);
-  if (!bvh.ok()) {
+  const auto take = odoru::bench::read_take_at_30fps(bvh_path);
+  if (!take) {
     std::fprintf(stderr, "cannot read %s (../shared/data absent? set ODORU_DATA)\n",
                  bvh_path.string().c_str());
     return 1;
   }
   rt::MmdSkeleton model = rt::default_skeleton();
   if (pmx_arg != "-") {
-    const auto pmx_bytes = odoru::bench::slurp(pmx_arg);
-    auto pmx = f::read_pmx(pmx_bytes, w);
-    if (!pmx.ok()) {
+    auto pmx = odoru::bench::read_pmx_model(pmx_arg);
+    if (!pmx) {
       std::fprintf(stderr, "cannot read %s\n", pmx_arg.c_str());
       return 1;
     }
-    model = rt::skeleton_from_pmx(pmx.value());
+    model = std::move(*pmx);
   }
-  rt::BvhSource src = rt::bvh_to_canonical(bvh.value());
-  rt::assign_roles(src.skeleton);
-  const rt::Motion at30 = rt::resample(src.skeleton, src.motion, 30.0);
-  const rt::RetargetResult dense = rt::retarget(src.skeleton, at30, model);
+  const rt::Skeleton& src = take->source.skeleton;
+  const rt::Motion& at30 = take->at30;
+  const rt::RetargetResult dense = rt::retarget(src, at30, model);
   const bool known = argc > 3;
   rt::BeatGrid grid{known ? std::atof(argv[3]) : 0.0, 0};
   if (!known) {
-    const auto tempo = odoru::expressive::estimate_tempo(src.skeleton, at30);
+    const auto tempo = odoru::expressive::estimate_tempo(src, at30);
     grid = {tempo.bpm, tempo.beat_offset};
   }
   std::printf("%s onto %s: %zu frames, grid %.2f BPM from frame %.2f (%s)\n\n",

@@ -10,19 +10,15 @@
 #include <vector>
 
 #include "expressive/style.h"
-#include "formats/bvh.h"
-#include "retarget/bone_map.h"
-#include "retarget/bvh_source.h"
 
 #include "tests/bench/bench_data.h"
+#include "tests/bench/bench_takes.h"
 
 namespace {
 
 using odoru::bench::data_dir;
-using odoru::bench::slurp;
 
 namespace ex = odoru::expressive;
-namespace f = odoru::formats;
 namespace rt = odoru::retarget;
 
 struct Take {
@@ -33,17 +29,12 @@ struct Take {
 
 const std::optional<Take>& perfume() {
   static const std::optional<Take> t = []() -> std::optional<Take> {
-    const auto bytes = slurp(data_dir() / "bvh/perfume_A_test.bvh");
-    if (bytes.empty()) return std::nullopt;
-    f::Warnings w;
-    auto bvh = f::read_bvh(bytes, w);
-    if (!bvh.ok()) return std::nullopt;
+    auto take = odoru::bench::read_take_at_30fps(data_dir() / "bvh/perfume_A_test.bvh");
+    if (!take) return std::nullopt;
     Take out;
-    rt::BvhSource src = rt::bvh_to_canonical(bvh.value());
-    rt::assign_roles(src.skeleton);
-    out.motion = rt::resample(src.skeleton, src.motion, 30.0);
-    out.skeleton = std::move(src.skeleton);
-    out.orders = ex::bvh_euler_orders(bvh.value());
+    out.motion = std::move(take->at30);
+    out.skeleton = std::move(take->source.skeleton);
+    out.orders = ex::bvh_euler_orders(take->bvh);
     return out;
   }();
   return t;
