@@ -408,12 +408,7 @@ void fix_feet(const Skeleton& s, const Motion& before, Motion& after, const Feet
   }
   for (const LegJoints& leg : legs) {
     if (!leg.valid()) continue;
-    for (int j : {leg.upper, leg.lower, leg.foot}) {
-      for (std::size_t f = 1; f < n; ++f) {
-        Quat& q = after.rotation(f, idx(j));
-        if (q.dot(after.rotation(f - 1, idx(j))) < 0) q.coeffs() = -q.coeffs();
-      }
-    }
+    for (int j : {leg.upper, leg.lower, leg.foot}) retarget::make_sign_continuous(after, idx(j));
   }
 
   if (report == nullptr) return;

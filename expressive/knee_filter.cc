@@ -343,14 +343,8 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
     }
     // Sign continuity of the changed tracks (the rotation added is under 180 degrees, but keep
     // the invariant explicitly).
-    for (const LegJoints& leg : legs) {
-      if (!leg.valid()) continue;
-      const auto j = static_cast<std::size_t>(leg.lower);
-      for (std::size_t f = 1; f < m.frames; ++f) {
-        Quat& q = m.rotation(f, j);
-        if (q.dot(m.rotation(f - 1, j)) < 0) q.coeffs() = -q.coeffs();
-      }
-    }
+    for (const LegJoints& leg : legs)
+      if (leg.valid()) retarget::make_sign_continuous(m, static_cast<std::size_t>(leg.lower));
   }
 
   if (report == nullptr) return;

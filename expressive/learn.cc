@@ -23,12 +23,6 @@ formats::Diagnostic learn_error(std::string what) { return {std::move(what), "le
 std::size_t uz(int i) { return static_cast<std::size_t>(i); }
 double dbl(std::size_t i) { return static_cast<double>(i); }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // The leg roles a take lacks, as "left upperLeg, right foot"; empty when all are there.
 std::string missing_leg_roles(const r::Skeleton& s) {
@@ -327,8 +321,8 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
     if (!ls.used) ls.letter = filter_letter(filter_for(k, timing));
     rep.letters += ls.letter;
   }
-  rep.amount_frames = median(amounts);
-  rep.peak_fraction = std::clamp(median(peaks), 0.05, 0.95);
+  rep.amount_frames = quantile(amounts, 0.5);  // the median
+  rep.peak_fraction = std::clamp(quantile(peaks, 0.5), 0.05, 0.95);
   rep.start_with_b = start_b;
   timing.amount_seconds = std::clamp(rep.amount_frames / fps, 0.0, 1.0);
   timing.peak_fraction = rep.peak_fraction;

@@ -97,7 +97,6 @@ void high_pass(std::vector<double>& x, double sigma, std::vector<double>& tmp) {
 }
 
 // Rotation angle of a unit quaternion, radians in [0, pi]; accurate near 0 (unlike acos).
-double angle_of(const Quat& q) { return 2 * std::atan2(q.vec().norm(), std::abs(q.w())); }
 
 // Rotation vector (axis * angle, radians) of a unit quaternion, shortest way round.
 Vec3 log_of(const Quat& q) {
@@ -324,7 +323,7 @@ Signals make_signals(const retarget::Skeleton& skeleton, const retarget::Motion&
       const auto f0 = static_cast<std::size_t>(std::max(0L, f - span));
       const auto f1 = static_cast<std::size_t>(std::min(n - 1, f + span));
       if (f1 > f0) {
-        const double v = g * angle_of(q[f0].conjugate() * q[f1]) * fps / static_cast<double>(f1 - f0);
+        const double v = g * retarget::rotation_angle(q[f0].conjugate() * q[f1]) * fps / static_cast<double>(f1 - f0);
         s.effort_all[fr] += v;
         if (leg_joint) s.effort_legs[fr] += v;
       }

@@ -55,9 +55,7 @@ double unwrap_to(double v, double ref) { return v - 360.0 * std::round((v - ref)
 double weight(std::span<const double> gamma, std::size_t j) { return j < gamma.size() ? gamma[j] : 0.0; }
 
 double rotation_angle_degrees(const Quat& a, const Quat& b) {
-  const Quat d = a.conjugate() * b;
-  // 2 atan2(|v|, |w|): accurate for small angles, and the shortest way round (q and -q alike).
-  return 2.0 * std::atan2(d.vec().norm(), std::abs(d.w())) * kDegPerRad;
+  return retarget::rotation_angle(a.conjugate() * b) * kDegPerRad;  // the shortest way round
 }
 
 bool in_part(Role r, BodyPart part) {

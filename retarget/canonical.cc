@@ -70,13 +70,15 @@ void forward_kinematics(const Skeleton& s, const Motion& m, std::size_t frame, W
   }
 }
 
-void make_sign_continuous(Motion& m) {
+void make_sign_continuous(Motion& m, std::size_t joint) {
   for (std::size_t f = 1; f < m.frames; ++f) {
-    for (std::size_t j = 0; j < m.joints; ++j) {
-      Quat& q = m.rotation(f, j);
-      if (q.dot(m.rotation(f - 1, j)) < 0) q.coeffs() = -q.coeffs();
-    }
+    Quat& q = m.rotation(f, joint);
+    if (q.dot(m.rotation(f - 1, joint)) < 0) q.coeffs() = -q.coeffs();
   }
+}
+
+void make_sign_continuous(Motion& m) {
+  for (std::size_t j = 0; j < m.joints; ++j) make_sign_continuous(m, j);
 }
 
 Motion resample(const Skeleton& s, const Motion& in, double fps) {

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -83,6 +84,12 @@ void forward_kinematics(const Skeleton& s, const Motion& m, std::size_t frame, W
 
 // Flip quaternion signs so each joint's track is continuous (q and -q are the same rotation).
 void make_sign_continuous(Motion& m);
+// The same for one joint's track.
+void make_sign_continuous(Motion& m, std::size_t joint);
+
+// The angle of rotation q, radians in [0, pi], the same for q and -q: 2 atan2(|v|, |w|), accurate
+// near 0 where 2 acos(w) is not.
+inline double rotation_angle(const Quat& q) { return 2 * std::atan2(q.vec().norm(), std::abs(q.w())); }
 
 // Resample to `fps` by time (slerp / lerp between source frames). When the rate drops by more
 // than 1.5x, each track is low-passed first (Gaussian, sigma = half a target frame) so a
