@@ -154,10 +154,7 @@ int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
 
   const ex::TempoEstimate tempo = ex::estimate_tempo(skeleton, motion);
   ex::StyleReport r;
-  (void)ex::apply_style(skeleton, motion, style.value(), so, &r);
-  // The "after" knee angles of an identity style are the input's.
-  for (auto& side : r.knee.side)
-    if (side.after_deg.empty()) side.after_deg = side.before_deg;
+  (void)ex::apply_style(skeleton, motion, style.value(), so, &r);  // fills both knees' after_deg
 
   if (!o.svg.empty()) {
     const std::string svg = plot_svg(r, f::path_utf8(in.filename()));

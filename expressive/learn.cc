@@ -196,9 +196,8 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
       rep.stalls += ls.stalls;
       const int samples = len * factor + 1;
       std::vector<double> m = measured_warp(d.path, samples);
-      m.front() = 0;
+      m.front() = 0;  // non-decreasing already, and never past samples - 1 (the same length)
       m.back() = samples - 1;
-      for (std::size_t i = 1; i < m.size(); ++i) m[i] = std::max(m[i], m[i - 1]);
       // d(t) in frames, its largest size and where it is.
       double best = 0, best_signed = 0;
       int best_at = 0;
@@ -217,9 +216,7 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
       ls.start_slope = m[uz(quarter)] / quarter;
       ls.letter = ls.start_slope > 1 ? 'A' : 'B';
       for (int f = seg.first; f <= seg.last; ++f)
-        rep.warp[uz(f)] = seg.first + m[uz((f - seg.first) * factor)] / factor;
-      rep.warp[uz(seg.first)] = seg.first;
-      rep.warp[uz(seg.last)] = seg.last;
+        rep.warp[uz(f)] = seg.first + m[uz((f - seg.first) * factor)] / factor;  // ends exact
       amounts.push_back(best);
       peaks.push_back(ls.peak_fraction);
       rep.per_segment.push_back(ls);
