@@ -15,8 +15,9 @@
 //     truth: +3.3 / -2.9 frames peaking at 0.09 / 0.90 of the beat instead of 2 at 1/3). So after
 //     a first alignment the bends' ratios are measured (step 6), the Styled right knee is divided
 //     by the ratio profile r(w(t)) (each bend's ratio at its Natural minimum, 1 at the maxima,
-//     linear in frame count between, as the knee filter builds it) and aligned again,
-//     `undo_ratio_iterations` times.
+//     linear in frame count between) and aligned again, `undo_ratio_iterations` times. That is
+//     the paper's shape of a Happy knee, not a copy of odoru's knee filter (no standing runs,
+//     the interior angle rather than the signed one): the Styled take may come from anywhere.
 //  3. The stall rule (paper): a run of >= `stall_steps` consecutive path steps that keep one take
 //     on the same (upsampled) sample is cut. The angular velocity of the other take (the one that
 //     advances along the run; its raw knee angle, upsampled) is taken between the sample before
