@@ -139,15 +139,17 @@ int drop_files(const std::vector<fs::path>& files, const fs::path& settings_file
   const bool styled = base.style != "none";
   int status = 0;
   for (const fs::path& in : motions) {
-    const std::string e = lower_extension(in);
+    const bool bvh = lower_extension(in) == ".bvh";
     const std::string stem = f::path_utf8(in.stem());
-    if (e == ".bvh" || !styled) {
+    if (bvh) {
       ConvertOptions plain = base;
       plain.style = "none";
       const fs::path out = fresh_name(in.parent_path() / from_utf8(stem + ".vmd"));
-      if (e == ".bvh" && convert_file(in, out, plain) != 0) status = 1;
+      if (convert_file(in, out, plain) != 0) status = 1;
     }
-    if (styled) {
+    // A VMD is always written under its style's name, "none" too (the plain conversion onto the
+    // model): "<stem>.vmd" is the input's own name.
+    if (styled || !bvh) {
       // A preset file's name ("my_style.json") gives the suffix its stem.
       const std::string suffix = f::path_utf8(from_utf8(base.style).stem());
       const fs::path out = fresh_name(in.parent_path() / from_utf8(stem + "_" + suffix + ".vmd"));

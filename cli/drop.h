@@ -1,6 +1,7 @@
 // Drag-and-drop mode: `odoru FILE...` with no subcommand, as Windows runs a program that files
 // are dropped onto. Each motion file becomes `<stem>_<style>.vmd` beside it (BVH input also
-// `<stem>.vmd`, the plain conversion); a .pmx / .pmd among the files is the target model.
+// `<stem>.vmd`, the plain conversion, and with style "none" only that; a VMD with style "none"
+// becomes `<stem>_none.vmd`); a .pmx / .pmd among the files is the target model.
 // Settings a drop cannot pass come from `odoru.toml` beside the executable:
 //
 //   style = "happy"      # or none, sharp, flowing, lonely, or a preset file's path

@@ -617,6 +617,19 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
   EXPECT_NE(out.find("\"strength\" must be a number from 0 to 3"), std::string::npos) << out;
   EXPECT_NE(out.find("line 2"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir / "dance_happy.vmd"));
+  // style "none": a BVH gives only its plain conversion; a VMD (the sample MMD dance, 8 bones)
+  // its plain conversion as <stem>_none.vmd, never nothing.
+  fs::copy_file(odoru::test::source_dir() / "samples" / "dance.vmd", dir / "mmd.vmd");
+  std::ofstream(dir / "odoru.toml") << "style = \"none\"\n";
+  p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " " + quote((dir / "mmd.vmd").string()) +
+             " 2>&1").c_str(), "r");
+  out.clear();
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  EXPECT_EQ(pclose(p), 0) << out;
+  EXPECT_TRUE(fs::exists(dir / "dance (2).vmd")) << out;  // dance.vmd was written above
+  EXPECT_FALSE(fs::exists(dir / "dance_none.vmd"));
+  ASSERT_TRUE(fs::exists(dir / "mmd_none.vmd")) << out;
+  EXPECT_GT(inspect(dir / "mmd_none.vmd")["bone_keys"].get<int>(), 0);
   // No silent conversions: 3 is not a yes/no, 5 is not a name; an unknown key says which are known.
   for (const auto& [toml, message] : std::vector<std::pair<std::string, std::string>>{
            {"ik = 3\n", "\"ik\" must be true or false"},
