@@ -153,6 +153,7 @@ int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
   so.euler_orders = take.value().orders;
 
   const ex::TempoEstimate tempo = ex::estimate_tempo(skeleton, motion);
+  so.estimated_bpm = tempo.bpm;
   ex::StyleReport r;
   (void)ex::apply_style(skeleton, motion, style.value(), so, &r);  // fills both knees' after_deg
 

@@ -131,6 +131,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
       rt::Skeleton skeleton = source.skeleton;
       map = rt::assign_roles(skeleton, user_map);
       if (estimate) tempo = expressive::estimate_tempo(skeleton, source.motion);
+      filter_options.estimated_bpm = tempo.bpm;
       const rt::Motion motion =
           styled ? expressive::apply_style(skeleton, source.motion, preset, filter_options, &style_report) : source.motion;
       ro.source_on_mmd_ground = true;
@@ -163,6 +164,7 @@ int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& 
           std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
     }
     if (estimate) tempo = expressive::estimate_tempo(source.skeleton, at30);
+    filter_options.estimated_bpm = tempo.bpm;
     if (styled) {
       filter_options.euler_orders = expressive::bvh_euler_orders(bvh.value());
       const rt::Motion filtered = expressive::apply_style(source.skeleton, at30, preset, filter_options, &style_report);

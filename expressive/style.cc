@@ -148,7 +148,7 @@ retarget::Motion apply_style(const retarget::Skeleton& skeleton, const retarget:
   } else {
     BodyPart part = BodyPart::kLegs;
     if (choice == PartChoice::kAuto) {
-      part = choose_part(skeleton, motion, options.bpm.value_or(0.0), &r.part_strengths);
+      part = choose_part(skeleton, motion, options.bpm.value_or(options.estimated_bpm), &r.part_strengths);
     } else {
       part = choice == PartChoice::kArms ? BodyPart::kArms : choice == PartChoice::kTrunk ? BodyPart::kTrunk : BodyPart::kLegs;
     }

@@ -69,6 +69,9 @@ struct StyleOptions {
   std::optional<PartChoice> part;      // overrides the preset's
   std::optional<double> bpm;           // with offset: boundaries snap to beats / half beats
   double beat_offset = 0;              // frame of the first beat, at the motion's fps
+  // The take's tempo when the caller has estimated it already (estimate_tempo on this motion):
+  // part "auto" measures each part's beat on it instead of estimating again. 0: estimated here.
+  double estimated_bpm = 0;
   double snap_tolerance_seconds = 0.1;
   // Each joint's Euler order for eq. (1) (a BVH's own channel orders); empty: ZXY for all.
   std::vector<EulerOrder> euler_orders;
