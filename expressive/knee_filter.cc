@@ -72,28 +72,31 @@ double interior_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
 }
 
 namespace {
-// angle(world pose, leg) at every frame; empty when the side's leg is not mapped.
-template <class Angle>
-std::vector<double> per_frame(const Skeleton& s, const Motion& m, Side side, Angle&& angle) {
-  const LegJoints leg = leg_joints(s, side);
-  std::vector<double> out;
-  if (!leg.valid()) return out;
-  out.resize(m.frames);
-  WorldFrame w;
-  for (std::size_t f = 0; f < m.frames; ++f) {
-    retarget::forward_kinematics(s, m, f, w);
-    out[f] = angle(w, leg);
-  }
+// The world pose of every frame: the filter reads the input's angles, hinge axis and signed
+// angles from one FK pass.
+std::vector<WorldFrame> world_poses(const Skeleton& s, const Motion& m) {
+  std::vector<WorldFrame> out(m.frames);
+  for (std::size_t f = 0; f < m.frames; ++f) retarget::forward_kinematics(s, m, f, out[f]);
+  return out;
+}
+
+double leg_interior_deg(const WorldFrame& w, const LegJoints& leg) {
+  return interior_angle_deg(w.position[static_cast<std::size_t>(leg.upper)],
+                            w.position[static_cast<std::size_t>(leg.lower)],
+                            w.position[static_cast<std::size_t>(leg.foot)]);
+}
+
+std::vector<double> interior_angles(std::span<const WorldFrame> world, const LegJoints& leg) {
+  std::vector<double> out(world.size());
+  for (std::size_t f = 0; f < world.size(); ++f) out[f] = leg_interior_deg(world[f], leg);
   return out;
 }
 }  // namespace
 
 std::vector<double> knee_angle(const Skeleton& s, const Motion& m, Side side) {
-  return per_frame(s, m, side, [](const WorldFrame& w, const LegJoints& leg) {
-    return interior_angle_deg(w.position[static_cast<std::size_t>(leg.upper)],
-                              w.position[static_cast<std::size_t>(leg.lower)],
-                              w.position[static_cast<std::size_t>(leg.foot)]);
-  });
+  const LegJoints leg = leg_joints(s, side);
+  if (!leg.valid()) return {};
+  return interior_angles(world_poses(s, m), leg);
 }
 
 KneeExtrema find_extrema(std::span<const double> a, double hysteresis_deg) {
@@ -122,12 +125,10 @@ KneeExtrema find_extrema(std::span<const double> a, double hysteresis_deg) {
   return e;
 }
 
-Vec3 knee_hinge_axis(const Skeleton& s, const Motion& m, const LegJoints& leg) {
-  if (!leg.valid()) return Vec3::UnitX();
+namespace {
+Vec3 hinge_axis(const Skeleton& s, std::span<const WorldFrame> world, const LegJoints& leg) {
   Vec3 sum = Vec3::Zero();
-  WorldFrame w;
-  for (std::size_t f = 0; f < m.frames; ++f) {
-    retarget::forward_kinematics(s, m, f, w);
+  for (const WorldFrame& w : world) {
     const Vec3& hip = w.position[static_cast<std::size_t>(leg.upper)];
     const Vec3& knee = w.position[static_cast<std::size_t>(leg.lower)];
     const Vec3& ankle = w.position[static_cast<std::size_t>(leg.foot)];
@@ -138,6 +139,12 @@ Vec3 knee_hinge_axis(const Skeleton& s, const Motion& m, const LegJoints& leg) {
   }
   if (sum.norm() < 1e-9) return Vec3::UnitX();
   return sum.normalized();
+}
+}  // namespace
+
+Vec3 knee_hinge_axis(const Skeleton& s, const Motion& m, const LegJoints& leg) {
+  if (!leg.valid()) return Vec3::UnitX();
+  return hinge_axis(s, world_poses(s, m), leg);
 }
 
 namespace {
@@ -215,17 +222,28 @@ double solve_knee_angle(Motion& m, std::size_t f, const LegJoints& leg, const Kn
 
 }  // namespace
 
+namespace {
+std::vector<double> signed_angles(const Skeleton& s, std::span<const WorldFrame> world,
+                                  const LegJoints& leg, const Vec3& stable_axis) {
+  std::vector<double> out(world.size());
+  for (std::size_t f = 0; f < world.size(); ++f)
+    out[f] = 180 - knee_hinge(s, world[f], leg, stable_axis).flexion / kRadPerDeg;
+  return out;
+}
+}  // namespace
+
 std::vector<double> signed_knee_angle(const Skeleton& s, const Motion& m, Side side,
                                       const Vec3& stable_axis) {
-  return per_frame(s, m, side, [&](const WorldFrame& w, const LegJoints& leg) {
-    return 180 - knee_hinge(s, w, leg, stable_axis).flexion / kRadPerDeg;
-  });
+  const LegJoints leg = leg_joints(s, side);
+  if (!leg.valid()) return {};
+  return signed_angles(s, world_poses(s, m), leg, stable_axis);
 }
 
 std::vector<double> signed_knee_angle(const Skeleton& s, const Motion& m, Side side) {
   const LegJoints leg = leg_joints(s, side);
   if (!leg.valid()) return {};
-  return signed_knee_angle(s, m, side, knee_hinge_axis(s, m, leg));
+  const std::vector<WorldFrame> world = world_poses(s, m);
+  return signed_angles(s, world, leg, hinge_axis(s, world, leg));
 }
 
 double set_knee_angle(const Skeleton& s, Motion& m, std::size_t f, const WorldFrame& w,
@@ -259,14 +277,14 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
   std::array<Vec3, 2> axis = {Vec3::UnitX(), Vec3::UnitX()};
   std::array<std::size_t, 2> unbent = {0, 0};
 
+  const std::vector<WorldFrame> world = world_poses(s, m);  // the input's
   for (std::size_t k = 0; k < 2; ++k) {
     if (!legs[k].valid()) continue;
-    const Side side = k == 0 ? Side::kLeft : Side::kRight;
-    before[k] = knee_angle(s, m, side);
-    axis[k] = knee_hinge_axis(s, m, legs[k]);
+    before[k] = interior_angles(world, legs[k]);
+    axis[k] = hinge_axis(s, world, legs[k]);
     // Extrema and standing runs of the signed angle: a knee bent backwards is straighter than
     // straight (above 180), so it lies at or near a maximum, never at a minimum.
-    theta[k] = signed_knee_angle(s, m, side, axis[k]);
+    theta[k] = signed_angles(s, world, legs[k], axis[k]);
     extrema[k] = find_extrema(theta[k], options.hysteresis_deg);
     // Keys in time order with their ratio; then linear in frame count between them. A minimum is
     // one key; a maximum is its frame, or, when its run lasts standing_seconds or more, the run
@@ -323,13 +341,9 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
   std::array<double, 2> max_error = {0, 0};
   std::array<std::size_t, 2> hyperextended = {0, 0};
   if (!identity) {
-    WorldFrame w;
     for (std::size_t f = 0; f < m.frames; ++f) {
-      bool any = false;
-      for (std::size_t k = 0; k < 2; ++k) any = any || (legs[k].valid() && target_ratio[k][f] != 1.0);
-      if (!any) continue;
-      // The knees' subtrees are disjoint: one FK of the input frame serves both.
-      retarget::forward_kinematics(s, m, f, w);
+      // The knees' subtrees are disjoint: the input frame's pose serves both.
+      const WorldFrame& w = world[f];
       for (std::size_t k = 0; k < 2; ++k) {
         if (!legs[k].valid() || target_ratio[k][f] == 1.0) continue;
         const KneeScaled done = scale_knee_angle(s, m, f, w, legs[k], axis[k], target_ratio[k][f]);
