@@ -141,13 +141,14 @@ void fix_feet(const Skeleton& s, const Motion& before, Motion& after, const Feet
   const std::size_t n = before.frames;
   const int root = root_of(s, legs[0].valid() ? legs[0].upper : legs[1].upper);
 
-  // `before`: toe points and foot orientations.
+  // `before`: toe points, foot orientations and the feet's parents' (the shins').
   std::array<std::vector<Vec3>, 2> toe_before;
-  std::array<std::vector<Quat>, 2> foot_before;
+  std::array<std::vector<Quat>, 2> foot_before, shin_before;
   WorldFrame w;
   for (std::size_t k = 0; k < 2; ++k) {
     toe_before[k].resize(n);
     foot_before[k].resize(n);
+    shin_before[k].resize(n);
   }
   double lowest = std::numeric_limits<double>::infinity();
   for (std::size_t f = 0; f < n; ++f) {
@@ -156,6 +157,7 @@ void fix_feet(const Skeleton& s, const Motion& before, Motion& after, const Feet
       if (!legs[k].valid()) continue;
       toe_before[k][f] = toe_point(s, w, legs[k]);
       foot_before[k][f] = w.rotation[idx(legs[k].foot)];
+      shin_before[k][f] = parent_rotation(s, w, legs[k].foot);
       lowest = std::min(lowest, toe_before[k][f].y());
     }
   }
@@ -180,13 +182,11 @@ void fix_feet(const Skeleton& s, const Motion& before, Motion& after, const Feet
   // Step 3: the feet keep their orientation (only where the shin's turned, so untouched frames
   // stay bit for bit).
   if (options.keep_foot_orientation) {
-    WorldFrame wb;
     for (std::size_t f = 0; f < n; ++f) {
       retarget::forward_kinematics(s, after, f, w);
-      retarget::forward_kinematics(s, before, f, wb);
       for (std::size_t k = 0; k < 2; ++k) {
         if (!legs[k].valid()) continue;
-        const Quat pa = parent_rotation(s, w, legs[k].foot), pb = parent_rotation(s, wb, legs[k].foot);
+        const Quat pa = parent_rotation(s, w, legs[k].foot), pb = shin_before[k][f];
         if (pa.coeffs() == pb.coeffs()) continue;
         after.rotation(f, idx(legs[k].foot)) = (pa.conjugate() * foot_before[k][f]).normalized();
       }
