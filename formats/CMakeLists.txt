@@ -4,6 +4,7 @@ add_library(odoru_formats
   diagnostics.cc
   file_io.cc
   text.cc
+  $<IF:$<BOOL:${WIN32}>,cp932_win32.cc,cp932_icu.cc>
   vmd.cc
   pmx.cc
   pmd.cc
@@ -11,5 +12,8 @@ add_library(odoru_formats
 )
 target_include_directories(odoru_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(odoru_formats PRIVATE ${FAST_FLOAT_INCLUDE_DIR})
-target_link_libraries(odoru_formats PUBLIC fmt::fmt PRIVATE ICU::uc)
+target_link_libraries(odoru_formats PUBLIC fmt::fmt)
+if(NOT WIN32)
+  target_link_libraries(odoru_formats PRIVATE ICU::uc)
+endif()
 add_library(odoru::formats ALIAS odoru_formats)

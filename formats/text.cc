@@ -1,32 +1,11 @@
 #include "formats/text.h"
 
-#include <unicode/ucnv.h>
-#include <unicode/utf8.h>
-
 #include <cstring>
-#include <memory>
+
+#include "formats/cp932.h"
 
 namespace odoru::formats::text {
 namespace {
-
-struct ConverterCloser {
-  void operator()(UConverter* c) const { ucnv_close(c); }
-};
-
-// One converter per thread: ICU converters carry state and are not thread-safe. The callbacks
-// stop at any bad sequence so that this code, not ICU's substitution character, decides what
-// a person sees.
-UConverter* cp932() {
-  thread_local std::unique_ptr<UConverter, ConverterCloser> conv = [] {
-    UErrorCode status = U_ZERO_ERROR;
-    UConverter* c = ucnv_open("windows-31j", &status);
-    if (U_FAILURE(status)) return std::unique_ptr<UConverter, ConverterCloser>();
-    ucnv_setToUCallBack(c, UCNV_TO_U_CALLBACK_STOP, nullptr, nullptr, nullptr, &status);
-    ucnv_setFromUCallBack(c, UCNV_FROM_U_CALLBACK_STOP, nullptr, nullptr, nullptr, &status);
-    return std::unique_ptr<UConverter, ConverterCloser>(c);
-  }();
-  return conv.get();
-}
 
 void append_utf8(std::string& out, char32_t cp) {
   if (cp < 0x80) {
@@ -48,17 +27,63 @@ void append_utf8(std::string& out, char32_t cp) {
 
 constexpr char32_t kReplacement = 0xFFFD;
 
-// Next code point of UTF-8 text, or kReplacement (advancing one byte) for a bad sequence.
+// Next code point of UTF-8 text, or kReplacement for a bad sequence. A bad sequence is
+// stepped over by its maximal well-formed prefix (at least one byte), the Unicode standard's
+// recommended practice (chapter 3, "U+FFFD substitution of maximal subparts"), so one '?' or
+// U+FFFD stands for each broken piece. Overlong forms, surrogates and code points past U+10FFFF
+// are not well-formed (Table 3-7).
 char32_t next_utf8(std::string_view s, std::size_t& i, bool& bad) {
-  UChar32 c;
-  auto pos = static_cast<int32_t>(i);
-  U8_NEXT(reinterpret_cast<const uint8_t*>(s.data()), pos, static_cast<int32_t>(s.size()), c);
-  i = static_cast<std::size_t>(pos);
-  if (c < 0) {
+  const auto byte = [&](std::size_t k) { return static_cast<std::uint8_t>(s[k]); };
+  const std::uint8_t b0 = byte(i);
+  if (b0 < 0x80) {
+    ++i;
+    return b0;
+  }
+  std::size_t need = 0;
+  std::uint8_t lo = 0x80, hi = 0xBF;  // the range of the second byte; later ones are 80..BF
+  char32_t cp = 0;
+  if (b0 >= 0xC2 && b0 <= 0xDF) {
+    need = 1, cp = b0 & 0x1F;
+  } else if (b0 >= 0xE0 && b0 <= 0xEF) {
+    need = 2, cp = b0 & 0x0F;
+    if (b0 == 0xE0) lo = 0xA0;
+    if (b0 == 0xED) hi = 0x9F;
+  } else if (b0 >= 0xF0 && b0 <= 0xF4) {
+    need = 3, cp = b0 & 0x07;
+    if (b0 == 0xF0) lo = 0x90;
+    if (b0 == 0xF4) hi = 0x8F;
+  } else {
+    ++i;
     bad = true;
     return kReplacement;
   }
-  return static_cast<char32_t>(c);
+  std::size_t k = i + 1;
+  for (std::size_t n = 0; n < need; ++n, ++k) {
+    const bool in_range = k < s.size() && byte(k) >= (n == 0 ? lo : 0x80) && byte(k) <= (n == 0 ? hi : 0xBF);
+    if (!in_range) {
+      i = k;  // the lead byte and the trail bytes that were right
+      bad = true;
+      return kReplacement;
+    }
+    cp = (cp << 6) | (byte(k) & 0x3F);
+  }
+  i = k;
+  return cp;
+}
+
+// Single bytes that windows-31j leaves unassigned (ICU rejects them; Windows' code page 932
+// maps them to U+0080 and the private-use U+F8F0..U+F8F3). MMD never writes them: they are
+// damage, and both backends say so.
+bool unassigned_single(std::uint8_t b) { return b == 0x80 || b == 0xA0 || b >= 0xFD; }
+
+// The CP932 bytes of `cp` only when they decode back to `cp`: no one-way (best-fit) mappings,
+// which differ between ICU and Windows (ICU sends private-use U+F86F to 0x8782, which reads
+// back as U+2116), and a name written must read back as it was.
+std::size_t encode_round_trip(char32_t cp, char out[2]) {
+  const std::size_t len = cp932::encode_one(cp, out);
+  if (len == 0 || unassigned_single(static_cast<std::uint8_t>(out[0]))) return 0;
+  const cp932::Decoded back = cp932::decode_one(out, out + len);
+  return back.ok && back.size == len && back.code_point == cp ? len : 0;
 }
 
 }  // namespace
@@ -72,34 +97,23 @@ Bytes until_nul(Bytes field) {
 std::string cp932_to_utf8(Bytes in, bool* invalid) {
   std::string out;
   out.reserve(in.size() * 3 / 2);
-  UConverter* conv = cp932();
   const char* p = reinterpret_cast<const char*>(in.data());
   const char* const end = p + in.size();
   while (p < end) {
-    const auto b = static_cast<std::uint8_t>(*p);
-    if (b < 0x80) {  // CP932's single-byte range below 0x80 is ASCII (0x5C is '\', 0x7E '~')
+    if (static_cast<std::uint8_t>(*p) < 0x80) {  // CP932 below 0x80 is ASCII (0x5C '\', 0x7E '~')
       out += *p++;
       continue;
     }
-    UErrorCode status = U_ZERO_ERROR;
-    const char* before = p;
-    UChar32 c = conv != nullptr ? ucnv_getNextUChar(conv, &p, end, &status) : 0xFFFD;
-    if (conv == nullptr || U_FAILURE(status)) {
-      ucnv_reset(conv);
-      c = kReplacement;
-      if (invalid) *invalid = true;
-      // ICU has stepped over the bad sequence (an unassigned pair costs both bytes, a lead byte
-      // followed by ASCII only the lead byte); make sure we always move on.
-      if (p <= before) p = before + 1;
-    }
-    append_utf8(out, static_cast<char32_t>(c));
+    const cp932::Decoded d = unassigned_single(static_cast<std::uint8_t>(*p)) ? cp932::Decoded{} : cp932::decode_one(p, end);
+    p += d.size;
+    if (!d.ok && invalid) *invalid = true;
+    append_utf8(out, d.ok ? d.code_point : kReplacement);
   }
   return out;
 }
 
 Encoded utf8_to_cp932(std::string_view utf8) {
   Encoded result;
-  UConverter* conv = cp932();
   std::size_t i = 0;
   while (i < utf8.size()) {
     if (static_cast<std::uint8_t>(utf8[i]) < 0x80) {
@@ -108,26 +122,13 @@ Encoded utf8_to_cp932(std::string_view utf8) {
     }
     bool bad = false;
     const char32_t cp = next_utf8(utf8, i, bad);
-    UChar units[2];
-    int32_t n = 0;
-    if (cp < 0x10000) {
-      units[n++] = static_cast<UChar>(cp);
-    } else {
-      units[n++] = static_cast<UChar>(0xD7C0 + (cp >> 10));
-      units[n++] = static_cast<UChar>(0xDC00 | (cp & 0x3FF));
-    }
-    char buf[8];
-    UErrorCode status = U_ZERO_ERROR;
-    int32_t len = 0;
-    if (!bad && conv != nullptr) {
-      ucnv_resetFromUnicode(conv);
-      len = ucnv_fromUChars(conv, buf, sizeof buf, units, n, &status);
-    }
-    if (bad || conv == nullptr || U_FAILURE(status) || len <= 0) {
+    char buf[2];
+    const std::size_t len = bad ? 0 : encode_round_trip(cp, buf);
+    if (len == 0) {
       result.bytes += '?';
       result.lossless = false;
     } else {
-      result.bytes.append(buf, static_cast<std::size_t>(len));
+      result.bytes.append(buf, len);
     }
   }
   return result;

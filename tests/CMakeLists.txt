@@ -1,6 +1,13 @@
 # The test suite: unit tests with hand-made bytes, real-file corpus tests (../shared/data, skipped
 # with a message when absent), CLI tests, fuzz harnesses and benchmarks.
-find_package(GTest REQUIRED)
+if(WIN32)
+  # The Windows build: GoogleTest from Debian's sources (package googletest), built with MinGW.
+  set(gtest_force_shared_crt ON CACHE BOOL "" FORCE)
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+else()
+  find_package(GTest REQUIRED)
+endif()
 include(GoogleTest)
 
 # Real files that nobody on this project wrote; never copied into the repository.
