@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "cli/console.h"
+#include "cli/messages.h"
 #include "formats/bvh.h"
 #include "formats/file_io.h"
 #include "formats/pmd.h"
@@ -15,20 +17,36 @@ namespace odoru::cli {
 namespace f = odoru::formats;
 namespace rt = odoru::retarget;
 
+std::string error_line(const std::filesystem::path& file, const f::Diagnostic& d) {
+  return tr(msg::kError, describe(d, file));
+}
+
+std::string warning_lines(const std::filesystem::path& file, const f::Warnings& warnings) {
+  std::string out;
+  for (const f::Diagnostic& w : warnings) out += tr(msg::kWarning, describe(w, file));
+  return out;
+}
+
 int fail(const std::filesystem::path& file, const f::Diagnostic& d) {
-  fmt::print(stderr, "error: {}\n", f::describe(d, f::path_utf8(file)));
+  write_text(Stream::kErr, error_line(file, d));
   return 1;
 }
 
 void warn_all(const std::filesystem::path& file, const f::Warnings& warnings) {
-  for (const f::Diagnostic& w : warnings) fmt::print(stderr, "warning: {}\n", f::describe(w, f::path_utf8(file)));
+  if (!warnings.empty()) write_text(Stream::kErr, warning_lines(file, warnings));
 }
 
 f::Result<rt::MmdSkeleton> load_model(const std::filesystem::path& path) {
+  f::Warnings w;
+  auto m = load_model(path, w);
+  warn_all(path, w);
+  return m;
+}
+
+f::Result<rt::MmdSkeleton> load_model(const std::filesystem::path& path, f::Warnings& w) {
   auto bytes = f::read_file(path);
   if (!bytes.ok()) return bytes.error();
-  f::Warnings w;
-  f::Result<rt::MmdSkeleton> out = f::Diagnostic{"--model takes a PMX or PMD file", "signature", 0, 0};
+  f::Result<rt::MmdSkeleton> out = f::Diagnostic{tr(msg::kModelKind), "signature", 0, 0, f::Problem::kNotThisFormat};
   if (f::looks_like_pmx(bytes.value())) {
     auto m = f::read_pmx(bytes.value(), w);
     if (!m.ok()) return m.error();
@@ -38,7 +56,6 @@ f::Result<rt::MmdSkeleton> load_model(const std::filesystem::path& path) {
     if (!m.ok()) return m.error();
     out = rt::skeleton_from_pmd(m.value());
   }
-  warn_all(path, w);
   return out;
 }
 

@@ -15,12 +15,17 @@
 
 namespace odoru::cli {
 
-// Prints "error: FILE: ..." (with the section and byte offset or line) to stderr; returns 1,
-// the exit code of a failed command.
+// "error: FILE: ..." (with the section and byte offset or line) in the user's language.
+std::string error_line(const std::filesystem::path& file, const formats::Diagnostic& d);
+// "warning: FILE: ..." for each warning.
+std::string warning_lines(const std::filesystem::path& file, const formats::Warnings& warnings);
+// Prints error_line to stderr; returns 1, the exit code of a failed command.
 int fail(const std::filesystem::path& file, const formats::Diagnostic& d);
-// Prints each warning as "warning: FILE: ..." to stderr.
+// Prints warning_lines to stderr.
 void warn_all(const std::filesystem::path& file, const formats::Warnings& warnings);
-// A PMX or PMD model's skeleton; the reader's warnings go to stderr.
+// A PMX or PMD model's skeleton; the reader's warnings go to `warnings`.
+formats::Result<retarget::MmdSkeleton> load_model(const std::filesystem::path& path, formats::Warnings& warnings);
+// The same, the warnings printed to stderr.
 formats::Result<retarget::MmdSkeleton> load_model(const std::filesystem::path& path);
 // The same, or odoru's default skeleton for an empty path.
 formats::Result<retarget::MmdSkeleton> load_model_or_default(const std::filesystem::path& path);

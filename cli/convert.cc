@@ -1,7 +1,5 @@
 #include "cli/convert.h"
 
-#include "cli/common.h"
-
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
@@ -11,18 +9,21 @@
 #include <string>
 #include <system_error>
 
+#include "cli/common.h"
+#include "cli/console.h"
+#include "cli/messages.h"
+#include "expressive/style.h"
+#include "expressive/tempo.h"
 #include "formats/bvh.h"
 #include "formats/file_io.h"
 #include "formats/pmd.h"
 #include "formats/pmx.h"
 #include "formats/vmd.h"
 #include "retarget/bone_map.h"
-#include "expressive/tempo.h"
-#include "expressive/style.h"
 #include "retarget/bvh_source.h"
 #include "retarget/key_reduction.h"
-#include "retarget/mmd_source.h"
 #include "retarget/mmd_skeleton.h"
+#include "retarget/mmd_source.h"
 #include "retarget/retarget.h"
 
 namespace odoru::cli {
@@ -30,16 +31,14 @@ namespace f = odoru::formats;
 namespace rt = odoru::retarget;
 namespace fs = std::filesystem;
 
-
 f::Result<expressive::StylePreset> load_style(const std::string& style) {
   if (auto builtin = expressive::builtin_style(style)) return *builtin;
-  const fs::path path(std::u8string(style.begin(), style.end()));
+  const fs::path path = f::path_from_utf8(style);
   std::error_code ec;
   if (!fs::exists(path, ec)) {
     std::string names;
     for (auto n : expressive::builtin_style_names()) names += fmt::format("{}{}", names.empty() ? "" : ", ", n);
-    return f::Diagnostic{fmt::format("--style {}: no such built-in style ({}) and no such file", style, names),
-                         "options", 0, 0};
+    return option_error(tr(msg::kNoSuchStyle, style, names));
   }
   auto bytes = f::read_file(path);
   if (!bytes.ok()) return bytes.error();
@@ -53,242 +52,345 @@ f::Result<expressive::StylePreset> load_style(const std::string& style) {
   return preset;
 }
 
-int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& o) {
+namespace {
+
+// A failure: the file it concerns and what went wrong.
+struct Failure {
+  fs::path file;
+  f::Diagnostic diagnostic;
+};
+
+// Everything the conversion made, before keys are placed and the file is written.
+struct Converted {
+  rt::RetargetResult result;
+  f::VmdMotion vmd;
+  bool vmd_input = false;
+  bool styled = false;
+  std::string source_line;  // what was read, for the summary
+  rt::MapReport map;
+  expressive::TempoEstimate tempo;  // estimated only when keys go on a beat grid without --bpm
+  expressive::StylePreset preset;
+  expressive::StyleReport style_report;
+};
+
+// How the keys were placed.
+struct Keys {
+  rt::ReductionReport reduction;
+  std::string tempo_line;
+  double bpm = 0, offset = 0;
+};
+
+// The output may be neither an input nor an existing file (unless --force).
+std::optional<Failure> check_output(const fs::path& in, const fs::path& out, const ConvertOptions& o) {
   std::error_code ec;
-  if (fs::exists(out, ec) && fs::equivalent(in, out, ec)) {
-    return fail(out, {"the output is the input; odoru never overwrites an input", "write", 0, 0});
+  if (fs::exists(out, ec) && fs::equivalent(in, out, ec))
+    return Failure{out, {"the output is the input; odoru never overwrites an input", "write", 0, 0, f::Problem::kOutputIsInput}};
+  if (!o.force && fs::exists(out, ec))
+    return Failure{out, {"output exists; pass --force to overwrite it", "write", 0, 0, f::Problem::kOutputExists}};
+  return std::nullopt;
+}
+
+// A VMD whose reader dropped data (a cut file): converting it would silently lose the rest of
+// the dance, so it is an error here (`odoru rewrite` is the tool that saves the readable part).
+std::optional<f::Diagnostic> first_cut(const f::Warnings& warnings) {
+  for (const f::Diagnostic& w : warnings)
+    if (w.problem == f::Problem::kCut) return w;
+  return std::nullopt;
+}
+
+// An MMD dance: played on the target model as MMD plays it, then written back as dense keys
+// with the legs' IK recomputed. Morph, camera, light and shadow keys pass through.
+f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, const rt::MmdSkeleton& target,
+                                 const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, bool estimate,
+                                 const StageListener& on_stage, std::string& err_text, fs::path& blame) {
+  Converted c;
+  c.vmd_input = true;
+  if (o.rest_frame) return option_error(tr(msg::kRestFrameBvhOnly));
+  auto style = load_style(o.style);
+  if (!style.ok()) return style.error();
+  c.preset = style.value();
+  c.styled = !expressive::is_identity(c.preset, o.strength);
+  rt::RetargetOptions ro;
+  ro.ik = o.ik;
+  expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
+  if (on_stage) on_stage(Stage::kRetarget);
+  if (o.source_model.empty() && !c.styled) {
+    c.result = rt::bake_vmd(input, target, ro);
+    if (estimate) {
+      const rt::MmdSource as_played = rt::mmd_to_canonical(input, target);
+      c.tempo = expressive::estimate_tempo(as_played.skeleton, as_played.motion);
+    }
+  } else {
+    // Onto another model's proportions, or through the expressive filter: played on the model
+    // it was made for, then retargeted like a capture (the filtered legs come out as 足ＩＫ
+    // keys); bones without a humanoid role carry over by name.
+    rt::MmdSkeleton source_model_skeleton;
+    const rt::MmdSkeleton* made_for = &target;
+    if (!o.source_model.empty()) {
+      f::Warnings w;
+      auto source_model = load_model(o.source_model, w);
+      err_text += warning_lines(o.source_model, w);
+      if (!source_model.ok()) {
+        blame = o.source_model;
+        return source_model.error();
+      }
+      source_model_skeleton = std::move(source_model.value());
+      made_for = &source_model_skeleton;
+    }
+    const rt::MmdSource source = rt::mmd_to_canonical(input, *made_for);
+    rt::Skeleton skeleton = source.skeleton;
+    c.map = rt::assign_roles(skeleton, user_map);
+    if (estimate) c.tempo = expressive::estimate_tempo(skeleton, source.motion);
+    filter_options.estimated_bpm = c.tempo.bpm;
+    rt::Motion motion = source.motion;
+    if (c.styled) {
+      if (on_stage) on_stage(Stage::kStyle);
+      motion = expressive::apply_style(skeleton, source.motion, c.preset, filter_options, &c.style_report);
+    }
+    ro.source_on_mmd_ground = true;
+    c.result = rt::retarget(skeleton, motion, target, ro);
+    rt::pass_through(source, *made_for, target, c.result.scale * rt::kMetresPerMmdUnit, c.result);
   }
-  if (!o.force && fs::exists(out, ec)) {
-    return fail(out, {"output exists; pass --force to overwrite it", "write", 0, 0});
+  c.vmd = rt::to_vmd(c.result, target);
+  c.vmd.morphs = input.morphs;
+  c.vmd.cameras = input.cameras;
+  c.vmd.lights = input.lights;
+  c.vmd.shadows = input.shadows;
+  if (o.ik) c.vmd.show_ik = input.show_ik;
+  c.source_line = tr(msg::kSourceVmd, f::path_utf8(in), input.bones.size(), f::last_frame(input));
+  return c;
+}
+
+// A capture: resampled to 30 fps, through the style, retargeted onto the model.
+f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, const rt::MmdSkeleton& target,
+                                 const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, bool estimate,
+                                 const StageListener& on_stage) {
+  Converted c;
+  auto style = load_style(o.style);
+  if (!style.ok()) return style.error();
+  c.preset = style.value();
+  c.styled = !expressive::is_identity(c.preset, o.strength);
+  rt::BvhSource source = rt::bvh_to_canonical(bvh);
+  c.map = rt::assign_roles(source.skeleton, user_map);
+  if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
+    return option_error(tr(msg::kRestFramePast, *o.rest_frame, source.motion.frames == 0 ? 0 : source.motion.frames - 1));
   }
+  rt::RetargetOptions ro;
+  ro.ik = o.ik;
+  const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0);
+  if (o.rest_frame) {
+    // The rest frame is given in the source's frames; the 30 fps frame at the same time.
+    ro.rest_frame =
+        static_cast<std::size_t>(std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
+  }
+  if (estimate) c.tempo = expressive::estimate_tempo(source.skeleton, at30);
+  expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
+  filter_options.estimated_bpm = c.tempo.bpm;
+  if (c.styled) {
+    if (on_stage) on_stage(Stage::kStyle);
+    filter_options.euler_orders = expressive::bvh_euler_orders(bvh);
+    const rt::Motion filtered = expressive::apply_style(source.skeleton, at30, c.preset, filter_options, &c.style_report);
+    if (on_stage) on_stage(Stage::kRetarget);
+    c.result = rt::retarget(source.skeleton, filtered, target, ro);
+  } else {
+    if (on_stage) on_stage(Stage::kRetarget);
+    c.result = rt::retarget(source.skeleton, at30, target, ro);
+  }
+  c.vmd = rt::to_vmd(c.result, target);
+  c.source_line = tr(msg::kSourceBvh, f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
+                     source.motion.fps, source.unit, source.height, c.map.convention);
+  return c;
+}
+
+// Keys on the song's beat (issue 5): fitted Béziers on grid subdivisions, the error measured
+// independently on the model. With --keys dense, one key per frame as converted.
+Keys place_keys(Converted& c, const rt::MmdSkeleton& target, const ConvertOptions& o) {
+  Keys k;
+  if (o.dense_keys) return k;
+  if (o.bpm) {
+    k.bpm = *o.bpm;
+    k.offset = o.beat_offset.value_or(0.0);
+    k.tempo_line = tr(msg::kTempoGiven, k.bpm, k.offset);
+  } else if (c.tempo.bpm > 0) {
+    k.bpm = c.tempo.bpm;
+    k.offset = o.beat_offset.value_or(c.tempo.beat_offset);  // estimated on the 30 fps motion
+    k.tempo_line = tr(msg::kTempoEstimated, k.bpm, c.tempo.confidence, k.offset);
+  } else {
+    k.tempo_line = tr(msg::kTempoNone);
+  }
+  rt::ReductionOptions ropt;
+  if (k.bpm > 0) ropt.grid = rt::BeatGrid{k.bpm, k.offset};
+  ropt.tolerance = o.tolerance;
+  // The expressive filter's segment boundaries are keys too: the poses it keeps exactly.
+  if (c.styled)
+    for (std::size_t i = 1; i < c.style_report.segments.size(); ++i)
+      ropt.forced_frames.push_back(static_cast<std::uint32_t>(c.style_report.segments[i].first));
+  c.vmd = rt::reduce_keys(c.result, target, ropt, k.reduction, c.vmd);
+  return k;
+}
+
+// The summary a user reads: what came in, how it was mapped, what went out.
+std::string summary(const Converted& c, const Keys& k, const fs::path& out, const rt::MmdSkeleton& target,
+                    const ConvertOptions& o) {
+  std::string s = c.source_line;
+  std::string mapped;
+  for (const auto& [name, role] : c.map.mapped) mapped += fmt::format(" {}={}", name, rt::role_name(role));
+  if (!mapped.empty()) s += tr(msg::kMapped, mapped);
+  if (!c.map.ignored.empty() && !c.vmd_input) {
+    std::string ignored;
+    for (const auto& n : c.map.ignored) ignored += " " + n;
+    s += tr(msg::kIgnored, ignored);
+  }
+  for (const auto& p : c.map.problems) s += tr(msg::kNote, p);
+  for (const auto& n : c.result.notes) s += tr(msg::kNote, n);
+  s += tr(msg::kWritten, f::path_utf8(out), c.vmd.bones.size(), c.result.track.frames,
+          o.model.empty() ? tr(msg::kDefaultSkeleton) : f::path_utf8(o.model), target.model_name, c.result.scale,
+          tr(o.ik ? msg::kOn : msg::kOff));
+  const expressive::StyleReport& r = c.style_report;
+  if (c.styled) {
+    s += tr(msg::kStyleLine, c.preset.name, tr(c.preset.from_paper ? msg::kFromPaper : msg::kNotFromPaper), o.strength,
+            r.segments.size(), r.part, r.letters.size() > 12 ? r.letters.substr(0, 12) + "..." : r.letters, r.knee.ratio);
+    if (c.preset.fix_feet && r.knee.ratio != 1.0)
+      s += tr(msg::kFeetLine, r.feet.after.penetration_max_cm, r.feet.after.sliding_cm_per_s,
+              r.feet.before.sliding_cm_per_s, r.feet.after.root_height_range_cm, r.feet.before.root_height_range_cm);
+    s += "\n";
+  } else if (o.style != "none") {
+    s += tr(msg::kStyleNothing, c.preset.name, o.strength);
+  }
+  if (!o.dense_keys) {
+    const rt::ReductionReport& red = k.reduction;
+    s += fmt::format("  {}\n", k.tempo_line);
+    s += tr(msg::kKeysLine, red.keys_before, red.keys_after,
+            red.keys_before ? 100.0 * static_cast<double>(red.keys_after) / static_cast<double>(red.keys_before) : 0.0,
+            100 * red.on_quarter_beat, red.max_error, red.max_error * 8, red.worst_bone, red.worst_frame, red.p99_error,
+            o.tolerance);
+  }
+  return s;
+}
+
+// --report: the figures as JSON (keys stay English: it is for programs).
+std::string report_json(const Converted& c, const Keys& k, const fs::path& in, const fs::path& out,
+                        const ConvertOptions& o) {
+  const rt::ReductionReport& red = k.reduction;
+  nlohmann::json report = {
+      {"input", f::path_utf8(in)},
+      {"output", f::path_utf8(out)},
+      {"frames", c.result.track.frames},
+      {"keys", o.dense_keys ? "dense" : "beat"},
+      {"bpm", k.bpm},
+      {"bpm_source", o.bpm ? "given" : (c.tempo.bpm > 0 ? "estimated" : "none")},
+      {"bpm_confidence", c.tempo.confidence},
+      {"beat_offset", k.offset},
+      {"tolerance_units", o.tolerance},
+      {"keys_before", o.dense_keys ? c.vmd.bones.size() : red.keys_before},
+      {"keys_after", c.vmd.bones.size()},
+      {"max_error_units", red.max_error},
+      {"max_error_cm", red.max_error * 8},
+      {"p99_error_units", red.p99_error},
+      {"worst_bone", red.worst_bone},
+      {"worst_frame", red.worst_frame},
+      {"on_quarter_beat", red.on_quarter_beat},
+      {"scale_units_per_metre", c.result.scale},
+      {"style", c.styled ? c.preset.name : std::string("none")},
+      {"strength", o.strength},
+  };
+  if (c.styled) {
+    nlohmann::json segs = nlohmann::json::array();
+    for (const auto& sg : c.style_report.segments) segs.push_back({sg.first, sg.last});
+    report["segments"] = segs;
+    report["letters"] = c.style_report.letters;
+  }
+  return report.dump(2) + "\n";
+}
+
+f::Result<std::vector<rt::MapEntry>> load_user_map(const fs::path& map) {
+  if (map.empty()) return std::vector<rt::MapEntry>{};
+  auto bytes = f::read_file(map);
+  if (!bytes.ok()) return bytes.error();
+  const std::string text(bytes.value().begin(), bytes.value().end());
+  return rt::parse_bone_map(text);
+}
+
+}  // namespace
+
+ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const ConvertOptions& o, const StageListener& on_stage) {
+  ConvertOutcome outcome;
+  auto failed = [&](const fs::path& file, const f::Diagnostic& d) {
+    outcome.err_text += error_line(file, d);
+    outcome.status = 1;
+    return outcome;
+  };
+  if (auto bad = check_output(in, out, o)) return failed(bad->file, bad->diagnostic);
+  if (on_stage) on_stage(Stage::kRead);
 
   // Target skeleton.
   rt::MmdSkeleton model_skeleton;
   const rt::MmdSkeleton* target = &rt::default_skeleton();
   if (!o.model.empty()) {
-    auto m = load_model(o.model);
-    if (!m.ok()) return fail(o.model, m.error());
+    f::Warnings w;
+    auto m = load_model(o.model, w);
+    outcome.err_text += warning_lines(o.model, w);
+    if (!m.ok()) return failed(o.model, m.error());
     model_skeleton = std::move(m.value());
     target = &model_skeleton;
   }
-
-  std::vector<rt::MapEntry> user_map;
-  if (!o.map.empty()) {
-    auto bytes = f::read_file(o.map);
-    if (!bytes.ok()) return fail(o.map, bytes.error());
-    const std::string text(bytes.value().begin(), bytes.value().end());
-    auto parsed = rt::parse_bone_map(text);
-    if (!parsed.ok()) return fail(o.map, parsed.error());
-    user_map = std::move(parsed.value());
-  }
-
-  auto style = load_style(o.style);
-  if (!style.ok()) return fail(in, style.error());
-  expressive::StylePreset preset = style.value();
-  expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
-  const bool styled = !expressive::is_identity(preset, o.strength);
-  expressive::StyleReport style_report;
+  auto user_map = load_user_map(o.map);
+  if (!user_map.ok()) return failed(o.map, user_map.error());
 
   auto bytes = f::read_file(in);
-  if (!bytes.ok()) return fail(in, bytes.error());
+  if (!bytes.ok()) return failed(in, bytes.error());
   f::Warnings warnings;
-  rt::RetargetOptions ro;
-  ro.ik = o.ik;
-  rt::RetargetResult result;
-  f::VmdMotion vmd;
-  std::string source_summary;
-  rt::MapReport map;
-  // The canonical motion the tempo is estimated from (only when keys go on a beat grid and no
-  // --bpm is given).
+  // The tempo is estimated only when keys go on a beat grid and no --bpm is given.
   const bool estimate = !o.dense_keys && !o.bpm;
-  expressive::TempoEstimate tempo;
+  f::Result<Converted> converted = f::Diagnostic{};
+  fs::path blame = in;  // the file a conversion error is about
   if (f::looks_like_vmd(bytes.value())) {
-    // An MMD dance: played on the target model as MMD plays it, then written back as dense keys
-    // with the legs' IK recomputed. Morph, camera, light and shadow keys pass through.
     auto input = f::read_vmd(bytes.value(), warnings);
-    if (!input.ok()) return fail(in, input.error());
-    warn_all(in, warnings);
-    if (o.rest_frame) return fail(in, {"--rest-frame applies to BVH input only", "options", 0, 0});
-    if (o.source_model.empty() && !styled) {
-      result = rt::bake_vmd(input.value(), *target, ro);
-      if (estimate) {
-        const rt::MmdSource as_played = rt::mmd_to_canonical(input.value(), *target);
-        tempo = expressive::estimate_tempo(as_played.skeleton, as_played.motion);
-      }
-    } else {
-      // Onto another model's proportions, or through the expressive filter: played on the model
-      // it was made for, then retargeted like a capture (the filtered legs come out as 足ＩＫ
-      // keys); bones without a humanoid role carry over by name.
-      rt::MmdSkeleton source_model_skeleton;
-      const rt::MmdSkeleton* made_for = target;
-      if (!o.source_model.empty()) {
-        auto source_model = load_model(o.source_model);
-        if (!source_model.ok()) return fail(o.source_model, source_model.error());
-        source_model_skeleton = std::move(source_model.value());
-        made_for = &source_model_skeleton;
-      }
-      const rt::MmdSource source = rt::mmd_to_canonical(input.value(), *made_for);
-      rt::Skeleton skeleton = source.skeleton;
-      map = rt::assign_roles(skeleton, user_map);
-      if (estimate) tempo = expressive::estimate_tempo(skeleton, source.motion);
-      filter_options.estimated_bpm = tempo.bpm;
-      const rt::Motion motion =
-          styled ? expressive::apply_style(skeleton, source.motion, preset, filter_options, &style_report) : source.motion;
-      ro.source_on_mmd_ground = true;
-      result = rt::retarget(skeleton, motion, *target, ro);
-      rt::pass_through(source, *made_for, *target, result.scale * rt::kMetresPerMmdUnit, result);
+    if (!input.ok()) return failed(in, input.error());
+    if (auto cut = first_cut(warnings)) {
+      cut->what += "; converting the rest would lose part of the dance (odoru rewrite saves what reads)";
+      return failed(in, *cut);
     }
-    vmd = rt::to_vmd(result, *target);
-    vmd.morphs = input.value().morphs;
-    vmd.cameras = input.value().cameras;
-    vmd.lights = input.value().lights;
-    vmd.shadows = input.value().shadows;
-    if (o.ik) vmd.show_ik = input.value().show_ik;
-    source_summary = fmt::format("{}: VMD, {} bone keys, frames 0-{}", f::path_utf8(in),
-                                 input.value().bones.size(), f::last_frame(input.value()));
+    outcome.err_text += warning_lines(in, warnings);
+    converted = convert_vmd(input.value(), in, *target, user_map.value(), o, estimate, on_stage, outcome.err_text, blame);
   } else if (f::looks_like_bvh(bytes.value())) {
     auto bvh = f::read_bvh(bytes.value(), warnings);
-    if (!bvh.ok()) return fail(in, bvh.error());
-    warn_all(in, warnings);
-    rt::BvhSource source = rt::bvh_to_canonical(bvh.value());
-    map = rt::assign_roles(source.skeleton, user_map);
-    if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
-      return fail(in, {fmt::format("--rest-frame {} is past the last frame ({})", *o.rest_frame,
-                                   source.motion.frames == 0 ? 0 : source.motion.frames - 1),
-                       "options", 0, 0});
-    }
-    const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0);
-    if (o.rest_frame) {
-      // The rest frame is given in the source's frames; the 30 fps frame at the same time.
-      ro.rest_frame = static_cast<std::size_t>(
-          std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
-    }
-    if (estimate) tempo = expressive::estimate_tempo(source.skeleton, at30);
-    filter_options.estimated_bpm = tempo.bpm;
-    if (styled) {
-      filter_options.euler_orders = expressive::bvh_euler_orders(bvh.value());
-      const rt::Motion filtered = expressive::apply_style(source.skeleton, at30, preset, filter_options, &style_report);
-      result = rt::retarget(source.skeleton, filtered, *target, ro);
-    } else {
-      result = rt::retarget(source.skeleton, at30, *target, ro);
-    }
-    vmd = rt::to_vmd(result, *target);
-    source_summary = fmt::format("{}: {} joints, {} frames at {:.4g} fps, units {} ({:.3f} m tall), bone names: {}",
-                                 f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
-                                 source.motion.fps, source.unit, source.height, map.convention);
+    if (!bvh.ok()) return failed(in, bvh.error());
+    outcome.err_text += warning_lines(in, warnings);
+    converted = convert_bvh(bvh.value(), in, *target, user_map.value(), o, estimate, on_stage);
   } else {
-    return fail(in, {"convert reads BVH and VMD files; this is neither", "signature", 0, 0});
+    return failed(in, {tr(msg::kConvertReads), "signature", 0, 0, f::Problem::kNotThisFormat});
   }
-  // Keys on the song's beat (issue 5): fitted Béziers on grid subdivisions, the error measured
-  // independently on the model.
-  rt::ReductionReport reduction;
-  std::string tempo_line;
-  double bpm = 0, offset = 0;
-  if (!o.dense_keys) {
-    if (o.bpm) {
-      bpm = *o.bpm;
-      offset = o.beat_offset.value_or(0.0);
-      tempo_line = fmt::format("tempo {:.2f} BPM (given), first beat at frame {:.2f}", bpm, offset);
-    } else if (tempo.bpm > 0) {
-      bpm = tempo.bpm;
-      offset = o.beat_offset.value_or(tempo.beat_offset);  // estimated on the 30 fps motion
-      tempo_line = fmt::format("tempo {:.2f} BPM (estimated from the motion, confidence {:.2f}), "
-                               "first beat at frame {:.2f}", bpm, tempo.confidence, offset);
-    } else {
-      tempo_line = "tempo: none found in the motion; keys placed freely";
-    }
-    rt::ReductionOptions ropt;
-    if (bpm > 0) ropt.grid = rt::BeatGrid{bpm, offset};
-    ropt.tolerance = o.tolerance;
-    // The expressive filter's segment boundaries are keys too: the poses it keeps exactly.
-    if (styled)
-      for (std::size_t k = 1; k < style_report.segments.size(); ++k)
-        ropt.forced_frames.push_back(static_cast<std::uint32_t>(style_report.segments[k].first));
-    vmd = rt::reduce_keys(result, *target, ropt, reduction, vmd);
-  }
-  const std::vector<std::uint8_t> file = f::write_vmd(vmd);
-  auto done = f::write_file_atomic(out, file, o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);
-  if (!done.ok()) return fail(out, done.error());
+  if (!converted.ok()) return failed(blame, converted.error());
+  Converted& c = converted.value();
 
-  if (!o.quiet) {
-    fmt::print("{}\n", source_summary);
-    std::string mapped;
-    for (const auto& [name, role] : map.mapped) mapped += fmt::format(" {}={}", name, rt::role_name(role));
-    if (!mapped.empty()) fmt::print("  mapped:{}\n", mapped);
-    if (!map.ignored.empty() && !f::looks_like_vmd(bytes.value())) {
-      std::string ignored;
-      for (const auto& n : map.ignored) ignored += " " + n;
-      fmt::print("  ignored (no role; their motion reaches the model through their children):{}\n", ignored);
-    }
-    for (const auto& p : map.problems) fmt::print("  note: {}\n", p);
-    for (const auto& n : result.notes) fmt::print("  note: {}\n", n);
-    fmt::print("{}: {} bone keys, {} frames at 30 fps on {} ({}), scale {:.3f} units/m, IK {}\n",
-               f::path_utf8(out), vmd.bones.size(), result.track.frames,
-               o.model.empty() ? std::string("odoru's default skeleton") : f::path_utf8(o.model),
-               target->model_name, result.scale, o.ik ? "on" : "off");
-    if (styled) {
-      fmt::print("  style {}{} at strength {:.2f}: {} segments cut at the Weight Effort minima of the {}, "
-                 "timing {}, knees x{:.3f} at each deepest bend",
-                 preset.name, preset.from_paper ? " (the paper's)" : " (not from the paper)",
-                 o.strength, style_report.segments.size(), style_report.part,
-                 style_report.letters.size() > 12 ? style_report.letters.substr(0, 12) + "..." : style_report.letters,
-                 style_report.knee.ratio);
-      if (preset.fix_feet && style_report.knee.ratio != 1.0)
-        fmt::print("; feet: floor penetration {:.2f} cm, toe sliding {:.2f} cm/s (input {:.2f}), body up-down {:.1f} cm (input {:.1f})",
-                   style_report.feet.after.penetration_max_cm, style_report.feet.after.sliding_cm_per_s,
-                   style_report.feet.before.sliding_cm_per_s, style_report.feet.after.root_height_range_cm,
-                   style_report.feet.before.root_height_range_cm);
-      fmt::print("\n");
-    } else if (o.style != "none") {
-      fmt::print("  style {} at strength {:.2f} changes nothing: the plain conversion\n", preset.name, o.strength);
-    }
-    if (!o.dense_keys) {
-      fmt::print("  {}\n", tempo_line);
-      fmt::print("  keys {} -> {} ({:.1f} %), {:.0f} % on quarter beats; error max {:.4f} units "
-                 "({:.2f} cm) at {} frame {}, p99 {:.4f} units (tolerance {:.3f})\n",
-                 reduction.keys_before, reduction.keys_after,
-                 reduction.keys_before ? 100.0 * static_cast<double>(reduction.keys_after) /
-                                             static_cast<double>(reduction.keys_before)
-                                       : 0.0,
-                 100 * reduction.on_quarter_beat, reduction.max_error, reduction.max_error * 8,
-                 reduction.worst_bone, reduction.worst_frame, reduction.p99_error, o.tolerance);
-    }
-  }
+  if (!o.dense_keys && on_stage) on_stage(Stage::kKeys);
+  const Keys keys = place_keys(c, *target, o);
+
+  if (on_stage) on_stage(Stage::kWrite);
+  const std::vector<std::uint8_t> file = f::write_vmd(c.vmd);
+  const f::Overwrite overwrite = o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse;
+  auto done = f::write_file_atomic(out, file, overwrite);
+  if (!done.ok()) return failed(out, done.error());
+  outcome.written = out;
+  outcome.keys = c.vmd.bones.size();
+  outcome.reduced = !o.dense_keys;
+  outcome.max_error = keys.reduction.max_error;
+  if (!o.quiet) outcome.out_text = summary(c, keys, out, *target, o);
   if (!o.report.empty()) {
-    nlohmann::json report = {
-        {"input", f::path_utf8(in)},
-        {"output", f::path_utf8(out)},
-        {"frames", result.track.frames},
-        {"keys", o.dense_keys ? "dense" : "beat"},
-        {"bpm", bpm},
-        {"bpm_source", o.bpm ? "given" : (tempo.bpm > 0 ? "estimated" : "none")},
-        {"bpm_confidence", tempo.confidence},
-        {"beat_offset", offset},
-        {"tolerance_units", o.tolerance},
-        {"keys_before", o.dense_keys ? vmd.bones.size() : reduction.keys_before},
-        {"keys_after", vmd.bones.size()},
-        {"max_error_units", reduction.max_error},
-        {"max_error_cm", reduction.max_error * 8},
-        {"p99_error_units", reduction.p99_error},
-        {"worst_bone", reduction.worst_bone},
-        {"worst_frame", reduction.worst_frame},
-        {"on_quarter_beat", reduction.on_quarter_beat},
-        {"scale_units_per_metre", result.scale},
-        {"style", styled ? preset.name : std::string("none")},
-        {"strength", o.strength},
-    };
-    if (styled) {
-      nlohmann::json segs = nlohmann::json::array();
-      for (const auto& sg : style_report.segments) segs.push_back({sg.first, sg.last});
-      report["segments"] = segs;
-      report["letters"] = style_report.letters;
-    }
-    const std::string text = report.dump(2) + "\n";
-    auto written = f::write_file_atomic(o.report, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()),
-                                        o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);
-    if (!written.ok()) return fail(o.report, written.error());
+    const std::string text = report_json(c, keys, in, out, o);
+    auto written = f::write_file_atomic(
+        o.report, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()), overwrite);
+    if (!written.ok()) return failed(o.report, written.error());
   }
-  return 0;
+  return outcome;
+}
+
+int convert_file(const fs::path& in, const fs::path& out, const ConvertOptions& o) {
+  const ConvertOutcome r = convert_one(in, out, o);
+  if (!r.err_text.empty()) write_text(Stream::kErr, r.err_text);
+  if (!r.out_text.empty()) write_text(Stream::kOut, r.out_text);
+  return r.status;
 }
 
 }  // namespace odoru::cli

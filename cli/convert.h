@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -30,10 +31,29 @@ struct ConvertOptions {
   bool quiet = false;
 };
 
-// Returns the exit code: 0 written, 1 failed (nothing written).
 // The preset `style` names: a built-in one (happy, none, sharp, flowing, lonely) or a JSON file.
 formats::Result<expressive::StylePreset> load_style(const std::string& style);
 
+// The stages of a conversion, for progress: read, retarget, style, keys, write.
+enum class Stage { kRead, kRetarget, kStyle, kKeys, kWrite };
+using StageListener = std::function<void(Stage)>;
+
+// What a conversion did, for the caller to print: nothing here writes to the console, so
+// conversions can run side by side (a drop) and their lines still come out whole.
+struct ConvertOutcome {
+  int status = 0;               // 0 written, 1 failed (nothing written)
+  std::string out_text;         // the summary (stdout), in the user's language
+  std::string err_text;         // warnings and the error (stderr)
+  std::filesystem::path written;
+  std::size_t keys = 0;         // bone keys written
+  bool reduced = false;         // keys on the beat grid: max_error is meaningful
+  double max_error = 0;         // MMD units, the key reduction's largest error
+};
+
+ConvertOutcome convert_one(const std::filesystem::path& in, const std::filesystem::path& out, const ConvertOptions& options,
+                           const StageListener& on_stage = {});
+
+// convert_one, printed. Returns the exit code: 0 written, 1 failed (nothing written).
 int convert_file(const std::filesystem::path& in, const std::filesystem::path& out,
                  const ConvertOptions& options);
 

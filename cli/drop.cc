@@ -1,17 +1,18 @@
 #include "cli/drop.h"
 
 #include <fmt/format.h>
-#include <fmt/ranges.h>
-
-#include <toml++/toml.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
-#include <optional>
+#include <mutex>
+#include <set>
 #include <system_error>
-#include <type_traits>
+#include <thread>
 
 #include "cli/common.h"
+#include "cli/console.h"
+#include "cli/messages.h"
 #include "formats/file_io.h"
 
 namespace odoru::cli {
@@ -26,106 +27,142 @@ std::string lower_extension(const fs::path& p) {
   return e;
 }
 
-fs::path from_utf8(const std::string& s) { return fs::path(std::u8string(s.begin(), s.end())); }
+// One output of a drop: the plain or the styled conversion of one motion.
+struct Job {
+  fs::path in, out;
+  ConvertOptions options;
+  ConvertOutcome outcome;
+};
+
+const Text& stage_text(Stage s) {
+  switch (s) {
+    case Stage::kRead: return msg::kStageRead;
+    case Stage::kRetarget: return msg::kStageRetarget;
+    case Stage::kStyle: return msg::kStageStyle;
+    case Stage::kKeys: return msg::kStageKeys;
+    case Stage::kWrite: return msg::kStageWrite;
+  }
+  return msg::kStageDone;
+}
+
+// Progress on a terminal: one line, redrawn: "[#####.....] file 3/8 dance.bvh: placing keys".
+class Progress {
+ public:
+  Progress(std::size_t jobs, bool on) : jobs_(jobs), on_(on) {}
+  void stage(std::size_t job, const fs::path& in, Stage s) {
+    if (!on_) return;
+    std::lock_guard lock(mutex_);
+    draw(tr(msg::kProgress, job + 1, jobs_, f::path_utf8(in.filename()), tr(stage_text(s))));
+  }
+  // A job has ended: its lines, whole, above the progress line.
+  void finished(const ConvertOutcome& r) {
+    std::lock_guard lock(mutex_);
+    clear_line();
+    if (!r.err_text.empty()) write_text(Stream::kErr, r.err_text);
+    if (!r.out_text.empty()) write_text(Stream::kOut, r.out_text);
+    std::fflush(stdout);
+    ++done_;
+    if (on_ && done_ < jobs_) draw(tr(msg::kStageDone));
+  }
+  void clear() {
+    std::lock_guard lock(mutex_);
+    clear_line();
+  }
+
+ private:
+  void clear_line() {
+    if (!on_ || width_ == 0) return;
+    std::string blank(width_ + 2, ' ');
+    blank.front() = blank.back() = '\r';
+    write_text(Stream::kErr, blank);
+    width_ = 0;
+  }
+  void draw(const std::string& what) {
+    constexpr std::size_t kBar = 20;
+    const std::size_t filled = jobs_ == 0 ? kBar : kBar * done_ / jobs_;
+    std::string line = fmt::format("[{}{}] {}/{} {}", std::string(filled, '#'), std::string(kBar - filled, '.'), done_,
+                                   jobs_, what);
+    const std::size_t width = line.size();
+    if (width < width_) line += std::string(width_ - width, ' ');
+    width_ = std::max(width_, width);
+    line.insert(line.begin(), '\r');
+    write_text(Stream::kErr, line);
+  }
+  std::size_t jobs_, done_ = 0;
+  bool on_;
+  std::size_t width_ = 0;
+  std::mutex mutex_;
+};
+
+// Output names for every job, chosen before any conversion runs, so two jobs never pick the
+// same free name and a second drop finds the first one's files taken.
+fs::path reserve(const fs::path& wanted, std::set<fs::path>& taken) {
+  fs::path p = fresh_name(wanted);
+  const std::string stem = f::path_utf8(wanted.stem()), ext = f::path_utf8(wanted.extension());
+  for (int k = 2; taken.count(p) != 0; ++k) {
+    p = fresh_name(wanted.parent_path() / f::path_from_utf8(fmt::format("{} ({}){}", stem, k, ext)));
+  }
+  taken.insert(p);
+  return p;
+}
+
+std::string summary_table(const std::vector<Job>& jobs) {
+  struct Row {
+    std::string file, result, output, keys, error;
+  };
+  std::vector<Row> rows;
+  rows.push_back({tr(msg::kSummaryHead), tr(msg::kSummaryResult), tr(msg::kSummaryOutput), tr(msg::kSummaryKeys),
+                  tr(msg::kSummaryError)});
+  for (const Job& j : jobs) {
+    const bool ok = j.outcome.status == 0;
+    rows.push_back({f::path_utf8(j.in.filename()), tr(ok ? msg::kResultOk : msg::kResultFailed),
+                    ok ? f::path_utf8(j.outcome.written.filename()) : "-", ok ? fmt::format("{}", j.outcome.keys) : "-",
+                    ok && j.outcome.reduced ? fmt::format("{:.4f}", j.outcome.max_error) : "-"});
+  }
+  // Column widths in terminal cells: a CJK character takes two.
+  auto cells = [](const std::string& s) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < s.size();) {
+      const auto b = static_cast<unsigned char>(s[i]);
+      const std::size_t len = b < 0x80 ? 1 : b < 0xE0 ? 2 : b < 0xF0 ? 3 : 4;
+      n += len >= 3 ? 2 : 1;
+      i += len;
+    }
+    return n;
+  };
+  std::size_t w[5] = {};
+  for (const Row& r : rows) {
+    const std::string* c[5] = {&r.file, &r.result, &r.output, &r.keys, &r.error};
+    for (int i = 0; i < 5; ++i) w[i] = std::max(w[i], cells(*c[i]));
+  }
+  std::string out;
+  for (const Row& r : rows) {
+    const std::string* c[5] = {&r.file, &r.result, &r.output, &r.keys, &r.error};
+    std::string line;
+    for (int i = 0; i < 5; ++i) {
+      line += *c[i];
+      if (i < 4) line += std::string(w[i] - cells(*c[i]) + 2, ' ');
+    }
+    while (!line.empty() && line.back() == ' ') line.pop_back();
+    out += line + "\n";
+  }
+  return out;
+}
 
 }  // namespace
-
-f::Result<DropSettings> read_drop_settings(const fs::path& toml_file) {
-  DropSettings s;
-  s.convert.style = "happy";
-  std::error_code ec;
-  if (!fs::exists(toml_file, ec)) return s;
-  auto bytes = f::read_file(toml_file);
-  if (!bytes.ok()) return bytes.error();
-  const std::string text(bytes.value().begin(), bytes.value().end());
-  toml::table t;
-  try {
-    t = toml::parse(text, f::path_utf8(toml_file));
-  } catch (const toml::parse_error& e) {
-    return f::Diagnostic{std::string(e.description()), "odoru.toml", 0, e.source().begin.line};
-  }
-  auto line_of = [&](const char* key) {
-    const auto* node = t.get(key);
-    return node ? node->source().begin.line : 0;
-  };
-  static constexpr const char* kKnown[] = {"style", "strength",  "part", "bpm",  "offset",
-                                           "keys",  "tolerance", "ik",   "model"};
-  for (auto&& [key, node] : t) {
-    const std::string k(key.str());
-    if (std::none_of(std::begin(kKnown), std::end(kKnown), [&](const char* n) { return k == n; }))
-      return f::Diagnostic{fmt::format("unknown setting \"{}\" (known: {})", k,
-                                       fmt::join(std::begin(kKnown), std::end(kKnown), ", ")),
-                           "odoru.toml", 0, node.source().begin.line};
-  }
-  // Each setting present is read as T and handed to `take`, which stores it and says whether it
-  // is acceptable; the first one that is not (or is not a T) is the error. Numbers may be
-  // written as integers (bpm = 120); a yes/no or a name must be exactly that (toml++'s value()
-  // would take ik = 3 for true).
-  std::optional<f::Diagnostic> error;
-  auto read = [&]<class T>(const char* key, const char* expected, auto&& take) {
-    if (error || !t.contains(key)) return;
-    const std::optional<T> v = std::is_same_v<T, double> ? t[key].template value<T>()
-                                                         : t[key].template value_exact<T>();
-    if (!v || !take(*v))
-      error = f::Diagnostic{fmt::format("\"{}\" must be {}", key, expected), "odoru.toml", 0,
-                            line_of(key)};
-  };
-  ConvertOptions& c = s.convert;
-  read.operator()<std::string>("style", "a string", [&](const std::string& v) {
-    c.style = v;
-    return true;
-  });
-  read.operator()<double>("strength", "a number from 0 to 3", [&](double v) {
-    c.strength = v;
-    return v >= 0 && v <= 3;
-  });
-  read.operator()<std::string>("part", "\"paper\", \"auto\", \"legs\", \"arms\" or \"trunk\"",
-                               [&](const std::string& v) {
-                                 c.part = v;
-                                 return expressive::part_choice_from_name(v).has_value();
-                               });
-  read.operator()<double>("bpm", "a number from 20 to 400", [&](double v) {
-    c.bpm = v;
-    return v >= 20 && v <= 400;
-  });
-  read.operator()<double>("offset", "a number (frames at 30 fps)", [&](double v) {
-    c.beat_offset = v;
-    return true;
-  });
-  read.operator()<std::string>("keys", "\"beat\" or \"dense\"", [&](const std::string& v) {
-    c.dense_keys = v == "dense";
-    return v == "beat" || v == "dense";
-  });
-  read.operator()<double>("tolerance", "a positive number (MMD units)", [&](double v) {
-    c.tolerance = v;
-    return v > 0;
-  });
-  read.operator()<bool>("ik", "true or false", [&](bool v) {
-    c.ik = v;
-    return true;
-  });
-  read.operator()<std::string>("model", "a string (a PMX or PMD path)", [&](const std::string& v) {
-    c.model = from_utf8(v);
-    return true;
-  });
-  if (error) return *error;
-  return s;
-}
 
 fs::path fresh_name(const fs::path& wanted) {
   std::error_code ec;
   if (!fs::exists(wanted, ec)) return wanted;
   const std::string stem = f::path_utf8(wanted.stem()), ext = f::path_utf8(wanted.extension());
   for (int k = 2;; ++k) {
-    fs::path p = wanted.parent_path() / from_utf8(fmt::format("{} ({}){}", stem, k, ext));
+    fs::path p = wanted.parent_path() / f::path_from_utf8(fmt::format("{} ({}){}", stem, k, ext));
     if (!fs::exists(p, ec)) return p;
   }
 }
 
-int drop_files(const std::vector<fs::path>& files, const fs::path& settings_file) {
-  auto settings = read_drop_settings(settings_file);
-  if (!settings.ok()) return fail(settings_file, settings.error());
-  ConvertOptions base = settings.value().convert;
+int drop_files(const std::vector<fs::path>& files, const Settings& settings) {
+  ConvertOptions base = settings.convert;
   std::vector<fs::path> motions;
   for (const fs::path& p : files) {
     const std::string e = lower_extension(p);
@@ -133,30 +170,56 @@ int drop_files(const std::vector<fs::path>& files, const fs::path& settings_file
     else motions.push_back(p);
   }
   if (motions.empty()) {
-    fmt::print(stderr, "error: drop BVH or VMD dance files onto odoru (with a .pmx or .pmd model, optionally)\n");
-    return 1;
+    write_text(Stream::kErr, tr(msg::kError, tr(msg::kDropNothing)));
+    return 2;
   }
   const bool styled = base.style != "none";
-  int status = 0;
+  std::vector<Job> jobs;
+  std::set<fs::path> taken;
   for (const fs::path& in : motions) {
     const bool bvh = lower_extension(in) == ".bvh";
     const std::string stem = f::path_utf8(in.stem());
     if (bvh) {
       ConvertOptions plain = base;
       plain.style = "none";
-      const fs::path out = fresh_name(in.parent_path() / from_utf8(stem + ".vmd"));
-      if (convert_file(in, out, plain) != 0) status = 1;
+      jobs.push_back({in, reserve(in.parent_path() / f::path_from_utf8(stem + ".vmd"), taken), plain, {}});
     }
     // A VMD is always written under its style's name, "none" too (the plain conversion onto the
     // model): "<stem>.vmd" is the input's own name.
     if (styled || !bvh) {
       // A preset file's name ("my_style.json") gives the suffix its stem.
-      const std::string suffix = f::path_utf8(from_utf8(base.style).stem());
-      const fs::path out = fresh_name(in.parent_path() / from_utf8(stem + "_" + suffix + ".vmd"));
-      if (convert_file(in, out, base) != 0) status = 1;
+      const std::string suffix = f::path_utf8(f::path_from_utf8(base.style).stem());
+      jobs.push_back({in, reserve(in.parent_path() / f::path_from_utf8(stem + "_" + suffix + ".vmd"), taken), base, {}});
     }
   }
-  return status;
+
+  // Side by side: each worker takes the next job; a job's lines are printed whole when it ends.
+  // The conversions share nothing but read-only data, and each one's result is the same as alone.
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const unsigned workers = static_cast<unsigned>(
+      std::min<std::size_t>(jobs.size(), settings.threads == 0 ? cores : settings.threads));
+  Progress progress(jobs.size(), is_terminal(Stream::kErr));
+  std::atomic<std::size_t> next{0};
+  auto work = [&] {
+    for (std::size_t i; (i = next.fetch_add(1)) < jobs.size();) {
+      Job& j = jobs[i];
+      j.outcome = convert_one(j.in, j.out, j.options, [&](Stage s) { progress.stage(i, j.in, s); });
+      progress.finished(j.outcome);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  progress.clear();
+
+  std::size_t failed = 0;
+  for (const Job& j : jobs) failed += j.outcome.status != 0;
+  if (jobs.size() > 1) {
+    write_text(Stream::kOut, "\n" + summary_table(jobs));
+    write_text(Stream::kOut, tr(msg::kSummaryTotal, jobs.size() - failed, jobs.size(), failed));
+  }
+  return failed == 0 ? 0 : 1;
 }
 
 }  // namespace odoru::cli

@@ -1,4 +1,5 @@
-// odoru: converts dance motion for MikuMikuDance. This file only wires the subcommands.
+// odoru: converts dance motion for MikuMikuDance. This file only wires the subcommands: each
+// one's options are declared in one function and handed to the library call in one place.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -6,78 +7,162 @@
 #include <exception>
 #include <filesystem>
 #include <new>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "cli/analyze.h"
+#include "cli/common.h"
+#include "cli/console.h"
 #include "cli/convert.h"
 #include "cli/drop.h"
-#include "cli/preview.h"
 #include "cli/inspect.h"
 #include "cli/learn.h"
+#include "cli/messages.h"
+#include "cli/preview.h"
 #include "cli/rewrite.h"
+#include "cli/settings.h"
+#include "formats/file_io.h"
+
+#ifdef _WIN32
+#include <windows.h>
+#endif
 
 namespace {
 
 namespace fs = std::filesystem;
+namespace cli = odoru::cli;
+using odoru::formats::path_from_utf8;
 
-// argv is UTF-8 on Linux and macOS; keep the bytes and say so to std::filesystem.
-fs::path utf8_path(const std::string& s) {
-  return fs::path(std::u8string(s.begin(), s.end()));
-}
+// The settings convert and config take from the command line, over odoru.toml's (cli/settings.h).
+struct SettingArgs {
+  std::string style, part, keys, ik, model, lang;
+  double strength = 1, bpm = 0, offset = 0, tolerance = 0;
+  unsigned threads = 0;
+  std::vector<std::pair<std::string, CLI::Option*>> given;  // setting name -> its option
+
+  void add(CLI::App* cmd) {
+    auto opt = [&](const char* name, CLI::Option* o) { given.emplace_back(name, o); };
+    opt("style", cmd->add_option("--style", style,
+                                 "Expressive style: happy (the paper's Happy filter: sharper accents, held "
+                                 "anticipation, knees bent to 0.88 of their angle at each bend, a livelier "
+                                 "centre of gravity; the song's tempo is kept exactly), none (plain "
+                                 "conversion, the default), sharp, flowing, lonely (approximations, NOT from the "
+                                 "paper), or a preset JSON file"));
+    opt("strength", cmd->add_option("--strength", strength,
+                                    "How much of the style: 0 = none, 1 = the preset (default), above 1 exaggerates")
+                        ->check(CLI::Range(0.0, 3.0)));
+    opt("part", cmd->add_option("--part", part,
+                                "Body part whose Weight Effort cuts the dance into beats: paper (the right "
+                                "leg's hip, knee and ankle, as the paper), auto (the part with the strongest "
+                                "beat), legs, arms, trunk (default: the preset's)")
+                    ->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"})));
+    opt("keys", cmd->add_option("--keys", keys,
+                                "beat: few keys on the song's beat grid with fitted Bézier curves (default); dense: "
+                                "one key per frame")
+                    ->check(CLI::IsMember({"beat", "dense"})));
+    opt("bpm", cmd->add_option("--bpm", bpm, "Song tempo in beats per minute (default: estimated from the motion)")
+                   ->check(CLI::Range(20.0, 400.0)));
+    opt("offset", cmd->add_option("--offset", offset,
+                                  "Frame (30 fps, may be fractional) of the first beat (default: estimated, or 0 with --bpm)"));
+    opt("tolerance",
+        cmd->add_option("--tolerance", tolerance,
+                        "Largest error allowed from reducing keys, in MMD units measured on a shell "
+                        "around each bone (1 unit = 8 cm; default 0.035 = 2.8 mm, below what a viewer sees; 99 % of "
+                        "errors then stay within about 0.03)")
+            ->check(CLI::PositiveNumber));
+    opt("ik", cmd->add_option("--ik", ik,
+                              "on: legs as 足ＩＫ/つま先ＩＫ keys (plays with IK on; default); off: FK legs and a "
+                              "show/IK key switching the IKs off")
+                  ->check(CLI::IsMember({"on", "off"})));
+    opt("model", cmd->add_option("--model", model,
+                                 "Target model (PMX or PMD); without it, odoru's built-in standard skeleton"));
+    opt("lang", cmd->add_option("--lang", lang, "Language of the messages: en or ja (default: the system's)")
+                    ->check(CLI::IsMember({"en", "ja"})));
+    opt("threads", cmd->add_option("--threads", threads, "Files converted at once in a batch (0: one per core)")
+                       ->check(CLI::Range(0u, 64u)));
+  }
+
+  // The options given override the settings; each is then marked as from the command line.
+  void apply(cli::Settings& s) const {
+    cli::ConvertOptions& c = s.convert;
+    for (const auto& [name, option] : given) {
+      if (option->count() == 0) continue;
+      s.set_origin(name, cli::Origin::kCommandLine);
+      if (name == "style") c.style = style;
+      if (name == "strength") c.strength = strength;
+      if (name == "part") c.part = part;
+      if (name == "keys") c.dense_keys = keys == "dense";
+      if (name == "bpm") c.bpm = bpm;
+      if (name == "offset") c.beat_offset = offset;
+      if (name == "tolerance") c.tolerance = tolerance;
+      if (name == "ik") c.ik = ik == "on";
+      if (name == "model") c.model = path_from_utf8(model);
+      if (name == "lang") s.lang = *cli::lang_from_name(lang);
+      if (name == "threads") s.threads = threads;
+    }
+  }
+};
 
 // The options analyze and preview share with convert's filter: the model a VMD plays on, the
-// style, its strength and part, and the beat grid. CLI11 fills these; apply() moves them into
-// AnalyzeOptions once parsed.
+// style, its strength and part, and the beat grid.
 struct FilterArgs {
   std::string model;
   double bpm = 0;
   double offset = -1e300;  // unset
-  void apply(odoru::cli::AnalyzeOptions& o) const {
-    if (!model.empty()) o.model = utf8_path(model);
+  void add(CLI::App* cmd, cli::AnalyzeOptions& o) {
+    cmd->add_option("--model", model, "VMD input: the model it plays on (PMX or PMD; default: odoru's skeleton)");
+    cmd->add_option("--style", o.style, "As convert --style")->capture_default_str();
+    cmd->add_option("--strength", o.strength, "As convert --strength")->check(CLI::Range(0.0, 3.0))->capture_default_str();
+    cmd->add_option("--part", o.part, "As convert --part")->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
+    cmd->add_option("--bpm", bpm, "Song tempo (beats per minute): boundaries snap to beats and half beats")
+        ->check(CLI::Range(20.0, 400.0));
+    cmd->add_option("--offset", offset, "Frame (30 fps) of the first beat (default 0 with --bpm)");
+  }
+  void apply(cli::AnalyzeOptions& o) const {
+    if (!model.empty()) o.model = path_from_utf8(model);
     if (bpm > 0) o.bpm = bpm;
     if (offset > -1e299) o.beat_offset = offset;
   }
 };
 
-void add_filter_options(CLI::App* cmd, odoru::cli::AnalyzeOptions& o, FilterArgs& args) {
-  cmd->add_option("--model", args.model, "VMD input: the model it plays on (PMX or PMD; default: odoru's skeleton)");
-  cmd->add_option("--style", o.style, "As convert --style")->capture_default_str();
-  cmd->add_option("--strength", o.strength, "As convert --strength")->check(CLI::Range(0.0, 3.0))->capture_default_str();
-  cmd->add_option("--part", o.part, "As convert --part")->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
-  cmd->add_option("--bpm", args.bpm, "Song tempo (beats per minute): boundaries snap to beats and half beats")
-      ->check(CLI::Range(20.0, 400.0));
-  cmd->add_option("--offset", args.offset, "Frame (30 fps) of the first beat (default 0 with --bpm)");
+bool is_subcommand(const std::string& s) {
+  for (const char* name : {"inspect", "rewrite", "convert", "analyze", "preview", "learn", "config"})
+    if (s == name) return true;
+  return false;
 }
 
-// Where odoru.toml is looked for: beside the executable.
-fs::path settings_beside_executable(const char* argv0) {
-  std::error_code ec;
-  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (ec || exe.empty()) exe = fs::absolute(utf8_path(argv0), ec);
-  return exe.parent_path() / "odoru.toml";
-}
-
-int run(int argc, char** argv) {
-  // Drag-and-drop: files and no subcommand.
-  if (argc >= 2) {
-    const std::string first = argv[1];
-    const bool subcommand = first == "inspect" || first == "rewrite" || first == "convert" || first == "analyze" || first == "preview" ||
-                            first == "learn";
-    if (!subcommand && !first.empty() && first[0] != '-') {
-      std::vector<fs::path> files;
-      for (int i = 1; i < argc; ++i) files.push_back(utf8_path(argv[i]));
-      return odoru::cli::drop_files(files, settings_beside_executable(argv[0]));
-    }
+int run(const std::vector<std::string>& args) {
+  const fs::path exe = cli::executable_path(args.empty() ? "" : args[0].c_str());
+  const bool drop = args.size() >= 2 && !is_subcommand(args[1]) && !args[1].empty() && args[1][0] != '-';
+  // A drop's style is Happy unless odoru.toml says otherwise; convert's is none.
+  fs::path settings_file;
+  auto loaded = cli::load_settings(cli::settings_beside(exe), cli::settings_in_current_folder(), drop ? "happy" : "none",
+                                   settings_file);
+  if (!loaded.ok()) {
+    cli::fail(settings_file, loaded.error());
+    return 2;
   }
+  cli::Settings settings = loaded.value();
+  cli::set_lang(settings.lang);
+
+  // Drag-and-drop: files and no subcommand (Explorer passes one path per dropped file).
+  if (drop) {
+    std::vector<fs::path> files;
+    for (std::size_t i = 1; i < args.size(); ++i) files.push_back(path_from_utf8(args[i]));
+    return cli::drop_files(files, settings);
+  }
+
   CLI::App app{"odoru (踊る) — dance motion for MikuMikuDance: read, check and convert VMD, PMX, "
                "PMD and BVH files."};
   app.require_subcommand(1);
   app.footer("Drag and drop: `odoru FILE...` with no subcommand turns each BVH or VMD dance into "
              "<name>_happy.vmd beside it (a BVH also into <name>.vmd, the plain conversion); a "
              ".pmx or .pmd among the files is the target model. Settings (style, strength, part, "
-             "bpm, offset, keys, tolerance, ik, model) come from odoru.toml beside the executable. "
-             "Existing files are never overwritten: a new name gets \" (2)\".");
+             "bpm, offset, keys, tolerance, ik, model, lang, threads) come from odoru.toml beside the "
+             "executable and in the current folder; `odoru config` shows them. "
+             "Existing files are never overwritten: a new name gets \" (2)\". "
+             "Exit codes: 0 all done, 1 some files failed, 2 usage or settings error.");
   app.set_version_flag("--version", "odoru 0.1.0");
 
   std::vector<std::string> inspect_files;
@@ -88,7 +173,7 @@ int run(int argc, char** argv) {
   inspect->add_flag("--json", inspect_json, "One JSON object per line, one line per file");
 
   std::string rewrite_in, rewrite_out;
-  odoru::cli::RewriteOptions rewrite_options;
+  cli::RewriteOptions rewrite_options;
   CLI::App* rewrite = app.add_subcommand(
       "rewrite",
       "Read a VMD or BVH and write it back: byte-identical for a sound VMD; for a damaged file, "
@@ -97,74 +182,44 @@ int run(int argc, char** argv) {
   rewrite->add_option("-o,--output", rewrite_out, "File to write")->required();
   rewrite->add_flag("--force", rewrite_options.force, "Overwrite the output if it exists");
 
-  std::string convert_in, convert_out, convert_model, convert_map, convert_source_model,
-      convert_ik = "on";
+  std::string convert_in, convert_out, convert_map, convert_source_model, convert_report;
   long long rest_frame = -1;
-  std::string convert_report;
-  odoru::cli::ConvertOptions convert_options;
+  bool convert_force = false, convert_quiet = false;
+  SettingArgs convert_settings;
   CLI::App* convert = app.add_subcommand(
       "convert", "Convert a BVH or VMD dance into a VMD for an MMD model (or odoru's default "
                  "skeleton), playing with IK on");
   convert->add_option("input", convert_in, "BVH or VMD file to convert")->required();
   convert->add_option("-o,--output", convert_out, "VMD file to write")->required();
-  convert->add_option("--model", convert_model,
-                      "Target model (PMX or PMD); without it, odoru's built-in standard skeleton");
+  convert_settings.add(convert);
   convert->add_option("--source-model", convert_source_model,
                       "VMD input: the model (PMX or PMD) the dance was made for; the motion is "
                       "then fitted to --model's proportions (arm stance, hip height, legs)");
   convert->add_option("--map", convert_map,
                       "Bone map file: one \"source = target\" per line, target a humanoid role "
                       "(leftUpperArm), an MMD bone name (左腕) or none");
-  convert->add_option("--ik", convert_ik,
-                      "on: legs as 足ＩＫ/つま先ＩＫ keys (plays with IK on); off: FK legs and a "
-                      "show/IK key switching the IKs off")
-      ->check(CLI::IsMember({"on", "off"}));
   convert->add_option("--rest-frame", rest_frame,
                       "Source frame (0-based, the file's own frame rate) whose pose is the rest "
                       "pose, instead of the zero pose")
       ->check(CLI::NonNegativeNumber);
-  std::string keys = "beat";
-  double bpm = 0, offset = -1e300;
-  convert->add_option("--keys", keys,
-                      "beat: few keys on the song's beat grid with fitted Bézier curves; dense: "
-                      "one key per frame")
-      ->check(CLI::IsMember({"beat", "dense"}));
-  convert->add_option("--bpm", bpm, "Song tempo in beats per minute (default: estimated from the motion)")
-      ->check(CLI::Range(20.0, 400.0));
-  convert->add_option("--offset", offset,
-                      "Frame (30 fps, may be fractional) of the first beat (default: estimated, or 0 with --bpm)");
-  convert->add_option("--tolerance", convert_options.tolerance,
-                      "Largest error allowed from reducing keys, in MMD units measured on a shell "
-                      "around each bone (1 unit = 8 cm; default 0.035 = 2.8 mm, below what a viewer sees; 99 % of errors then stay within about 0.03)")
-      ->check(CLI::PositiveNumber);
-  convert->add_option("--style", convert_options.style,
-                      "Expressive style: happy (the paper's Happy filter: sharper accents, held "
-                      "anticipation, knees bent to 0.88 of their angle at each bend, a livelier "
-                      "centre of gravity; the song's tempo is kept exactly), none (plain "
-                      "conversion), sharp, flowing, lonely (approximations, NOT from the paper), "
-                      "or a preset JSON file")
-      ->capture_default_str();
-  convert->add_option("--strength", convert_options.strength,
-                      "How much of the style: 0 = none, 1 = the preset, above 1 exaggerates")
-      ->check(CLI::Range(0.0, 3.0))
-      ->capture_default_str();
-  convert->add_option("--part", convert_options.part,
-                      "Body part whose Weight Effort cuts the dance into beats: paper (the right "
-                      "leg's hip, knee and ankle, as the paper), auto (the part with the strongest "
-                      "beat), legs, arms, trunk (default: the preset's)")
-      ->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
   convert->add_option("--report", convert_report, "Write the key reduction's report (JSON) here");
-  convert->add_flag("--force", convert_options.force, "Overwrite the output (and report) if it exists");
-  convert->add_flag("-q,--quiet", convert_options.quiet, "Print nothing but errors");
+  convert->add_flag("--force", convert_force, "Overwrite the output (and report) if it exists");
+  convert->add_flag("-q,--quiet", convert_quiet, "Print nothing but errors");
+
+  SettingArgs config_settings;
+  CLI::App* config = app.add_subcommand(
+      "config", "Print the settings in effect and where each comes from: default, odoru.toml beside the "
+                "executable, odoru.toml in the current folder, or the command line (the same options as convert)");
+  config_settings.add(config);
 
   std::string analyze_in, analyze_svg;
-  odoru::cli::AnalyzeOptions analyze_options;
+  cli::AnalyzeOptions analyze_options;
   FilterArgs analyze_args;
   CLI::App* analyze = app.add_subcommand(
       "analyze", "Show what the expressive filter sees and does: Weight Effort with the segment "
                  "boundaries, each segment's filter letter, knee angles before and after, tempo");
   analyze->add_option("input", analyze_in, "BVH or VMD file")->required();
-  add_filter_options(analyze, analyze_options, analyze_args);
+  analyze_args.add(analyze, analyze_options);
   analyze->add_flag("--json", analyze_options.json,
                     "Print JSON: fps, frames, segments ([first, last] frames), letters, "
                     "weight_effort (deg/frame per frame), knee_angle and knee_angle_after (left, "
@@ -173,7 +228,7 @@ int run(int argc, char** argv) {
   analyze->add_flag("--force", analyze_options.force, "Overwrite the SVG if it exists");
 
   std::string learn_natural, learn_styled, learn_out;
-  odoru::cli::LearnCliOptions learn_options;
+  cli::LearnCliOptions learn_options;
   CLI::App* learn = app.add_subcommand(
       "learn", "Learn a style preset from a Natural and a styled take of the same choreography (30 fps "
                "after loading, same length): DTW on the right knee per segment gives the timing filters "
@@ -187,77 +242,104 @@ int run(int argc, char** argv) {
   learn->add_flag("-q,--quiet", learn_options.quiet, "Print nothing but errors");
 
   std::string preview_in, preview_out;
-  odoru::cli::AnalyzeOptions preview_options;
+  cli::AnalyzeOptions preview_options;
   FilterArgs preview_args;
   CLI::App* preview = app.add_subcommand(
       "preview", "Write an HTML page playing the dance before and after the style side by side "
                  "(stick figures, front and side views; open it in a browser)");
   preview->add_option("input", preview_in, "BVH or VMD file")->required();
   preview->add_option("-o,--output", preview_out, "HTML file to write")->required();
-  add_filter_options(preview, preview_options, preview_args);
+  preview_args.add(preview, preview_options);
   preview->add_flag("--force", preview_options.force, "Overwrite the output if it exists");
 
   try {
-    app.parse(argc, argv);
+    std::vector<std::string> rest(args.rbegin(), args.rend() - 1);  // CLI11 takes them reversed
+    app.parse(rest);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
+    std::ostringstream out, err;
+    if (app.exit(e, out, err) == 0) {  // --help, --version
+      cli::write_text(cli::Stream::kOut, out.str());
+      return 0;
+    }
+    // CLI11's own text says which option and why; the frame is in the user's language.
+    cli::write_text(cli::Stream::kErr, cli::tr(cli::msg::kUsage, e.what()));
+    return 2;
   }
 
   if (*inspect) {
     int status = 0;
     for (const std::string& file : inspect_files) {
-      const nlohmann::json summary = odoru::cli::inspect_file(utf8_path(file));
+      const nlohmann::json summary = cli::inspect_file(path_from_utf8(file));
       if (summary.contains("error")) status = 1;
-      if (inspect_json) {
-        fmt::print("{}\n", summary.dump());
-      } else {
-        fmt::print("{}", odoru::cli::describe_summary(summary));
-      }
+      cli::write_text(cli::Stream::kOut, inspect_json ? summary.dump() + "\n" : cli::describe_summary(summary));
     }
     return status;
   }
-  if (*convert) {
-    convert_options.model = convert_model.empty() ? std::filesystem::path() : utf8_path(convert_model);
-    convert_options.source_model =
-        convert_source_model.empty() ? std::filesystem::path() : utf8_path(convert_source_model);
-    convert_options.map = convert_map.empty() ? std::filesystem::path() : utf8_path(convert_map);
-    convert_options.ik = convert_ik == "on";
-    if (rest_frame >= 0) convert_options.rest_frame = static_cast<std::size_t>(rest_frame);
-    convert_options.dense_keys = keys == "dense";
-    if (bpm > 0) convert_options.bpm = bpm;
-    if (offset > -1e299) convert_options.beat_offset = offset;
-    if (!convert_report.empty()) convert_options.report = utf8_path(convert_report);
-    return odoru::cli::convert_file(utf8_path(convert_in), utf8_path(convert_out), convert_options);
+  if (*convert || *config) {
+    (*convert ? convert_settings : config_settings).apply(settings);
+    cli::set_lang(settings.lang);
+    if (*config) {
+      cli::write_text(cli::Stream::kOut, cli::describe_settings(settings));
+      return 0;
+    }
+    cli::ConvertOptions o = settings.convert;
+    if (!convert_source_model.empty()) o.source_model = path_from_utf8(convert_source_model);
+    if (!convert_map.empty()) o.map = path_from_utf8(convert_map);
+    if (rest_frame >= 0) o.rest_frame = static_cast<std::size_t>(rest_frame);
+    if (!convert_report.empty()) o.report = path_from_utf8(convert_report);
+    o.force = convert_force;
+    o.quiet = convert_quiet;
+    return cli::convert_file(path_from_utf8(convert_in), path_from_utf8(convert_out), o);
   }
   if (*analyze) {
     analyze_args.apply(analyze_options);
-    if (!analyze_svg.empty()) analyze_options.svg = utf8_path(analyze_svg);
-    return odoru::cli::analyze_file(utf8_path(analyze_in), analyze_options);
+    if (!analyze_svg.empty()) analyze_options.svg = path_from_utf8(analyze_svg);
+    return cli::analyze_file(path_from_utf8(analyze_in), analyze_options);
   }
   if (*learn) {
-    return odoru::cli::learn_files(utf8_path(learn_natural), utf8_path(learn_styled), utf8_path(learn_out),
-                                   learn_options);
+    return cli::learn_files(path_from_utf8(learn_natural), path_from_utf8(learn_styled), path_from_utf8(learn_out),
+                            learn_options);
   }
   if (*preview) {
     preview_args.apply(preview_options);
-    return odoru::cli::preview_file(utf8_path(preview_in), utf8_path(preview_out), preview_options);
+    return cli::preview_file(path_from_utf8(preview_in), path_from_utf8(preview_out), preview_options);
   }
   if (*rewrite) {
-    return odoru::cli::rewrite_file(utf8_path(rewrite_in), utf8_path(rewrite_out),
-                                    rewrite_options);
+    return cli::rewrite_file(path_from_utf8(rewrite_in), path_from_utf8(rewrite_out), rewrite_options);
   }
   return 2;
 }
 
+// run(), with the last word on what escapes it, and the pause a drop from Explorer needs: that
+// console window closes the moment the program ends, before anyone has read it.
+int run_and_finish(const std::vector<std::string>& args) {
+  int status = 1;
+  try {
+    status = run(args);
+  } catch (const std::bad_alloc&) {
+    cli::write_text(cli::Stream::kErr, cli::tr(cli::msg::kOutOfMemory));
+  } catch (const std::exception& e) {
+    cli::write_text(cli::Stream::kErr, cli::tr(cli::msg::kError, e.what()));
+  }
+  std::fflush(stdout);
+  if (cli::console_is_own()) cli::wait_for_enter(cli::tr(cli::msg::kPressEnter));
+  return status;
+}
+
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::bad_alloc&) {
-    std::fputs("error: out of memory\n", stderr);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-  }
-  return 1;
+#ifdef _WIN32
+// Windows: the command line as UTF-16 (any path, whatever the code page), made UTF-8 for the rest.
+int wmain(int argc, wchar_t** argv) {
+  cli::init_console();
+  std::vector<std::string> args;
+  for (int i = 0; i < argc; ++i) args.push_back(odoru::formats::path_utf8(fs::path(argv[i])));
+  return run_and_finish(args);
 }
+#else
+// Linux: argv is UTF-8 bytes already; they are kept as they are.
+int main(int argc, char** argv) {
+  cli::init_console();
+  return run_and_finish(std::vector<std::string>(argv, argv + argc));
+}
+#endif

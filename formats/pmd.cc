@@ -121,7 +121,11 @@ class PmdParser {
   }
 
   bool header() {
-    if (!looks_like_pmd(r_.rest())) return fail("not a PMD file: expected \"Pmd\" at the start", 0);
+    if (!looks_like_pmd(r_.rest())) {
+      fail("not a PMD file: expected \"Pmd\" at the start", 0);
+      error_.problem = Problem::kNotThisFormat;
+      return false;
+    }
     if (r_.remaining() < kPmdHeaderSize) {
       return fail(fmt::format("the file ends inside the {}-byte header", kPmdHeaderSize),
                   r_.remaining());

@@ -197,7 +197,9 @@ class PmxParser {
     section_ = "header";
     const Bytes data = r_.rest();
     if (!looks_like_pmx(data)) {
-      return fail("not a PMX file: expected \"PMX \" at the start", 0);
+      fail("not a PMX file: expected \"PMX \" at the start", 0);
+      error_.problem = Problem::kNotThisFormat;
+      return false;
     }
     r_.skip(kSignature.size());
     float v = 0;

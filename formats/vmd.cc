@@ -142,14 +142,14 @@ Result<VmdMotion> read_vmd(Bytes data, Warnings& warnings) {
   if (!looks_like_vmd(data)) {
     return Diagnostic{"not a VMD file: expected \"Vocaloid Motion Data 0002\" or \"Vocaloid "
                       "Motion Data file\" at the start",
-                      "signature", 0, 0};
+                      "signature", 0, 0, Problem::kNotThisFormat};
   }
   const std::string_view head(reinterpret_cast<const char*>(data.data()), kSignatureCompare);
   m.version = head == kSignatureV2 ? VmdVersion::kV2 : VmdVersion::kOld;
   if (!r.read(m.signature) || !r.read_bytes(m.model_name.data(), m.model_name_size())) {
     return Diagnostic{fmt::format("file ends inside the {}-byte header",
                                   30 + m.model_name_size()),
-                      "header", r.offset(), 0};
+                      "header", r.offset(), 0, Problem::kCut};
   }
 
   NameChecker names(warnings);
@@ -170,7 +170,7 @@ Result<VmdMotion> read_vmd(Bytes data, Warnings& warnings) {
           {fmt::format("count {} needs {} bytes but {} are left: the count is damaged; this "
                        "section and everything after it were dropped",
                        count, std::uint64_t{count} * size, r.remaining()),
-           kSections[s].name, count_at, 0});
+           kSections[s].name, count_at, 0, Problem::kCut});
       return m;
     }
     const std::size_t records_at = r.offset();
@@ -195,7 +195,7 @@ Result<VmdMotion> read_vmd(Bytes data, Warnings& warnings) {
           warnings.push_back({fmt::format("count {} cannot fit in the {} bytes left; this "
                                           "section was dropped",
                                           count, r.remaining()),
-                              kSections[s].name, count_at, 0});
+                              kSections[s].name, count_at, 0, Problem::kCut});
           return m;
         }
         std::vector<ShowIkKey> keys(count);
@@ -207,7 +207,7 @@ Result<VmdMotion> read_vmd(Bytes data, Warnings& warnings) {
             warnings.push_back({fmt::format("key {} of {} is cut or its IK count {} does not fit "
                                             "in the {} bytes left; this section was dropped",
                                             i, count, n, r.remaining()),
-                                kSections[s].name, at, 0});
+                                kSections[s].name, at, 0, Problem::kCut});
             return m;
           }
           k.ik.resize(n);

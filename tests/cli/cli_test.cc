@@ -635,7 +635,7 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
            {"ik = 3\n", "\"ik\" must be true or false"},
            {"style = 5\n", "\"style\" must be a string"},
            {"speed = 2\n", "unknown setting \"speed\" (known: style, strength, part, bpm, offset, keys, "
-                           "tolerance, ik, model)"}}) {
+                           "tolerance, ik, model, lang, threads)"}}) {
     std::ofstream(dir / "odoru.toml") << toml;
     p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " 2>&1").c_str(), "r");
     out.clear();
