@@ -156,6 +156,8 @@ int run(const std::vector<std::string>& args) {
   CLI::App app{"odoru (踊る) — dance motion for MikuMikuDance: read, check and convert VMD, PMX, "
                "PMD and BVH files."};
   app.require_subcommand(1);
+  // "/Users/..." and "\\server\..." are paths, not options (CLI11 takes /x for an option on Windows).
+  app.allow_windows_style_options(false);
   app.footer("Drag and drop: `odoru FILE...` with no subcommand turns each BVH or VMD dance into "
              "<name>_happy.vmd beside it (a BVH also into <name>.vmd, the plain conversion); a "
              ".pmx or .pmd among the files is the target model. Settings (style, strength, part, "

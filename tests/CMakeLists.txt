@@ -32,7 +32,11 @@ if(ODORU_TESTS)
   add_subdirectory(cli)
   add_subdirectory(retarget)
   add_subdirectory(expressive)
-  add_subdirectory(integration)
+  if(NOT WIN32)
+    # three.js runs in node, a Linux program here; the Windows build writes the same VMD bytes
+    # (tests/cli's drop test compares them), so the comparison is made once, in the Linux build.
+    add_subdirectory(integration)
+  endif()
 endif()
 if(ODORU_FUZZ)
   add_subdirectory(fuzz)

@@ -6,6 +6,6 @@ add_dependencies(cli_test odoru)
 
 # The committed samples are exactly what the generator makes today.
 add_test(NAME samples_are_regenerated_identically
-  COMMAND ${CMAKE_COMMAND} -DGENERATOR=$<TARGET_FILE:odoru_make_samples>
+  COMMAND ${CMAKE_COMMAND} -DGENERATOR=$<TARGET_FILE:odoru_make_samples> "-DEMULATOR=${CMAKE_CROSSCOMPILING_EMULATOR}"
           -DSOURCE=${PROJECT_SOURCE_DIR}/samples -DWORK=${CMAKE_CURRENT_BINARY_DIR}/samples-check
           -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_samples.cmake)

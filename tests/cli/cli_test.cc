@@ -1,8 +1,6 @@
 // The odoru executable, run as a user runs it. Expected counts for the real files are their known
 // contents as recorded in ../shared/data/MANIFEST.tsv (written out here, not computed).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cctype>
 #include <cstdio>
@@ -17,12 +15,14 @@
 #include <vector>
 
 #include "formats/vmd.h"
+#include "child_process.h"
 #include "test_data.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using odoru::test::u8;
 
 // Test names from the file names: "perfume_A_test_bvh".
 std::string test_name(std::string file) {
@@ -43,20 +43,19 @@ std::string quote(const std::string& s) {
   return q + "'";
 }
 
-CliRun odoru(const std::string& args) {
+fs::path odoru_bin() {
   const char* env = std::getenv("ODORU_BIN");  // lets the suite test another build
-  const std::string cmd = quote(env ? env : ODORU_BIN) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return odoru::test::u8path(env ? env : ODORU_BIN);
+}
+
+// odoru with `args` split as a shell would ("inspect " + quote(path)), no shell involved.
+CliRun odoru(const std::string& args, const odoru::test::Environment& env = {{"LC_ALL", "C"}}) {
+  const odoru::test::ProcessResult r = odoru::test::run_program(odoru_bin(), odoru::test::split_words(args), env);
+  return {r.exit_code, r.output};
 }
 
 json inspect(const fs::path& file) {
-  const CliRun r = odoru("inspect --json " + quote(file.string()));
+  const CliRun r = odoru("inspect --json " + quote(u8(file)));
   EXPECT_EQ(r.exit_code, 0) << r.output;
   return json::parse(r.output);
 }
@@ -69,7 +68,7 @@ fs::path temp_dir(const std::string& name) {
     if (c == '/') c = '_';
   }
   const fs::path dir = fs::temp_directory_path() /
-                       ("odoru-test-" + std::to_string(getpid()) + "-" + test) / name;
+                       ("odoru-test-" + std::to_string(odoru::test::process_id()) + "-" + test) / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -252,7 +251,7 @@ class RewriteVmd : public ::testing::TestWithParam<const char*> {};
 TEST_P(RewriteVmd, WellFormedFilesComeBackByteIdentical) {
   ODORU_REAL_FILE(path, std::string("mmd/") + GetParam());
   const fs::path out = temp_dir("rewrite") / "out.vmd";
-  const CliRun r = odoru("rewrite " + quote(path.string()) + " -o " + quote(out.string()));
+  const CliRun r = odoru("rewrite " + quote(u8(path)) + " -o " + quote(u8(out)));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("byte-identical"), std::string::npos) << r.output;
   EXPECT_EQ(odoru::test::slurp(out), odoru::test::slurp(path));
@@ -269,7 +268,7 @@ INSTANTIATE_TEST_SUITE_P(RealFiles, RewriteVmd,
 TEST(Rewrite, DamagedVmdKeepsWhatReadsCleanlyAndSaysWhatWasDropped) {
   ODORU_REAL_FILE(path, "mmd/59naga__vpvp-vmd__issue1.vmd");
   const fs::path out = temp_dir("damaged") / "repaired.vmd";
-  const CliRun r = odoru("rewrite " + quote(path.string()) + " -o " + quote(out.string()));
+  const CliRun r = odoru("rewrite " + quote(u8(path)) + " -o " + quote(u8(out)));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("light keys at byte 1552"), std::string::npos) << r.output;
   // Kept: header, bones, morphs and the camera count: the first 1552 bytes of the original.
@@ -286,14 +285,14 @@ TEST(Rewrite, DamagedVmdKeepsWhatReadsCleanlyAndSaysWhatWasDropped) {
 TEST(Rewrite, BvhReadsBackToTheSameMotion) {
   ODORU_REAL_FILE(path, "bvh/cmu_94_01_stefang.bvh");
   const fs::path out = temp_dir("bvh") / "out.bvh";
-  const CliRun r = odoru("rewrite " + quote(path.string()) + " -o " + quote(out.string()));
+  const CliRun r = odoru("rewrite " + quote(u8(path)) + " -o " + quote(u8(out)));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json a = inspect(path), b = inspect(out);
   for (const char* k : {"joints", "end_sites", "channels", "frames", "frame_time"})
     EXPECT_EQ(a[k], b[k]) << k;
   // A second rewrite of the rewritten file is a fixed point.
   const fs::path again = out.parent_path() / "again.bvh";
-  ASSERT_EQ(odoru("rewrite " + quote(out.string()) + " -o " + quote(again.string())).exit_code, 0);
+  ASSERT_EQ(odoru("rewrite " + quote(u8(out)) + " -o " + quote(u8(again))).exit_code, 0);
   EXPECT_EQ(odoru::test::slurp(again), odoru::test::slurp(out));
 }
 
@@ -311,7 +310,7 @@ TEST(CliErrors, UnreadableInputWritesNothing) {
   const fs::path dir = temp_dir("bad");
   std::ofstream(dir / "bad.vmd", std::ios::binary) << "Vocaloid Motion Data 0002\0junk";
   const fs::path out = dir / "out_should_not_exist.vmd";
-  const CliRun r = odoru("rewrite " + quote((dir / "bad.vmd").string()) + " -o " + quote(out.string()));
+  const CliRun r = odoru("rewrite " + quote(u8(dir / "bad.vmd")) + " -o " + quote(u8(out)));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("header at byte"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out));
@@ -324,16 +323,17 @@ TEST(CliErrors, NeverOverwritesWithoutForceNorTheInput) {
   const fs::path in = odoru::test::source_dir() / "samples" / "dance.vmd";
   const fs::path out = dir / "out.vmd";
   std::ofstream(out) << "keep me";
-  CliRun r = odoru("rewrite " + quote(in.string()) + " -o " + quote(out.string()));
+  CliRun r = odoru("rewrite " + quote(u8(in)) + " -o " + quote(u8(out)));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
   std::ifstream check(out);
   std::string kept((std::istreambuf_iterator<char>(check)), std::istreambuf_iterator<char>());
+  check.close();  // on Windows an open file cannot be replaced (odoru says so: a test of its own)
   EXPECT_EQ(kept, "keep me");
-  r = odoru("rewrite " + quote(in.string()) + " -o " + quote(out.string()) + " --force");
+  r = odoru("rewrite " + quote(u8(in)) + " -o " + quote(u8(out)) + " --force");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(odoru::test::slurp(out), odoru::test::slurp(in));
-  r = odoru("rewrite " + quote(out.string()) + " -o " + quote(out.string()) + " --force");
+  r = odoru("rewrite " + quote(u8(out)) + " -o " + quote(u8(out)) + " --force");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("never overwrites an input"), std::string::npos) << r.output;
 }
@@ -341,21 +341,21 @@ TEST(CliErrors, NeverOverwritesWithoutForceNorTheInput) {
 TEST(CliErrors, UnknownFormatIsAnError) {
   const fs::path dir = temp_dir("unknown");
   std::ofstream(dir / "x.bin", std::ios::binary) << std::string("\x01\x02\x03\x00", 4);
-  const CliRun r = odoru("inspect " + quote((dir / "x.bin").string()));
+  const CliRun r = odoru("inspect " + quote(u8(dir / "x.bin")));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("not a VMD, PMX, PMD or BVH file"), std::string::npos) << r.output;
 }
 
 TEST(CliPaths, JapaneseFolderAndFileNames) {
-  const fs::path dir = temp_dir("日本語") / "踊る";
+  const fs::path dir = temp_dir("日本語") / u8"踊る";
   fs::create_directories(dir);
-  const fs::path in = dir / "サンプル・ダンス.vmd";
+  const fs::path in = dir / u8"サンプル・ダンス.vmd";
   fs::copy_file(odoru::test::source_dir() / "samples" / "dance.vmd", in);
   const json s = inspect(in);
-  EXPECT_EQ(s["file"], in.string());
+  EXPECT_EQ(s["file"], u8(in));
   EXPECT_EQ(s["format"], "vmd");
-  const fs::path out = dir / "書き出し.vmd";
-  const CliRun r = odoru("rewrite " + quote(in.string()) + " -o " + quote(out.string()));
+  const fs::path out = dir / u8"書き出し.vmd";
+  const CliRun r = odoru("rewrite " + quote(u8(in)) + " -o " + quote(u8(out)));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(odoru::test::slurp(out), odoru::test::slurp(in));
 }
@@ -389,21 +389,21 @@ std::vector<std::uint8_t> bytes_of(const fs::path& p) { return odoru::test::slur
 // A style that changes nothing writes exactly the plain conversion's bytes, for BVH and VMD input.
 TEST(ConvertStyle, StrengthZeroAndNoneAreThePlainConversion) {
   const fs::path dir = temp_dir("style-identity");
-  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "dance.bvh").string());
-  const std::string plain = quote((dir / "plain.vmd").string());
+  const std::string bvh = quote(u8(odoru::test::source_dir() / "samples" / "dance.bvh"));
+  const std::string plain = quote(u8(dir / "plain.vmd"));
   ASSERT_EQ(odoru("convert " + bvh + " -o " + plain).exit_code, 0);
-  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "none.vmd").string()) + " --style none").exit_code, 0);
-  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "zero.vmd").string()) + " --style happy --strength 0").exit_code, 0);
-  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "happy.vmd").string()) + " --style happy").exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote(u8(dir / "none.vmd")) + " --style none").exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote(u8(dir / "zero.vmd")) + " --style happy --strength 0").exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote(u8(dir / "happy.vmd")) + " --style happy").exit_code, 0);
   const auto p = bytes_of(dir / "plain.vmd");
   EXPECT_EQ(bytes_of(dir / "none.vmd"), p);
   EXPECT_EQ(bytes_of(dir / "zero.vmd"), p);
   EXPECT_NE(bytes_of(dir / "happy.vmd"), p);  // and the style does change something
   ODORU_REAL_FILE(walk, "mmd/mmdagent-ex__example__walk.vmd");
   ODORU_REAL_FILE(model, "mmd/miu200521358__mlib_go__sample_model.pmx");
-  const std::string common = " --keys dense --model " + quote(model.string());
-  ASSERT_EQ(odoru("convert " + quote(walk.string()) + " -o " + quote((dir / "wplain.vmd").string()) + common).exit_code, 0);
-  ASSERT_EQ(odoru("convert " + quote(walk.string()) + " -o " + quote((dir / "wzero.vmd").string()) + common +
+  const std::string common = " --keys dense --model " + quote(u8(model));
+  ASSERT_EQ(odoru("convert " + quote(u8(walk)) + " -o " + quote(u8(dir / "wplain.vmd")) + common).exit_code, 0);
+  ASSERT_EQ(odoru("convert " + quote(u8(walk)) + " -o " + quote(u8(dir / "wzero.vmd")) + common +
                   " --style happy --strength 0").exit_code, 0);
   EXPECT_EQ(bytes_of(dir / "wzero.vmd"), bytes_of(dir / "wplain.vmd"));
 }
@@ -415,12 +415,12 @@ TEST(ConvertStyle, HappyKeepsTheFrameCount) {
   ODORU_REAL_FILE(perfume, "bvh/perfume_A_test.bvh");
   ODORU_REAL_FILE(model, "mmd/miu200521358__mlib_go__sample_model.pmx");
   const fs::path dir = temp_dir("style-frames");
-  CliRun r = odoru("convert " + quote(walk.string()) + " -o " + quote((dir / "walk.vmd").string()) +
-                   " --style happy --model " + quote(model.string()));
+  CliRun r = odoru("convert " + quote(u8(walk)) + " -o " + quote(u8(dir / "walk.vmd")) +
+                   " --style happy --model " + quote(u8(model)));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("style happy (the paper's)"), std::string::npos) << r.output;
   EXPECT_EQ(inspect(dir / "walk.vmd")["last_frame"], 96);
-  r = odoru("convert " + quote(perfume.string()) + " -o " + quote((dir / "perfume.vmd").string()) +
+  r = odoru("convert " + quote(u8(perfume)) + " -o " + quote(u8(dir / "perfume.vmd")) +
             " --style happy --keys dense");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(inspect(dir / "perfume.vmd")["last_frame"], 974);
@@ -430,9 +430,9 @@ TEST(ConvertStyle, HappyKeepsTheFrameCount) {
 // timing filter keeps exactly), as listed in the report.
 TEST(ConvertStyle, SegmentBoundariesAreKeys) {
   const fs::path dir = temp_dir("style-keys");
-  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "natural.bvh").string());
-  const CliRun r = odoru("convert " + bvh + " -o " + quote((dir / "n.vmd").string()) + " --style happy --bpm 120 --report " +
-                         quote((dir / "r.json").string()));
+  const std::string bvh = quote(u8(odoru::test::source_dir() / "samples" / "natural.bvh"));
+  const CliRun r = odoru("convert " + bvh + " -o " + quote(u8(dir / "n.vmd")) + " --style happy --bpm 120 --report " +
+                         quote(u8(dir / "r.json")));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::ifstream in(dir / "r.json");
   const json rep = json::parse(in);
@@ -452,18 +452,18 @@ TEST(ConvertStyle, SegmentBoundariesAreKeys) {
 
 TEST(ConvertStyle, PresetFilesAndErrors) {
   const fs::path dir = temp_dir("style-files");
-  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "dance.bvh").string());
+  const std::string bvh = quote(u8(odoru::test::source_dir() / "samples" / "dance.bvh"));
   // The built-in happy, written out as a file, gives the same bytes as the name.
   fs::copy_file(odoru::test::source_dir() / "expressive" / "styles" / "happy.json", dir / "mine.json");
-  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "a.vmd").string()) + " --style happy").exit_code, 0);
-  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote((dir / "b.vmd").string()) + " --style " +
-                  quote((dir / "mine.json").string())).exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote(u8(dir / "a.vmd")) + " --style happy").exit_code, 0);
+  ASSERT_EQ(odoru("convert " + bvh + " -o " + quote(u8(dir / "b.vmd")) + " --style " +
+                  quote(u8(dir / "mine.json"))).exit_code, 0);
   EXPECT_EQ(bytes_of(dir / "a.vmd"), bytes_of(dir / "b.vmd"));
   std::ofstream(dir / "bad.json") << R"({"name": "x", "knee": {"ratio": 7}})";
-  CliRun r = odoru("convert " + bvh + " -o " + quote((dir / "c.vmd").string()) + " --style " + quote((dir / "bad.json").string()));
+  CliRun r = odoru("convert " + bvh + " -o " + quote(u8(dir / "c.vmd")) + " --style " + quote(u8(dir / "bad.json")));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("\"ratio\" is 7; expected 0.5 to 1.5"), std::string::npos) << r.output;
-  r = odoru("convert " + bvh + " -o " + quote((dir / "c.vmd").string()) + " --style joyful");
+  r = odoru("convert " + bvh + " -o " + quote(u8(dir / "c.vmd")) + " --style joyful");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("no such built-in style (flowing, happy, lonely, none, sharp)"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "c.vmd"));
@@ -473,8 +473,8 @@ TEST(ConvertStyle, PresetFilesAndErrors) {
 // at 120 BPM, 30 fps (241 frames).
 TEST(Analyze, JsonAndSvg) {
   const fs::path dir = temp_dir("analyze");
-  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "natural.bvh").string());
-  const CliRun r = odoru("analyze " + bvh + " --json --svg " + quote((dir / "plot.svg").string()));
+  const std::string bvh = quote(u8(odoru::test::source_dir() / "samples" / "natural.bvh"));
+  const CliRun r = odoru("analyze " + bvh + " --json --svg " + quote(u8(dir / "plot.svg")));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json j = json::parse(r.output);
   EXPECT_EQ(j["fps"], 30.0);
@@ -505,8 +505,8 @@ namespace {
 
 TEST(Convert, SampleBvhOntoTheDefaultSkeleton) {
   const fs::path out = temp_dir("convert") / "dance.vmd";
-  const CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.bvh").string()) +
-                         " -o " + quote(out.string()) + " --keys dense");
+  const CliRun r = odoru("convert " + quote(u8(odoru::test::source_dir() / "samples" / "dance.bvh")) +
+                         " -o " + quote(u8(out)) + " --keys dense");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json s = inspect(out);
   // 161 frames at 40 fps are 4 s: 121 frames at 30 fps, a key on each for 25 bones: shoulders,
@@ -524,9 +524,9 @@ TEST(Convert, BeatKeysStayWithinTheTolerance) {
   const fs::path out = dir / "dance.vmd";
   const fs::path report = dir / "report.json";
   // samples/dance.bvh is made at 120 BPM with a beat on frame 0.
-  const CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.bvh").string()) +
-                         " -o " + quote(out.string()) + " --bpm 120 --offset 0 --report " +
-                         quote(report.string()));
+  const CliRun r = odoru("convert " + quote(u8(odoru::test::source_dir() / "samples" / "dance.bvh")) +
+                         " -o " + quote(u8(out)) + " --bpm 120 --offset 0 --report " +
+                         quote(u8(report)));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::ifstream in(report);
   const json rep = json::parse(in);
@@ -542,8 +542,8 @@ TEST(Convert, BeatKeysStayWithinTheTolerance) {
 
 TEST(Convert, IkOffWritesAShowIkKeySwitchingTheLegIksOff) {
   const fs::path out = temp_dir("convert-ik") / "dance.vmd";
-  const CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "samples" / "dance.bvh").string()) +
-                         " -o " + quote(out.string()) + " --ik off");
+  const CliRun r = odoru("convert " + quote(u8(odoru::test::source_dir() / "samples" / "dance.bvh")) +
+                         " -o " + quote(u8(out)) + " --ik off");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json s = inspect(out);
   EXPECT_EQ(s["ik_keys"], 1);
@@ -553,19 +553,19 @@ TEST(Convert, IkOffWritesAShowIkKeySwitchingTheLegIksOff) {
 TEST(Convert, BadInputsWriteNothing) {
   const fs::path dir = temp_dir("convert-bad");
   const fs::path out = dir / "out_should_not_exist.vmd";
-  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "dance.bvh").string());
-  CliRun r = odoru("convert " + quote((odoru::test::source_dir() / "README.md").string()) +
-                   " -o " + quote(out.string()));
+  const std::string bvh = quote(u8(odoru::test::source_dir() / "samples" / "dance.bvh"));
+  CliRun r = odoru("convert " + quote(u8(odoru::test::source_dir() / "README.md")) +
+                   " -o " + quote(u8(out)));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("convert reads BVH and VMD files"), std::string::npos) << r.output;
-  r = odoru("convert " + bvh + " -o " + quote(out.string()) + " --rest-frame 5000");
+  r = odoru("convert " + bvh + " -o " + quote(u8(out)) + " --rest-frame 5000");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("--rest-frame 5000 is past the last frame (160)"), std::string::npos) << r.output;
-  r = odoru("convert " + bvh + " -o " + quote(out.string()) + " --model " + bvh);
+  r = odoru("convert " + bvh + " -o " + quote(u8(out)) + " --model " + bvh);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("--model takes a PMX or PMD file"), std::string::npos) << r.output;
   std::ofstream(dir / "map.txt") << "Hips = leftElbowX\n";
-  r = odoru("convert " + bvh + " -o " + quote(out.string()) + " --map " + quote((dir / "map.txt").string()));
+  r = odoru("convert " + bvh + " -o " + quote(u8(out)) + " --map " + quote(u8(dir / "map.txt")));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("map.txt: bone map at line 1"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out));
@@ -577,58 +577,60 @@ TEST(Convert, BadInputsWriteNothing) {
 // it, never overwriting; settings come from odoru.toml beside the executable.
 TEST(DragAndDrop, BvhGivesPlainAndHappyBesideItNeverOverwriting) {
   const fs::path dir = temp_dir("drop");
-  fs::copy_file(odoru::test::source_dir() / "samples" / "dance.bvh", dir / "踊り.bvh");
-  CliRun r = odoru(quote((dir / "踊り.bvh").string()));
+  fs::copy_file(odoru::test::source_dir() / "samples" / "dance.bvh", dir / u8"踊り.bvh");
+  CliRun r = odoru(quote(u8(dir / u8"踊り.bvh")));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_TRUE(fs::exists(dir / "踊り.vmd"));
-  EXPECT_TRUE(fs::exists(dir / "踊り_happy.vmd"));
-  r = odoru(quote((dir / "踊り.bvh").string()));
+  EXPECT_TRUE(fs::exists(dir / u8"踊り.vmd"));
+  EXPECT_TRUE(fs::exists(dir / u8"踊り_happy.vmd"));
+  r = odoru(quote(u8(dir / u8"踊り.bvh")));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_TRUE(fs::exists(dir / "踊り (2).vmd"));
-  EXPECT_TRUE(fs::exists(dir / "踊り_happy (2).vmd"));
+  EXPECT_TRUE(fs::exists(dir / u8"踊り (2).vmd"));
+  EXPECT_TRUE(fs::exists(dir / u8"踊り_happy (2).vmd"));
   // The same bytes as convert with the same settings.
-  ASSERT_EQ(odoru("convert " + quote((dir / "踊り.bvh").string()) + " -o " + quote((dir / "c.vmd").string()) +
+  ASSERT_EQ(odoru("convert " + quote(u8(dir / u8"踊り.bvh")) + " -o " + quote(u8(dir / "c.vmd")) +
                   " --style happy").exit_code, 0);
-  EXPECT_EQ(odoru::test::slurp(dir / "c.vmd"), odoru::test::slurp(dir / "踊り_happy.vmd"));
+  EXPECT_EQ(odoru::test::slurp(dir / "c.vmd"), odoru::test::slurp(dir / u8"踊り_happy.vmd"));
+}
+
+// A copy of the executable in `dir` (so that odoru.toml beside it is the test's).
+fs::path copy_of_odoru(const fs::path& dir) {
+  const fs::path exe = dir / odoru_bin().filename();
+  fs::copy_file(odoru_bin(), exe, fs::copy_options::overwrite_existing);
+  fs::permissions(exe, fs::perms::owner_all);
+  return exe;
 }
 
 TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
   const fs::path dir = temp_dir("drop-toml");
-  const char* env = std::getenv("ODORU_BIN");
-  fs::copy_file(env ? env : ODORU_BIN, dir / "odoru");
-  fs::permissions(dir / "odoru", fs::perms::owner_all);
+  const fs::path exe = copy_of_odoru(dir);
   fs::copy_file(odoru::test::source_dir() / "samples" / "dance.bvh", dir / "dance.bvh");
+  auto drop = [&](std::vector<fs::path> files) {
+    std::vector<std::string> args;
+    for (const fs::path& f : files) args.push_back(u8(f));
+    return odoru::test::run_program(exe, args, {{"LC_ALL", "C"}});
+  };
   std::ofstream(dir / "odoru.toml") << "style = \"lonely\"\nstrength = 0.5\nkeys = \"dense\"\n";
-  const std::string exe = quote((dir / "odoru").string());
-  FILE* p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  ASSERT_EQ(pclose(p), 0) << out;
-  EXPECT_NE(out.find("style lonely (not from the paper) at strength 0.50"), std::string::npos) << out;
+  odoru::test::ProcessResult r = drop({dir / "dance.bvh"});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("style lonely (not from the paper) at strength 0.50"), std::string::npos) << r.output;
   ASSERT_TRUE(fs::exists(dir / "dance_lonely.vmd"));
   EXPECT_EQ(inspect(dir / "dance_lonely.vmd")["bone_keys"], 25 * 121);  // dense: a key per frame
-  // A bad setting names the key and its line, and nothing is written.
+  // A bad setting names the key and its line, and nothing is written (exit 2: a settings error).
   std::ofstream(dir / "odoru.toml") << "style = \"happy\"\nstrength = \"lots\"\n";
-  p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " 2>&1").c_str(), "r");
-  out.clear();
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  EXPECT_NE(pclose(p), 0);
-  EXPECT_NE(out.find("\"strength\" must be a number from 0 to 3"), std::string::npos) << out;
-  EXPECT_NE(out.find("line 2"), std::string::npos) << out;
+  r = drop({dir / "dance.bvh"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("\"strength\" must be a number from 0 to 3"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("line 2"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "dance_happy.vmd"));
   // style "none": a BVH gives only its plain conversion; a VMD (the sample MMD dance, 8 bones)
   // its plain conversion as <stem>_none.vmd, never nothing.
   fs::copy_file(odoru::test::source_dir() / "samples" / "dance.vmd", dir / "mmd.vmd");
   std::ofstream(dir / "odoru.toml") << "style = \"none\"\n";
-  p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " " + quote((dir / "mmd.vmd").string()) +
-             " 2>&1").c_str(), "r");
-  out.clear();
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  EXPECT_EQ(pclose(p), 0) << out;
-  EXPECT_TRUE(fs::exists(dir / "dance (2).vmd")) << out;  // dance.vmd was written above
+  r = drop({dir / "dance.bvh", dir / "mmd.vmd"});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "dance (2).vmd")) << r.output;  // dance.vmd was written above
   EXPECT_FALSE(fs::exists(dir / "dance_none.vmd"));
-  ASSERT_TRUE(fs::exists(dir / "mmd_none.vmd")) << out;
+  ASSERT_TRUE(fs::exists(dir / "mmd_none.vmd")) << r.output;
   EXPECT_GT(inspect(dir / "mmd_none.vmd")["bone_keys"].get<int>(), 0);
   // No silent conversions: 3 is not a yes/no, 5 is not a name; an unknown key says which are known.
   for (const auto& [toml, message] : std::vector<std::pair<std::string, std::string>>{
@@ -637,11 +639,9 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
            {"speed = 2\n", "unknown setting \"speed\" (known: style, strength, part, bpm, offset, keys, "
                            "tolerance, ik, model, lang, threads)"}}) {
     std::ofstream(dir / "odoru.toml") << toml;
-    p = popen((exe + " " + quote((dir / "dance.bvh").string()) + " 2>&1").c_str(), "r");
-    out.clear();
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-    EXPECT_NE(pclose(p), 0) << toml;
-    EXPECT_NE(out.find(message), std::string::npos) << out;
+    r = drop({dir / "dance.bvh"});
+    EXPECT_EQ(r.exit_code, 2) << toml;
+    EXPECT_NE(r.output.find(message), std::string::npos) << r.output;
     EXPECT_FALSE(fs::exists(dir / "dance_happy.vmd")) << toml;
   }
 }
@@ -651,14 +651,15 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
 TEST(Learn, WritesAPresetConvertAcceptsAndNeverOverwritesWithoutForce) {
   const fs::path dir = temp_dir("learn");
   const fs::path samples = odoru::test::source_dir() / "samples";
-  const std::string natural = quote((samples / "natural.bvh").string()), happy = quote((samples / "happy.bvh").string());
+  const std::string natural = quote(u8(samples / "natural.bvh")), happy = quote(u8(samples / "happy.bvh"));
   const fs::path preset = dir / "mine.json";
-  CliRun r = odoru("learn " + natural + " " + happy + " -o " + quote(preset.string()) + " --name learned-happy");
+  CliRun r = odoru("learn " + natural + " " + happy + " -o " + quote(u8(preset)) + " --name learned-happy");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("16 segments (ABABABABABABABAB)"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("knee ratio 0.880"), std::string::npos) << r.output;
-  std::ifstream in(preset);
+  std::ifstream in(preset);  // closed before odoru replaces the file (Windows refuses an open one)
   const json j = json::parse(in);
+  in.close();
   EXPECT_EQ(j["name"], "learned-happy");
   EXPECT_EQ(j["from_paper"], false);
   EXPECT_EQ(j["timing"]["start_with"], "A");
@@ -666,22 +667,22 @@ TEST(Learn, WritesAPresetConvertAcceptsAndNeverOverwritesWithoutForce) {
   EXPECT_NEAR(j["timing"]["amount_seconds"].get<double>() * 30, 2.0, 0.5);
   // convert takes it.
   const fs::path vmd = dir / "natural_learned.vmd";
-  r = odoru("convert " + natural + " --style " + quote(preset.string()) + " -o " + quote(vmd.string()));
+  r = odoru("convert " + natural + " --style " + quote(u8(preset)) + " -o " + quote(u8(vmd)));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("style learned-happy"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(vmd));
   // No overwrite without --force: the file is left as it was.
   std::ofstream(preset) << "{\"name\": \"keep\"}";
-  r = odoru("learn " + natural + " " + happy + " -o " + quote(preset.string()));
+  r = odoru("learn " + natural + " " + happy + " -o " + quote(u8(preset)));
   EXPECT_NE(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
   EXPECT_EQ(json::parse(std::ifstream(preset))["name"], "keep");
-  r = odoru("learn " + natural + " " + happy + " -o " + quote(preset.string()) + " --force");
+  r = odoru("learn " + natural + " " + happy + " -o " + quote(u8(preset)) + " --force");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(json::parse(std::ifstream(preset))["name"], "mine");  // the output's stem
   // A take of another length is refused, and nothing is written.
   const fs::path other = dir / "other.json";
-  r = odoru("learn " + natural + " " + quote((samples / "dance.bvh").string()) + " -o " + quote(other.string()));
+  r = odoru("learn " + natural + " " + quote(u8(samples / "dance.bvh")) + " -o " + quote(u8(other)));
   EXPECT_NE(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("frames"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(other));
@@ -691,8 +692,8 @@ TEST(Learn, WritesAPresetConvertAcceptsAndNeverOverwritesWithoutForce) {
 // (natural.bvh: 241 frames, 23 joints, x y z each) and the segments analyze reports.
 TEST(Preview, WritesASelfContainedPageWithBothTakes) {
   const fs::path dir = temp_dir("preview");
-  const std::string bvh = quote((odoru::test::source_dir() / "samples" / "natural.bvh").string());
-  const std::string out = quote((dir / "p.html").string());
+  const std::string bvh = quote(u8(odoru::test::source_dir() / "samples" / "natural.bvh"));
+  const std::string out = quote(u8(dir / "p.html"));
   CliRun r = odoru("preview " + bvh + " -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::ifstream in(dir / "p.html");

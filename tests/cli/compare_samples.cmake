@@ -1,7 +1,9 @@
 # Regenerates the samples into WORK and fails unless each equals the committed file byte for byte.
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
-execute_process(COMMAND ${GENERATOR} ${WORK} RESULT_VARIABLE rc)
+# EMULATOR: how the Windows build runs its programs (Wine), empty on Linux.
+separate_arguments(emulator UNIX_COMMAND "${EMULATOR}")
+execute_process(COMMAND ${emulator} ${GENERATOR} ${WORK} RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "odoru_make_samples failed (${rc})")
 endif()
