@@ -1,7 +1,7 @@
 // The VMD odoru writes, played by an independent MMD runtime: three.js r171's MMDLoader +
 // MMDAnimationHelper (tests/integration/three/play.mjs, in node), against odoru's own evaluator.
 // Skips with a message when node or the npm packages are absent (`npm ci` in
-// tests/integration/three); .ci/test installs them.
+// tests/integration/three), fails with it under CI=true; .ci/deps and .ci/test install them.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -26,23 +26,15 @@
 #include "retarget/retarget.h"
 #include "retarget/shell_error.h"
 #include "test_data.h"
+#include "three_play.h"
 
 namespace odoru::retarget {
 namespace {
 
 namespace f = odoru::formats;
 namespace fs = std::filesystem;
-
-std::string run(const std::string& cmd, int& status) {
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[65536];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int s = pclose(p);
-  status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
-  return out;
-}
+namespace three = odoru::test::three;
+using three::run;
 
 // Bones whose pose the leg IK decides: IK links and targets, what hangs from them, and what
 // inherits from them (足D ...).
@@ -71,17 +63,11 @@ double p99(std::vector<double> v) {
   return v[static_cast<std::size_t>(0.99 * static_cast<double>(v.size() - 1))];
 }
 
-// The skips both comparisons share: node, three.js and the real files.
-#define ODORU_NEED_THREE_AND_FILES()                                                              \
-  const fs::path three = fs::path(ODORU_SOURCE_DIR) / "tests/integration/three";                 \
-  {                                                                                              \
-    int node_status = 0;                                                                         \
-    run("node --version > /dev/null 2>&1", node_status);                                         \
-    if (node_status != 0) GTEST_SKIP() << "node is not installed; the three.js comparison is skipped"; \
-  }                                                                                              \
-  if (!fs::exists(three / "node_modules/three/package.json"))                                    \
-    GTEST_SKIP() << "three.js is not installed: run `npm ci` in " << three.string();             \
-  ODORU_REAL_FILE(bvh_path, "bvh/perfume_A_test.bvh");                                           \
+// The skips both comparisons share: node, three.js and the real files (failures under CI=true).
+#define ODORU_NEED_THREE_AND_FILES()                                                  \
+  ODORU_NEED_THREE();                                                                  \
+  [[maybe_unused]] const fs::path three_dir = three::dir();                                          \
+  ODORU_REAL_FILE(bvh_path, "bvh/perfume_A_test.bvh");                               \
   ODORU_REAL_FILE(model_path, "mmd/miu200521358__mlib_go__sample_model.pmx")
 
 // Perfume onto the sample model as the CLI converts it (dense keys).
@@ -126,7 +112,7 @@ TEST(ThreeJs, PlaysOdorusVmdLikeOdorusEvaluator) {
     frames += std::to_string(fr);
     frame_list.push_back(fr);
   }
-  const std::string cmd = "node '" + (three / "play.mjs").string() + "' '" + model_path.string() + "' '" +
+  const std::string cmd = "node '" + (three_dir / "play.mjs").string() + "' '" + model_path.string() + "' '" +
                           vmd_path.string() + "' --frames " + frames +
                           " --ik-iterations 2000 --float32-time 2>/dev/null";
   int status = 0;
@@ -162,67 +148,19 @@ TEST(ThreeJs, PlaysOdorusVmdLikeOdorusEvaluator) {
     }
   }
   const double free_p99 = p99(free_err), leg_p99 = p99(leg_err);
-  std::printf("  %zu frames x %zu bones: bones not driven by IK p99 %.5f units (max %.5f), "
-              "IK-driven p99 %.5f units (max %.5f)\n",
+  std::printf("  %zu frames x %zu bones: bones not driven by IK p99 %.3e units (max %.3e), "
+              "IK-driven p99 %.3e units (max %.3e)\n",
               frame_list.size(), indices.size(), free_p99,
               *std::max_element(free_err.begin(), free_err.end()), leg_p99,
               *std::max_element(leg_err.begin(), leg_err.end()));
-  EXPECT_LE(free_p99, 0.01);
-  EXPECT_LE(leg_p99, 0.05);
+  // 2x what is measured: not IK-driven p99 2.03e-5 max 4.07e-4, IK-driven p99 8.9e-6 max 1.07e-4.
+  EXPECT_LE(free_p99, 4e-5);
+  EXPECT_LE(*std::max_element(free_err.begin(), free_err.end()), 8e-4);
+  EXPECT_LE(leg_p99, 2e-5);
+  EXPECT_LE(*std::max_element(leg_err.begin(), leg_err.end()), 2.2e-4);
 }
 
-}  // namespace
-}  // namespace odoru::retarget
-
-namespace odoru::retarget {
-namespace {
-
-// Writes a VMD where node can read it; removed when the holder goes.
-struct TempVmd {
-  explicit TempVmd(const formats::VmdMotion& m, const std::string& tag)
-      : path(std::filesystem::temp_directory_path() /
-             ("odoru-three-" + tag + "-" + std::to_string(getpid()) + ".vmd")) {
-    const std::vector<std::uint8_t> file = formats::write_vmd(m);
-    std::ofstream out(path, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(file.data()), static_cast<std::streamsize>(file.size()));
-  }
-  ~TempVmd() { std::filesystem::remove(path); }
-  TempVmd(const TempVmd&) = delete;
-  TempVmd& operator=(const TempVmd&) = delete;
-  std::filesystem::path path;
-};
-
-// Every bone's world position and rotation at every frame, as three plays the file.
-struct ThreePlay {
-  std::vector<int> indices;                // model bone of each column
-  std::vector<std::vector<Vec3>> position;  // [frame][column]
-  std::vector<std::vector<Quat>> rotation;
-};
-
-bool play_in_three(const std::filesystem::path& model, const std::filesystem::path& vmd,
-                   std::size_t frames, ThreePlay& out) {
-  const std::filesystem::path three =
-      std::filesystem::path(ODORU_SOURCE_DIR) / "tests/integration/three";
-  std::string cmd = "node '";
-  cmd += (three / "play.mjs").string();
-  cmd += "' '" + model.string() + "' '" + vmd.string() + "' --frames 0..";
-  cmd += std::to_string(frames - 1) + " --float32-time --rotations 2>/dev/null";
-  int status = 0;
-  const std::string text = run(cmd, status);
-  if (status != 0) return false;
-  const nlohmann::json played = nlohmann::json::parse(text);
-  out.indices = played["indices"].get<std::vector<int>>();
-  for (const auto& row : played["positions"]) {
-    std::vector<Vec3>& r = out.position.emplace_back();
-    for (const auto& p : row) r.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
-  }
-  for (const auto& row : played["rotations"]) {
-    std::vector<Quat>& r = out.rotation.emplace_back();
-    for (const auto& q : row)
-      r.emplace_back(q[3].get<double>(), q[0].get<double>(), q[1].get<double>(), q[2].get<double>());
-  }
-  return out.position.size() == frames && out.rotation.size() == frames;
-}
+using three::TempVmd;
 
 // The reduced VMD (beat-grid keys with fitted curves, the default tolerance), played by three,
 // against the dense VMD played by three: the shell error of shell_error.h (six points at
@@ -245,9 +183,9 @@ TEST(ThreeJs, PlaysTheReducedVmdLikeTheDenseWithinTheTolerance) {
 
   const TempVmd dense_file(to_vmd(result, model), "dense");
   const TempVmd reduced_file(reduced, "reduced");
-  ThreePlay dense, keys;
-  ASSERT_TRUE(play_in_three(model_path, dense_file.path, frames, dense)) << "play.mjs failed";
-  ASSERT_TRUE(play_in_three(model_path, reduced_file.path, frames, keys)) << "play.mjs failed";
+  three::Play dense, keys;
+  ASSERT_TRUE(three::play(model_path, dense_file.path, frames, dense)) << "play.mjs failed";
+  ASSERT_TRUE(three::play(model_path, reduced_file.path, frames, keys)) << "play.mjs failed";
   ASSERT_EQ(dense.indices, keys.indices);
 
   const std::set<int> driven = ik_driven(model);
@@ -280,14 +218,19 @@ TEST(ThreeJs, PlaysTheReducedVmdLikeTheDenseWithinTheTolerance) {
               "(tolerance %.3f)\n",
               report.keys_before, report.keys_after, report.max_error, report.worst_bone.c_str(),
               report.worst_frame, report.p99_error, options.tolerance);
-  std::printf("  three.js, reduced vs dense, %zu frames x %zu bones: max %.4f units (%s, frame "
-              "%zu), p99 %.4f; bones not driven by IK max %.4f p99 %.4f, IK-driven max %.4f "
+  std::printf("  three.js, reduced vs dense, %zu frames x %zu bones: max %.5f units (%s, frame "
+              "%zu), p99 %.5f; bones not driven by IK max %.4f p99 %.4f, IK-driven max %.4f "
               "p99 %.4f\n",
               frames, keys.indices.size(), worst, model.bones[worst_bone].name.c_str(),
               worst_frame, p99(all), *std::max_element(free_err.begin(), free_err.end()),
               p99(free_err), *std::max_element(leg_err.begin(), leg_err.end()), p99(leg_err));
+  // Measured: three's max 0.03498 against odoru's 0.03500, p99 0.02871 against 0.0287. The
+  // tolerance is the product's promise; three's p99 within 1e-4 of the report's (about 3x the
+  // largest difference seen on the five reductions three re-measures), its max within 1e-3 (2x
+  // the largest, 5e-4 on Perfume at its estimated tempo in key_reduction_accept).
   EXPECT_LE(worst, options.tolerance);
-  EXPECT_LE(p99(all), report.p99_error * 1.1);
+  EXPECT_NEAR(p99(all), report.p99_error, 1e-4);
+  EXPECT_NEAR(worst, report.max_error, 1e-3);
 }
 
 }  // namespace
