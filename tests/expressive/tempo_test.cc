@@ -1,5 +1,7 @@
-// Tempo estimation: synthetic dances made here at known tempos and first beats, the project's
-// own sample (samples/dance.bvh, 120 BPM) and the Perfume capture (tempo not known: range only).
+// Tempo estimation: synthetic dances made here at known tempos and first beats, and the project's
+// own sample (samples/dance.bvh, 120 BPM). The Perfume capture is not here: its song's tempo is
+// not stated with the data, and a check that the estimate is finite and in range held by
+// construction (it passed at 114.85 BPM while other tests take Perfume as 128).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -309,25 +311,6 @@ TEST(tempo_test, own_sample_dance_at_120_bpm) {
   // Only 8 beats long: the peak is broad, so +-2 BPM.
   EXPECT_NEAR(e.bpm, 120.0, 2.0);
   EXPECT_LE(phase_error(e.beat_offset, 0.0, 15.0), 2.0);
-}
-
-TEST(tempo_test, perfume_in_range) {
-  ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
-  const Loaded l = load_bvh(path);
-  ASSERT_GT(l.motion.frames, 0u);
-  const Timed got = run(l.skeleton, l.motion);
-  const TempoEstimate& e = got.estimate;
-  std::printf("  perfume_A_test.bvh (%zu frames at 30 fps): %.3f BPM, confidence %.2f, first beat "
-              "%.2f, %.1f ms\n",
-              l.motion.frames, e.bpm, e.confidence, e.beat_offset, got.milliseconds);
-  // The song's tempo is not stated with the data: only what any estimate must be.
-  EXPECT_TRUE(std::isfinite(e.bpm) && std::isfinite(e.confidence) && std::isfinite(e.beat_offset));
-  EXPECT_GE(e.bpm, 60.0);
-  EXPECT_LE(e.bpm, 200.0);
-  EXPECT_GE(e.confidence, 0.0);
-  EXPECT_LE(e.confidence, 1.0);
-  EXPECT_GE(e.beat_offset, 0.0);
-  EXPECT_LT(e.beat_offset, 1800.0 / e.bpm);
 }
 
 }  // namespace
