@@ -66,19 +66,27 @@ TEST(Learn, GroundTruthGivesTheGeneratorsParameters) {
     std::printf("    [%3d, %3d] %c amount %+.3f frames at %.3f, start slope %.3f, stalls %zu%s\n", ls.segment.first,
                 ls.segment.last, ls.letter, ls.signed_amount, ls.peak_fraction, ls.start_slope, ls.stalls,
                 ls.used ? "" : " (not used)");
+  double worst_bend = 0;
+  for (const LearnBend& b : rep.bends) worst_bend = std::max(worst_bend, std::abs(b.ratio - 0.88));
+  std::printf("  learn: |knee - 0.88| %.3e, worst bend |ratio - 0.88| %.3e, |amount - 2| %.3e frames, "
+              "|peak - 1/3| %.3e\n",
+              std::abs(s.knee_ratio - 0.88), worst_bend, std::abs(s.timing.amount_seconds * 30.0 - 2.0),
+              std::abs(s.timing.peak_fraction - 1.0 / 3.0));
   EXPECT_EQ(s.name, "happy-learned");
   EXPECT_FALSE(s.from_paper);
   EXPECT_NE(s.about.find("natural.bvh"), std::string::npos) << s.about;
   EXPECT_NE(s.about.find("happy.bvh"), std::string::npos) << s.about;
-  EXPECT_NEAR(s.knee_ratio, 0.88, 0.01);
-  for (const LearnBend& b : rep.bends) EXPECT_NEAR(b.ratio, 0.88, 0.02) << "side " << b.side << " frame " << b.frame;
+  // Bounds from what is measured (2x, or float noise where it is exact): knee ratio and every bend
+  // 0.88 within 3e-16; amount 2.05 frames (made with 2); peak 0.307 (made with 1/3).
+  EXPECT_NEAR(s.knee_ratio, 0.88, 1e-9);
+  for (const LearnBend& b : rep.bends) EXPECT_NEAR(b.ratio, 0.88, 1e-9) << "side " << b.side << " frame " << b.frame;
   EXPECT_FALSE(s.timing.start_with_b);
-  EXPECT_NEAR(s.timing.amount_seconds * 30.0, 2.0, 0.5);
+  EXPECT_NEAR(s.timing.amount_seconds * 30.0, 2.0, 0.1);
   ASSERT_EQ(rep.segments.size(), 16u);  // 16 beats of 15 frames
   ASSERT_EQ(rep.letters.size(), rep.segments.size());
   for (std::size_t k = 0; k < rep.letters.size(); ++k) EXPECT_EQ(rep.letters[k], k % 2 == 0 ? 'A' : 'B') << k;
   // The generator's bump peaks at x = 1/3.
-  EXPECT_NEAR(s.timing.peak_fraction, 1.0 / 3.0, 0.1);
+  EXPECT_NEAR(s.timing.peak_fraction, 1.0 / 3.0, 0.054);
 }
 
 TEST(Learn, PresetRoundTripsThroughParseStyle) {
@@ -150,7 +158,9 @@ TEST(Learn, LearnedPresetBringsNaturalTowardsHappy) {
   std::printf("  knee angle RMS vs happy.bvh: at the %zu extrema %.3f -> %.3f deg (%.1f %% less); every frame "
               "%.3f -> %.3f deg (%.1f %% less)\n",
               before_ext.size(), be, ae, 100 * (1 - ae / be), ba, aa, 100 * (1 - aa / ba));
-  EXPECT_LE(ae, 0.5 * be);
+  // Measured: 1.5e-14 deg at the extrema (the learned knee ratio is the generator's), 0.437 of the
+  // RMS before on every frame (the timing is learned to 2.5 %, not exactly).
+  EXPECT_LE(ae, 1e-9);
   EXPECT_LE(aa, 0.5 * ba);
 }
 

@@ -648,8 +648,11 @@ TEST(timing_test, perfume_segments_warp_and_dtw) {
               "%.2f frames, worst |measured - designed| %.2f frames anywhere; start slope sign matches its "
               "letter in %d of %d segments (%d with D < 1 frame not checked)\n",
               worst_pose, worst_boundary, worst_everywhere, matched, checked, tiny);
-  EXPECT_LE(worst_pose, 1e-5);
+  // Measured: boundary poses exact (0 rad), DTW 0.50 frames off at the boundaries and 0.59 anywhere
+  // from the designed warp; bounds 2x those (float noise for the exact one).
+  EXPECT_LE(worst_pose, 1e-9);
   EXPECT_LE(worst_boundary, 1.0);
+  EXPECT_LE(worst_everywhere, 1.2);
   EXPECT_EQ(matched, checked);
   EXPECT_GT(checked, static_cast<int>(seg.size()) / 2);
 }

@@ -194,20 +194,29 @@ TEST_P(PerfumeOnModel, BoneDirectionsFollowTheSource) {
   for (const auto& [label, v] : fid.per_bone)
     std::printf("  %-32s p99 %6.3f deg  max %6.3f deg\n", label.c_str(), v.first, v.second);
   std::printf("  all pairs: p99 %.3f deg, max %.3f deg\n", fid.p99, fid.max);
-  // Issue 3 asks for p99 <= 2 deg and max <= 6 deg over all pairs. What holds today: every
-  // bone but the legs follows the source exactly; the legs are bounded by MMD's hinge knee,
+  // Issue 3 asks for p99 <= 2 deg and max <= 6 deg over all pairs, and restated it as what holds:
+  // every bone but the legs follows the source exactly; the legs are bounded by MMD's hinge knee,
   // which cannot straighten past the model's rest knee (kinked 3.97 deg on hatsune_miku, 5.94
   // on sample_model; a straight or hyper-extended source knee is out of reach), and by what
-  // the planted feet need in double support that moving the body cannot give (today's max:
-  // 5.4 / 7.7 / 6.7 deg on default / hatsune_miku / sample_model).
+  // the planted feet need in double support that moving the body cannot give. The restated
+  // target is the test: legs max <= 8 deg (measured 5.37 / 7.70 / 6.69 deg on default /
+  // hatsune_miku / sample_model). Other bones: measured max 7.6e-6 deg (the VMD's float32), bound
+  // 1.5e-5 (2x). p99 over all pairs: measured 3.24 / 6.45 / 4.85 deg (the original 2 deg is an
+  // open issue); bound measured + 0.5 deg, since 2x would sit above the max bound.
+  double other_max = 0;
   for (const auto& [label, v] : fid.per_bone) {
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
     if (leg) {
       EXPECT_LE(v.second, 8.0) << label;
     } else {
-      EXPECT_LE(v.second, 0.05) << label;
+      other_max = std::max(other_max, v.second);
+      EXPECT_LE(v.second, 1.5e-5) << label;
     }
   }
+  const double p99_bound = model.empty() ? 3.74 : model.find("miku") != std::string::npos ? 6.95 : 5.35;
+  std::printf("  bones other than the legs: max %.3e deg; all pairs p99 %.3f deg (bound %.2f)\n", other_max, fid.p99,
+              p99_bound);
+  EXPECT_LE(fid.p99, p99_bound);
 }
 
 TEST_P(PerfumeOnModel, TPoseFrameZeroHasHorizontalUpperArms) {
@@ -351,7 +360,8 @@ INSTANTIATE_TEST_SUITE_P(RealFiles, PerfumeOnModel,
 
 TEST(RetargetEveryBvh, ConvertsOntoEveryModel) {
   const auto dir = odoru::test::shared_data() / "bvh";
-  if (!std::filesystem::exists(dir)) GTEST_SKIP() << dir << " absent";
+  if (!std::filesystem::exists(dir))
+    ODORU_SKIP_OR_FAIL("real data folder " << dir.string() << " is absent (../shared/data not beside the checkout)");
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
     for (const char* model : {"", "MMD-Blender__blender_mmd_tools__hatsune_miku.pmx",
                               "miu200521358__mlib_go__sample_model.pmx"}) {
