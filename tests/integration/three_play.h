@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "byte_builder.h"
+#include "formats/text.h"
 #include "formats/vmd.h"
 #include "retarget/mmd_skeleton.h"
 #include "test_data.h"
@@ -64,6 +66,88 @@ struct TempVmd {
   ~TempVmd() { std::filesystem::remove(path); }
   TempVmd(const TempVmd&) = delete;
   TempVmd& operator=(const TempVmd&) = delete;
+  std::filesystem::path path;
+};
+
+// A PMX 2.0 (UTF-16LE, no mesh) holding `model`'s bones as they are: so three can play a VMD made
+// for a skeleton that has no file, odoru's default one. Each field as PMX 2.0 lays it out.
+inline std::vector<std::uint8_t> pmx_of(const retarget::MmdSkeleton& model) {
+  odoru::test::ByteBuilder w;
+  auto text = [&](const std::string& utf8) {
+    const std::string u16 = formats::text::utf8_to_utf16le(utf8);
+    w.i32(static_cast<std::int32_t>(u16.size()));
+    w.raw(u16);
+  };
+  auto v3 = [&](const retarget::Vec3& v) {
+    w.v3(static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z()));
+  };
+  auto bone = [&](int i) { w.put(static_cast<std::int16_t>(i)); };  // bone index size 2
+  w.b.reserve(1 << 16);  // (also keeps GCC 12 from a false -Wstringop-overflow on the first insert)
+  w.raw("PMX ");
+  w.f32(2.0f);
+  w.u8(8);
+  for (int g : {0, 0, 1, 1, 1, 2, 1, 1}) w.u8(static_cast<std::uint8_t>(g));  // UTF-16LE, no extra UV, index sizes
+  text(model.model_name.empty() ? "odoru test model" : model.model_name);
+  text("");
+  text("written by tests/integration/three_play.h");
+  text("");
+  for (int section = 0; section < 4; ++section) w.i32(0);  // vertices, faces, textures, materials
+  w.i32(static_cast<std::int32_t>(model.bones.size()));
+  for (const retarget::MmdBone& b : model.bones) {
+    text(b.name);
+    text("");
+    v3(b.position);
+    bone(b.parent);
+    w.i32(b.layer);
+    int flags = 0x0008 | 0x0010;  // visible, operable
+    if (b.tail_bone >= 0) flags |= 0x0001;
+    if (b.rotatable) flags |= 0x0002;
+    if (b.movable) flags |= 0x0004;
+    if (b.ik) flags |= 0x0020;
+    if (b.inherit_local) flags |= 0x0080;
+    if (b.inherit_parent >= 0 && b.inherit_rotation) flags |= 0x0100;
+    if (b.inherit_parent >= 0 && b.inherit_translation) flags |= 0x0200;
+    if (b.fixed_axis) flags |= 0x0400;
+    if (b.after_physics) flags |= 0x1000;
+    w.u16(static_cast<std::uint16_t>(flags));
+    if (flags & 0x0001) bone(b.tail_bone);
+    else v3(b.tail_offset);
+    if (flags & 0x0300) {
+      bone(b.inherit_parent);
+      w.f32(static_cast<float>(b.inherit_ratio));
+    }
+    if (flags & 0x0400) v3(*b.fixed_axis);
+    if (b.ik) {
+      bone(b.ik->target);
+      w.i32(b.ik->loops);
+      w.f32(static_cast<float>(b.ik->limit_angle));
+      w.i32(static_cast<std::int32_t>(b.ik->links.size()));
+      for (const retarget::IkLink& l : b.ik->links) {
+        bone(l.bone);
+        w.u8(l.limited ? 1 : 0);
+        if (l.limited) {
+          v3(l.min);
+          v3(l.max);
+        }
+      }
+    }
+  }
+  for (int section = 0; section < 4; ++section) w.i32(0);  // morphs, display frames, rigid bodies, joints
+  return w.b;
+}
+
+// pmx_of written where node can read it; removed when the holder goes.
+struct TempPmx {
+  TempPmx(const retarget::MmdSkeleton& model, const std::string& tag)
+      : path(std::filesystem::temp_directory_path() /
+             ("odoru-three-" + tag + "-" + std::to_string(getpid()) + ".pmx")) {
+    const std::vector<std::uint8_t> file = pmx_of(model);
+    std::ofstream out(path, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(file.data()), static_cast<std::streamsize>(file.size()));
+  }
+  ~TempPmx() { std::filesystem::remove(path); }
+  TempPmx(const TempPmx&) = delete;
+  TempPmx& operator=(const TempPmx&) = delete;
   std::filesystem::path path;
 };
 

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -528,6 +529,48 @@ TEST(key_reduction, works_without_a_grid) {
   EXPECT_EQ(r.on_quarter_beat, 0.0);
 }
 
+// The PMX the acceptance has three play for the default skeleton says what that skeleton is: read
+// back by odoru's PMX reader it is the same bones (float32 positions), parents, flags, inherit and
+// IK chains.
+TEST(key_reduction, default_skeleton_as_pmx_reads_back) {
+  const MmdSkeleton& s = default_skeleton();
+  f::Warnings w;
+  auto pmx = f::read_pmx(odoru::test::three::pmx_of(s), w);
+  ASSERT_TRUE(pmx.ok()) << pmx.error().what;
+  EXPECT_TRUE(w.empty());
+  const MmdSkeleton back = skeleton_from_pmx(pmx.value());
+  ASSERT_EQ(back.bones.size(), s.bones.size());
+  for (std::size_t i = 0; i < s.bones.size(); ++i) {
+    const MmdBone &a = s.bones[i], &b = back.bones[i];
+    SCOPED_TRACE(a.name);
+    EXPECT_EQ(b.name, a.name);
+    EXPECT_EQ(b.parent, a.parent);
+    EXPECT_LE((b.position - a.position).norm(), 1e-5);
+    EXPECT_EQ(b.layer, a.layer);
+    EXPECT_EQ(b.rotatable, a.rotatable);
+    EXPECT_EQ(b.movable, a.movable);
+    EXPECT_EQ(b.inherit_parent, a.inherit_parent);
+    EXPECT_NEAR(b.inherit_ratio, a.inherit_ratio, 1e-6);
+    EXPECT_EQ(b.inherit_rotation, a.inherit_rotation);
+    EXPECT_EQ(b.inherit_translation, a.inherit_translation);
+    EXPECT_EQ(b.fixed_axis.has_value(), a.fixed_axis.has_value());
+    EXPECT_EQ(b.tail_bone, a.tail_bone);
+    ASSERT_EQ(b.ik.has_value(), a.ik.has_value());
+    if (a.ik) {
+      EXPECT_EQ(b.ik->target, a.ik->target);
+      EXPECT_EQ(b.ik->loops, a.ik->loops);
+      EXPECT_NEAR(b.ik->limit_angle, a.ik->limit_angle, 1e-6);
+      ASSERT_EQ(b.ik->links.size(), a.ik->links.size());
+      for (std::size_t k = 0; k < a.ik->links.size(); ++k) {
+        EXPECT_EQ(b.ik->links[k].bone, a.ik->links[k].bone);
+        EXPECT_EQ(b.ik->links[k].limited, a.ik->links[k].limited);
+        EXPECT_LE((b.ik->links[k].min - a.ik->links[k].min).norm(), 1e-6);
+        EXPECT_LE((b.ik->links[k].max - a.ik->links[k].max).norm(), 1e-6);
+      }
+    }
+  }
+}
+
 // ---- acceptance ---------------------------------------------------------------------------------
 // The targets: keys <= 1/6 of the dense count, max shell error <= 0.1 units, p99 <= 0.03
 // units, >= 90 % of the synthetic dances' keys on 1/4-beat frames, and the reported error
@@ -541,12 +584,12 @@ TEST(key_reduction, works_without_a_grid) {
 // The re-measure is independent of odoru's player: the dense and the reduced file, as written,
 // are played by three.js's MMD runtime (its own Bézier solver, CCD IK and grants, float32 key
 // times) and the shell error is computed from three's poses by tests/integration/three_play.h.
-// It needs a PMX (three plays no built-in skeleton), so it runs on the sample model; on odoru's
-// default skeleton only the report is checked.
+// On odoru's default skeleton, which has no file, three plays a PMX written from it by the test
+// (three_play.h's pmx_of; key_reduction.default_skeleton_as_pmx_reads_back checks it).
 
 struct Acceptance {
   ReductionReport report;
-  odoru::test::three::Shell three;  // empty (samples 0) without a PMX
+  odoru::test::three::Shell three;  // samples 0 when three could not play the files
   std::size_t sign_flips = 0;       // consecutive keys of a bone with a negative quaternion dot
 };
 
@@ -558,9 +601,11 @@ Acceptance accept(const RetargetResult& dense, const MmdSkeleton& model, const B
   Acceptance a;
   const f::VmdMotion out = reduce_keys(dense, model, o, a.report);
   const f::VmdMotion back = through_file(out);
-  if (!pmx.empty()) {
+  {
     namespace three = odoru::test::three;
-    const auto model_path = odoru::test::shared_data() / "mmd" / pmx;
+    std::optional<three::TempPmx> written;
+    if (pmx.empty()) written.emplace(model, "kr-model");
+    const auto model_path = pmx.empty() ? written->path : odoru::test::shared_data() / "mmd" / pmx;
     const three::TempVmd dense_file(to_vmd(dense, model), "kr-dense"), keys_file(out, "kr-keys");
     three::Play pd, pk;
     const bool ok = three::play(model_path, dense_file.path, dense.track.frames, pd) &&
@@ -636,6 +681,7 @@ const Acceptance& dance_on_sample_model() {
 }
 
 TEST(key_reduction_accept, sample_dance_on_the_default_skeleton) {
+  ODORU_NEED_THREE();
   const Acceptance& a = dance_on_default();
   print_report("dance.bvh -> default skeleton, 120 BPM", a.report);
   EXPECT_LE(a.report.keys_after * 6, a.report.keys_before);
@@ -666,7 +712,10 @@ void natural_and_happy(const std::string& pmx) {
   }
 }
 
-TEST(key_reduction_accept, natural_and_happy_on_the_default_skeleton) { natural_and_happy(""); }
+TEST(key_reduction_accept, natural_and_happy_on_the_default_skeleton) {
+  ODORU_NEED_THREE();
+  natural_and_happy("");
+}
 
 TEST(key_reduction_accept, natural_and_happy_on_sample_model) {
   ODORU_REAL_FILE(pmx, std::string("mmd/") + kSampleModel);
