@@ -229,8 +229,8 @@ inline Shell shell(const retarget::MmdSkeleton& model, const Play& ref, const Pl
 }  // namespace odoru::test::three
 
 // Skips (fails under CI=true) when node or three.js is missing, saying which.
-#define ODORU_NEED_THREE()                                           \
-  do {                                                               \
-    const std::string odoru_three_missing = ::odoru::test::three::missing(); \
+#define ODORU_NEED_THREE()                                                     \
+  do {                                                                         \
+    const std::string odoru_three_missing = ::odoru::test::three::missing();   \
     if (!odoru_three_missing.empty()) ODORU_SKIP_OR_FAIL(odoru_three_missing); \
   } while (0)

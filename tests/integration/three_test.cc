@@ -64,10 +64,10 @@ double p99(std::vector<double> v) {
 }
 
 // The skips both comparisons share: node, three.js and the real files (failures under CI=true).
-#define ODORU_NEED_THREE_AND_FILES()                                                  \
-  ODORU_NEED_THREE();                                                                  \
-  [[maybe_unused]] const fs::path three_dir = three::dir();                                          \
-  ODORU_REAL_FILE(bvh_path, "bvh/perfume_A_test.bvh");                               \
+#define ODORU_NEED_THREE_AND_FILES()                                           \
+  ODORU_NEED_THREE();                                                          \
+  [[maybe_unused]] const fs::path three_dir = three::dir();                    \
+  ODORU_REAL_FILE(bvh_path, "bvh/perfume_A_test.bvh");                         \
   ODORU_REAL_FILE(model_path, "mmd/miu200521358__mlib_go__sample_model.pmx")
 
 // Perfume onto the sample model as the CLI converts it (dense keys).
