@@ -31,9 +31,9 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 if(WIN32)
-  # The Windows build (MinGW-w64 from Debian, cmake/mingw-w64.cmake): header-only dependencies,
+  # The Windows build (MinGW-w64 from Debian, .ci/mingw-w64.cmake): header-only dependencies,
   # the Win32 API instead of ICU, GoogleTest from Debian's sources.
-  include(cmake/windows_deps.cmake)
+  include(.ci/windows-deps.cmake)
 else()
   find_package(ICU REQUIRED COMPONENTS uc)
   find_package(fmt REQUIRED)

@@ -377,7 +377,7 @@ namespace {
 
 // The shared driver: coarse scores per lattice pair (given as continuous-y SSE), then refine.
 BezierFit finish(const Problem& pr, const std::array<double, kPairs>& coarse, FitEffort effort,
-                 std::vector<double>* weights, const std::vector<double>* lattice_u) {
+                 std::vector<double>* weights, const std::vector<double>* lattice_u, FitScratch& scratch) {
   // The best lattice pairs, best first.
   const bool refine = effort != FitEffort::kCoarse;
   const std::size_t starts = effort == FitEffort::kThorough ? 8 : 1;
@@ -386,8 +386,7 @@ BezierFit finish(const Problem& pr, const std::array<double, kPairs>& coarse, Fi
   std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(starts), order.end(),
                     [&](std::size_t a, std::size_t b) { return coarse[a] < coarse[b]; });
   const std::size_t n = pr.s.size();
-  // Scratch kept per thread: no allocation per fit.
-  thread_local std::vector<double> u, u_try, u_best, u_keep;
+  std::vector<double>&u = scratch.u, &u_try = scratch.u_try, &u_best = scratch.u_best, &u_keep = scratch.u_keep;
   u.resize(n);
   u_try.resize(n);
   u_best.resize(n);
@@ -444,7 +443,7 @@ BezierFit BezierFitter::fit_span(std::span<const double> progress, FitEffort eff
     return {};
   }
   const std::size_t frames = n + 1;
-  thread_local std::vector<double> s;
+  std::vector<double>& s = scratch_.s;
   s.resize(n);
   for (std::size_t i = 0; i < n; ++i)
     s[i] = static_cast<double>(i + 1) / static_cast<double>(frames);
@@ -500,7 +499,7 @@ BezierFit BezierFitter::fit_span(std::span<const double> progress, FitEffort eff
       for (std::size_t b = bb > 0 ? bb - 1 : 0; b <= std::min(side - 1, bb + 1); ++b)
         score(a * side + b);
   }
-  return finish(pr, coarse, effort, weights, &l.u);
+  return finish(pr, coarse, effort, weights, &l.u, scratch_);
 }
 
 BezierFit BezierFitter::fit(std::span<const double> s, std::span<const double> progress,
@@ -517,7 +516,7 @@ BezierFit BezierFitter::fit(std::span<const double> s, std::span<const double> p
     }
     coarse[pair] = minimum_value(q);
   }
-  return finish(pr, coarse, effort, nullptr, nullptr);
+  return finish(pr, coarse, effort, nullptr, nullptr, scratch_);
 }
 
 BezierFit fit_bezier(std::span<const double> s, std::span<const double> progress) {

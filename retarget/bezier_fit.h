@@ -48,6 +48,13 @@ struct BezierFit {
 enum class FitEffort { kCoarse, kRefined, kThorough };
 
 // Reusable fitter: keeps the coarse lattice's tables per span length. Not thread-safe.
+// The fitter's work space, kept between fits so that a fit allocates nothing. Held by the
+// fitter, not thread_local: MinGW-w64 runs thread_local destructors after it has freed the
+// thread's storage, which crashed the Windows build at the end of every worker thread.
+struct FitScratch {
+  std::vector<double> u, u_try, u_best, u_keep, s;
+};
+
 class BezierFitter {
  public:
   BezierFitter();
@@ -68,6 +75,7 @@ class BezierFitter {
   struct Lattice;
   const Lattice& lattice(std::size_t span_frames);
   std::vector<std::unique_ptr<Lattice>> lattices_;  // by span length
+  FitScratch scratch_;
 };
 
 // Convenience: a fresh fitter, full refinement.

@@ -536,7 +536,7 @@ TEST(Convert, BeatKeysStayWithinTheTolerance) {
   const json s = inspect(out);
   EXPECT_EQ(rep["keys_after"], s["bone_keys"]);
   EXPECT_LT(s["bone_keys"].get<int>(), 25 * 121);
-  EXPECT_LE(rep["max_error_units"].get<double>(), 0.05);
+  EXPECT_LE(rep["max_error_units"].get<double>(), 0.035);  // the tolerance itself: the reducer never exceeds it
   EXPECT_EQ(s["last_frame"], 120);  // the take's length is kept
 }
 

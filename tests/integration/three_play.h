@@ -6,8 +6,10 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#ifndef _WIN32
 #include <sys/wait.h>
 #include <unistd.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -19,6 +21,7 @@
 #include <vector>
 
 #include "byte_builder.h"
+#include "child_process.h"
 #include "formats/text.h"
 #include "formats/vmd.h"
 #include "retarget/mmd_skeleton.h"
@@ -26,10 +29,25 @@
 
 namespace odoru::test::three {
 
+// Why three.js cannot run in this build, or nullptr: node is a Linux program, which the Windows
+// build (running under Wine) cannot start; the Linux build makes the comparison on the same bytes.
+inline const char* unavailable_here() {
+#ifdef _WIN32
+  return "the three.js comparison runs in the Linux build (node is a Linux program; this is the Windows build)";
+#else
+  return nullptr;
+#endif
+}
+
 inline std::filesystem::path dir() { return odoru::test::source_dir() / "tests/integration/three"; }
 
 // Runs a shell command, returns its stdout; `status` gets its exit status (-1 if killed).
 inline std::string run(const std::string& cmd, int& status) {
+#ifdef _WIN32
+  (void)cmd;
+  status = -1;
+  return {};
+#else
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   if (p == nullptr) {
@@ -42,6 +60,7 @@ inline std::string run(const std::string& cmd, int& status) {
   const int s = pclose(p);
   status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
   return out;
+#endif
 }
 
 // Empty when node and the pinned three are there, else what is missing.
@@ -58,7 +77,7 @@ inline std::string missing() {
 struct TempVmd {
   TempVmd(const formats::VmdMotion& m, const std::string& tag)
       : path(std::filesystem::temp_directory_path() /
-             ("odoru-three-" + tag + "-" + std::to_string(getpid()) + ".vmd")) {
+             ("odoru-three-" + tag + "-" + std::to_string(odoru::test::process_id()) + ".vmd")) {
     const std::vector<std::uint8_t> file = formats::write_vmd(m);
     std::ofstream out(path, std::ios::binary);
     out.write(reinterpret_cast<const char*>(file.data()), static_cast<std::streamsize>(file.size()));
@@ -140,7 +159,7 @@ inline std::vector<std::uint8_t> pmx_of(const retarget::MmdSkeleton& model) {
 struct TempPmx {
   TempPmx(const retarget::MmdSkeleton& model, const std::string& tag)
       : path(std::filesystem::temp_directory_path() /
-             ("odoru-three-" + tag + "-" + std::to_string(getpid()) + ".pmx")) {
+             ("odoru-three-" + tag + "-" + std::to_string(odoru::test::process_id()) + ".pmx")) {
     const std::vector<std::uint8_t> file = pmx_of(model);
     std::ofstream out(path, std::ios::binary);
     out.write(reinterpret_cast<const char*>(file.data()), static_cast<std::streamsize>(file.size()));

@@ -331,7 +331,7 @@ TEST(key_reduction, recovers_the_keys_and_curves_of_a_known_motion) {
   std::vector<std::uint32_t> half_beats;
   for (std::uint32_t fr = 0; fr <= 144; fr += 9) half_beats.push_back(fr);
   const f::Bezier ease{40, 0, 87, 127}, attack{10, 60, 60, 127};
-  auto near = [](const f::Bezier& a, const f::Bezier& b) {
+  auto close_to = [](const f::Bezier& a, const f::Bezier& b) {
     return std::abs(a.x1 - b.x1) <= 2 && std::abs(a.y1 - b.y1) <= 2 && std::abs(a.x2 - b.x2) <= 2 &&
            std::abs(a.y2 - b.y2) <= 2;
   };
@@ -345,7 +345,7 @@ TEST(key_reduction, recovers_the_keys_and_curves_of_a_known_motion) {
       if (k->frame == 0) continue;
       const f::Bezier c =
           k->interpolation.curve(center ? f::BoneChannel::kY : f::BoneChannel::kRotation);
-      EXPECT_TRUE(near(c, center ? ease : attack))
+      EXPECT_TRUE(close_to(c, center ? ease : attack))
           << "frame " << k->frame << ": " << int(c.x1) << "," << int(c.y1) << "," << int(c.x2)
           << "," << int(c.y2);
     }
@@ -601,7 +601,9 @@ Acceptance accept(const RetargetResult& dense, const MmdSkeleton& model, const B
   Acceptance a;
   const f::VmdMotion out = reduce_keys(dense, model, o, a.report);
   const f::VmdMotion back = through_file(out);
-  {
+  if (const char* why = odoru::test::three::unavailable_here()) {
+    std::printf("  not re-measured by three.js here: %s\n", why);
+  } else {
     namespace three = odoru::test::three;
     std::optional<three::TempPmx> written;
     if (pmx.empty()) written.emplace(model, "kr-model");
