@@ -34,6 +34,14 @@ namespace fs = std::filesystem;
 namespace cli = odoru::cli;
 using odoru::formats::path_from_utf8;
 
+// A number above 0 (CLI11's PositiveNumber prints its range as a 309-digit number).
+const CLI::Validator kPositive(
+    [](std::string& text) -> std::string {
+      double v = 0;
+      return CLI::detail::lexical_cast(text, v) && v > 0 ? std::string() : "Value " + text + " is not a positive number";
+    },
+    "POSITIVE");
+
 // The settings convert and config take from the command line, over odoru.toml's (cli/settings.h).
 struct SettingArgs {
   std::string style, part, keys, ik, model, lang;
@@ -70,7 +78,7 @@ struct SettingArgs {
                         "Largest error allowed from reducing keys, in MMD units measured on a shell "
                         "around each bone (1 unit = 8 cm; default 0.035 = 2.8 mm, below what a viewer sees; 99 % of "
                         "errors then stay within about 0.03)")
-            ->check(CLI::PositiveNumber));
+            ->check(kPositive));
     opt("ik", cmd->add_option("--ik", ik,
                               "on: legs as 足ＩＫ/つま先ＩＫ keys (plays with IK on; default); off: FK legs and a "
                               "show/IK key switching the IKs off")
@@ -135,6 +143,7 @@ bool is_subcommand(const std::string& s) {
 int run(const std::vector<std::string>& args) {
   const fs::path exe = cli::executable_path(args.empty() ? "" : args[0].c_str());
   const bool drop = args.size() >= 2 && !is_subcommand(args[1]) && !args[1].empty() && args[1][0] != '-';
+  cli::set_lang(cli::system_lang());  // until the settings say otherwise (their own errors too)
   // A drop's style is Happy unless odoru.toml says otherwise; convert's is none.
   fs::path settings_file;
   auto loaded = cli::load_settings(cli::settings_beside(exe), cli::settings_in_current_folder(), drop ? "happy" : "none",

@@ -96,7 +96,10 @@ class Reader {
     return Diagnostic{std::move(what), std::string(section_), offset_of(at), line_at(at)};
   }
   bool fail(const char* at, std::string what) {
+    // The messages that say the file ends early are the ones a cut file gives (kCut).
+    const bool cut = what.find("the file ends") != std::string::npos;
     error_ = diagnostic(at, std::move(what));
+    if (cut) error_->problem = Problem::kCut;
     return false;
   }
   void warn(const char* at, std::string what) {
@@ -400,11 +403,13 @@ class Reader {
         ++present;
         while (p != end_ && !is_space(*p)) ++p;
       }
-      return fail(frames_token.at,
-                  fmt::format("Frames: {} with {} values per frame cannot fit: each value needs "
-                              "at least 2 bytes and only {} bytes follow (room for at most {} "
-                              "frames); the data holds {} values",
-                              frames, channels, left, room / channels, present));
+      fail(frames_token.at,
+           fmt::format("Frames: {} with {} values per frame cannot fit: each value needs "
+                       "at least 2 bytes and only {} bytes follow (room for at most {} "
+                       "frames); the data holds {} values",
+                       frames, channels, left, room / channels, present));
+      error_->problem = Problem::kCut;  // a file cut short, found before the values are read
+      return false;
     }
     m_.frame_count = static_cast<std::size_t>(frames);
     const std::size_t total = m_.frame_count * channels;

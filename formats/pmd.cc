@@ -86,7 +86,9 @@ class PmdParser {
   std::size_t section_at_[kSectionCount] = {};
 
   bool fail(std::string what, std::size_t offset) {
-    error_ = Diagnostic{std::move(what), section_, offset, 0};
+    // The messages that say the file ends early are the ones a cut file gives (kCut).
+    const bool cut = what.find("the file ends") != std::string::npos;
+    error_ = Diagnostic{std::move(what), section_, offset, 0, cut ? Problem::kCut : Problem::kOther};
     return false;
   }
   void begin(Section s) {

@@ -59,7 +59,9 @@ class PmxParser {
   bool warned_qdef_ = false;
 
   bool fail(std::string what, std::size_t offset) {
-    error_ = Diagnostic{std::move(what), section_, offset, 0};
+    // The messages that say the file ends early are the ones a cut file gives (kCut).
+    const bool cut = what.find("the file ends") != std::string::npos;
+    error_ = Diagnostic{std::move(what), section_, offset, 0, cut ? Problem::kCut : Problem::kOther};
     return false;
   }
   std::string where() const {

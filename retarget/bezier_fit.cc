@@ -435,8 +435,21 @@ BezierFit finish(const Problem& pr, const std::array<double, kPairs>& coarse, Fi
 
 }  // namespace
 
-BezierFit BezierFitter::fit_span(std::span<const double> progress, FitEffort effort,
+// The progress a fit sees, on a grid of 2^-30 (9.3e-10, far below what a curve's 1/127 steps can
+// follow). The fit itself is arithmetic only, so on the same inputs every platform makes the same
+// choices; the inputs come from acos/atan2, whose last bit differs between glibc and the Windows
+// build's C runtime, and a fit rounds its control points to whole bytes, where such a bit can
+// tip 0x40 to 0x21. On the grid both builds hand the fit the same numbers (unless a value lies
+// within that last bit of a grid line, about one in 10^6).
+static std::span<const double> on_fit_grid(std::span<const double> progress, std::vector<double>& out) {
+  out.resize(progress.size());
+  for (std::size_t i = 0; i < progress.size(); ++i) out[i] = std::nearbyint(progress[i] * 0x1p30) * 0x1p-30;
+  return out;
+}
+
+BezierFit BezierFitter::fit_span(std::span<const double> raw_progress, FitEffort effort,
                                  std::vector<double>* weights) {
+  const std::span<const double> progress = on_fit_grid(raw_progress, scratch_.progress);
   const std::size_t n = progress.size();
   if (n == 0) {
     if (weights) weights->clear();
@@ -502,8 +515,10 @@ BezierFit BezierFitter::fit_span(std::span<const double> progress, FitEffort eff
   return finish(pr, coarse, effort, weights, &l.u, scratch_);
 }
 
-BezierFit BezierFitter::fit(std::span<const double> s, std::span<const double> progress,
+BezierFit BezierFitter::fit(std::span<const double> s, std::span<const double> raw_progress,
                             FitEffort effort) {
+  // (fit_span passes progress already on the grid: rounding again changes nothing.)
+  const std::span<const double> progress = on_fit_grid(raw_progress, scratch_.progress_fit);
   const std::size_t n = std::min(s.size(), progress.size());
   if (n == 0) return {};
   Problem pr{s.first(n), progress.first(n)};

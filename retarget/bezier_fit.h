@@ -52,7 +52,7 @@ enum class FitEffort { kCoarse, kRefined, kThorough };
 // fitter, not thread_local: MinGW-w64 runs thread_local destructors after it has freed the
 // thread's storage, which crashed the Windows build at the end of every worker thread.
 struct FitScratch {
-  std::vector<double> u, u_try, u_best, u_keep, s;
+  std::vector<double> u, u_try, u_best, u_keep, s, progress, progress_fit;
 };
 
 class BezierFitter {

@@ -109,7 +109,9 @@ class ScopedEnvironment {
 // A started child: its output goes to a file, read when it ends.
 class Child {
  public:
-  Child(const std::filesystem::path& exe, const std::vector<std::string>& args, const Environment& env = {}) {
+  // `cwd`: the folder it starts in (empty: this process's).
+  Child(const std::filesystem::path& exe, const std::vector<std::string>& args, const Environment& env = {},
+        const std::filesystem::path& cwd = {}) {
     const ScopedEnvironment scoped(env);
     out_file_ = std::filesystem::temp_directory_path() /
                 ("odoru-child-" + std::to_string(process_id()) + "-" + std::to_string(counter()++) + ".txt");
@@ -127,7 +129,8 @@ class Child {
     si.hStdOutput = out;
     si.hStdError = out;
     PROCESS_INFORMATION pi{};
-    if (CreateProcessW(nullptr, cmd.data(), nullptr, nullptr, TRUE, 0, nullptr, nullptr, &si, &pi)) {
+    if (CreateProcessW(nullptr, cmd.data(), nullptr, nullptr, TRUE, 0, nullptr, cwd.empty() ? nullptr : cwd.c_str(), &si,
+                       &pi)) {
       process_ = pi.hProcess;
       CloseHandle(pi.hThread);
     }
@@ -138,6 +141,7 @@ class Child {
     if (pid_ == 0) {
       dup2(out, 1);
       dup2(out, 2);
+      if (!cwd.empty() && chdir(cwd.c_str()) != 0) _exit(126);
       std::vector<std::string> all{exe.string()};
       all.insert(all.end(), args.begin(), args.end());
       std::vector<char*> argv;
@@ -231,8 +235,8 @@ class Child {
 };
 
 inline ProcessResult run_program(const std::filesystem::path& exe, const std::vector<std::string>& args,
-                                 const Environment& env = {}) {
-  Child c(exe, args, env);
+                                 const Environment& env = {}, const std::filesystem::path& cwd = {}) {
+  Child c(exe, args, env, cwd);
   return c.wait();
 }
 

@@ -9,3 +9,9 @@ add_test(NAME samples_are_regenerated_identically
   COMMAND ${CMAKE_COMMAND} -DGENERATOR=$<TARGET_FILE:odoru_make_samples> "-DEMULATOR=${CMAKE_CROSSCOMPILING_EMULATOR}"
           -DSOURCE=${PROJECT_SOURCE_DIR}/samples -DWORK=${CMAKE_CURRENT_BINARY_DIR}/samples-check
           -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_samples.cmake)
+
+# What a Windows user meets, on both builds (bad inputs in both languages, a kill mid-write,
+# config, a batch drop) and, in the Linux build, a drop onto the Windows odoru.exe under Wine.
+odoru_gtest(windows_user_test windows_user_test.cc)
+target_compile_definitions(windows_user_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+add_dependencies(windows_user_test odoru)

@@ -248,8 +248,11 @@ inline Shell shell(const retarget::MmdSkeleton& model, const Play& ref, const Pl
 }  // namespace odoru::test::three
 
 // Skips (fails under CI=true) when node or three.js is missing, saying which.
+// In the Windows build nothing is missing: three.js is simply not there to run (the Linux build
+// runs it); the tests go on with their own checks and say so (unavailable_here).
 #define ODORU_NEED_THREE()                                                     \
   do {                                                                         \
+    if (::odoru::test::three::unavailable_here()) break;                       \
     const std::string odoru_three_missing = ::odoru::test::three::missing();   \
     if (!odoru_three_missing.empty()) ODORU_SKIP_OR_FAIL(odoru_three_missing); \
   } while (0)

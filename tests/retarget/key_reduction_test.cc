@@ -158,7 +158,9 @@ TEST(bezier_fit, straight_progress_gives_the_default_line) {
   BezierFitter fitter;
   const BezierFit fit = fitter.fit_span(p);
   EXPECT_EQ(fit.curve, f::kLinearBezier);
-  EXPECT_LT(fit.max_error, 1e-12);
+  // The fit sees the progress on a grid of 2^-30 (bezier_fit.cc, on_fit_grid): its error is the
+  // distance to that grid, at most half a step (4.66e-10).
+  EXPECT_LT(fit.max_error, 0x1p-31);
 }
 
 // Rotation: a slerp between two known rotations driven by a known curve, sampled as MMD plays it
