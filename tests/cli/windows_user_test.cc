@@ -5,6 +5,8 @@
 // the Windows odoru.exe (Wine) exactly as Explorer makes it, against the Linux build's output.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -329,6 +331,53 @@ std::string windows_path(const fs::path& p) {
   return s;
 }
 
+// Same keys: names, frames and interpolation bytes equal, values within `tolerance`; returns the
+// largest value difference.
+double expect_same_keys(const std::vector<std::uint8_t>& w, const std::vector<std::uint8_t>& l, double tolerance) {
+  odoru::formats::Warnings warnings;
+  auto wv = odoru::formats::read_vmd(w, warnings), lv = odoru::formats::read_vmd(l, warnings);
+  EXPECT_TRUE(wv.ok() && lv.ok());
+  if (!wv.ok() || !lv.ok()) return 1e300;
+  EXPECT_EQ(wv.value().bones.size(), lv.value().bones.size());
+  double largest = 0;
+  for (std::size_t i = 0; i < std::min(lv.value().bones.size(), wv.value().bones.size()); ++i) {
+    const auto &a = wv.value().bones[i], &b = lv.value().bones[i];
+    EXPECT_EQ(a.name, b.name) << "key " << i;
+    EXPECT_EQ(a.frame, b.frame) << "key " << i;
+    EXPECT_EQ(a.interpolation.bytes, b.interpolation.bytes) << "key " << i;
+    for (int k = 0; k < 3; ++k) largest = std::max(largest, static_cast<double>(std::abs(a.position[k] - b.position[k])));
+    for (int k = 0; k < 4; ++k) largest = std::max(largest, static_cast<double>(std::abs(a.rotation[k] - b.rotation[k])));
+  }
+  EXPECT_LE(largest, tolerance);
+  return largest;
+}
+
+// Every capture family of ../shared/data, plain and Happy, onto sample_model: convert on both builds.
+TEST(WindowsBuild, EveryCaptureFamilyGivesTheSameKeysAsTheLinuxBuild) {
+  const fs::path exe = odoru::test::source_dir() / "build-windows/cli/odoru.exe";
+  if (!fs::exists(exe)) ODORU_SKIP_OR_FAIL("the Windows build " << exe.string() << " is absent (bash .ci/windows makes it)");
+  ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  const fs::path dir = temp_dir("families");
+  const fs::path wine = odoru::test::source_dir() / ".ci/wine-run";
+  for (const char* take : {"perfume_A_test", "cmu_94_01_stefang", "bn1_walk_normal_001", "vicon_6ch_all_joints",
+                           "xia_neutral_01_000"}) {
+    ODORU_REAL_FILE(bvh, std::string("bvh/") + take + ".bvh");
+    for (const char* style : {"none", "happy"}) {
+      SCOPED_TRACE(std::string(take) + " " + style);
+      const fs::path w = dir / (std::string("w_") + take + style + ".vmd"), l = dir / (std::string("l_") + take + style + ".vmd");
+      const std::vector<std::string> args{"convert", u8(bvh), "--model", u8(pmx), "--style", style, "-q", "-o"};
+      std::vector<std::string> wa{u8(exe)}, la = args;
+      wa.insert(wa.end(), args.begin(), args.end());
+      wa.push_back(windows_path(w));
+      la.push_back(u8(l));
+      ASSERT_EQ(odoru::test::run_program(wine, wa, kEnglishUtf8).exit_code, 0);
+      ASSERT_EQ(odoru::test::run_program(odoru_bin(), la, kEnglish).exit_code, 0);
+      const double d = expect_same_keys(odoru::test::slurp(w), odoru::test::slurp(l), 1e-4);
+      std::printf("  %s %s: %zu bytes, largest value difference %.2g\n", take, style, odoru::test::slurp(l).size(), d);
+    }
+  }
+}
+
 TEST(WindowsBuild, DropFromExplorerWritesWhatTheLinuxBuildWrites) {
   const fs::path exe = odoru::test::source_dir() / "build-windows/cli/odoru.exe";
   if (!fs::exists(exe)) ODORU_SKIP_OR_FAIL("the Windows build " << exe.string() << " is absent (bash .ci/windows makes it)");
@@ -361,19 +410,7 @@ TEST(WindowsBuild, DropFromExplorerWritesWhatTheLinuxBuildWrites) {
     ASSERT_TRUE(fs::exists(dir / windows)) << first.output;
     const std::vector<std::uint8_t> w = odoru::test::slurp(dir / windows), l = odoru::test::slurp(linux_dir / linux);
     if (w == l) continue;  // byte-identical
-    // Else the same keys: names, frames and interpolation bytes equal, values within 1e-4.
-    odoru::formats::Warnings warnings;
-    auto wv = odoru::formats::read_vmd(w, warnings), lv = odoru::formats::read_vmd(l, warnings);
-    ASSERT_TRUE(wv.ok() && lv.ok());
-    ASSERT_EQ(wv.value().bones.size(), lv.value().bones.size());
-    for (std::size_t i = 0; i < lv.value().bones.size(); ++i) {
-      const auto &a = wv.value().bones[i], &b = lv.value().bones[i];
-      ASSERT_EQ(a.name, b.name);
-      ASSERT_EQ(a.frame, b.frame);
-      ASSERT_EQ(a.interpolation.bytes, b.interpolation.bytes);
-      for (int k = 0; k < 3; ++k) EXPECT_NEAR(a.position[k], b.position[k], 1e-4);
-      for (int k = 0; k < 4; ++k) EXPECT_NEAR(a.rotation[k], b.rotation[k], 1e-4);
-    }
+    expect_same_keys(w, l, 1e-4);  // else the same keys, values within 1e-4
   }
   // A second drop: new names, the first outputs untouched.
   const std::vector<std::uint8_t> plain = odoru::test::slurp(dir / u8path("のっち.vmd"));
