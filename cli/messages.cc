@@ -17,6 +17,11 @@ std::atomic<Lang> g_lang{Lang::kEn};
 }
 
 Lang system_lang() {
+  // ODORU_LANG=ja|en first: a user's (or a test's) choice for one run, where the system's
+  // language cannot be changed per program (Windows).
+  if (const char* v = std::getenv("ODORU_LANG")) {
+    if (auto l = lang_from_name(v)) return *l;
+  }
 #ifdef _WIN32
   return PRIMARYLANGID(GetUserDefaultUILanguage()) == LANG_JAPANESE ? Lang::kJa : Lang::kEn;
 #else

@@ -1,6 +1,7 @@
 // The message catalogue: every line a user sees from a drop or `convert`, in English and
-// Japanese. The language follows `lang` in odoru.toml, else the Windows UI language
-// (GetUserDefaultUILanguage) or, on Linux, LC_ALL / LC_MESSAGES / LANG ("ja..." is Japanese).
+// Japanese. The language follows `lang` in odoru.toml (or --lang), else the environment variable
+// ODORU_LANG (ja|en), else the Windows UI language (GetUserDefaultUILanguage) or, on Linux,
+// LC_ALL / LC_MESSAGES / LANG ("ja..." is Japanese).
 // Bone, model and file names stay as they are. The English texts are the ones odoru printed
 // before the catalogue existed.
 //

@@ -35,8 +35,15 @@ fs::path odoru_bin() {
   return u8path(env ? env : ODORU_BIN);
 }
 
+#ifdef _WIN32
+// Wine fixes a process's UI language when Wine starts; the Windows build's tests choose it per
+// run with ODORU_LANG (the Linux build's WindowsBuild test checks the UI language itself).
+const odoru::test::Environment kEnglish{{"ODORU_LANG", "en"}};
+const odoru::test::Environment kJapanese{{"ODORU_LANG", "ja"}};
+#else
 const odoru::test::Environment kEnglish{{"LC_ALL", "C"}};
 const odoru::test::Environment kJapanese{{"LC_ALL", "ja_JP.UTF-8"}};
+#endif
 // For Wine started from Linux: English, and UTF-8 so that Wine reads the Japanese file names.
 const odoru::test::Environment kEnglishUtf8{{"LC_ALL", "C.UTF-8"}};
 
@@ -412,6 +419,13 @@ TEST(WindowsBuild, DropFromExplorerWritesWhatTheLinuxBuildWrites) {
     if (w == l) continue;  // byte-identical
     expect_same_keys(w, l, 1e-4);  // else the same keys, values within 1e-4
   }
+  // The language is Windows' UI language: Japanese when Wine starts in a Japanese locale.
+  const odoru::test::ProcessResult ja = odoru::test::run_program(
+      wine, {u8(dir.parent_path() / "odoru.exe"), "convert", windows_path(dir / u8path("無い.bvh")), "-o",
+             windows_path(dir / "x.vmd")},
+      {{"LC_ALL", "ja_JP.UTF-8"}});
+  EXPECT_EQ(ja.exit_code, 1);
+  EXPECT_EQ(ja.output, "エラー: " + windows_path(dir / u8path("無い.bvh")) + ": ファイルがありません\n");
   // A second drop: new names, the first outputs untouched.
   const std::vector<std::uint8_t> plain = odoru::test::slurp(dir / u8path("のっち.vmd"));
   const odoru::test::ProcessResult second = drop();
