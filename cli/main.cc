@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <memory>
 #include <new>
 #include <sstream>
 #include <string>
@@ -134,8 +135,167 @@ struct FilterArgs {
   }
 };
 
+// One subcommand: its options, declared where they are handed on, and what it does with them.
+struct Command {
+  CLI::App* cmd = nullptr;
+  virtual ~Command() = default;
+  virtual int run(cli::Settings& settings) = 0;
+};
+
+struct Inspect : Command {
+  std::vector<std::string> files;
+  bool json = false;
+  explicit Inspect(CLI::App& app) {
+    cmd = app.add_subcommand("inspect", "Summarise VMD, PMX, PMD or BVH files: counts, names and any damage found");
+    cmd->add_option("files", files, "Files to inspect")->required();
+    cmd->add_flag("--json", json, "One JSON object per line, one line per file");
+  }
+  int run(cli::Settings&) override {
+    int status = 0;
+    for (const std::string& file : files) {
+      const nlohmann::json summary = cli::inspect_file(path_from_utf8(file));
+      if (summary.contains("error")) status = 1;
+      cli::write_text(cli::Stream::kOut, json ? summary.dump() + "\n" : cli::describe_summary(summary));
+    }
+    return status;
+  }
+};
+
+struct Rewrite : Command {
+  std::string in, out;
+  cli::RewriteOptions options;
+  explicit Rewrite(CLI::App& app) {
+    cmd = app.add_subcommand("rewrite",
+                             "Read a VMD or BVH and write it back: byte-identical for a sound VMD; for a damaged file, "
+                             "keeps the sections that read cleanly and reports what was dropped");
+    cmd->add_option("input", in, "VMD or BVH file to read")->required();
+    cmd->add_option("-o,--output", out, "File to write")->required();
+    cmd->add_flag("--force", options.force, "Overwrite the output if it exists");
+  }
+  int run(cli::Settings&) override { return cli::rewrite_file(path_from_utf8(in), path_from_utf8(out), options); }
+};
+
+struct Convert : Command {
+  std::string in, out, map, source_model, report;
+  long long rest_frame = -1;
+  bool force = false, quiet = false;
+  SettingArgs setting_args;
+  explicit Convert(CLI::App& app) {
+    cmd = app.add_subcommand("convert", "Convert a BVH or VMD dance into a VMD for an MMD model (or odoru's default "
+                                        "skeleton), playing with IK on");
+    cmd->add_option("input", in, "BVH or VMD file to convert")->required();
+    cmd->add_option("-o,--output", out, "VMD file to write")->required();
+    setting_args.add(cmd);
+    cmd->add_option("--source-model", source_model,
+                    "VMD input: the model (PMX or PMD) the dance was made for; the motion is "
+                    "then fitted to --model's proportions (arm stance, hip height, legs)");
+    cmd->add_option("--map", map,
+                    "Bone map file: one \"source = target\" per line, target a humanoid role "
+                    "(leftUpperArm), an MMD bone name (左腕) or none");
+    cmd->add_option("--rest-frame", rest_frame,
+                    "Source frame (0-based, the file's own frame rate) whose pose is the rest "
+                    "pose, instead of the zero pose")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--report", report, "Write the key reduction's report (JSON) here");
+    cmd->add_flag("--force", force, "Overwrite the output (and report) if it exists");
+    cmd->add_flag("-q,--quiet", quiet, "Print nothing but errors");
+  }
+  int run(cli::Settings& settings) override {
+    setting_args.apply(settings);
+    cli::set_lang(settings.lang);
+    cli::ConvertOptions o = settings.convert;
+    if (!source_model.empty()) o.source_model = path_from_utf8(source_model);
+    if (!map.empty()) o.map = path_from_utf8(map);
+    if (rest_frame >= 0) o.rest_frame = static_cast<std::size_t>(rest_frame);
+    if (!report.empty()) o.report = path_from_utf8(report);
+    o.force = force;
+    o.quiet = quiet;
+    return cli::convert_file(path_from_utf8(in), path_from_utf8(out), o);
+  }
+};
+
+struct Config : Command {
+  SettingArgs setting_args;
+  explicit Config(CLI::App& app) {
+    cmd = app.add_subcommand("config",
+                             "Print the settings in effect and where each comes from: default, odoru.toml beside the "
+                             "executable, odoru.toml in the current folder, or the command line (the same options as "
+                             "convert)");
+    setting_args.add(cmd);
+  }
+  int run(cli::Settings& settings) override {
+    setting_args.apply(settings);
+    cli::set_lang(settings.lang);
+    cli::write_text(cli::Stream::kOut, cli::describe_settings(settings));
+    return 0;
+  }
+};
+
+struct Analyze : Command {
+  std::string in, svg;
+  cli::AnalyzeOptions options;
+  FilterArgs filter_args;
+  explicit Analyze(CLI::App& app) {
+    cmd = app.add_subcommand("analyze", "Show what the expressive filter sees and does: Weight Effort with the segment "
+                                        "boundaries, each segment's filter letter, knee angles before and after, tempo");
+    cmd->add_option("input", in, "BVH or VMD file")->required();
+    filter_args.add(cmd, options);
+    cmd->add_flag("--json", options.json,
+                  "Print JSON: fps, frames, segments ([first, last] frames), letters, "
+                  "weight_effort (deg/frame per frame), knee_angle and knee_angle_after (left, "
+                  "right: degrees per frame), bpm, bpm_confidence, beat_offset (frames)");
+    cmd->add_option("--svg", svg, "Write the plot (W with boundaries; knee angles) as SVG here");
+    cmd->add_flag("--force", options.force, "Overwrite the SVG if it exists");
+  }
+  int run(cli::Settings&) override {
+    filter_args.apply(options);
+    if (!svg.empty()) options.svg = path_from_utf8(svg);
+    return cli::analyze_file(path_from_utf8(in), options);
+  }
+};
+
+struct Learn : Command {
+  std::string natural, styled, out;
+  cli::LearnCliOptions options;
+  explicit Learn(CLI::App& app) {
+    cmd = app.add_subcommand("learn", "Learn a style preset from a Natural and a styled take of the same choreography (30 fps "
+                                      "after loading, same length): DTW on the right knee per segment gives the timing filters "
+                                      "A/B, the knee angles at the bends give the knee ratio; writes a preset JSON for "
+                                      "convert --style FILE");
+    cmd->add_option("natural", natural, "The Natural take (BVH or VMD)")->required();
+    cmd->add_option("styled", styled, "The styled take of the same choreography (BVH or VMD)")->required();
+    cmd->add_option("-o,--output", out, "Preset JSON file to write")->required();
+    cmd->add_option("--name", options.name, "The preset's name (default: the output file's stem)");
+    cmd->add_flag("--force", options.force, "Overwrite the output if it exists");
+    cmd->add_flag("-q,--quiet", options.quiet, "Print nothing but errors");
+  }
+  int run(cli::Settings&) override {
+    return cli::learn_files(path_from_utf8(natural), path_from_utf8(styled), path_from_utf8(out), options);
+  }
+};
+
+struct Preview : Command {
+  std::string in, out;
+  cli::AnalyzeOptions options;
+  FilterArgs filter_args;
+  explicit Preview(CLI::App& app) {
+    cmd = app.add_subcommand("preview", "Write an HTML page playing the dance before and after the style side by side "
+                                        "(stick figures, front and side views; open it in a browser)");
+    cmd->add_option("input", in, "BVH or VMD file")->required();
+    cmd->add_option("-o,--output", out, "HTML file to write")->required();
+    filter_args.add(cmd, options);
+    cmd->add_flag("--force", options.force, "Overwrite the output if it exists");
+  }
+  int run(cli::Settings&) override {
+    filter_args.apply(options);
+    return cli::preview_file(path_from_utf8(in), path_from_utf8(out), options);
+  }
+};
+
+constexpr const char* kSubcommands[] = {"inspect", "rewrite", "convert", "config", "analyze", "learn", "preview"};
+
 bool is_subcommand(const std::string& s) {
-  for (const char* name : {"inspect", "rewrite", "convert", "analyze", "preview", "learn", "config"})
+  for (const char* name : kSubcommands)
     if (s == name) return true;
   return false;
 }
@@ -164,6 +324,7 @@ int run(const std::vector<std::string>& args) {
 
   CLI::App app{"odoru (踊る) — dance motion for MikuMikuDance: read, check and convert VMD, PMX, "
                "PMD and BVH files."};
+  app.name("odoru");
   app.require_subcommand(1);
   // "/Users/..." and "\\server\..." are paths, not options (CLI11 takes /x for an option on Windows).
   app.allow_windows_style_options(false);
@@ -175,93 +336,14 @@ int run(const std::vector<std::string>& args) {
              "Existing files are never overwritten: a new name gets \" (2)\". "
              "Exit codes: 0 all done, 1 some files failed, 2 usage or settings error.");
   app.set_version_flag("--version", "odoru 0.1.0");
-
-  std::vector<std::string> inspect_files;
-  bool inspect_json = false;
-  CLI::App* inspect = app.add_subcommand(
-      "inspect", "Summarise VMD, PMX, PMD or BVH files: counts, names and any damage found");
-  inspect->add_option("files", inspect_files, "Files to inspect")->required();
-  inspect->add_flag("--json", inspect_json, "One JSON object per line, one line per file");
-
-  std::string rewrite_in, rewrite_out;
-  cli::RewriteOptions rewrite_options;
-  CLI::App* rewrite = app.add_subcommand(
-      "rewrite",
-      "Read a VMD or BVH and write it back: byte-identical for a sound VMD; for a damaged file, "
-      "keeps the sections that read cleanly and reports what was dropped");
-  rewrite->add_option("input", rewrite_in, "VMD or BVH file to read")->required();
-  rewrite->add_option("-o,--output", rewrite_out, "File to write")->required();
-  rewrite->add_flag("--force", rewrite_options.force, "Overwrite the output if it exists");
-
-  std::string convert_in, convert_out, convert_map, convert_source_model, convert_report;
-  long long rest_frame = -1;
-  bool convert_force = false, convert_quiet = false;
-  SettingArgs convert_settings;
-  CLI::App* convert = app.add_subcommand(
-      "convert", "Convert a BVH or VMD dance into a VMD for an MMD model (or odoru's default "
-                 "skeleton), playing with IK on");
-  convert->add_option("input", convert_in, "BVH or VMD file to convert")->required();
-  convert->add_option("-o,--output", convert_out, "VMD file to write")->required();
-  convert_settings.add(convert);
-  convert->add_option("--source-model", convert_source_model,
-                      "VMD input: the model (PMX or PMD) the dance was made for; the motion is "
-                      "then fitted to --model's proportions (arm stance, hip height, legs)");
-  convert->add_option("--map", convert_map,
-                      "Bone map file: one \"source = target\" per line, target a humanoid role "
-                      "(leftUpperArm), an MMD bone name (左腕) or none");
-  convert->add_option("--rest-frame", rest_frame,
-                      "Source frame (0-based, the file's own frame rate) whose pose is the rest "
-                      "pose, instead of the zero pose")
-      ->check(CLI::NonNegativeNumber);
-  convert->add_option("--report", convert_report, "Write the key reduction's report (JSON) here");
-  convert->add_flag("--force", convert_force, "Overwrite the output (and report) if it exists");
-  convert->add_flag("-q,--quiet", convert_quiet, "Print nothing but errors");
-
-  SettingArgs config_settings;
-  CLI::App* config = app.add_subcommand(
-      "config", "Print the settings in effect and where each comes from: default, odoru.toml beside the "
-                "executable, odoru.toml in the current folder, or the command line (the same options as convert)");
-  config_settings.add(config);
-
-  std::string analyze_in, analyze_svg;
-  cli::AnalyzeOptions analyze_options;
-  FilterArgs analyze_args;
-  CLI::App* analyze = app.add_subcommand(
-      "analyze", "Show what the expressive filter sees and does: Weight Effort with the segment "
-                 "boundaries, each segment's filter letter, knee angles before and after, tempo");
-  analyze->add_option("input", analyze_in, "BVH or VMD file")->required();
-  analyze_args.add(analyze, analyze_options);
-  analyze->add_flag("--json", analyze_options.json,
-                    "Print JSON: fps, frames, segments ([first, last] frames), letters, "
-                    "weight_effort (deg/frame per frame), knee_angle and knee_angle_after (left, "
-                    "right: degrees per frame), bpm, bpm_confidence, beat_offset (frames)");
-  analyze->add_option("--svg", analyze_svg, "Write the plot (W with boundaries; knee angles) as SVG here");
-  analyze->add_flag("--force", analyze_options.force, "Overwrite the SVG if it exists");
-
-  std::string learn_natural, learn_styled, learn_out;
-  cli::LearnCliOptions learn_options;
-  CLI::App* learn = app.add_subcommand(
-      "learn", "Learn a style preset from a Natural and a styled take of the same choreography (30 fps "
-               "after loading, same length): DTW on the right knee per segment gives the timing filters "
-               "A/B, the knee angles at the bends give the knee ratio; writes a preset JSON for "
-               "convert --style FILE");
-  learn->add_option("natural", learn_natural, "The Natural take (BVH or VMD)")->required();
-  learn->add_option("styled", learn_styled, "The styled take of the same choreography (BVH or VMD)")->required();
-  learn->add_option("-o,--output", learn_out, "Preset JSON file to write")->required();
-  learn->add_option("--name", learn_options.name, "The preset's name (default: the output file's stem)");
-  learn->add_flag("--force", learn_options.force, "Overwrite the output if it exists");
-  learn->add_flag("-q,--quiet", learn_options.quiet, "Print nothing but errors");
-
-  std::string preview_in, preview_out;
-  cli::AnalyzeOptions preview_options;
-  FilterArgs preview_args;
-  CLI::App* preview = app.add_subcommand(
-      "preview", "Write an HTML page playing the dance before and after the style side by side "
-                 "(stick figures, front and side views; open it in a browser)");
-  preview->add_option("input", preview_in, "BVH or VMD file")->required();
-  preview->add_option("-o,--output", preview_out, "HTML file to write")->required();
-  preview_args.add(preview, preview_options);
-  preview->add_flag("--force", preview_options.force, "Overwrite the output if it exists");
+  std::vector<std::unique_ptr<Command>> commands;
+  commands.push_back(std::make_unique<Inspect>(app));
+  commands.push_back(std::make_unique<Rewrite>(app));
+  commands.push_back(std::make_unique<Convert>(app));
+  commands.push_back(std::make_unique<Config>(app));
+  commands.push_back(std::make_unique<Analyze>(app));
+  commands.push_back(std::make_unique<Learn>(app));
+  commands.push_back(std::make_unique<Preview>(app));
 
   try {
     std::vector<std::string> rest(args.rbegin(), args.rend() - 1);  // CLI11 takes them reversed
@@ -276,48 +358,8 @@ int run(const std::vector<std::string>& args) {
     cli::write_text(cli::Stream::kErr, cli::tr(cli::msg::kUsage, e.what()));
     return 2;
   }
-
-  if (*inspect) {
-    int status = 0;
-    for (const std::string& file : inspect_files) {
-      const nlohmann::json summary = cli::inspect_file(path_from_utf8(file));
-      if (summary.contains("error")) status = 1;
-      cli::write_text(cli::Stream::kOut, inspect_json ? summary.dump() + "\n" : cli::describe_summary(summary));
-    }
-    return status;
-  }
-  if (*convert || *config) {
-    (*convert ? convert_settings : config_settings).apply(settings);
-    cli::set_lang(settings.lang);
-    if (*config) {
-      cli::write_text(cli::Stream::kOut, cli::describe_settings(settings));
-      return 0;
-    }
-    cli::ConvertOptions o = settings.convert;
-    if (!convert_source_model.empty()) o.source_model = path_from_utf8(convert_source_model);
-    if (!convert_map.empty()) o.map = path_from_utf8(convert_map);
-    if (rest_frame >= 0) o.rest_frame = static_cast<std::size_t>(rest_frame);
-    if (!convert_report.empty()) o.report = path_from_utf8(convert_report);
-    o.force = convert_force;
-    o.quiet = convert_quiet;
-    return cli::convert_file(path_from_utf8(convert_in), path_from_utf8(convert_out), o);
-  }
-  if (*analyze) {
-    analyze_args.apply(analyze_options);
-    if (!analyze_svg.empty()) analyze_options.svg = path_from_utf8(analyze_svg);
-    return cli::analyze_file(path_from_utf8(analyze_in), analyze_options);
-  }
-  if (*learn) {
-    return cli::learn_files(path_from_utf8(learn_natural), path_from_utf8(learn_styled), path_from_utf8(learn_out),
-                            learn_options);
-  }
-  if (*preview) {
-    preview_args.apply(preview_options);
-    return cli::preview_file(path_from_utf8(preview_in), path_from_utf8(preview_out), preview_options);
-  }
-  if (*rewrite) {
-    return cli::rewrite_file(path_from_utf8(rewrite_in), path_from_utf8(rewrite_out), rewrite_options);
-  }
+  for (const auto& c : commands)
+    if (*c->cmd) return c->run(settings);
   return 2;
 }
 

@@ -20,6 +20,18 @@ struct Decoded {
 // character, often ASCII, is not swallowed).
 Decoded decode_one(const char* p, const char* end);
 
+// The UTF-16 code units of a code point (both backends speak UTF-16): 1 or 2 written to out.
+template <class Unit>
+int utf16_units(char32_t cp, Unit out[2]) {
+  if (cp < 0x10000) {
+    out[0] = static_cast<Unit>(cp);
+    return 1;
+  }
+  out[0] = static_cast<Unit>(0xD7C0 + (cp >> 10));
+  out[1] = static_cast<Unit>(0xDC00 | (cp & 0x3FF));
+  return 2;
+}
+
 // Writes the CP932 bytes of `code_point` (not ASCII) to out; returns 1 or 2, or 0 when CP932
 // has no round-trip code for it (no best-fit substitutes: a name must come back as it was).
 std::size_t encode_one(char32_t code_point, char out[2]);

@@ -47,13 +47,7 @@ std::size_t encode_one(char32_t cp, char out[2]) {
   UConverter* conv = converter();
   if (conv == nullptr) return 0;
   UChar units[2];
-  int32_t n = 0;
-  if (cp < 0x10000) {
-    units[n++] = static_cast<UChar>(cp);
-  } else {
-    units[n++] = static_cast<UChar>(0xD7C0 + (cp >> 10));
-    units[n++] = static_cast<UChar>(0xDC00 | (cp & 0x3FF));
-  }
+  const int32_t n = utf16_units(cp, units);
   char buf[8];
   UErrorCode status = U_ZERO_ERROR;
   ucnv_resetFromUnicode(conv);

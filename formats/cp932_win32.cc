@@ -32,13 +32,7 @@ Decoded decode_one(const char* p, const char* end) {
 
 std::size_t encode_one(char32_t cp, char out[2]) {
   wchar_t w[2];
-  int n = 0;
-  if (cp < 0x10000) {
-    w[n++] = static_cast<wchar_t>(cp);
-  } else {
-    w[n++] = static_cast<wchar_t>(0xD7C0 + (cp >> 10));
-    w[n++] = static_cast<wchar_t>(0xDC00 | (cp & 0x3FF));
-  }
+  const int n = utf16_units(cp, w);
   char buf[8];
   BOOL used_default = FALSE;
   const int len = WideCharToMultiByte(kCp932, WC_NO_BEST_FIT_CHARS, w, n, buf, sizeof buf, nullptr, &used_default);
