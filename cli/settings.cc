@@ -82,7 +82,11 @@ f::Result<f::Done> read_settings_file(const fs::path& toml_file, Origin origin, 
   };
   ConvertOptions& c = s.convert;
   read.operator()<std::string>("style", msg::kMustString, [&](const std::string& v) {
-    c.style = v;
+    // A preset file named relative to the settings file's folder, like model (a drop's current
+    // folder is wherever Explorer puts it); a built-in style's name stays a name.
+    const fs::path p = f::path_from_utf8(v);
+    const bool file = !expressive::builtin_style(v) && p.is_relative();
+    c.style = file ? f::path_utf8(toml_file.parent_path() / p) : v;
     return true;
   });
   read.operator()<double>("strength", msg::kMustStrength, [&](double v) {
