@@ -328,6 +328,30 @@ TEST(DropBatch, ManyFilesEndWithASummaryTable) {
 }
 
 #ifndef _WIN32
+// Progress on a terminal only: through `script` (util-linux) odoru's stderr is a terminal and
+// shows "[bar] done/total file i/n NAME: stage" lines; into a pipe, not a carriage return.
+TEST(DropBatch, ProgressOnATerminalOnly) {
+  if (!fs::exists("/usr/bin/script")) ODORU_SKIP_OR_FAIL("/usr/bin/script (util-linux) is absent");
+  const fs::path dir = temp_dir("progress");
+  std::string cmd = "'" + u8(odoru_bin()) + "'";
+  for (int i = 0; i < 2; ++i) {
+    const fs::path p = dir / ("d" + std::to_string(i) + ".bvh");
+    fs::copy_file(odoru::test::source_dir() / "samples" / "dance.bvh", p);
+    cmd += " '" + u8(p) + "'";
+  }
+  const odoru::test::ProcessResult tty = odoru::test::run_program("/usr/bin/script", {"-qec", cmd, "/dev/null"}, kEnglish);
+  EXPECT_EQ(tty.exit_code, 0) << tty.output;
+  EXPECT_NE(tty.output.find("[....................] 0/4 file 1/4 d0.bvh: reading"), std::string::npos) << tty.output;
+  EXPECT_NE(tty.output.find("d1.bvh: placing keys"), std::string::npos) << tty.output;
+  for (const fs::path& f : files_in(dir))
+    if (f.extension() == ".vmd") fs::remove(dir / f);
+  const odoru::test::ProcessResult pipe = odoru::test::run_program(
+      odoru_bin(), {u8(dir / "d0.bvh"), u8(dir / "d1.bvh")}, kEnglish);
+  EXPECT_EQ(pipe.exit_code, 0) << pipe.output;
+  EXPECT_EQ(pipe.output.find("[...."), std::string::npos) << pipe.output;
+  EXPECT_NE(pipe.output.find("4 of 4 conversions written, 0 failed"), std::string::npos) << pipe.output;
+}
+
 // The Windows build, as a user meets it: Explorer runs odoru.exe with one argument per dropped
 // file, a full Windows path (here Z:, Wine's drive for /). The VMD beside the dance must hold
 // what the Linux build writes for the same input and settings.
