@@ -355,6 +355,19 @@ TEST(DropBatch, ProgressOnATerminalOnly) {
 // The Windows build, as a user meets it: Explorer runs odoru.exe with one argument per dropped
 // file, a full Windows path (here Z:, Wine's drive for /). The VMD beside the dance must hold
 // what the Linux build writes for the same input and settings.
+// Wine, started from here: run again (3 times in all) only when Wine itself dropped the process
+// as it started ("wine client error: ... recvmsg: Connection reset by peer", seen twice in about
+// 800 Wine runs), never for anything odoru printed.
+odoru::test::ProcessResult run_wine(const std::vector<std::string>& args, const odoru::test::Environment& env) {
+  const fs::path wine = odoru::test::source_dir() / ".ci/wine-run";
+  odoru::test::ProcessResult r;
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    r = odoru::test::run_program(wine, args, env);
+    if (r.output.find("wine client error") == std::string::npos) break;
+  }
+  return r;
+}
+
 std::string windows_path(const fs::path& p) {
   std::string s = "Z:" + u8(fs::absolute(p));
   for (char& c : s)
@@ -389,7 +402,6 @@ TEST(WindowsBuild, EveryCaptureFamilyGivesTheSameKeysAsTheLinuxBuild) {
   if (!fs::exists(exe)) ODORU_SKIP_OR_FAIL("the Windows build " << exe.string() << " is absent (bash .ci/windows makes it)");
   ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
   const fs::path dir = temp_dir("families");
-  const fs::path wine = odoru::test::source_dir() / ".ci/wine-run";
   for (const char* take : {"perfume_A_test", "cmu_94_01_stefang", "bn1_walk_normal_001", "vicon_6ch_all_joints",
                            "xia_neutral_01_000"}) {
     ODORU_REAL_FILE(bvh, std::string("bvh/") + take + ".bvh");
@@ -401,7 +413,7 @@ TEST(WindowsBuild, EveryCaptureFamilyGivesTheSameKeysAsTheLinuxBuild) {
       wa.insert(wa.end(), args.begin(), args.end());
       wa.push_back(windows_path(w));
       la.push_back(u8(l));
-      ASSERT_EQ(odoru::test::run_program(wine, wa, kEnglishUtf8).exit_code, 0);
+      ASSERT_EQ(run_wine(wa, kEnglishUtf8).exit_code, 0);
       ASSERT_EQ(odoru::test::run_program(odoru_bin(), la, kEnglish).exit_code, 0);
       const double d = expect_same_keys(odoru::test::slurp(w), odoru::test::slurp(l), 1e-4);
       std::printf("  %s %s: %zu bytes, largest value difference %.2g\n", take, style, odoru::test::slurp(l).size(), d);
@@ -419,10 +431,8 @@ TEST(WindowsBuild, DropFromExplorerWritesWhatTheLinuxBuildWrites) {
   fs::copy_file(odoru::test::source_dir() / "samples" / "dance.bvh", bvh);
   fs::copy_file(pmx, model);
   fs::copy_file(exe, dir.parent_path() / "odoru.exe");
-  const fs::path wine = odoru::test::source_dir() / ".ci/wine-run";
   auto drop = [&] {
-    return odoru::test::run_program(wine, {u8(dir.parent_path() / "odoru.exe"), windows_path(bvh), windows_path(model)},
-                                    kEnglishUtf8);
+    return run_wine({u8(dir.parent_path() / "odoru.exe"), windows_path(bvh), windows_path(model)}, kEnglishUtf8);
   };
   const odoru::test::ProcessResult first = drop();
   ASSERT_EQ(first.exit_code, 0) << first.output;
@@ -444,9 +454,9 @@ TEST(WindowsBuild, DropFromExplorerWritesWhatTheLinuxBuildWrites) {
     expect_same_keys(w, l, 1e-4);  // else the same keys, values within 1e-4
   }
   // The language is Windows' UI language: Japanese when Wine starts in a Japanese locale.
-  const odoru::test::ProcessResult ja = odoru::test::run_program(
-      wine, {u8(dir.parent_path() / "odoru.exe"), "convert", windows_path(dir / u8path("無い.bvh")), "-o",
-             windows_path(dir / "x.vmd")},
+  const odoru::test::ProcessResult ja = run_wine(
+      {u8(dir.parent_path() / "odoru.exe"), "convert", windows_path(dir / u8path("無い.bvh")), "-o",
+       windows_path(dir / "x.vmd")},
       {{"LC_ALL", "ja_JP.UTF-8"}});
   EXPECT_EQ(ja.exit_code, 1);
   EXPECT_EQ(ja.output, "エラー: " + windows_path(dir / u8path("無い.bvh")) + ": ファイルがありません\n");
