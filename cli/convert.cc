@@ -100,16 +100,15 @@ std::optional<f::Diagnostic> first_cut(const f::Warnings& warnings) {
 
 // An MMD dance: played on the target model as MMD plays it, then written back as dense keys
 // with the legs' IK recomputed. Morph, camera, light and shadow keys pass through.
-f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, const rt::MmdSkeleton& target,
+f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, const expressive::StylePreset& preset,
+                                 const rt::MmdSkeleton& target,
                                  const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, bool estimate,
                                  const StageListener& on_stage, std::string& err_text, fs::path& blame) {
   Converted c;
   c.vmd_input = true;
   if (o.rest_frame) return option_error(tr(msg::kRestFrameBvhOnly));
-  auto style = load_style(o.style);
-  if (!style.ok()) return style.error();
-  c.preset = style.value();
-  c.styled = !expressive::is_identity(c.preset, o.strength);
+  c.preset = preset;
+  c.styled = !expressive::is_identity(preset, o.strength);
   rt::RetargetOptions ro;
   ro.ik = o.ik;
   expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
@@ -162,14 +161,13 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
 }
 
 // A capture: resampled to 30 fps, through the style, retargeted onto the model.
-f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, const rt::MmdSkeleton& target,
+f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, const expressive::StylePreset& preset,
+                                 const rt::MmdSkeleton& target,
                                  const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, bool estimate,
                                  const StageListener& on_stage) {
   Converted c;
-  auto style = load_style(o.style);
-  if (!style.ok()) return style.error();
-  c.preset = style.value();
-  c.styled = !expressive::is_identity(c.preset, o.strength);
+  c.preset = preset;
+  c.styled = !expressive::is_identity(preset, o.strength);
   rt::BvhSource source = rt::bvh_to_canonical(bvh);
   c.map = rt::assign_roles(source.skeleton, user_map);
   if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
@@ -336,6 +334,9 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
   }
   auto user_map = load_user_map(o.map);
   if (!user_map.ok()) return failed(o.map, user_map.error());
+  // The style once, before the input is read (a misspelt style is reported first, as before).
+  auto style = load_style(o.style);
+  if (!style.ok()) return failed(in, style.error());
 
   auto bytes = f::read_file(in);
   if (!bytes.ok()) return failed(in, bytes.error());
@@ -352,12 +353,12 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
       return failed(in, *cut);
     }
     outcome.err_text += warning_lines(in, warnings);
-    converted = convert_vmd(input.value(), in, *target, user_map.value(), o, estimate, on_stage, outcome.err_text, blame);
+    converted = convert_vmd(input.value(), in, style.value(), *target, user_map.value(), o, estimate, on_stage, outcome.err_text, blame);
   } else if (f::looks_like_bvh(bytes.value())) {
     auto bvh = f::read_bvh(bytes.value(), warnings);
     if (!bvh.ok()) return failed(in, bvh.error());
     outcome.err_text += warning_lines(in, warnings);
-    converted = convert_bvh(bvh.value(), in, *target, user_map.value(), o, estimate, on_stage);
+    converted = convert_bvh(bvh.value(), in, style.value(), *target, user_map.value(), o, estimate, on_stage);
   } else {
     return failed(in, {tr(msg::kConvertReads), "signature", 0, 0, f::Problem::kNotThisFormat});
   }

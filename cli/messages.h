@@ -84,7 +84,6 @@ inline constexpr Text kMustBool{"true or false", "true か false"};
 inline constexpr Text kMustModel{"a string (a PMX or PMD path)", "文字列（PMX か PMD のパス）"};
 inline constexpr Text kMustLang{"\"en\" or \"ja\"", "\"en\" か \"ja\""};
 inline constexpr Text kMustThreads{"a whole number from 0 (all cores) to 64", "0（すべてのコア）から 64 の整数"};
-inline constexpr Text kMustPreview{"true or false", "true か false"};
 
 // convert: what was read and written.
 inline constexpr Text kSourceBvh{"{}: {} joints, {} frames at {:.4g} fps, units {} ({:.3f} m tall), bone names: {}\n",
