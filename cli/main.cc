@@ -255,22 +255,27 @@ struct Analyze : Command {
 };
 
 struct Learn : Command {
-  std::string natural, styled, out;
+  std::vector<std::string> takes;
+  std::string out;
   cli::LearnCliOptions options;
   explicit Learn(CLI::App& app) {
-    cmd = app.add_subcommand("learn", "Learn a style preset from a Natural and a styled take of the same choreography (30 fps "
-                                      "after loading, same length): DTW on the right knee per segment gives the timing filters "
-                                      "A/B, the knee angles at the bends give the knee ratio; writes a preset JSON for "
-                                      "convert --style FILE");
-    cmd->add_option("natural", natural, "The Natural take (BVH or VMD)")->required();
-    cmd->add_option("styled", styled, "The styled take of the same choreography (BVH or VMD)")->required();
+    cmd = app.add_subcommand("learn", "Learn a style preset from pairs of takes of the same content, a Natural and a "
+                                      "styled one (30 fps after loading; of any lengths: a whole-body DTW aligns them "
+                                      "first, its speed change is reported, never applied): DTW on the right knee per "
+                                      "segment gives the timing filters A/B, the bends give the knee ratio, and the "
+                                      "posture ratios (up-down, arm, lean, head) are measured; several pairs are "
+                                      "averaged. Writes a preset JSON for convert --style FILE, with the files' names, "
+                                      "sha256 and the date");
+    cmd->add_option("takes", takes, "Natural 1, styled 1, Natural 2, styled 2, ... (BVH or VMD)")->required();
     cmd->add_option("-o,--output", out, "Preset JSON file to write")->required();
     cmd->add_option("--name", options.name, "The preset's name (default: the output file's stem)");
     cmd->add_flag("--force", options.force, "Overwrite the output if it exists");
     cmd->add_flag("-q,--quiet", options.quiet, "Print nothing but errors");
   }
   int run(cli::Settings&) override {
-    return cli::learn_files(path_from_utf8(natural), path_from_utf8(styled), path_from_utf8(out), options);
+    std::vector<std::filesystem::path> paths;
+    for (const std::string& t : takes) paths.push_back(path_from_utf8(t));
+    return cli::learn_files(paths, path_from_utf8(out), options);
   }
 };
 

@@ -144,6 +144,33 @@ inline constexpr Text kFromCwdToml{"odoru.toml in the current folder ({})", "現
 inline constexpr Text kFromCommandLine{"command line", "コマンドライン"};
 inline constexpr Text kFromSystem{"the system's language", "システムの言語"};
 inline constexpr Text kUnset{"(unset)", "（未設定）"};
+// Issue 15: odoru learn (several pairs, takes of different lengths, posture terms).
+inline constexpr Text kLearnPairs{"learn takes pairs of files, Natural then styled (N1 S1 N2 S2 ...); {} given",
+                                  "learn にはファイルを 2 つ 1 組（ナチュラル、スタイル付き: N1 S1 N2 S2 …）で渡してください。{} 個が渡されました"};
+inline constexpr Text kLearnFailed{"cannot learn: {}", "学習できません: {}"};
+inline constexpr Text kLearnPair{"{} ({} frames at 30 fps) -> {} ({} frames)\n",
+                                 "{}（30 fps で {} フレーム）→ {}（{} フレーム）\n"};
+inline constexpr Text kLearnAligned{"  aligned first: the styled take lasts {:.3f} x the Natural's (measured, not applied: "
+                                    "the tempo is kept); Natural frames {}..{} overlap\n",
+                                    "  先に全体を対応付けました: スタイル付きの長さはナチュラルの {:.3f} 倍（測っただけで"
+                                    "適用しません。テンポは変えません）。重なるのはナチュラルのフレーム {}..{}\n"};
+inline constexpr Text kLearnTiming{"  timing: {} segments ({} used) {}, amount {:.3f} s (spread {:.3f} s; {:.2f} frames), "
+                                   "peak at {:.2f} of the segment, start with {}\n",
+                                   "  タイミング: 区間 {}（使用 {}）{}、量 {:.3f} 秒（ばらつき {:.3f} 秒、{:.2f} フレーム）、"
+                                   "区間の {:.2f} の位置で最大、{} から始める\n"};
+inline constexpr Text kLearnKnee{"  knee ratio {:.3f} (spread {:.3f}, {} bends)\n",
+                                 "  膝の比 {:.3f}（ばらつき {:.3f}、曲げ {} 回）\n"};
+inline constexpr Text kLearnPosture{"  posture ratios: up-down {:.3f} (spread {:.3f}), arm {:.3f} (spread {:.3f}, {} elbow "
+                                    "bends), lean {:.3f} (spread {:.3f}), head height {:.3f} (spread {:.3f})\n",
+                                    "  姿勢の比: 上下動 {:.3f}（ばらつき {:.3f}）、腕 {:.3f}（ばらつき {:.3f}、肘の曲げ {} 回）、"
+                                    "背の傾き {:.3f}（ばらつき {:.3f}）、頭の高さ {:.3f}（ばらつき {:.3f}）\n"};
+inline constexpr Text kLearnConsistency{"consistency over {} pairs (spread / size of the change; below 0.5 the pairs "
+                                        "agree):{}\n",
+                                        "{} 組の一致度（ばらつき / 変化の大きさ。0.5 未満なら各組が一致）:{}\n"};
+inline constexpr Text kLearnWritten{"{}: learned \"{}\": timing amount {:.3f} s, peak at {:.2f}, start with {}; knee "
+                                    "ratio {:.3f}; up-down {:.3f}, arm {:.3f}, lean {:.3f}, head {:.3f}\n",
+                                    "{}: 「{}」を学習しました: タイミング量 {:.3f} 秒、{:.2f} の位置で最大、{} から始める; "
+                                    "膝の比 {:.3f}; 上下動 {:.3f}、腕 {:.3f}、背の傾き {:.3f}、頭 {:.3f}\n"};
 }  // namespace msg
 
 }  // namespace odoru::cli

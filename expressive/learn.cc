@@ -10,6 +10,8 @@
 #include <utility>
 
 #include "expressive/dtw.h"
+#include "expressive/ground.h"
+#include "expressive/posture.h"
 #include "expressive/knee_filter.h"
 #include "expressive/time_warp.h"
 
@@ -115,6 +117,259 @@ std::size_t apply_stall_rule(std::vector<std::pair<int, int>>& path, const std::
   return total;
 }
 
+namespace {
+
+// Step 0's pose feature: per frame, the 9 entries of the local rotation matrix of every joint
+// both skeletons have a role for, but the hips (their heading is where the dancer faces, which
+// differs between takes). Columns in Role order, so two skeletons with different joint orders
+// line up.
+Eigen::MatrixXd role_pose_features(const r::Skeleton& s, const r::Motion& m, const std::vector<r::Role>& roles) {
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(m.frames), static_cast<Eigen::Index>(9 * roles.size()));
+  for (std::size_t f = 0; f < m.frames; ++f)
+    for (std::size_t k = 0; k < roles.size(); ++k) {
+      const Eigen::Matrix3d rot = m.rotation(f, uz(s.find(roles[k]))).toRotationMatrix();
+      for (int e = 0; e < 9; ++e)
+        out(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(9 * k + uz(e))) = rot(e / 3, e % 3);
+    }
+  return out;
+}
+
+double mean_of(const std::vector<double>& v) {
+  double sum = 0;
+  for (double x : v) sum += x;
+  return v.empty() ? 0 : sum / dbl(v.size());
+}
+
+double sd_of(const std::vector<double>& v) {
+  if (v.size() < 2) return 0;
+  const double m = mean_of(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / dbl(v.size() - 1));
+}
+
+// Triangular smoothing of v[first..last] with half-width h frames, shrunk symmetrically at the
+// ends (a straight map stays straight); outside [first, last] v is continued with the slope of
+// the overlap's ends (held as the nearest value's slope 1 / speed), then made non-decreasing.
+std::vector<double> smooth_time_map(const std::vector<double>& v, std::size_t first, std::size_t last, int h,
+                                    double slope) {
+  std::vector<double> out = v;
+  for (std::size_t i = first; i <= last; ++i) {
+    const int reach = std::min({h, static_cast<int>(i - first), static_cast<int>(last - i)});
+    double sum = 0, weight = 0;
+    for (int k = -reach; k <= reach; ++k) {
+      const double w = reach + 1 - std::abs(k);
+      sum += w * v[uz(static_cast<int>(i) + k)];
+      weight += w;
+    }
+    out[i] = sum / weight;
+  }
+  for (std::size_t i = 0; i < first; ++i) out[i] = out[first] - slope * dbl(first - i);
+  for (std::size_t i = last + 1; i < out.size(); ++i) out[i] = out[last] + slope * dbl(i - last);
+  for (std::size_t i = 1; i < out.size(); ++i) out[i] = std::max(out[i], out[i - 1]);
+  return out;
+}
+
+}  // namespace
+
+formats::Result<GlobalAlignment> align_takes(const r::Skeleton& natural_skel, const r::Motion& natural,
+                                             const r::Skeleton& styled_skel, const r::Motion& styled,
+                                             const LearnOptions& o) {
+  GlobalAlignment g;
+  g.done = true;
+  std::vector<r::Role> roles;
+  for (std::size_t k = 0; k < r::kRoleCount; ++k) {
+    const auto role = static_cast<r::Role>(k);
+    if (role == r::Role::kNone || role == r::Role::kHips) continue;
+    if (natural_skel.find(role) >= 0 && styled_skel.find(role) >= 0) roles.push_back(role);
+  }
+  const int n = static_cast<int>(natural.frames), m = static_cast<int>(styled.frames);
+  // DTW keeps n x m doubles: the factor drops until that is at most 3000 x 3000 (72 MB).
+  int factor = std::max(1, o.global_upsample);
+  while (factor > 1 && dbl(uz(n - 1) * uz(factor) + 1) * dbl(uz(m - 1) * uz(factor) + 1) > 9e6) --factor;
+  g.factor = factor;
+  const Eigen::MatrixXd a = upsample_cubic(role_pose_features(natural_skel, natural, roles), factor);
+  const Eigen::MatrixXd b = upsample_cubic(role_pose_features(styled_skel, styled, roles), factor);
+  DtwOptions dopt;
+  dopt.band = o.global_band_seconds > 0 ? o.global_band_seconds * natural.fps * factor : -1;
+  DtwResult d = dtw(a, b, dopt);
+  if (d.path.empty()) return learn_error("the takes have no joints in common to align them on");
+  g.cost = d.cost;
+  auto knee = [&](const r::Skeleton& s, const r::Motion& mo) {
+    return column(upsample_cubic(raw_slice(knee_angle(s, mo, Side::kRight), Segment{0, static_cast<int>(mo.frames) - 1}), factor));
+  };
+  g.stalls = apply_stall_rule(d.path, knee(natural_skel, natural), knee(styled_skel, styled), natural.fps * factor, o);
+  // The overlap: Natural samples paired with the styled take's first (last) sample lie before
+  // (after) it.
+  const int a_last = static_cast<int>(a.rows()) - 1, b_last = static_cast<int>(b.rows()) - 1;
+  int lo = 0, hi = a_last;
+  for (const auto& [i, j] : d.path) {
+    if (j == 0) lo = std::max(lo, i);
+    if (j == b_last) hi = std::min(hi, i);
+  }
+  g.first = uz((lo + factor - 1) / factor);
+  g.last = uz(hi / factor);
+  if (g.last <= g.first || dbl(g.last - g.first) / natural.fps < o.min_overlap_seconds)
+    return learn_error(fmt::format("the takes share only {:.2f} s of movement after alignment; learn needs {:g} s "
+                                   "or more of the same content",
+                                   g.last > g.first ? dbl(g.last - g.first) / natural.fps : 0.0, o.min_overlap_seconds));
+  const std::vector<double> mw = measured_warp(d.path, a_last + 1);
+  g.raw_time.resize(natural.frames);
+  for (std::size_t f = 0; f < natural.frames; ++f) g.raw_time[f] = mw[f * uz(factor)] / factor;
+  g.speed_ratio = (g.raw_time[g.last] - g.raw_time[g.first]) / dbl(g.last - g.first);
+  const int h = std::max(0, static_cast<int>(std::lround(o.global_smooth_seconds * natural.fps)));
+  g.styled_time = smooth_time_map(g.raw_time, g.first, g.last, h, g.speed_ratio);
+  g.speed_ratio = (g.styled_time[g.last] - g.styled_time[g.first]) / dbl(g.last - g.first);
+  if (g.speed_ratio < 1 / o.max_speed_ratio || g.speed_ratio > o.max_speed_ratio)
+    return learn_error(fmt::format("after alignment the styled take plays {:.2f} times as long as the Natural; more "
+                                   "than {:g}x either way is not the same content danced in another style",
+                                   g.speed_ratio, o.max_speed_ratio));
+  return g;
+}
+
+namespace {
+
+struct TimingFit {
+  double amount_frames = 0, peak_fraction = 1.0 / 3, rms_identity = 0, rms_fit = 0;
+  bool start_with_b = false;
+};
+
+// Step 5's least-squares fit (see the top of learn.h): the preset's own warp (timing_warp) with
+// D = 1 frame gives the unit displacement u(t) for a peak and a first letter; below the
+// per-segment clamp the displacement is D u(t), so the best D for them is <d, u> / <u, u> (>= 0)
+// over the used segments' frames, d(t) = measured warp - t. Peaks 0.05..0.95 in steps of 0.01,
+// both first letters; the best peak is refined by a parabola through its neighbours' residuals.
+TimingFit fit_timing(const LearnReport& rep, double fps, double min_rate) {
+  std::vector<std::size_t> frames;
+  for (const LearnSegment& ls : rep.per_segment)
+    if (ls.used)
+      for (int f = ls.segment.first; f <= ls.segment.last; ++f) frames.push_back(uz(f));
+  TimingFit best;
+  if (frames.empty()) return best;
+  double dd = 0;
+  for (std::size_t f : frames) dd += std::pow(rep.warp[f] - dbl(f), 2);
+  best.rms_identity = std::sqrt(dd / dbl(frames.size()));
+  best.rms_fit = best.rms_identity;
+  auto residual = [&](double peak, bool start_b, double* amount) {
+    TimingParams unit;
+    unit.amount_seconds = 1 / fps;
+    unit.peak_fraction = peak;
+    unit.min_rate = min_rate;
+    unit.start_with_b = start_b;
+    const std::vector<double> w = timing_warp(rep.segments, fps, unit);
+    double du = 0, uu = 0;
+    for (std::size_t f : frames) {
+      const double u = w[f] - dbl(f), d = rep.warp[f] - dbl(f);
+      du += d * u;
+      uu += u * u;
+    }
+    *amount = uu > 0 ? std::max(0.0, du / uu) : 0.0;
+    return std::max(0.0, dd - 2 * *amount * du + *amount * *amount * uu);  // |d - a u|^2
+  };
+  double best_sq = dd;
+  for (bool start_b : {false, true}) {
+    std::vector<double> sq;
+    for (int k = 5; k <= 95; ++k) {
+      double amount = 0;
+      sq.push_back(residual(k / 100.0, start_b, &amount));
+    }
+    const std::size_t i = uz(static_cast<int>(std::min_element(sq.begin(), sq.end()) - sq.begin()));
+    double peak = (dbl(i) + 5) / 100;
+    if (i > 0 && i + 1 < sq.size()) {
+      const double den = sq[i - 1] - 2 * sq[i] + sq[i + 1];
+      if (den > 0) peak += 0.01 * std::clamp(0.5 * (sq[i - 1] - sq[i + 1]) / den, -0.5, 0.5);
+    }
+    double amount = 0;
+    const double at = residual(peak, start_b, &amount);
+    if (at < best_sq) {
+      best_sq = at;
+      best.amount_frames = amount;
+      best.peak_fraction = peak;
+      best.start_with_b = start_b;
+    }
+  }
+  best.rms_fit = std::sqrt(best_sq / dbl(frames.size()));
+  return best;
+}
+
+// Step 7 (see the top of learn.h): the posture ratios of the aligned styled take (`styled`, the
+// Natural's frame count) to the Natural over the overlap, with their spreads over segments.
+// `styled_time_of(t)`: the styled frame the per-segment warp aligns to Natural frame t.
+template <typename StyledTimeOf>
+void learn_posture(const r::Skeleton& natural_skel, const r::Motion& natural, const r::Skeleton& styled_skel,
+                   const r::Motion& styled, LearnReport& rep, const LearnOptions& o, const StyledTimeOf& styled_time_of) {
+  const std::size_t first = rep.global.first, last = rep.global.last;
+  // The Natural with the learned knee ratio and the feet (what apply_style's knee and feet steps
+  // do): the up-down term is what they leave.
+  r::Motion kneed = natural;
+  apply_knee_filter(natural_skel, kneed, rep.knee_ratio, 1.0, nullptr);
+  fix_feet(natural_skel, natural, kneed, FeetOptions{}, nullptr);
+  const PostureCurves nat = posture_curves(natural_skel, kneed);
+  const PostureCurves nat_plain = posture_curves(natural_skel, natural);
+  const PostureCurves sty = posture_curves(styled_skel, styled);
+
+  // A ratio over [first, last] and its spread over the segments inside: `measure` reduces a
+  // curve's frames [a, b] to one number (a deviation or a mean).
+  auto ratio_and_spread = [&](const std::vector<double>& num, const std::vector<double>& den, auto measure,
+                              double* spread) {
+    *spread = 0;
+    if (num.empty() || den.empty()) return 1.0;
+    const double d = measure(den, first, last);
+    if (!(std::abs(d) > 1e-9)) return 1.0;
+    std::vector<double> per;
+    for (const Segment& seg : rep.segments) {
+      if (uz(seg.first) < first || uz(seg.last) > last || seg.length() < 4) continue;
+      const double ds = measure(den, uz(seg.first), uz(seg.last));
+      if (std::abs(ds) > 1e-9) per.push_back(measure(num, uz(seg.first), uz(seg.last)) / ds);
+    }
+    *spread = sd_of(per);
+    return measure(num, first, last) / d;
+  };
+  auto deviation_sd = [](const std::vector<double>& dev, std::size_t a, std::size_t b) {
+    double s = 0;
+    for (std::size_t f = a; f <= b; ++f) s += dev[f] * dev[f];
+    return std::sqrt(s / dbl(b - a + 1));
+  };
+  auto mean_over = [](const std::vector<double>& v, std::size_t a, std::size_t b) {
+    double s = 0;
+    for (std::size_t f = a; f <= b; ++f) s += v[f];
+    return s / dbl(b - a + 1);
+  };
+  auto deviation = [](const PostureCurves& c) {
+    std::vector<double> d(c.hips_height.size());
+    for (std::size_t f = 0; f < d.size(); ++f) d[f] = c.hips_height[f] - c.hips_baseline[f];
+    return d;
+  };
+  double sp_updown = 0, sp_lean = 0, sp_head = 0;
+  rep.posture.up_down = std::clamp(ratio_and_spread(deviation(sty), deviation(nat), deviation_sd, &sp_updown), 0.25, 4.0);
+  rep.posture.lean = std::clamp(ratio_and_spread(sty.lean_deg, nat_plain.lean_deg, mean_over, &sp_lean), 0.25, 4.0);
+  rep.posture.head = std::clamp(ratio_and_spread(sty.head_height, nat_plain.head_height, mean_over, &sp_head), 0.5, 1.5);
+
+  // Arm: styled / Natural elbow angle at the Natural's elbow bends, as the knee ratio.
+  std::vector<double> arm_ratios;
+  for (int side = 0; side < 2; ++side) {
+    const std::vector<double>& na = nat_plain.elbow_deg[uz(side)];
+    const std::vector<double>& sa = sty.elbow_deg[uz(side)];
+    if (na.empty() || sa.empty()) continue;
+    for (std::size_t mn : find_extrema(na, o.hysteresis_deg).minima) {
+      if (na[mn] > 180 - o.hysteresis_deg || mn < first || mn > last || na[mn] <= 0) continue;
+      const double t = styled_time_of(dbl(mn));
+      const std::size_t f0 = std::min(sa.size() - 1, static_cast<std::size_t>(std::floor(t)));
+      const std::size_t f1 = std::min(sa.size() - 1, f0 + 1);
+      const double u = t - dbl(f0);
+      arm_ratios.push_back((sa[f0] + (f1 > f0 ? u * (sa[f1] - sa[f0]) : 0.0)) / na[mn]);
+    }
+  }
+  rep.arm_bends = arm_ratios.size();
+  rep.posture.arm = arm_ratios.empty() ? 1.0 : std::clamp(mean_of(arm_ratios), 0.5, 1.5);
+  rep.spread.push_back({"arm", sd_of(arm_ratios)});
+  rep.spread.push_back({"up_down", sp_updown});
+  rep.spread.push_back({"lean", sp_lean});
+  rep.spread.push_back({"head", sp_head});
+}
+
+}  // namespace
+
 formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const r::Motion& natural,
                                          const r::Skeleton& styled_skel, const r::Motion& styled,
                                          const LearnOptions& o, LearnReport* report) {
@@ -127,10 +382,9 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
                                  std::pair<const r::Motion*, const std::string*>{&styled, &o.styled_label}})
     if (std::abs(m->fps - 30.0) > o.fps_tolerance)
       return learn_error(fmt::format("{} is at {:g} fps; learn needs both takes at 30 fps", *label, m->fps));
-  if (natural.frames != styled.frames)
-    return learn_error(fmt::format("the takes must be the same choreography and length: {} has {} frames, {} has {}",
-                                   o.natural_label, natural.frames, o.styled_label, styled.frames));
-  if (natural.frames < 2) return learn_error(fmt::format("{} has {} frames; learn needs 2 or more", o.natural_label, natural.frames));
+  for (const auto& [m, label] : {std::pair<const r::Motion*, const std::string*>{&natural, &o.natural_label},
+                                 std::pair<const r::Motion*, const std::string*>{&styled, &o.styled_label}})
+    if (m->frames < 2) return learn_error(fmt::format("{} has {} frames; learn needs 2 or more", *label, m->frames));
   for (const auto& [s, label] : {std::pair<const r::Skeleton*, const std::string*>{&natural_skel, &o.natural_label},
                                  std::pair<const r::Skeleton*, const std::string*>{&styled_skel, &o.styled_label}}) {
     const std::string missing = missing_leg_roles(*s);
@@ -142,6 +396,28 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   const std::size_t frames = natural.frames;
   rep.fps = fps;
   rep.frames = frames;
+
+  // ---- 0. the global alignment: the styled take on the Natural's frames ----
+  const bool align_globally = o.align == LearnOptions::Align::kAlways ||
+                              (o.align == LearnOptions::Align::kWhenLengthsDiffer && natural.frames != styled.frames);
+  r::Motion aligned_storage;
+  if (align_globally) {
+    auto g = align_takes(natural_skel, natural, styled_skel, styled, o);
+    if (!g.ok()) return g.error();
+    rep.global = std::move(g.value());
+    aligned_storage = apply_time_warp(styled, rep.global.styled_time);
+  } else if (natural.frames != styled.frames) {
+    return learn_error(fmt::format("the takes differ in length ({} has {} frames, {} has {}) and alignment is off",
+                                   o.natural_label, natural.frames, o.styled_label, styled.frames));
+  } else {
+    rep.global.first = 0;
+    rep.global.last = frames - 1;
+  }
+  const r::Motion& sty_motion = align_globally ? aligned_storage : styled;
+  const std::size_t valid_first = rep.global.first, valid_last = rep.global.last;
+  auto inside = [&](const Segment& seg) {
+    return uz(seg.first) >= valid_first && uz(seg.last) <= valid_last;
+  };
 
   // ---- 1. segments from the Natural's Weight Effort ----
   const std::vector<double> gamma = paper_weights(natural_skel);
@@ -155,7 +431,7 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   for (int side = 0; side < 2; ++side) {
     const Side sd = side == 0 ? Side::kLeft : Side::kRight;
     nat_angle[uz(side)] = knee_angle(natural_skel, natural, sd);
-    sty_angle[uz(side)] = knee_angle(styled_skel, styled, sd);
+    sty_angle[uz(side)] = knee_angle(styled_skel, sty_motion, sd);
     nat_ext[uz(side)] = find_extrema(nat_angle[uz(side)], o.hysteresis_deg);
   }
   const std::vector<double>& nat_knee = nat_angle[1];
@@ -177,7 +453,7 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
       double range_n = 0, range_s = 0;
       const Eigen::MatrixXd n_norm = normalised_slice(nat_knee, seg, &range_n);
       const Eigen::MatrixXd s_norm = normalised_slice(sty_knee, seg, &range_s);
-      if (len < 4 || range_n < o.min_range_deg || range_s < o.min_range_deg) {
+      if (len < 4 || range_n < o.min_range_deg || range_s < o.min_range_deg || !inside(seg)) {
         ls.used = false;
         rep.per_segment.push_back(ls);
         continue;
@@ -239,7 +515,7 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
       const std::vector<double>& na = nat_angle[uz(side)];
       const std::vector<double>& sa = sty_angle[uz(side)];
       for (std::size_t mn : nat_ext[uz(side)].minima) {
-        if (na[mn] > o.bend_max_deg || na[mn] <= 0) continue;
+        if (na[mn] > o.bend_max_deg || na[mn] <= 0 || mn < valid_first || mn > valid_last) continue;
         LearnBend bend;
         bend.side = side;
         bend.frame = mn;
@@ -318,9 +594,20 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
     if (!ls.used) ls.letter = filter_letter(filter_for(k, timing));
     rep.letters += ls.letter;
   }
-  rep.amount_frames = quantile(amounts, 0.5);  // the median
-  rep.peak_fraction = std::clamp(quantile(peaks, 0.5), 0.05, 0.95);
+  rep.median_amount_frames = quantile(amounts, 0.5);
+  rep.median_peak_fraction = std::clamp(quantile(peaks, 0.5), 0.05, 0.95);
+  rep.amount_frames = rep.median_amount_frames;
+  rep.peak_fraction = rep.median_peak_fraction;
   rep.start_with_b = start_b;
+  if (o.timing_fit == LearnOptions::TimingFit::kLeastSquares) {
+    const TimingFit fit = fit_timing(rep, fps, timing.min_rate);
+    rep.amount_frames = fit.amount_frames;
+    rep.peak_fraction = fit.peak_fraction;
+    rep.start_with_b = start_b = fit.start_with_b;
+    rep.timing_rms_identity = fit.rms_identity;
+    rep.timing_rms_fit = fit.rms_fit;
+  }
+  timing.start_with_b = start_b;
   timing.amount_seconds = std::clamp(rep.amount_frames / fps, 0.0, 1.0);
   timing.peak_fraction = rep.peak_fraction;
 
@@ -328,8 +615,19 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   for (const LearnBend& b : rep.bends) sum += b.ratio;
   rep.knee_ratio = std::clamp(sum / dbl(rep.bends.size()), 0.5, 1.5);
 
+  // ---- spreads of the paper's terms ----
+  std::vector<double> bend_ratios, amount_seconds;
+  for (const LearnBend& b : rep.bends) bend_ratios.push_back(b.ratio);
+  for (double a : amounts) amount_seconds.push_back(a / fps);
+  rep.spread = {{"knee", sd_of(bend_ratios)}, {"amount_seconds", sd_of(amount_seconds)}};
+
+  // ---- 7. the posture terms ----
+  if (o.learn_posture) learn_posture(natural_skel, natural, styled_skel, sty_motion, rep, o, styled_time_of);
+
   StylePreset p;
   p.name = o.name;
+  p.posture = rep.posture;
+  p.provenance.spread = rep.spread;
   p.from_paper = false;
   p.weight_effort = WeightEffortKind::kEuler;
   p.part = PartChoice::kPaper;
@@ -343,6 +641,12 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
       "(mean over {} bends).",
       o.natural_label, o.styled_label, rep.segments.size(), rep.letters, timing.amount_seconds, rep.amount_frames,
       timing.peak_fraction, start_b ? 'B' : 'A', rep.knee_ratio, rep.bends.size());
+  if (rep.global.done)
+    p.about += fmt::format(" The takes were aligned first (styled / Natural duration {:.4f}, not applied).",
+                           rep.global.speed_ratio);
+  if (!p.posture.identity())
+    p.about += fmt::format(" Posture ratios: up-down {:.4f}, arm {:.4f} ({} elbow bends), lean {:.4f}, head {:.4f}.",
+                           p.posture.up_down, p.posture.arm, rep.arm_bends, p.posture.lean, p.posture.head);
   return p;
 }
 
@@ -363,7 +667,77 @@ std::string style_to_json(const StylePreset& p) {
                  {"start_with", p.timing.start_with_b ? "B" : "A"}};
   j["knee"] = {{"ratio", p.knee_ratio}};
   j["feet"] = {{"fix", p.fix_feet}};
+  // Issue 15's members only when they say something, so a preset without them writes as before.
+  if (!p.posture.identity())
+    j["posture"] = {{"up_down", p.posture.up_down}, {"arm", p.posture.arm}, {"lean", p.posture.lean},
+                    {"head", p.posture.head}};
+  if (!p.provenance.empty()) {
+    nlohmann::ordered_json v;
+    v["date"] = p.provenance.date;
+    v["tool"] = p.provenance.tool;
+    v["pairs"] = nlohmann::ordered_json::array();
+    for (const StyleProvenance::Pair& pair : p.provenance.pairs)
+      v["pairs"].push_back({{"natural", {{"file", pair.natural.file}, {"sha256", pair.natural.sha256}}},
+                            {"styled", {{"file", pair.styled.file}, {"sha256", pair.styled.sha256}}},
+                            {"speed_ratio", pair.speed_ratio}});
+    v["spread"] = nlohmann::ordered_json::object();
+    for (const auto& [key, value] : p.provenance.spread) v["spread"][key] = value;
+    j["provenance"] = v;
+  }
   return j.dump(2) + "\n";
+}
+
+StylePreset average_presets(std::span<const StylePreset> presets, const std::string& name,
+                            std::vector<std::pair<std::string, double>>* consistency) {
+  if (presets.empty()) return StylePreset{};
+  StylePreset out = presets.front();
+  out.name = name;
+  if (presets.size() == 1) return out;
+  struct Term {
+    const char* key;
+    double identity;
+    double StylePreset::*plain = nullptr;
+    double PostureRatios::*posture = nullptr;
+    double TimingParams::*timing = nullptr;
+  };
+  const Term terms[] = {{"knee", 1, &StylePreset::knee_ratio},
+                        {"amount_seconds", 0, nullptr, nullptr, &TimingParams::amount_seconds},
+                        {"peak_fraction", -1, nullptr, nullptr, &TimingParams::peak_fraction},
+                        {"arm", 1, nullptr, &PostureRatios::arm},
+                        {"up_down", 1, nullptr, &PostureRatios::up_down},
+                        {"lean", 1, nullptr, &PostureRatios::lean},
+                        {"head", 1, nullptr, &PostureRatios::head}};
+  auto field = [](StylePreset& p, const Term& t) -> double& {
+    if (t.plain) return p.*(t.plain);
+    if (t.posture) return p.posture.*(t.posture);
+    return p.timing.*(t.timing);
+  };
+  out.provenance.spread.clear();
+  out.provenance.pairs.clear();
+  if (consistency) consistency->clear();
+  for (const Term& t : terms) {
+    std::vector<double> values;
+    for (const StylePreset& p : presets) values.push_back(field(const_cast<StylePreset&>(p), t));
+    const double mean = mean_of(values), sd = sd_of(values);
+    field(out, t) = mean;
+    out.provenance.spread.emplace_back(t.key, sd);
+    if (consistency && t.identity >= 0) {
+      const double size = std::abs(mean - t.identity);
+      consistency->emplace_back(t.key, size > 1e-12 ? sd / size : (sd > 0 ? 1e9 : 0.0));
+    }
+  }
+  std::size_t b = 0;
+  for (const StylePreset& p : presets) {
+    b += p.timing.start_with_b ? 1 : 0;
+    for (const auto& pair : p.provenance.pairs) out.provenance.pairs.push_back(pair);
+  }
+  out.timing.start_with_b = 2 * b == presets.size() ? presets.front().timing.start_with_b : 2 * b > presets.size();
+  out.about = fmt::format(
+      "Learned by odoru learn as the mean over {} pairs: timing amount {:.4f} s peaking at {:.3f}, starting with {}; "
+      "knee ratio {:.4f}; posture ratios up-down {:.4f}, arm {:.4f}, lean {:.4f}, head {:.4f}.",
+      presets.size(), out.timing.amount_seconds, out.timing.peak_fraction, out.timing.start_with_b ? 'B' : 'A',
+      out.knee_ratio, out.posture.up_down, out.posture.arm, out.posture.lean, out.posture.head);
+  return out;
 }
 
 }  // namespace odoru::expressive

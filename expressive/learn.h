@@ -33,7 +33,16 @@
 //     start slope: the secant of w over the segment's first quarter, (w(a + L/4) - a) / (L/4);
 //     > 1: filter A (steep start), otherwise B. amount: max |d| (frames); peak: where it is, as a
 //     fraction of the segment.
-//  5. The preset's timing: amount_seconds = the median amount / fps; peak_fraction = the median
+//  5. The preset's timing (issue 15, the default): the preset's own warp (timing_warp: the filter
+//     A/B alternation and shape the preset will apply) fitted by least squares to the measured
+//     warp over the used segments: for each first letter and peak (0.05..0.95 in 0.01 steps,
+//     refined by a parabola) the best amount is closed-form, as the displacement is linear in it
+//     below the per-segment clamp; the pair with the smallest residual wins, amount 0 when no
+//     fit beats the identity. On the ground truth the medians below read the generator's peak
+//     of 1/3 as 0.29-0.31 (the argmax of a DTW warp is noisy where the knee hardly moves); and a
+//     take whose segments do not alternate (a walk) gets the amount that alternation can honestly
+//     explain, not the size of its largest per-segment wobble.
+//     The paper's reading (timing_fit = kMedians): amount_seconds = the median amount / fps; peak_fraction = the median
 //     peak position (clamped to the preset's 0.05..0.95); start_with: the letter sequence is
 //     compared with A,B,A,... and with B,A,B,...; the one more segments agree with wins (that is
 //     the majority of the even segments' letters together with the odd ones' opposite), a tie
@@ -44,9 +53,35 @@
 //     whose w is the Natural frame, linear between frames), the mean over both knees' Natural
 //     minima (find_extrema with `hysteresis_deg`, interior angle <= `bend_max_deg`) of
 //     styled / natural interior angle.
+//
+// Takes of different lengths (issue 15: the style data people have, Bandai Namco's and Xia's, is
+// the same content in another style, not the same choreography to the same song):
+//  0. A global alignment first (align_takes): DTW of the whole body's pose (every joint's local
+//     rotation but the hips', whose heading differs between takes), both takes upsampled
+//     x `global_upsample` by the cubic spline, a band of `global_band_seconds` around the
+//     diagonal, the stall rule on the right knee as in step 3; the path's time map (styled time
+//     per Natural frame) is then smoothed with a triangular kernel of half-width
+//     `global_smooth_seconds`, so only the slow drift between the takes is removed and the timing
+//     inside a beat is left for step 2 to learn. Where one take starts earlier or ends later
+//     (the path's runs at the first / last frame of the other) the Natural frames are outside
+//     the overlap: no segment or bend there is used. The styled take is resampled on the
+//     Natural's frames by the smoothed map (apply_time_warp) and steps 1-6 run on that pair.
+//     The overall speed change (styled duration / Natural duration over the overlap) is
+//     reported and written to the provenance, never applied to a dance (the tempo is kept).
+//     Same-length takes are taken as the paper's setting (same song) and not aligned, unless
+//     `align` says so.
+//  7. The posture terms (posture.h), each a ratio of the aligned styled take to the Natural over
+//     the overlap, with its spread over segments (bends for the arm):
+//     up-down: the standard deviation of the hips' height about its baseline, the Natural's
+//     measured after the learned knee ratio and the feet filter (so the term is only what the
+//     knees do not already explain); arm: styled / Natural elbow angle at the Natural's elbow
+//     bends (as the knee ratio); lean and head: the mean spine tilt and head height over the
+//     overlap.
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -81,7 +116,38 @@ struct LearnOptions {
   // Rounds of "undo the knee ratio, align again" after the first alignment (see step 2b at the
   // top of this file); 0: the paper's DTW on the styled knee as it is.
   int undo_ratio_iterations = 2;
+  // Step 0 (issue 15): the global alignment.
+  enum class Align : std::uint8_t { kWhenLengthsDiffer, kAlways, kNever };
+  Align align = Align::kWhenLengthsDiffer;
+  int global_upsample = 4;              // cubic-spline factor for the whole-take DTW
+  double global_band_seconds = 1.0;     // its band (widened by DTW to the length difference)
+  double global_smooth_seconds = 1.0;   // half-width of the time map's triangular smoothing
+  double min_overlap_seconds = 1.0;     // the takes must share this much
+  double max_speed_ratio = 2.0;         // and differ in overall speed by at most this factor
+  bool learn_posture = true;            // step 7
+  // Step 5's timing: the least-squares fit of the preset's own warp to the measured one (see
+  // the top of this file), or the paper's reading (medians of the per-segment amounts and peaks,
+  // start letter by agreement with the alternation).
+  enum class TimingFit : std::uint8_t { kLeastSquares, kMedians };
+  TimingFit timing_fit = TimingFit::kLeastSquares;
 };
+
+// Step 0's result.
+struct GlobalAlignment {
+  bool done = false;                 // false: the takes were used as they are
+  std::vector<double> styled_time;   // per Natural frame: the styled time shown (smoothed), frames
+  std::vector<double> raw_time;      // the DTW's, before smoothing
+  std::size_t first = 0, last = 0;   // the Natural frames inside the overlap
+  double speed_ratio = 1;            // styled duration / Natural duration over the overlap
+  double cost = 0;                   // DTW cost (pose feature units)
+  std::size_t stalls = 0;
+  int factor = 1;                    // upsampling used
+};
+
+// Step 0 on its own. Error when the takes share less than `min_overlap_seconds`.
+formats::Result<GlobalAlignment> align_takes(const retarget::Skeleton& natural_skel, const retarget::Motion& natural,
+                                             const retarget::Skeleton& styled_skel, const retarget::Motion& styled,
+                                             const LearnOptions& options);
 
 struct LearnSegment {
   Segment segment;
@@ -118,9 +184,27 @@ struct LearnReport {
   bool start_with_b = false;
   double knee_ratio = 1;
   std::size_t stalls = 0;
+  double median_amount_frames = 0;        // step 5's medians (the fit's start; kMedians' result)
+  double median_peak_fraction = 0;
+  double timing_rms_identity = 0;         // RMS of measured warp - t over the used segments, frames
+  double timing_rms_fit = 0;              // RMS of measured warp - the preset's warp, frames
+  GlobalAlignment global;                 // step 0
+  PostureRatios posture;                  // step 7
+  std::size_t arm_bends = 0;              // elbow minima measured (both arms)
+  // Spread of each term (standard deviation over segments, bends for knee and arm; amount in
+  // seconds): "knee", "amount_seconds", "arm", "up_down", "lean", "head".
+  std::vector<std::pair<std::string, double>> spread;
 };
 
-// Errors (section "learn"): fps not 30, frame counts differ, fewer than 2 frames, missing leg
+// Several pairs averaged (issue 15): every ratio and timing number is the mean over `presets`,
+// start_with the majority (a tie takes the first's), the provenance's pairs concatenated and its
+// spread the standard deviation over the presets. `consistency` gets, per term, the spread over
+// pairs divided by the mean's distance from the identity (1 for ratios; the amount itself):
+// below 0.5 the pairs agree on the term's direction and size, above 1 they do not.
+StylePreset average_presets(std::span<const StylePreset> presets, const std::string& name,
+                            std::vector<std::pair<std::string, double>>* consistency = nullptr);
+
+// Errors (section "learn"): fps not 30, too little overlap after step 0, fewer than 2 frames, missing leg
 // roles (upperLeg/lowerLeg/foot, both sides) in either take, no bends to measure the ratio at.
 formats::Result<StylePreset> learn_style(const retarget::Skeleton& natural_skel, const retarget::Motion& natural,
                                          const retarget::Skeleton& styled_skel, const retarget::Motion& styled,

@@ -28,6 +28,47 @@ std::string read_number(const json& obj, const char* key, double& out, double lo
   return {};
 }
 
+// "provenance" (informative: checked for shape, never used by the filter).
+std::string read_provenance(const json& v, StyleProvenance& out) {
+  if (!v.is_object()) return "\"provenance\" must be an object";
+  auto text = [](const json& obj, const char* key, std::string& dst) -> std::string {
+    if (!obj.contains(key)) return {};
+    if (!obj.at(key).is_string()) return fmt::format("\"{}\" must be a string", key);
+    dst = obj.at(key).get<std::string>();
+    return {};
+  };
+  std::string e = text(v, "date", out.date);
+  if (e.empty()) e = text(v, "tool", out.tool);
+  if (e.empty() && v.contains("pairs")) {
+    const json& pairs = v.at("pairs");
+    if (!pairs.is_array()) return "\"pairs\" must be an array";
+    for (const json& item : pairs) {
+      if (!item.is_object()) return "each of \"pairs\" must be an object";
+      StyleProvenance::Pair pair;
+      for (auto [key, file] : {std::pair<const char*, StyleProvenance::File*>{"natural", &pair.natural},
+                               std::pair<const char*, StyleProvenance::File*>{"styled", &pair.styled}}) {
+        if (!item.contains(key)) continue;
+        const json& f = item.at(key);
+        if (!f.is_object()) return fmt::format("\"{}\" must be an object", key);
+        if (e.empty()) e = text(f, "file", file->file);
+        if (e.empty()) e = text(f, "sha256", file->sha256);
+      }
+      if (e.empty()) e = read_number(item, "speed_ratio", pair.speed_ratio, 0.01, 100);
+      if (!e.empty()) return e;
+      out.pairs.push_back(pair);
+    }
+  }
+  if (e.empty() && v.contains("spread")) {
+    const json& spread = v.at("spread");
+    if (!spread.is_object()) return "\"spread\" must be an object";
+    for (const auto& [key, value] : spread.items()) {
+      if (!value.is_number()) return fmt::format("\"spread\" \"{}\" must be a number", key);
+      out.spread.emplace_back(key, value.get<double>());
+    }
+  }
+  return e;
+}
+
 }  // namespace
 
 std::vector<std::string_view> builtin_style_names() {
@@ -123,12 +164,21 @@ formats::Result<StylePreset> parse_style(std::string_view text) {
       else p.fix_feet = f->at("fix").get<bool>();
     }
   }
+  if (const json* q = section("posture"); q && e.empty()) {
+    if (!q->is_object()) return style_error("\"posture\" must be an object");
+    e = read_number(*q, "up_down", p.posture.up_down, 0.25, 4);
+    if (e.empty()) e = read_number(*q, "arm", p.posture.arm, 0.5, 1.5);
+    if (e.empty()) e = read_number(*q, "lean", p.posture.lean, 0.25, 4);
+    if (e.empty()) e = read_number(*q, "head", p.posture.head, 0.5, 1.5);
+  }
+  if (const json* v = section("provenance"); v && e.empty()) e = read_provenance(*v, p.provenance);
   if (!e.empty()) return style_error(e);
   return p;
 }
 
 bool is_identity(const StylePreset& preset, double strength) {
-  return strength <= 0 || (preset.timing.amount_seconds <= 0 && preset.knee_ratio == 1.0);
+  return strength <= 0 ||
+         (preset.timing.amount_seconds <= 0 && preset.knee_ratio == 1.0 && preset.posture.identity());
 }
 
 retarget::Motion apply_style(const retarget::Skeleton& skeleton, const retarget::Motion& motion,
@@ -190,6 +240,8 @@ retarget::Motion apply_style(const retarget::Skeleton& skeleton, const retarget:
   apply_knee_filter(skeleton, out, preset.knee_ratio, options.strength, &r.knee);
   // 4. Feet.
   if (preset.fix_feet && preset.knee_ratio != 1.0) fix_feet(skeleton, timed, out, FeetOptions{}, &r.feet);
+  // 5. Posture (learned presets only; all ratios 1 leave `out` untouched).
+  apply_posture_filter(skeleton, out, preset.posture, options.strength, &r.posture);
   return out;
 }
 

@@ -10,7 +10,15 @@
 //    "segments": {"low_quantile", "window_seconds", "min_rise", "min_seconds"},
 //    "timing": {"amount_seconds", "peak_fraction", "min_rate", "start_with": "A" | "B"},
 //    "knee": {"ratio"},                            interior knee angle x ratio at each bend
-//    "feet": {"fix": true | false}}
+//    "feet": {"fix": true | false},
+//    "posture": {"up_down", "arm", "lean", "head"},  ratios of posture.h (issue 15); 1 each
+//                                                 when missing (the built-in presets have none)
+//    "provenance": {"date": "2026-12-18T10:00:00Z", "tool": "odoru learn",
+//                   "pairs": [{"natural": {"file", "sha256"}, "styled": {"file", "sha256"},
+//                              "speed_ratio"}, ...],
+//                   "spread": {"knee", "arm", "up_down", "lean", "head", "amount_seconds"}}}
+//                                                 where a learned preset came from (optional,
+//                                                 written by learn, never read by the filter)
 // Every member but "name" is optional; a missing one takes the Happy default.
 //
 // The filter, on a canonical motion at its own frame rate (the product runs it at 30 fps):
@@ -19,7 +27,8 @@
 //  2. the timing warp (time_warp.h) on every joint: boundary frames never move, so the frame
 //     count and the song's tempo are kept exactly;
 //  3. the knee filter (knee_filter.h) on the warped motion;
-//  4. the feet (ground.h) against the warped motion before the knee filter.
+//  4. the feet (ground.h) against the warped motion before the knee filter;
+//  5. the posture filters (posture.h: arms, lean, head, up-down), when the preset has any.
 // strength s scales the timing amount and the knee ratio's distance from 1; s = 0, or the
 // "none" preset, returns the input bit for bit.
 #pragma once
@@ -32,6 +41,7 @@
 
 #include "expressive/ground.h"
 #include "expressive/knee_filter.h"
+#include "expressive/posture.h"
 #include "expressive/segments.h"
 #include "expressive/time_warp.h"
 #include "expressive/weight_effort.h"
@@ -43,6 +53,25 @@ namespace odoru::expressive {
 enum class WeightEffortKind : std::uint8_t { kEuler, kSpeed };
 enum class PartChoice : std::uint8_t { kPaper, kAuto, kLegs, kArms, kTrunk };
 
+// Where a learned preset came from: one entry per Natural/styled pair it was averaged over.
+struct StyleProvenance {
+  struct File {
+    std::string file;    // file name as given to learn (UTF-8)
+    std::string sha256;  // 64 lower-case hex digits
+  };
+  struct Pair {
+    File natural, styled;
+    double speed_ratio = 1;  // styled duration / Natural duration over the aligned part
+  };
+  std::string date;  // ISO 8601 UTC, "2026-12-18T10:00:00Z"
+  std::string tool;  // "odoru learn"
+  std::vector<Pair> pairs;
+  // Spread (standard deviation) of each learned term: over segments / bends for one pair, over
+  // pairs when several were averaged. Empty when the preset was not learned.
+  std::vector<std::pair<std::string, double>> spread;
+  bool empty() const { return date.empty() && tool.empty() && pairs.empty() && spread.empty(); }
+};
+
 struct StylePreset {
   std::string name = "happy";
   bool from_paper = true;
@@ -53,6 +82,8 @@ struct StylePreset {
   TimingParams timing;
   double knee_ratio = 0.88;
   bool fix_feet = true;
+  PostureRatios posture;  // all 1 unless learned (issue 15)
+  StyleProvenance provenance;
 };
 
 // The built-in presets' names: happy, none, sharp, flowing, lonely.
@@ -88,6 +119,7 @@ struct StyleReport {
   std::vector<double> warp;            // input time per output frame
   KneeReport knee;                     // on the warped motion (angles before/after, degrees)
   FeetReport feet;
+  PostureReport posture;
   bool identity = false;               // nothing was changed (strength 0 or a neutral preset)
 };
 

@@ -13,3 +13,11 @@ target_link_libraries(style_accept_test PRIVATE odoru::expressive)
 # learn: a preset from the ground truth's Natural/Happy pair (samples/natural.bvh, happy.bvh).
 odoru_gtest(learn_test learn_test.cc)
 target_link_libraries(learn_test PRIVATE odoru::expressive)
+# Issue 15: learn on takes of different lengths (synthetic, stretched, Bandai Namco), presets on
+# other dances, averaging; the posture filters; SHA-256 for the provenance.
+odoru_gtest(learn_data_test learn_data_test.cc)
+target_link_libraries(learn_data_test PRIVATE odoru::expressive)
+odoru_gtest(posture_test posture_test.cc)
+target_link_libraries(posture_test PRIVATE odoru::expressive)
+odoru_gtest(sha256_test sha256_test.cc)
+target_link_libraries(sha256_test PRIVATE odoru::expressive)

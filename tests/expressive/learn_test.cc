@@ -168,10 +168,12 @@ TEST(Learn, ErrorsSayWhatIsWrong) {
   const Pair& p = ground_truth();
   ASSERT_TRUE(p.natural.ok && p.happy.ok);
   const LearnOptions o = options_for(p);
-  // Frame counts.
+  // Frame counts, with the global alignment off (with it, learn_data_test covers other lengths).
   r::Motion shorter = p.happy.motion;
   shorter.resize(shorter.frames - 10, shorter.joints);
-  auto e1 = learn_style(p.natural.skeleton, p.natural.motion, p.happy.skeleton, shorter, o);
+  LearnOptions never = o;
+  never.align = LearnOptions::Align::kNever;
+  auto e1 = learn_style(p.natural.skeleton, p.natural.motion, p.happy.skeleton, shorter, never);
   ASSERT_FALSE(e1.ok());
   EXPECT_NE(e1.error().what.find("241 frames"), std::string::npos) << e1.error().what;
   EXPECT_NE(e1.error().what.find("231"), std::string::npos) << e1.error().what;

@@ -1,0 +1,404 @@
+// Issue 15's acceptance for `learn` on the style data people have (takes of different lengths):
+//  * the synthetic ground truth (samples/natural.bvh -> samples/happy.bvh, made by
+//    samples/make_samples.cc with knee ratio 0.88 at each bend and timing A, B, A, ... of 2 frames
+//    peaking at a third of each 15-frame beat), and a copy of happy stretched in time by 10 %
+//    (made here): the generating parameters come back within 10 %;
+//  * the Bandai Namco walk pair (normal 195 frames, happy 213): learning succeeds and the learned
+//    preset brings the normal take closer to the happy one on every learned feature, measured on
+//    the takes themselves (knee angle at the bends, up-down range, elbow angle at the bends, lean,
+//    head height) and the timing by a plain DTW (dtw.h, no upsampling, no smoothing: a second
+//    method beside learn's);
+//  * a preset learned from one pair applied to every other capture family keeps the frame count
+//    and every segment boundary frame exactly;
+//  * several pairs averaged, with their consistency.
+// One fixture computes each learned result once; the tests measure it many ways.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "expressive/dtw.h"
+#include "expressive/knee_filter.h"
+#include "expressive/learn.h"
+#include "expressive/posture.h"
+#include "expressive/style.h"
+#include "expressive/time_warp.h"
+#include "takes.h"
+#include "test_data.h"
+
+namespace odoru::expressive {
+namespace {
+
+namespace r = odoru::retarget;
+
+struct Learned {
+  bool ok = false;
+  std::string error;
+  StylePreset preset;
+  LearnReport report;
+};
+
+Learned learn(const test::LoadedTake& n, const test::LoadedTake& s, const r::Motion& styled, const char* nl,
+              const char* sl) {
+  LearnOptions o;
+  o.name = "learned";
+  o.natural_label = nl;
+  o.styled_label = sl;
+  o.euler_orders = bvh_euler_orders(n.bvh);
+  Learned out;
+  auto p = learn_style(n.skeleton, n.motion, s.skeleton, styled, o, &out.report);
+  out.ok = p.ok();
+  if (p.ok()) out.preset = p.value();
+  else out.error = p.error().what;
+  return out;
+}
+
+// The happy take played 10 % slower: 241 frames (240 intervals) become 265 (264 intervals),
+// frame k showing happy's time k x 240 / 264.
+r::Motion stretched(const r::Motion& m) {
+  const std::size_t frames = static_cast<std::size_t>(std::lround(1.1 * static_cast<double>(m.frames - 1))) + 1;
+  std::vector<double> t(frames);
+  for (std::size_t k = 0; k < frames; ++k)
+    t[k] = static_cast<double>(k) * static_cast<double>(m.frames - 1) / static_cast<double>(frames - 1);
+  return apply_time_warp(m, t);
+}
+
+struct Shared {
+  test::LoadedTake natural, happy;
+  r::Motion happy_slow;
+  Learned same, slow;
+  bool have_bandai = false;
+  test::LoadedTake bn_normal, bn_happy;
+  Learned bandai;
+};
+
+const Shared& shared() {
+  static const std::unique_ptr<Shared> s = [] {
+    auto q = std::make_unique<Shared>();
+    q->natural = test::load_bvh_take(test::source_dir() / "samples" / "natural.bvh");
+    q->happy = test::load_bvh_take(test::source_dir() / "samples" / "happy.bvh");
+    if (q->natural.ok && q->happy.ok) {
+      q->happy_slow = stretched(q->happy.motion);
+      q->same = learn(q->natural, q->happy, q->happy.motion, "natural.bvh", "happy.bvh");
+      q->slow = learn(q->natural, q->happy, q->happy_slow, "natural.bvh", "happy +10 %");
+    }
+    const auto dir = test::shared_data() / "bvh";
+    if (std::filesystem::exists(dir / "bn1_walk_normal_001.bvh") && std::filesystem::exists(dir / "bn1_walk_happy_001.bvh")) {
+      q->have_bandai = true;
+      q->bn_normal = test::load_bvh_take(dir / "bn1_walk_normal_001.bvh");
+      q->bn_happy = test::load_bvh_take(dir / "bn1_walk_happy_001.bvh");
+      q->bandai = learn(q->bn_normal, q->bn_happy, q->bn_happy.motion, "bn1_walk_normal_001.bvh", "bn1_walk_happy_001.bvh");
+    }
+    return q;
+  }();
+  return *s;
+}
+
+void print_learned(const char* what, const Learned& l) {
+  const StylePreset& p = l.preset;
+  std::printf("  %s: %zu segments %s, amount %.4f s (%.3f frames), peak %.3f, start %c, knee %.4f (%zu bends); "
+              "posture up-down %.4f arm %.4f (%zu bends) lean %.4f head %.4f; aligned %s, speed ratio %.4f\n",
+              what, l.report.segments.size(), l.report.letters.c_str(), p.timing.amount_seconds, l.report.amount_frames,
+              p.timing.peak_fraction, p.timing.start_with_b ? 'B' : 'A', p.knee_ratio, l.report.bends.size(),
+              p.posture.up_down, p.posture.arm, l.report.arm_bends, p.posture.lean, p.posture.head,
+              l.report.global.done ? "yes" : "no", l.report.global.speed_ratio);
+  std::printf("    spread:");
+  for (const auto& [k, v] : l.report.spread) std::printf(" %s %.4f", k.c_str(), v);
+  std::printf("\n");
+}
+
+// The generating parameters: knee 0.88, amount 2 frames, peak 1/3, A first; posture unchanged
+// (the generator only bends the knees and moves the hips with them, which the knee and feet
+// filters account for): every posture ratio 1.
+void expect_generator(const Learned& l) {
+  ASSERT_TRUE(l.ok) << l.error;
+  const StylePreset& p = l.preset;
+  EXPECT_NEAR(p.knee_ratio, 0.88, 0.088);
+  EXPECT_NEAR(1 - p.knee_ratio, 0.12, 0.012);  // its distance from 1 too: the size of the change
+  EXPECT_NEAR(p.timing.amount_seconds * 30, 2.0, 0.2);
+  EXPECT_NEAR(p.timing.peak_fraction, 1.0 / 3, 1.0 / 30);
+  EXPECT_FALSE(p.timing.start_with_b);
+  EXPECT_NEAR(p.posture.up_down, 1, 0.1);
+  EXPECT_NEAR(p.posture.arm, 1, 0.1);
+  EXPECT_NEAR(p.posture.lean, 1, 0.1);
+  EXPECT_NEAR(p.posture.head, 1, 0.1);
+}
+
+TEST(LearnData, SyntheticPairGivesTheGeneratorsParameters) {
+  const Shared& s = shared();
+  ASSERT_TRUE(s.natural.ok && s.happy.ok);
+  print_learned("natural -> happy", s.same);
+  expect_generator(s.same);
+  EXPECT_FALSE(s.same.report.global.done);  // same length: the paper's setting, not aligned
+}
+
+TEST(LearnData, StretchedCopyGivesTheSameParameters) {
+  const Shared& s = shared();
+  ASSERT_TRUE(s.natural.ok && s.happy.ok);
+  ASSERT_EQ(s.happy_slow.frames, 265u);
+  print_learned("natural -> happy stretched 10 %", s.slow);
+  expect_generator(s.slow);
+  ASSERT_TRUE(s.slow.report.global.done);
+  // The speed change is measured (264 / 240 = 1.1) and the overlap is the whole take.
+  EXPECT_NEAR(s.slow.report.global.speed_ratio, 1.1, 0.011);
+  EXPECT_LE(s.slow.report.global.first, 2u);
+  EXPECT_GE(s.slow.report.global.last, 238u);
+  // The letters where the generator put them: A on even beats, B on odd ones.
+  ASSERT_EQ(s.slow.report.letters.size(), 16u);
+  std::size_t right = 0;
+  for (std::size_t k = 0; k < 16; ++k) right += s.slow.report.letters[k] == (k % 2 == 0 ? 'A' : 'B');
+  EXPECT_GE(right, 15u) << s.slow.report.letters;
+}
+
+// Features of a take as a viewer meets them (degrees, metres).
+struct Features {
+  double knee_bend_deg = 0;  // mean knee angle at its bends (minima at or below 175), both knees
+  double up_down_m = 0;      // RMS of the hips' height about its 1 s baseline
+  double elbow_bend_deg = 0; // mean elbow angle at its bends, both arms
+  double lean_deg = 0;       // mean spine tilt
+  double head_m = 0;         // mean head height above the neck
+};
+
+double mean_at_bends(const std::vector<double>& angle) {
+  double sum = 0;
+  int n = 0;
+  for (std::size_t f : find_extrema(angle, 5.0).minima)
+    if (angle[f] <= 175) sum += angle[f], ++n;
+  return n ? sum / n : 180;
+}
+
+Features features(const r::Skeleton& s, const r::Motion& m) {
+  Features out;
+  const PostureCurves c = posture_curves(s, m);
+  double k = 0;
+  for (Side side : {Side::kLeft, Side::kRight}) k += mean_at_bends(knee_angle(s, m, side)) / 2;
+  out.knee_bend_deg = k;
+  double e = 0, sq = 0;
+  for (const auto& v : c.elbow_deg) e += mean_at_bends(v) / 2;
+  out.elbow_bend_deg = e;
+  for (std::size_t f = 0; f < c.hips_height.size(); ++f) sq += std::pow(c.hips_height[f] - c.hips_baseline[f], 2);
+  out.up_down_m = std::sqrt(sq / static_cast<double>(c.hips_height.size()));
+  for (double x : c.lean_deg) out.lean_deg += x / static_cast<double>(c.lean_deg.size());
+  for (double x : c.head_height) out.head_m += x / static_cast<double>(c.head_height.size());
+  return out;
+}
+
+// Timing by a plain DTW (dtw.h on pose_features of every joint but the root, no upsampling):
+// the path's time map, its least-squares line removed (the overall speed, which learn does not
+// apply), RMS in frames over the frames between the first and last 10 % (the ends absorb the
+// takes' different starts). Also the DTW cost per path step (pose distance after alignment).
+struct Timing {
+  double residual_frames = 0;
+  double cost_per_step = 0;
+};
+Timing timing_against(const r::Skeleton& s, const r::Motion& a, const r::Motion& b) {
+  std::vector<double> w(s.joints.size(), 1.0);
+  for (std::size_t j = 0; j < s.joints.size(); ++j)
+    if (s.joints[j].parent < 0) w[j] = 0;
+  DtwOptions o;
+  o.band = 30;
+  const DtwResult d = dtw(pose_features(a, w), pose_features(b, w), o);
+  const std::vector<double> map = measured_warp(d.path, static_cast<int>(a.frames));
+  const std::size_t lo = a.frames / 10, hi = a.frames - a.frames / 10;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0;
+  for (std::size_t f = lo; f < hi; ++f) {
+    const double x = static_cast<double>(f), y = map[f];
+    sx += x, sy += y, sxx += x * x, sxy += x * y, n += 1;
+  }
+  const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx), icpt = (sy - slope * sx) / n;
+  double sq = 0;
+  for (std::size_t f = lo; f < hi; ++f) sq += std::pow(map[f] - (icpt + slope * static_cast<double>(f)), 2);
+  return {std::sqrt(sq / n), d.cost / static_cast<double>(d.path.size())};
+}
+
+TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
+  const Shared& s = shared();
+  if (!s.have_bandai) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
+  ASSERT_TRUE(s.bn_normal.ok && s.bn_happy.ok);
+  EXPECT_EQ(s.bn_normal.raw.frames, 195u);  // the files' frames (MANIFEST.tsv); at exactly 30 fps
+  EXPECT_EQ(s.bn_happy.raw.frames, 213u);   // after resampling (frame time 0.0333333 s): 194 and 212
+  print_learned("bandai walk normal -> happy", s.bandai);
+  ASSERT_TRUE(s.bandai.ok) << s.bandai.error;
+  EXPECT_TRUE(s.bandai.report.global.done);
+  StyleOptions so;
+  so.euler_orders = bvh_euler_orders(s.bn_normal.bvh);
+  StyleReport rep;
+  const r::Motion out = apply_style(s.bn_normal.skeleton, s.bn_normal.motion, s.bandai.preset, so, &rep);
+  ASSERT_EQ(out.frames, s.bn_normal.motion.frames);
+  const Features fn = features(s.bn_normal.skeleton, s.bn_normal.motion);
+  const Features fo = features(s.bn_normal.skeleton, out);
+  const Features fh = features(s.bn_happy.skeleton, s.bn_happy.motion);
+  struct Row {
+    const char* name;
+    double Features::*field;
+  };
+  const Row rows[] = {{"knee angle at bends (deg)", &Features::knee_bend_deg},
+                      {"up-down RMS (m)", &Features::up_down_m},
+                      {"elbow angle at bends (deg)", &Features::elbow_bend_deg},
+                      {"spine lean (deg)", &Features::lean_deg},
+                      {"head height (m)", &Features::head_m}};
+  for (const Row& row : rows) {
+    const double before = std::abs(fn.*(row.field) - fh.*(row.field)), after = std::abs(fo.*(row.field) - fh.*(row.field));
+    std::printf("  %-28s normal %.4f  styled %.4f  happy %.4f   |gap| %.4f -> %.4f\n", row.name, fn.*(row.field),
+                fo.*(row.field), fh.*(row.field), before, after);
+    EXPECT_LT(after, before) << row.name;
+  }
+  const Timing tn = timing_against(s.bn_normal.skeleton, s.bn_normal.motion, s.bn_happy.motion);
+  const Timing to = timing_against(s.bn_normal.skeleton, out, s.bn_happy.motion);
+  std::printf("  timing vs happy by DTW: residual %.3f -> %.3f frames, cost per step %.4f -> %.4f\n", tn.residual_frames,
+              to.residual_frames, tn.cost_per_step, to.cost_per_step);
+  EXPECT_LT(to.residual_frames, tn.residual_frames);
+  EXPECT_LT(to.cost_per_step, tn.cost_per_step);
+}
+
+// Applied to a different dance: frame count and every boundary exactly (the warp shows each
+// boundary frame at its own time), boundaries being where find_segments cuts the dance's own
+// Weight Effort (computed here, apart from apply_style).
+void expect_boundaries_kept(const char* what, const test::LoadedTake& t, const StylePreset& p) {
+  ASSERT_TRUE(t.ok) << what;
+  StyleOptions so;
+  so.euler_orders = bvh_euler_orders(t.bvh);
+  StyleReport rep;
+  const r::Motion out = apply_style(t.skeleton, t.motion, p, so, &rep);
+  EXPECT_EQ(out.frames, t.motion.frames) << what;
+  const std::vector<double> w = weight_effort_euler(t.skeleton, t.motion, paper_weights(t.skeleton), so.euler_orders);
+  const std::vector<Segment> segs = find_segments(w, t.motion.fps, p.segments);
+  EXPECT_EQ(rep.segments, segs) << what;
+  std::size_t checked = 0;
+  for (const Segment& seg : segs)
+    for (int b : {seg.first, seg.last}) {
+      EXPECT_EQ(rep.warp[static_cast<std::size_t>(b)], static_cast<double>(b)) << what << " boundary " << b;
+      ++checked;
+    }
+  std::printf("  %s: %zu frames kept, %zu segments, %zu boundary frames exact; posture applied: up-down %d arm %d "
+              "lean %d head %d\n",
+              what, out.frames, segs.size(), checked, rep.posture.up_down, rep.posture.arm, rep.posture.lean,
+              rep.posture.head);
+  EXPECT_GT(segs.size(), 1u) << what;
+}
+
+TEST(LearnData, PresetFromOnePairKeepsEveryOtherDancesFramesAndBoundaries) {
+  const Shared& s = shared();
+  if (!s.have_bandai) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
+  ASSERT_TRUE(s.bandai.ok) << s.bandai.error;
+  ASSERT_TRUE(s.slow.ok) << s.slow.error;
+  const auto dir = test::shared_data() / "bvh";
+  for (const char* name : {"perfume_A_test.bvh", "cmu_94_01_stefang.bvh", "vicon_6ch_all_joints.bvh", "xia_neutral_01_000.bvh"}) {
+    ODORU_REAL_FILE(path, std::string("bvh/") + name);
+    const test::LoadedTake t = test::load_bvh_take(path);
+    expect_boundaries_kept(name, t, s.bandai.preset);
+  }
+  // The synthetic pair's preset on the project's own sample dance.
+  expect_boundaries_kept("samples/dance.bvh (ground-truth preset)", test::load_bvh_take(test::source_dir() / "samples" / "dance.bvh"),
+                         s.slow.preset);
+}
+
+// Two presets averaged by hand: knee 0.8 and 0.9 give 0.85 with spread sqrt(0.005) = 0.0707;
+// start_with A, B: a tie takes the first's (A).
+TEST(LearnData, AveragingTwoPresetsByHand) {
+  StylePreset a, b;
+  a.knee_ratio = 0.8;
+  b.knee_ratio = 0.9;
+  a.timing.amount_seconds = 0.06;
+  b.timing.amount_seconds = 0.08;
+  a.posture.arm = 0.9;
+  b.posture.arm = 0.9;
+  a.timing.start_with_b = false;
+  b.timing.start_with_b = true;
+  a.provenance.pairs.push_back({{"n1.bvh", "aa"}, {"s1.bvh", "bb"}, 1.1});
+  b.provenance.pairs.push_back({{"n2.bvh", "cc"}, {"s2.bvh", "dd"}, 0.9});
+  const StylePreset both[] = {a, b};
+  std::vector<std::pair<std::string, double>> consistency;
+  const StylePreset m = average_presets(both, "avg", &consistency);
+  EXPECT_EQ(m.name, "avg");
+  EXPECT_NEAR(m.knee_ratio, 0.85, 1e-12);
+  EXPECT_NEAR(m.timing.amount_seconds, 0.07, 1e-12);
+  EXPECT_NEAR(m.posture.arm, 0.9, 1e-12);
+  EXPECT_FALSE(m.timing.start_with_b);
+  ASSERT_EQ(m.provenance.pairs.size(), 2u);
+  EXPECT_EQ(m.provenance.pairs[1].styled.file, "s2.bvh");
+  std::map<std::string, double> spread(m.provenance.spread.begin(), m.provenance.spread.end()), cons(consistency.begin(), consistency.end());
+  EXPECT_NEAR(spread["knee"], std::sqrt(0.005), 1e-12);
+  EXPECT_NEAR(spread["arm"], 0, 1e-12);
+  EXPECT_NEAR(cons["knee"], std::sqrt(0.005) / 0.15, 1e-12);  // spread / |0.85 - 1|
+  EXPECT_NEAR(cons["arm"], 0, 1e-12);
+}
+
+// The synthetic pair and its stretched copy averaged: the same parameters, consistent.
+TEST(LearnData, TwoPairsOfTheSameStyleAgree) {
+  const Shared& s = shared();
+  ASSERT_TRUE(s.same.ok && s.slow.ok);
+  const StylePreset both[] = {s.same.preset, s.slow.preset};
+  std::vector<std::pair<std::string, double>> consistency;
+  const StylePreset m = average_presets(both, "avg", &consistency);
+  std::printf("  consistency:");
+  for (const auto& [k, v] : consistency) std::printf(" %s %.3f", k.c_str(), v);
+  std::printf("\n");
+  std::map<std::string, double> cons(consistency.begin(), consistency.end());
+  EXPECT_LT(cons["knee"], 0.5);
+  EXPECT_LT(cons["amount_seconds"], 0.5);
+  EXPECT_NEAR(m.knee_ratio, 0.88, 0.088);
+  EXPECT_NEAR(m.timing.amount_seconds * 30, 2.0, 0.2);
+}
+
+// A learned preset with posture and provenance survives style_to_json -> parse_style; a preset
+// without them (every built-in) writes neither member.
+TEST(LearnData, PostureAndProvenanceRoundTrip) {
+  StylePreset p;
+  p.name = "x";
+  p.from_paper = false;
+  p.posture = {1.2, 0.95, 1.1, 0.98};
+  p.provenance.date = "2026-12-18T10:00:00Z";
+  p.provenance.tool = "odoru learn";
+  p.provenance.pairs.push_back({{"歩き_normal.bvh", std::string(64, 'a')}, {"walk_happy.bvh", std::string(64, 'b')}, 1.0923});
+  p.provenance.spread = {{"knee", 0.01}, {"arm", 0.02}};
+  const std::string text = style_to_json(p);
+  auto q = parse_style(text);
+  ASSERT_TRUE(q.ok()) << q.error().what << "\n" << text;
+  EXPECT_DOUBLE_EQ(q.value().posture.up_down, 1.2);
+  EXPECT_DOUBLE_EQ(q.value().posture.arm, 0.95);
+  EXPECT_DOUBLE_EQ(q.value().posture.lean, 1.1);
+  EXPECT_DOUBLE_EQ(q.value().posture.head, 0.98);
+  EXPECT_EQ(q.value().provenance.date, p.provenance.date);
+  ASSERT_EQ(q.value().provenance.pairs.size(), 1u);
+  EXPECT_EQ(q.value().provenance.pairs[0].natural.file, "歩き_normal.bvh");
+  EXPECT_EQ(q.value().provenance.pairs[0].styled.sha256, std::string(64, 'b'));
+  EXPECT_DOUBLE_EQ(q.value().provenance.pairs[0].speed_ratio, 1.0923);
+  EXPECT_EQ(q.value().provenance.spread.size(), 2u);
+  for (std::string_view name : builtin_style_names()) {
+    const std::string t = style_to_json(*builtin_style(name));
+    EXPECT_EQ(t.find("posture"), std::string::npos) << name;
+    EXPECT_EQ(t.find("provenance"), std::string::npos) << name;
+    EXPECT_TRUE(builtin_style(name)->posture.identity()) << name;
+  }
+  // Out of range and wrong types name the member.
+  auto bad = parse_style(R"({"name": "x", "posture": {"arm": 3}})");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().what.find("\"arm\""), std::string::npos) << bad.error().what;
+  auto bad2 = parse_style(R"({"name": "x", "provenance": {"pairs": 1}})");
+  ASSERT_FALSE(bad2.ok());
+  EXPECT_NE(bad2.error().what.find("\"pairs\""), std::string::npos) << bad2.error().what;
+}
+
+// Takes that cannot be the same content: 20 frames of the Natural against all 241 (DTW spreads
+// the 20 over the 241, 12 times as slow).
+TEST(LearnData, TooLittleOverlapSaysSo) {
+  const Shared& s = shared();
+  ASSERT_TRUE(s.natural.ok);
+  std::vector<double> t(20);
+  for (std::size_t k = 0; k < t.size(); ++k) t[k] = static_cast<double>(k);
+  const r::Motion short_take = apply_time_warp(s.natural.motion, t);
+  LearnOptions o;
+  o.natural_label = "natural.bvh";
+  auto e = learn_style(s.natural.skeleton, s.natural.motion, s.natural.skeleton, short_take, o);
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.error().what.find("not the same content"), std::string::npos) << e.error().what;
+}
+
+}  // namespace
+}  // namespace odoru::expressive
