@@ -439,7 +439,11 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   // Aligns every segment on `sty_knee` (the Styled right knee, possibly with the ratio undone):
   // fills rep.per_segment and rep.warp. Returns the used segments' amounts and peaks.
   std::vector<double> amounts, peaks;
+  std::vector<double> profile(101, 0.0);
+  std::size_t profile_count = 0;
   auto align = [&](const std::vector<double>& sty_knee) {
+    std::fill(profile.begin(), profile.end(), 0.0);
+    profile_count = 0;
     rep.per_segment.clear();
     rep.stalls = 0;
     amounts.clear();
@@ -495,6 +499,17 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
         rep.warp[uz(f)] = seg.first + m[uz((f - seg.first) * factor)] / factor;  // ends exact
       amounts.push_back(best);
       peaks.push_back(ls.peak_fraction);
+      // The displacement as a profile over the segment (x = 0..1 in 1 % steps), signed so that
+      // the segment's own letter counts positive (A ahead, B behind), for the mean profile.
+      const double sign = ls.letter == 'A' ? 1.0 : -1.0;
+      for (std::size_t j = 0; j < profile.size(); ++j) {
+        const double at = dbl(j) / dbl(profile.size() - 1) * (samples - 1);
+        const int i0 = std::min(samples - 2, static_cast<int>(at));
+        const double u = at - i0;
+        const double d0 = m[uz(i0)] - i0, d1 = m[uz(i0 + 1)] - (i0 + 1);
+        profile[j] += sign * (d0 + u * (d1 - d0)) / factor;
+      }
+      ++profile_count;
       rep.per_segment.push_back(ls);
     }
   };
@@ -596,17 +611,55 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   }
   rep.median_amount_frames = quantile(amounts, 0.5);
   rep.median_peak_fraction = std::clamp(quantile(peaks, 0.5), 0.05, 0.95);
+  {
+    // The mean profile's peak, refined by a parabola through its neighbours.
+    std::size_t j = 5;
+    for (std::size_t k = 5; k <= 95; ++k)
+      if (profile[k] > profile[j]) j = k;
+    double peak = dbl(j) / 100;
+    const double den = profile[j - 1] - 2 * profile[j] + profile[j + 1];
+    if (den < 0) peak += 0.01 * std::clamp(0.5 * (profile[j - 1] - profile[j + 1]) / den, -0.5, 0.5);
+    rep.profile_peak_fraction = peak;
+  }
   rep.amount_frames = rep.median_amount_frames;
   rep.peak_fraction = rep.median_peak_fraction;
-  rep.start_with_b = start_b;
-  if (o.timing_fit == LearnOptions::TimingFit::kLeastSquares) {
+  if (o.timing_fit == LearnOptions::TimingFit::kProfile) {
+    rep.peak_fraction = std::clamp(rep.profile_peak_fraction, 0.05, 0.95);
+    // Checked against the measured warp: when the alternation does not explain it better than
+    // no warp at all, the least-squares fit takes over.
+    TimingParams t;
+    t.amount_seconds = rep.amount_frames / fps;
+    t.peak_fraction = rep.peak_fraction;
+    t.min_rate = timing.min_rate;
+    t.start_with_b = start_b;
+    const std::vector<double> w = timing_warp(rep.segments, fps, t);
+    double sq = 0, id = 0;
+    std::size_t n = 0;
+    for (const LearnSegment& ls : rep.per_segment)
+      if (ls.used)
+        for (int f = ls.segment.first; f <= ls.segment.last; ++f, ++n) {
+          sq += std::pow(rep.warp[uz(f)] - w[uz(f)], 2);
+          id += std::pow(rep.warp[uz(f)] - f, 2);
+        }
+    rep.timing_rms_fit = n ? std::sqrt(sq / dbl(n)) : 0;
+    rep.timing_rms_identity = n ? std::sqrt(id / dbl(n)) : 0;
+    rep.timing_fallback = rep.timing_rms_fit >= rep.timing_rms_identity;
+  }
+  if (o.timing_fit == LearnOptions::TimingFit::kLeastSquares || rep.timing_fallback) {
     const TimingFit fit = fit_timing(rep, fps, timing.min_rate);
     rep.amount_frames = fit.amount_frames;
     rep.peak_fraction = fit.peak_fraction;
-    rep.start_with_b = start_b = fit.start_with_b;
+    start_b = fit.start_with_b;
     rep.timing_rms_identity = fit.rms_identity;
     rep.timing_rms_fit = fit.rms_fit;
   }
+  // A warp that explains less than `min_timing_explained` of the measured displacement's variance
+  // is not the style's timing (a walk's per-segment wobble): measured and reported, not applied.
+  rep.timing_explained = rep.timing_rms_identity > 0
+                             ? 1 - std::pow(rep.timing_rms_fit / rep.timing_rms_identity, 2) : 0.0;
+  if (o.timing_fit != LearnOptions::TimingFit::kMedians && rep.timing_explained < o.min_timing_explained)
+    rep.amount_frames = 0;
+  rep.start_with_b = start_b;
   timing.start_with_b = start_b;
   timing.amount_seconds = std::clamp(rep.amount_frames / fps, 0.0, 1.0);
   timing.peak_fraction = rep.peak_fraction;

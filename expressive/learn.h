@@ -33,15 +33,20 @@
 //     start slope: the secant of w over the segment's first quarter, (w(a + L/4) - a) / (L/4);
 //     > 1: filter A (steep start), otherwise B. amount: max |d| (frames); peak: where it is, as a
 //     fraction of the segment.
-//  5. The preset's timing (issue 15, the default): the preset's own warp (timing_warp: the filter
-//     A/B alternation and shape the preset will apply) fitted by least squares to the measured
-//     warp over the used segments: for each first letter and peak (0.05..0.95 in 0.01 steps,
-//     refined by a parabola) the best amount is closed-form, as the displacement is linear in it
-//     below the per-segment clamp; the pair with the smallest residual wins, amount 0 when no
-//     fit beats the identity. On the ground truth the medians below read the generator's peak
-//     of 1/3 as 0.29-0.31 (the argmax of a DTW warp is noisy where the knee hardly moves); and a
-//     take whose segments do not alternate (a walk) gets the amount that alternation can honestly
-//     explain, not the size of its largest per-segment wobble.
+//  5. The preset's timing (issue 15, the default kProfile): amount_seconds = the median of the
+//     per-segment amounts / fps; peak_fraction = the peak of the mean displacement profile (each
+//     used segment's d over x = 0..1, signed by its own letter, averaged; the peak refined by a
+//     parabola): on the ground truth the median of the per-segment argmaxes reads the
+//     generator's 1/3 as 0.29-0.31 (one segment's argmax is noisy where the knee hardly moves),
+//     the mean profile as 0.324-0.325. start_with as below. Then the check: the preset's own warp
+//     (timing_warp) against the measured one over the used segments; if it is no closer than no
+//     warp at all (a take whose segments do not alternate A, B, A, ..., as a walk), the
+//     least-squares fit takes over: for each first letter and peak (0.05..0.95 in 0.01 steps,
+//     refined by a parabola) the best amount is closed-form, the displacement being linear in it
+//     below the per-segment clamp; the smallest residual wins (amount 0 when none beats the
+//     identity), so the amount is what the alternation can explain, not the size of the largest
+//     per-segment wobble. Last, a warp explaining less than `min_timing_explained` of the
+//     measured displacement's variance gets amount 0: reported, not applied.
 //     The paper's reading (timing_fit = kMedians): amount_seconds = the median amount / fps; peak_fraction = the median
 //     peak position (clamped to the preset's 0.05..0.95); start_with: the letter sequence is
 //     compared with A,B,A,... and with B,A,B,...; the one more segments agree with wins (that is
@@ -125,11 +130,16 @@ struct LearnOptions {
   double min_overlap_seconds = 1.0;     // the takes must share this much
   double max_speed_ratio = 2.0;         // and differ in overall speed by at most this factor
   bool learn_posture = true;            // step 7
-  // Step 5's timing: the least-squares fit of the preset's own warp to the measured one (see
-  // the top of this file), or the paper's reading (medians of the per-segment amounts and peaks,
-  // start letter by agreement with the alternation).
-  enum class TimingFit : std::uint8_t { kLeastSquares, kMedians };
-  TimingFit timing_fit = TimingFit::kLeastSquares;
+  // Step 5's timing (see the top of this file): kProfile (the default) the median amount and the
+  // mean profile's peak, with the least-squares fit taking over when they do not beat the
+  // identity; kLeastSquares the fit alone; kMedians the paper's medians alone.
+  enum class TimingFit : std::uint8_t { kProfile, kLeastSquares, kMedians };
+  TimingFit timing_fit = TimingFit::kProfile;
+  // The preset's warp must explain this share of the measured warp's variance over the used
+  // segments (1 - (rms_fit / rms_identity)^2), or the amount is 0 (kProfile and kLeastSquares).
+  // The ground truth: 0.78-0.81; the Bandai walk pair: 0.07 (its segments go B, B, B, ...,
+  // which no alternation of A and B can follow).
+  double min_timing_explained = 0.25;
 };
 
 // Step 0's result.
@@ -186,8 +196,11 @@ struct LearnReport {
   std::size_t stalls = 0;
   double median_amount_frames = 0;        // step 5's medians (the fit's start; kMedians' result)
   double median_peak_fraction = 0;
+  double profile_peak_fraction = 0;       // the peak of the mean displacement profile
   double timing_rms_identity = 0;         // RMS of measured warp - t over the used segments, frames
   double timing_rms_fit = 0;              // RMS of measured warp - the preset's warp, frames
+  bool timing_fallback = false;           // kProfile lost to the identity: the fit was used
+  double timing_explained = 0;            // 1 - (timing_rms_fit / timing_rms_identity)^2
   GlobalAlignment global;                 // step 0
   PostureRatios posture;                  // step 7
   std::size_t arm_bends = 0;              // elbow minima measured (both arms)

@@ -107,6 +107,9 @@ void print_learned(const char* what, const Learned& l) {
               p.timing.peak_fraction, p.timing.start_with_b ? 'B' : 'A', p.knee_ratio, l.report.bends.size(),
               p.posture.up_down, p.posture.arm, l.report.arm_bends, p.posture.lean, p.posture.head,
               l.report.global.done ? "yes" : "no", l.report.global.speed_ratio);
+  std::printf("    medians: amount %.3f frames, peak %.3f; profile peak %.3f; fit rms %.3f vs identity %.3f frames\n",
+              l.report.median_amount_frames, l.report.median_peak_fraction, l.report.profile_peak_fraction,
+              l.report.timing_rms_fit, l.report.timing_rms_identity);
   std::printf("    spread:");
   for (const auto& [k, v] : l.report.spread) std::printf(" %s %.4f", k.c_str(), v);
   std::printf("\n");
@@ -122,6 +125,7 @@ void expect_generator(const Learned& l) {
   EXPECT_NEAR(1 - p.knee_ratio, 0.12, 0.012);  // its distance from 1 too: the size of the change
   EXPECT_NEAR(p.timing.amount_seconds * 30, 2.0, 0.2);
   EXPECT_NEAR(p.timing.peak_fraction, 1.0 / 3, 1.0 / 30);
+  EXPECT_GT(l.report.timing_explained, 0.5);
   EXPECT_FALSE(p.timing.start_with_b);
   EXPECT_NEAR(p.posture.up_down, 1, 0.1);
   EXPECT_NEAR(p.posture.arm, 1, 0.1);
@@ -252,8 +256,19 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
   const Timing to = timing_against(s.bn_normal.skeleton, out, s.bn_happy.motion);
   std::printf("  timing vs happy by DTW: residual %.3f -> %.3f frames, cost per step %.4f -> %.4f\n", tn.residual_frames,
               to.residual_frames, tn.cost_per_step, to.cost_per_step);
-  EXPECT_LT(to.residual_frames, tn.residual_frames);
-  EXPECT_LT(to.cost_per_step, tn.cost_per_step);
+  // And learn's own per-segment DTW (on the knee, after the global alignment): how much of the
+  // timing between normal and happy the preset's A/B warp explains. The walk's segments go
+  // B, B, B, ... (letters above), which no alternation can follow, so the amount is 0 and the
+  // timing is exactly the plain conversion's: not closer, not further.
+  std::printf("  learn's per-segment DTW: displacement %.3f frames RMS, the best A/B warp leaves %.3f (explains "
+              "%.1f %%, fallback to the fit: %s): amount %.3f frames applied\n",
+              s.bandai.report.timing_rms_identity, s.bandai.report.timing_rms_fit,
+              100 * s.bandai.report.timing_explained, s.bandai.report.timing_fallback ? "yes" : "no",
+              s.bandai.preset.timing.amount_seconds * 30);
+  EXPECT_LT(s.bandai.report.timing_explained, 0.25);
+  EXPECT_EQ(s.bandai.preset.timing.amount_seconds, 0.0);
+  EXPECT_NEAR(to.residual_frames, tn.residual_frames, 1e-9);
+  EXPECT_LT(to.cost_per_step, tn.cost_per_step);  // the pose as a whole is closer after DTW
 }
 
 // Applied to a different dance: frame count and every boundary exactly (the warp shows each

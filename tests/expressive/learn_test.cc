@@ -77,7 +77,8 @@ TEST(Learn, GroundTruthGivesTheGeneratorsParameters) {
   EXPECT_NE(s.about.find("natural.bvh"), std::string::npos) << s.about;
   EXPECT_NE(s.about.find("happy.bvh"), std::string::npos) << s.about;
   // Bounds from what is measured (2x, or float noise where it is exact): knee ratio and every bend
-  // 0.88 within 3e-16; amount 2.05 frames (made with 2); peak 0.307 (made with 1/3).
+  // 0.88 within 3e-16; amount 2.05 frames (made with 2); peak 0.325 (made with 1/3; the mean
+  // profile's peak, the median of the per-segment argmaxes gave 0.307).
   EXPECT_NEAR(s.knee_ratio, 0.88, 1e-9);
   for (const LearnBend& b : rep.bends) EXPECT_NEAR(b.ratio, 0.88, 1e-9) << "side " << b.side << " frame " << b.frame;
   EXPECT_FALSE(s.timing.start_with_b);
