@@ -158,6 +158,10 @@ inline constexpr Text kLearnTiming{"  timing: {} segments ({} used) {}, amount {
                                    "peak at {:.2f} of the segment, start with {}\n",
                                    "  タイミング: 区間 {}（使用 {}）{}、量 {:.3f} 秒（ばらつき {:.3f} 秒、{:.2f} フレーム）、"
                                    "区間の {:.2f} の位置で最大、{} から始める\n"};
+inline constexpr Text kLearnTimingNotApplied{"  timing not applied: the best A/B alternation explains {:.0f} % of the measured "
+                                             "warp (needs {:.0f} %); the segments' median amount was {:.2f} frames\n",
+                                             "  タイミングは適用しません: A/B の交互の最良の当てはめでも測ったずれの {:.0f} % しか"
+                                             "説明できません（{:.0f} % 必要）。区間の量の中央値は {:.2f} フレームでした\n"};
 inline constexpr Text kLearnKnee{"  knee ratio {:.3f} (spread {:.3f}, {} bends)\n",
                                  "  膝の比 {:.3f}（ばらつき {:.3f}、曲げ {} 回）\n"};
 inline constexpr Text kLearnPosture{"  posture ratios: up-down {:.3f} (spread {:.3f}), arm {:.3f} (spread {:.3f}, {} elbow "

@@ -655,7 +655,7 @@ TEST(Learn, WritesAPresetConvertAcceptsAndNeverOverwritesWithoutForce) {
   const fs::path preset = dir / "mine.json";
   CliRun r = odoru("learn " + natural + " " + happy + " -o " + quote(u8(preset)) + " --name learned-happy");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("16 segments (ABABABABABABABAB)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("16 segments (16 used) ABABABABABABABAB"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("knee ratio 0.880"), std::string::npos) << r.output;
   std::ifstream in(preset);  // closed before odoru replaces the file (Windows refuses an open one)
   const json j = json::parse(in);
@@ -680,12 +680,49 @@ TEST(Learn, WritesAPresetConvertAcceptsAndNeverOverwritesWithoutForce) {
   r = odoru("learn " + natural + " " + happy + " -o " + quote(u8(preset)) + " --force");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(json::parse(std::ifstream(preset))["name"], "mine");  // the output's stem
-  // A take of another length is refused, and nothing is written.
+  // An odd number of takes is refused, and nothing is written.
   const fs::path other = dir / "other.json";
-  r = odoru("learn " + natural + " " + quote(u8(samples / "dance.bvh")) + " -o " + quote(u8(other)));
+  r = odoru("learn " + natural + " " + happy + " " + natural + " -o " + quote(u8(other)));
   EXPECT_NE(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("frames"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("pairs of files"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(other));
+}
+
+// Issue 15: several pairs averaged, the provenance in the JSON (file names, sha256 as
+// sha256sum printed it for the committed samples, which a test regenerates byte for byte; the
+// date), the consistency line, and the same in Japanese.
+TEST(Learn, SeveralPairsCarryTheirProvenance) {
+  const fs::path dir = temp_dir("learn_pairs");
+  const fs::path samples = odoru::test::source_dir() / "samples";
+  const std::string natural = quote(u8(samples / "natural.bvh")), happy = quote(u8(samples / "happy.bvh"));
+  const fs::path preset = dir / "二組.json";
+  CliRun r = odoru("learn " + natural + " " + happy + " " + natural + " " + happy + " -o " + quote(u8(preset)));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("consistency over 2 pairs"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("knee 0.00"), std::string::npos) << r.output;  // the same pair twice: no spread
+  std::ifstream in(preset);
+  const json j = json::parse(in);
+  in.close();
+  EXPECT_EQ(j["name"], "二組");
+  const json& pairs = j["provenance"]["pairs"];
+  ASSERT_EQ(pairs.size(), 2u);
+  EXPECT_EQ(pairs[1]["natural"]["file"], "natural.bvh");
+  EXPECT_EQ(pairs[1]["natural"]["sha256"], "2e7c0e8f9fb678d4a85c75e380f9f9405c779af731811c8b8dcbf075057c9bd8");
+  EXPECT_EQ(pairs[1]["styled"]["sha256"], "8fb96ecfa6a38767c3e997a3af513f1498dc154cd6182ca341f186b76fc155e7");
+  EXPECT_EQ(j["provenance"]["tool"], "odoru learn");
+  const std::string date = j["provenance"]["date"];
+  ASSERT_EQ(date.size(), 20u) << date;  // 2026-12-18T10:00:00Z
+  EXPECT_EQ(date[4], '-');
+  EXPECT_EQ(date[10], 'T');
+  EXPECT_EQ(date[19], 'Z');
+  EXPECT_NEAR(j["knee"]["ratio"].get<double>(), 0.88, 0.01);
+  r = odoru("learn " + natural + " " + happy + " -o " + quote(u8(dir / "ja.json")), {{"ODORU_LANG", "ja"}});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("を学習しました"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("膝の比 0.880"), std::string::npos) << r.output;
+  r = odoru("learn " + natural + " -o " + quote(u8(dir / "ja2.json")), {{"ODORU_LANG", "ja"}});
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 つ 1 組"), std::string::npos) << r.output;
 }
 
 // preview: one self-contained HTML page with both takes' joint positions for every frame
