@@ -156,7 +156,7 @@ TEST(Posture, IdentityLeavesTheMotionBitForBit) {
   r::Motion m = still(b, 20);
   for (std::size_t f = 0; f < 20; ++f) {
     m.rotation(f, static_cast<std::size_t>(b.spine)) = about_x(static_cast<double>(f));
-    m.rotation(f, static_cast<std::size_t>(b.lower_arm[0])) = r::Quat(Eigen::AngleAxisd(0.05 * f, r::Vec3::UnitY()));
+    m.rotation(f, static_cast<std::size_t>(b.lower_arm[0])) = r::Quat(Eigen::AngleAxisd(0.05 * static_cast<double>(f), r::Vec3::UnitY()));
   }
   const r::Motion input = m;
   PostureRatios pr{1.3, 0.9, 1.4, 0.95};
