@@ -68,18 +68,22 @@ r::Motion stretched(const r::Motion& m) {
   return apply_time_warp(m, t);
 }
 
-struct Shared {
+struct Synthetic {
   test::LoadedTake natural, happy;
   r::Motion happy_slow;
   Learned same, slow;
-  bool have_bandai = false;
-  test::LoadedTake bn_normal, bn_happy;
-  Learned bandai;
+};
+struct Bandai {
+  bool present = false;
+  test::LoadedTake normal, happy;
+  Learned learned;
 };
 
-const Shared& shared() {
-  static const std::unique_ptr<Shared> s = [] {
-    auto q = std::make_unique<Shared>();
+// Each computed once per test process, only by the tests that need it (ctest runs every test in
+// its own process).
+const Synthetic& synthetic() {
+  static const std::unique_ptr<Synthetic> s = [] {
+    auto q = std::make_unique<Synthetic>();
     q->natural = test::load_bvh_take(test::source_dir() / "samples" / "natural.bvh");
     q->happy = test::load_bvh_take(test::source_dir() / "samples" / "happy.bvh");
     if (q->natural.ok && q->happy.ok) {
@@ -87,12 +91,20 @@ const Shared& shared() {
       q->same = learn(q->natural, q->happy, q->happy.motion, "natural.bvh", "happy.bvh");
       q->slow = learn(q->natural, q->happy, q->happy_slow, "natural.bvh", "happy +10 %");
     }
+    return q;
+  }();
+  return *s;
+}
+
+const Bandai& bandai() {
+  static const std::unique_ptr<Bandai> s = [] {
+    auto q = std::make_unique<Bandai>();
     const auto dir = test::shared_data() / "bvh";
     if (std::filesystem::exists(dir / "bn1_walk_normal_001.bvh") && std::filesystem::exists(dir / "bn1_walk_happy_001.bvh")) {
-      q->have_bandai = true;
-      q->bn_normal = test::load_bvh_take(dir / "bn1_walk_normal_001.bvh");
-      q->bn_happy = test::load_bvh_take(dir / "bn1_walk_happy_001.bvh");
-      q->bandai = learn(q->bn_normal, q->bn_happy, q->bn_happy.motion, "bn1_walk_normal_001.bvh", "bn1_walk_happy_001.bvh");
+      q->present = true;
+      q->normal = test::load_bvh_take(dir / "bn1_walk_normal_001.bvh");
+      q->happy = test::load_bvh_take(dir / "bn1_walk_happy_001.bvh");
+      q->learned = learn(q->normal, q->happy, q->happy.motion, "bn1_walk_normal_001.bvh", "bn1_walk_happy_001.bvh");
     }
     return q;
   }();
@@ -134,7 +146,7 @@ void expect_generator(const Learned& l) {
 }
 
 TEST(LearnData, SyntheticPairGivesTheGeneratorsParameters) {
-  const Shared& s = shared();
+  const Synthetic& s = synthetic();
   ASSERT_TRUE(s.natural.ok && s.happy.ok);
   print_learned("natural -> happy", s.same);
   expect_generator(s.same);
@@ -142,7 +154,7 @@ TEST(LearnData, SyntheticPairGivesTheGeneratorsParameters) {
 }
 
 TEST(LearnData, StretchedCopyGivesTheSameParameters) {
-  const Shared& s = shared();
+  const Synthetic& s = synthetic();
   ASSERT_TRUE(s.natural.ok && s.happy.ok);
   ASSERT_EQ(s.happy_slow.frames, 265u);
   print_learned("natural -> happy stretched 10 %", s.slow);
@@ -221,22 +233,22 @@ Timing timing_against(const r::Skeleton& s, const r::Motion& a, const r::Motion&
 }
 
 TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
-  const Shared& s = shared();
-  if (!s.have_bandai) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
-  ASSERT_TRUE(s.bn_normal.ok && s.bn_happy.ok);
-  EXPECT_EQ(s.bn_normal.raw.frames, 195u);  // the files' frames (MANIFEST.tsv); at exactly 30 fps
-  EXPECT_EQ(s.bn_happy.raw.frames, 213u);   // after resampling (frame time 0.0333333 s): 194 and 212
-  print_learned("bandai walk normal -> happy", s.bandai);
-  ASSERT_TRUE(s.bandai.ok) << s.bandai.error;
-  EXPECT_TRUE(s.bandai.report.global.done);
+  const Bandai& s = bandai();
+  if (!s.present) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
+  ASSERT_TRUE(s.normal.ok && s.happy.ok);
+  EXPECT_EQ(s.normal.raw.frames, 195u);  // the files' frames (MANIFEST.tsv); at exactly 30 fps
+  EXPECT_EQ(s.happy.raw.frames, 213u);   // after resampling (frame time 0.0333333 s): 194 and 212
+  print_learned("bandai walk normal -> happy", s.learned);
+  ASSERT_TRUE(s.learned.ok) << s.learned.error;
+  EXPECT_TRUE(s.learned.report.global.done);
   StyleOptions so;
-  so.euler_orders = bvh_euler_orders(s.bn_normal.bvh);
+  so.euler_orders = bvh_euler_orders(s.normal.bvh);
   StyleReport rep;
-  const r::Motion out = apply_style(s.bn_normal.skeleton, s.bn_normal.motion, s.bandai.preset, so, &rep);
-  ASSERT_EQ(out.frames, s.bn_normal.motion.frames);
-  const Features fn = features(s.bn_normal.skeleton, s.bn_normal.motion);
-  const Features fo = features(s.bn_normal.skeleton, out);
-  const Features fh = features(s.bn_happy.skeleton, s.bn_happy.motion);
+  const r::Motion out = apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, &rep);
+  ASSERT_EQ(out.frames, s.normal.motion.frames);
+  const Features fn = features(s.normal.skeleton, s.normal.motion);
+  const Features fo = features(s.normal.skeleton, out);
+  const Features fh = features(s.happy.skeleton, s.happy.motion);
   struct Row {
     const char* name;
     double Features::*field;
@@ -252,8 +264,8 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
                 fo.*(row.field), fh.*(row.field), before, after);
     EXPECT_LT(after, before) << row.name;
   }
-  const Timing tn = timing_against(s.bn_normal.skeleton, s.bn_normal.motion, s.bn_happy.motion);
-  const Timing to = timing_against(s.bn_normal.skeleton, out, s.bn_happy.motion);
+  const Timing tn = timing_against(s.normal.skeleton, s.normal.motion, s.happy.motion);
+  const Timing to = timing_against(s.normal.skeleton, out, s.happy.motion);
   std::printf("  timing vs happy by DTW: residual %.3f -> %.3f frames, cost per step %.4f -> %.4f\n", tn.residual_frames,
               to.residual_frames, tn.cost_per_step, to.cost_per_step);
   // And learn's own per-segment DTW (on the knee, after the global alignment): how much of the
@@ -262,11 +274,11 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
   // timing is exactly the plain conversion's: not closer, not further.
   std::printf("  learn's per-segment DTW: displacement %.3f frames RMS, the best A/B warp leaves %.3f (explains "
               "%.1f %%, fallback to the fit: %s): amount %.3f frames applied\n",
-              s.bandai.report.timing_rms_identity, s.bandai.report.timing_rms_fit,
-              100 * s.bandai.report.timing_explained, s.bandai.report.timing_fallback ? "yes" : "no",
-              s.bandai.preset.timing.amount_seconds * 30);
-  EXPECT_LT(s.bandai.report.timing_explained, 0.25);
-  EXPECT_EQ(s.bandai.preset.timing.amount_seconds, 0.0);
+              s.learned.report.timing_rms_identity, s.learned.report.timing_rms_fit,
+              100 * s.learned.report.timing_explained, s.learned.report.timing_fallback ? "yes" : "no",
+              s.learned.preset.timing.amount_seconds * 30);
+  EXPECT_LT(s.learned.report.timing_explained, 0.25);
+  EXPECT_EQ(s.learned.preset.timing.amount_seconds, 0.0);
   EXPECT_NEAR(to.residual_frames, tn.residual_frames, 1e-9);
   EXPECT_LT(to.cost_per_step, tn.cost_per_step);  // the pose as a whole is closer after DTW
 }
@@ -298,15 +310,16 @@ void expect_boundaries_kept(const char* what, const test::LoadedTake& t, const S
 }
 
 TEST(LearnData, PresetFromOnePairKeepsEveryOtherDancesFramesAndBoundaries) {
-  const Shared& s = shared();
-  if (!s.have_bandai) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
-  ASSERT_TRUE(s.bandai.ok) << s.bandai.error;
+  const Bandai& b = bandai();
+  if (!b.present) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
+  ASSERT_TRUE(b.learned.ok) << b.learned.error;
+  const Synthetic& s = synthetic();
   ASSERT_TRUE(s.slow.ok) << s.slow.error;
   const auto dir = test::shared_data() / "bvh";
   for (const char* name : {"perfume_A_test.bvh", "cmu_94_01_stefang.bvh", "vicon_6ch_all_joints.bvh", "xia_neutral_01_000.bvh"}) {
     ODORU_REAL_FILE(path, std::string("bvh/") + name);
     const test::LoadedTake t = test::load_bvh_take(path);
-    expect_boundaries_kept(name, t, s.bandai.preset);
+    expect_boundaries_kept(name, t, b.learned.preset);
   }
   // The synthetic pair's preset on the project's own sample dance.
   expect_boundaries_kept("samples/dance.bvh (ground-truth preset)", test::load_bvh_take(test::source_dir() / "samples" / "dance.bvh"),
@@ -346,7 +359,7 @@ TEST(LearnData, AveragingTwoPresetsByHand) {
 
 // The synthetic pair and its stretched copy averaged: the same parameters, consistent.
 TEST(LearnData, TwoPairsOfTheSameStyleAgree) {
-  const Shared& s = shared();
+  const Synthetic& s = synthetic();
   ASSERT_TRUE(s.same.ok && s.slow.ok);
   const StylePreset both[] = {s.same.preset, s.slow.preset};
   std::vector<std::pair<std::string, double>> consistency;
@@ -403,14 +416,14 @@ TEST(LearnData, PostureAndProvenanceRoundTrip) {
 // Takes that cannot be the same content: 20 frames of the Natural against all 241 (DTW spreads
 // the 20 over the 241, 12 times as slow).
 TEST(LearnData, TooLittleOverlapSaysSo) {
-  const Shared& s = shared();
-  ASSERT_TRUE(s.natural.ok);
+  const test::LoadedTake natural = test::load_bvh_take(test::source_dir() / "samples" / "natural.bvh");
+  ASSERT_TRUE(natural.ok);
   std::vector<double> t(20);
   for (std::size_t k = 0; k < t.size(); ++k) t[k] = static_cast<double>(k);
-  const r::Motion short_take = apply_time_warp(s.natural.motion, t);
+  const r::Motion short_take = apply_time_warp(natural.motion, t);
   LearnOptions o;
   o.natural_label = "natural.bvh";
-  auto e = learn_style(s.natural.skeleton, s.natural.motion, s.natural.skeleton, short_take, o);
+  auto e = learn_style(natural.skeleton, natural.motion, natural.skeleton, short_take, o);
   ASSERT_FALSE(e.ok());
   EXPECT_NE(e.error().what.find("not the same content"), std::string::npos) << e.error().what;
 }
