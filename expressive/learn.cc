@@ -775,8 +775,10 @@ StylePreset average_presets(std::span<const StylePreset> presets, const std::str
     field(out, t) = mean;
     out.provenance.spread.emplace_back(t.key, sd);
     if (consistency && t.identity >= 0) {
-      const double size = std::abs(mean - t.identity);
-      consistency->emplace_back(t.key, size > 1e-12 ? sd / size : (sd > 0 ? 1e9 : 0.0));
+      // A change smaller than the floor counts as the floor's size: pairs that agree on "no
+      // change" (a ratio of 1.00 +- 0.01) are consistent, not infinitely inconsistent.
+      const double floor = t.timing ? 0.5 / 30 : 0.05;  // half a frame at 30 fps; 5 %
+      consistency->emplace_back(t.key, sd / std::max(std::abs(mean - t.identity), floor));
     }
   }
   std::size_t b = 0;

@@ -212,8 +212,9 @@ struct LearnReport {
 // Several pairs averaged (issue 15): every ratio and timing number is the mean over `presets`,
 // start_with the majority (a tie takes the first's), the provenance's pairs concatenated and its
 // spread the standard deviation over the presets. `consistency` gets, per term, the spread over
-// pairs divided by the mean's distance from the identity (1 for ratios; the amount itself):
-// below 0.5 the pairs agree on the term's direction and size, above 1 they do not.
+// pairs divided by the mean's distance from the identity (1 for ratios; the amount itself), that
+// distance taken as at least 0.05 for a ratio and half a frame (1/60 s) for the amount: below
+// 0.5 the pairs agree on the term's direction and size, above 1 they do not.
 StylePreset average_presets(std::span<const StylePreset> presets, const std::string& name,
                             std::vector<std::pair<std::string, double>>* consistency = nullptr);
 

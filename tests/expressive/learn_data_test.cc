@@ -368,8 +368,7 @@ TEST(LearnData, TwoPairsOfTheSameStyleAgree) {
   for (const auto& [k, v] : consistency) std::printf(" %s %.3f", k.c_str(), v);
   std::printf("\n");
   std::map<std::string, double> cons(consistency.begin(), consistency.end());
-  EXPECT_LT(cons["knee"], 0.5);
-  EXPECT_LT(cons["amount_seconds"], 0.5);
+  for (const auto& [k, v] : consistency) EXPECT_LT(v, 0.5) << k;
   EXPECT_NEAR(m.knee_ratio, 0.88, 0.088);
   EXPECT_NEAR(m.timing.amount_seconds * 30, 2.0, 0.2);
 }
