@@ -188,6 +188,10 @@ formats::Result<GlobalAlignment> align_takes(const r::Skeleton& natural_skel, co
   int factor = std::max(1, o.global_upsample);
   while (factor > 1 && dbl(uz(n - 1) * uz(factor) + 1) * dbl(uz(m - 1) * uz(factor) + 1) > 9e6) --factor;
   g.factor = factor;
+  if (dbl(uz(n)) * dbl(uz(m)) > 9e6)
+    return learn_error(fmt::format("the takes are too long to align ({} x {} frames at 30 fps; the alignment keeps "
+                                   "one number per pair of frames, at most 3000 x 3000): cut them to the same passage",
+                                   n, m));
   const Eigen::MatrixXd a = upsample_cubic(role_pose_features(natural_skel, natural, roles), factor);
   const Eigen::MatrixXd b = upsample_cubic(role_pose_features(styled_skel, styled, roles), factor);
   DtwOptions dopt;
