@@ -427,5 +427,21 @@ TEST(LearnData, TooLittleOverlapSaysSo) {
   EXPECT_NE(e.error().what.find("not the same content"), std::string::npos) << e.error().what;
 }
 
+// Takes too long for the alignment's n x m table (3001 x 3002 frames, over 3000 x 3000): refused
+// before anything is allocated for it.
+TEST(LearnData, TooLongToAlignSaysSo) {
+  const test::LoadedTake natural = test::load_bvh_take(test::source_dir() / "samples" / "natural.bvh");
+  ASSERT_TRUE(natural.ok);
+  auto looped = [&](std::size_t frames) {
+    std::vector<double> t(frames);
+    for (std::size_t k = 0; k < frames; ++k) t[k] = static_cast<double>(k % 240);
+    return apply_time_warp(natural.motion, t);
+  };
+  LearnOptions o;
+  auto e = learn_style(natural.skeleton, looped(3001), natural.skeleton, looped(3002), o);
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.error().what.find("3001 x 3002"), std::string::npos) << e.error().what;
+}
+
 }  // namespace
 }  // namespace odoru::expressive
