@@ -44,7 +44,7 @@ f::Result<rt::MmdSkeleton> load_model(const std::filesystem::path& path) {
 }
 
 f::Result<rt::MmdSkeleton> load_model(const std::filesystem::path& path, f::Warnings& w) {
-  auto bytes = f::read_file(path);
+  auto bytes = f::load_file(path);
   if (!bytes.ok()) return bytes.error();
   f::Result<rt::MmdSkeleton> out = f::Diagnostic{tr(msg::kModelKind), "signature", 0, 0, f::Problem::kNotThisFormat};
   if (f::looks_like_pmx(bytes.value())) {
@@ -77,7 +77,7 @@ expressive::StyleOptions style_options(double strength, const std::string& part,
 }
 
 f::Result<Take> load_take(const std::filesystem::path& in, const rt::MmdSkeleton& model, std::string_view command) {
-  auto bytes = f::read_file(in);
+  auto bytes = f::load_file(in);
   if (!bytes.ok()) return bytes.error();
   f::Warnings warnings;
   Take t;

@@ -338,7 +338,7 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
   auto style = load_style(o.style);
   if (!style.ok()) return failed(in, style.error());
 
-  auto bytes = f::read_file(in);
+  auto bytes = f::load_file(in);
   if (!bytes.ok()) return failed(in, bytes.error());
   f::Warnings warnings;
   // The tempo is estimated only when keys go on a beat grid and no --bpm is given.

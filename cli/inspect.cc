@@ -4,7 +4,6 @@
 
 #include <cctype>
 #include <optional>
-#include <set>
 #include <string>
 
 #include "formats/bvh.h"
@@ -36,42 +35,23 @@ std::string name_utf8(const std::array<std::uint8_t, N>& field, std::size_t size
   return text::cp932_to_utf8(text::until_nul(f::Bytes(field.data(), size)));
 }
 
-template <class Keys>
-std::size_t distinct_names(const Keys& keys) {
-  std::set<std::string> names;
-  for (const auto& k : keys) {
-    const f::Bytes n = text::until_nul(k.name);
-    names.emplace(reinterpret_cast<const char*>(n.data()), n.size());
-  }
-  return names.size();
-}
-
-json summarise_vmd(const f::VmdMotion& m) {
-  std::size_t physics_off = 0;
-  for (const f::BoneKey& k : m.bones) physics_off += k.interpolation.physics_off();
-  std::set<std::string> ik_names;
-  for (const f::ShowIkKey& k : m.show_ik) {
-    for (const f::IkState& st : k.ik) {
-      const f::Bytes n = text::until_nul(st.name);
-      ik_names.emplace(reinterpret_cast<const char*>(n.data()), n.size());
-    }
-  }
+json summarise_vmd(const f::VmdCensus& c) {
   return {
       {"format", "vmd"},
-      {"version", m.version == f::VmdVersion::kV2 ? "0002" : "file"},
-      {"model_name", name_utf8(m.model_name, m.model_name_size())},
-      {"bone_keys", m.bones.size()},
-      {"morph_keys", m.morphs.size()},
-      {"camera_keys", m.cameras.size()},
-      {"light_keys", m.lights.size()},
-      {"shadow_keys", m.shadows.size()},
-      {"ik_keys", m.show_ik.size()},
-      {"bones", distinct_names(m.bones)},
-      {"morphs", distinct_names(m.morphs)},
-      {"ik_states", ik_names.size()},  // distinct IK bones switched by the show/IK keys
-      {"physics_off_keys", physics_off},
-      {"last_frame", f::last_frame(m)},
-      {"sections", m.sections},
+      {"version", c.version == f::VmdVersion::kV2 ? "0002" : "file"},
+      {"model_name", name_utf8(c.model_name, c.model_name_size())},
+      {"bone_keys", c.bone_keys},
+      {"morph_keys", c.morph_keys},
+      {"camera_keys", c.camera_keys},
+      {"light_keys", c.light_keys},
+      {"shadow_keys", c.shadow_keys},
+      {"ik_keys", c.ik_keys},
+      {"bones", c.bones},
+      {"morphs", c.morphs},
+      {"ik_states", c.ik_states},  // distinct IK bones switched by the show/IK keys
+      {"physics_off_keys", c.physics_off_keys},
+      {"last_frame", c.last_frame},
+      {"sections", c.sections},
   };
 }
 
@@ -134,17 +114,17 @@ bool looks_like_text(f::Bytes bytes) {
 
 json inspect_file(const std::filesystem::path& path) {
   json out = {{"file", f::path_utf8(path)}};
-  auto bytes = f::read_file(path);
+  auto bytes = f::load_file(path);
   if (!bytes.ok()) {
     out["error"] = f::describe(bytes.error(), f::path_utf8(path));
     return out;
   }
-  const f::Bytes data = bytes.value();
+  const f::Bytes data = bytes.value().bytes();
   f::Warnings warnings;
   json summary;
   std::optional<f::Diagnostic> error;
   if (f::looks_like_vmd(data)) {
-    auto r = f::read_vmd(data, warnings);
+    auto r = f::census_vmd(data, warnings);  // counted in place: inspect decodes no key
     if (r.ok()) summary = summarise_vmd(r.value()); else error = r.error();
   } else if (f::looks_like_pmx(data)) {
     auto r = f::read_pmx(data, warnings);
@@ -158,7 +138,7 @@ json inspect_file(const std::filesystem::path& path) {
     auto r = f::read_pmd(data, warnings);
     if (r.ok()) summary = summarise_model(f::summarize(r.value()), "pmd", "1.0"); else error = r.error();
   } else if (f::looks_like_bvh(data)) {
-    auto r = f::read_bvh(data, warnings);
+    auto r = f::read_bvh(data, warnings, f::BvhValues::kSkip);  // inspect prints no value
     if (r.ok()) summary = summarise_bvh(r.value()); else error = r.error();
   } else if (looks_like_text(data)) {
     summary = summarise_text(data);

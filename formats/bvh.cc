@@ -74,11 +74,12 @@ struct Token {
 
 class Reader {
  public:
-  Reader(Bytes data, Warnings& warnings)
+  Reader(Bytes data, Warnings& warnings, BvhValues keep)
       : begin_(reinterpret_cast<const char*>(data.data())),
         end_(begin_ + data.size()),
         p_(begin_),
-        warnings_(warnings) {}
+        warnings_(warnings),
+        keep_values_(keep == BvhValues::kKeep) {}
 
   Result<BvhMotion> run() {
     if (!hierarchy() || !motion()) return std::move(*error_);
@@ -413,8 +414,9 @@ class Reader {
     }
     m_.frame_count = static_cast<std::size_t>(frames);
     const std::size_t total = m_.frame_count * channels;
-    m_.values.resize(total);
-    return values(total, channels);
+    if (keep_values_) m_.values.resize(total);
+    const bool ok = values(total, channels);
+    return ok;
   }
 
   // The hot loop: whitespace skipping and fast_float straight into the preallocated rows. Lines
@@ -459,7 +461,8 @@ class Reader {
                                    describe_value(got, channels),
                                    quote(std::string_view(p, static_cast<std::size_t>(t - p)))));
       }
-      out[got++] = v;
+      if (keep_values_) out[got] = v;  // else checked and counted only
+      ++got;
       ++on_line;
       p = e;
     }
@@ -525,6 +528,7 @@ class Reader {
   const char* const end_;
   const char* p_;
   Warnings& warnings_;
+  const bool keep_values_;  // false: the values are checked and counted, not stored
   std::optional<Diagnostic> error_;
   std::string_view section_ = "HIERARCHY";
   BvhMotion m_;
@@ -571,7 +575,9 @@ bool looks_like_bvh(Bytes data) {
   return s.substr(0, 9) == "HIERARCHY";
 }
 
-Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings) { return Reader(data, warnings).run(); }
+Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings, BvhValues values) {
+  return Reader(data, warnings, values).run();
+}
 
 std::string write_bvh(const BvhMotion& m) {
   const std::size_t n = m.joints.size();

@@ -90,7 +90,11 @@ struct BvhMotion {
 // True when the bytes start with "HIERARCHY" after an optional UTF-8 BOM and whitespace.
 bool looks_like_bvh(Bytes data);
 
-Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings);
+// kSkip checks every value exactly as kKeep does (same errors, same warnings) but stores none:
+// `values` comes back empty while frame_count says how many frames the file holds. For
+// `odoru inspect`, which prints the counts only.
+enum class BvhValues { kKeep, kSkip };
+Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings, BvhValues values = BvhValues::kKeep);
 
 // Standard layout: tab indentation (capped at 64 tabs), LF line endings, every number in the
 // shortest form that reads back to the identical double (bit for bit, -0 included), so

@@ -5,7 +5,11 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
+#include <optional>
+#include <new>
 #include <random>
+#include <utility>
 #include <system_error>
 #include <thread>
 
@@ -14,6 +18,7 @@
 #else
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -137,7 +142,10 @@ bool write_all(int fd, std::span<const std::uint8_t> bytes) {
 
 #ifdef _WIN32
 
-Result<std::vector<std::uint8_t>> read_file(const fs::path& path) {
+// Opens `path`, checks its size, and reads it whole into room(size) (nullptr from room: not
+// enough memory); returns the bytes read, which are fewer when the file shrank meanwhile.
+static Result<std::size_t> read_whole(const fs::path& path,
+                                      const std::function<std::uint8_t*(std::size_t)>& room) {
   Handle f;
   f.h = CreateFileW(path.c_str(), GENERIC_READ, FILE_SHARE_READ | FILE_SHARE_WRITE | FILE_SHARE_DELETE, nullptr,
                     OPEN_EXISTING, FILE_ATTRIBUTE_NORMAL | FILE_FLAG_SEQUENTIAL_SCAN, nullptr);
@@ -153,12 +161,14 @@ Result<std::vector<std::uint8_t>> read_file(const fs::path& path) {
   LARGE_INTEGER size{};
   if (!GetFileSizeEx(f.h, &size)) return open_error("cannot tell the file's size", Problem::kReadFailed);
   if (static_cast<std::uint64_t>(size.QuadPart) > kMaxInputBytes) return too_large(static_cast<std::uint64_t>(size.QuadPart));
-  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size.QuadPart));
+  const std::size_t want_all = static_cast<std::size_t>(size.QuadPart);
+  std::uint8_t* const dst = room(want_all);
+  if (dst == nullptr && want_all != 0) return open_error("not enough memory to read the file", Problem::kTooLarge);
   std::size_t done = 0;
-  while (done < bytes.size()) {
+  while (done < want_all) {
     DWORD got = 0;
-    const DWORD want = static_cast<DWORD>(std::min<std::size_t>(bytes.size() - done, 1u << 30));
-    if (!ReadFile(f.h, bytes.data() + done, want, &got, nullptr)) {
+    const DWORD want = static_cast<DWORD>(std::min<std::size_t>(want_all - done, 1u << 30));
+    if (!ReadFile(f.h, dst + done, want, &got, nullptr)) {
       const DWORD e = GetLastError();
       if (is_lock(e)) return open_error("another program has the file open and locked", Problem::kLocked);
       return Diagnostic{fmt::format("read failed: {}", system_message(e)), "open", done, 0, Problem::kReadFailed};
@@ -166,8 +176,7 @@ Result<std::vector<std::uint8_t>> read_file(const fs::path& path) {
     if (got == 0) break;
     done += got;
   }
-  bytes.resize(done);
-  return bytes;
+  return done;
 }
 
 Result<Done> write_file_atomic(const fs::path& path, std::span<const std::uint8_t> bytes, Overwrite overwrite) {
@@ -221,7 +230,10 @@ Result<Done> write_file_atomic(const fs::path& path, std::span<const std::uint8_
 
 #else
 
-Result<std::vector<std::uint8_t>> read_file(const fs::path& path) {
+// Opens `path`, checks its size, and reads it whole into room(size) (nullptr from room: not
+// enough memory); returns the bytes read, which are fewer when the file shrank meanwhile.
+static Result<std::size_t> read_whole(const fs::path& path,
+                                      const std::function<std::uint8_t*(std::size_t)>& room) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) {
     const int e = errno;
@@ -236,18 +248,19 @@ Result<std::vector<std::uint8_t>> read_file(const fs::path& path) {
   if (::fstat(fd, &st) != 0) return open_error("cannot tell the file's size", Problem::kReadFailed);
   if (S_ISDIR(st.st_mode)) return open_error("is a folder, not a file", Problem::kIsFolder);
   if (static_cast<std::uint64_t>(st.st_size) > kMaxInputBytes) return too_large(static_cast<std::uint64_t>(st.st_size));
-  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(st.st_size));
+  const std::size_t want = static_cast<std::size_t>(st.st_size);
+  std::uint8_t* const dst = room(want);
+  if (dst == nullptr && want != 0) return open_error("not enough memory to read the file", Problem::kTooLarge);
   std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::read(fd, bytes.data() + done, bytes.size() - done);
+  while (done < want) {
+    const ssize_t n = ::read(fd, dst + done, want - done);
     if (n < 0 && errno == EINTR) continue;
     if (n < 0)
       return Diagnostic{fmt::format("read failed: {}", system_message(errno)), "open", done, 0, Problem::kReadFailed};
     if (n == 0) break;  // the file shrank while read
     done += static_cast<std::size_t>(n);
   }
-  bytes.resize(done);
-  return bytes;
+  return done;
 }
 
 Result<Done> write_file_atomic(const fs::path& path, std::span<const std::uint8_t> bytes, Overwrite overwrite) {
@@ -327,5 +340,141 @@ Result<Done> write_file_atomic(const fs::path& path, std::span<const std::uint8_
 }
 
 #endif
+
+
+// ---- whole-file reads, both platforms --------------------------------------------------------
+
+Result<std::vector<std::uint8_t>> read_file(const fs::path& path) {
+  std::vector<std::uint8_t> bytes;
+  auto got = read_whole(path, [&](std::size_t n) {
+    bytes.resize(n);
+    return bytes.data();
+  });
+  if (!got.ok()) return got.error();
+  bytes.resize(got.value());
+  return bytes;
+}
+
+namespace {
+// Inputs from this size on get memory of their own, committed in one call: the pages are there
+// before read() copies into them (no page fault per 4 KiB, which is most of the cost of reading
+// a large file into a std::vector, with the zeroing the vector does first).
+constexpr std::size_t kOwnPagesFrom = std::size_t{1} << 20;
+
+std::uint8_t* allocate_pages(std::size_t n) {
+#ifdef _WIN32
+  return static_cast<std::uint8_t*>(VirtualAlloc(nullptr, n, MEM_COMMIT | MEM_RESERVE, PAGE_READWRITE));
+#else
+  void* p = mmap(nullptr, n, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+  return p == MAP_FAILED ? nullptr : static_cast<std::uint8_t*>(p);
+#endif
+}
+void free_pages(std::uint8_t* p, std::size_t n) {
+#ifdef _WIN32
+  (void)n;
+  VirtualFree(p, 0, MEM_RELEASE);
+#else
+  munmap(p, n);
+#endif
+}
+}  // namespace
+
+FileBytes::FileBytes(FileBytes&& other) noexcept
+    : data_(std::exchange(other.data_, nullptr)),
+      size_(std::exchange(other.size_, 0)),
+      capacity_(std::exchange(other.capacity_, 0)),
+      pages_(std::exchange(other.pages_, false)) {}
+
+FileBytes& FileBytes::operator=(FileBytes&& other) noexcept {
+  if (this != &other) {
+    release();
+    data_ = std::exchange(other.data_, nullptr);
+    size_ = std::exchange(other.size_, 0);
+    capacity_ = std::exchange(other.capacity_, 0);
+    pages_ = std::exchange(other.pages_, false);
+  }
+  return *this;
+}
+
+void FileBytes::release() {
+  if (data_ == nullptr) return;
+  if (pages_) {
+    free_pages(data_, capacity_);
+  } else {
+    delete[] data_;
+  }
+  data_ = nullptr;
+  size_ = capacity_ = 0;
+}
+
+#ifndef _WIN32
+namespace {
+// A mapped input that another program truncates while odoru reads it raises SIGBUS at the first
+// page past the new end. That is not a crash of odoru's making, but it must not look like one:
+// say what happened and exit with the failure status (nothing has been written by then; the
+// outputs are written from memory after every input was read).
+void input_truncated(int) {
+  static const char kText[] =
+      "odoru: an input file was cut short by another program while it was being read; nothing was written\n";
+  (void)!::write(2, kText, sizeof kText - 1);
+  _exit(1);
+}
+
+void catch_sigbus_once() {
+  static const bool installed = [] {
+    struct sigaction old {};
+    if (sigaction(SIGBUS, nullptr, &old) == 0 && old.sa_handler == SIG_DFL) {
+      struct sigaction sa {};
+      sa.sa_handler = input_truncated;
+      sigemptyset(&sa.sa_mask);
+      sigaction(SIGBUS, &sa, nullptr);
+    }
+    return true;
+  }();
+  (void)installed;
+}
+
+// Maps a regular file of at least kOwnPagesFrom bytes read-only with every page present
+// (MAP_POPULATE: one call instead of a fault per page, and no copy). Empty when it cannot.
+std::optional<std::pair<std::uint8_t*, std::size_t>> try_map(const fs::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::nullopt;
+  struct stat st {};
+  const bool fits = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) &&
+                    static_cast<std::uint64_t>(st.st_size) >= kOwnPagesFrom &&
+                    static_cast<std::uint64_t>(st.st_size) <= kMaxInputBytes;
+  void* p = fits ? mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0)
+                 : MAP_FAILED;
+  ::close(fd);  // the mapping keeps the file
+  if (p == MAP_FAILED) return std::nullopt;
+  catch_sigbus_once();
+  return std::pair{static_cast<std::uint8_t*>(p), static_cast<std::size_t>(st.st_size)};
+}
+}  // namespace
+#endif
+
+Result<FileBytes> load_file(const fs::path& path) {
+#ifndef _WIN32
+  if (auto mapped = try_map(path)) {
+    FileBytes out;
+    out.data_ = mapped->first;
+    out.size_ = out.capacity_ = mapped->second;
+    out.pages_ = true;  // released with munmap, as allocate_pages' are
+    return out;
+  }
+#endif
+  FileBytes out;
+  auto got = read_whole(path, [&](std::size_t n) -> std::uint8_t* {
+    if (n == 0) return nullptr;
+    out.capacity_ = n;
+    out.pages_ = n >= kOwnPagesFrom;
+    out.data_ = out.pages_ ? allocate_pages(n) : new (std::nothrow) std::uint8_t[n];  // not zeroed
+    if (out.data_ == nullptr) out.capacity_ = 0;
+    return out.data_;  // nullptr: read_whole says there is not enough memory
+  });
+  if (!got.ok()) return got.error();
+  out.size_ = got.value();
+  return out;
+}
 
 }  // namespace odoru::formats

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "formats/byte_io.h"
 #include "formats/diagnostics.h"
 
 namespace odoru::formats {
@@ -30,6 +31,38 @@ namespace odoru::formats {
 inline constexpr std::uintmax_t kMaxInputBytes = std::uintmax_t{1} << 30;
 
 Result<std::vector<std::uint8_t>> read_file(const std::filesystem::path& path);
+
+// A whole file in memory, never zeroed first. On Linux a regular file of 1 MiB or more is mapped
+// read-only with all its pages present (no copy, no page fault per 4 KiB); elsewhere, and for
+// smaller files, it is read in one go into memory committed in one call. What the main inputs
+// are read with; move-only. Should another program cut a mapped file short while odoru reads
+// it, odoru says so and exits with status 1 (SIGBUS handler) rather than read past its end.
+class FileBytes {
+ public:
+  FileBytes() = default;
+  FileBytes(FileBytes&& other) noexcept;
+  FileBytes& operator=(FileBytes&& other) noexcept;
+  FileBytes(const FileBytes&) = delete;
+  FileBytes& operator=(const FileBytes&) = delete;
+  ~FileBytes() { release(); }
+
+  Bytes bytes() const { return {data_, size_}; }
+  operator Bytes() const { return bytes(); }
+  const std::uint8_t* data() const { return data_; }
+  std::size_t size() const { return size_; }
+
+ private:
+  friend Result<FileBytes> load_file(const std::filesystem::path& path);
+  void release();
+
+  std::uint8_t* data_ = nullptr;
+  std::size_t size_ = 0;
+  std::size_t capacity_ = 0;  // what was allocated (the file may have shrunk while read)
+  bool pages_ = false;        // allocated as pages of its own (else new[])
+};
+
+// The same errors as read_file.
+Result<FileBytes> load_file(const std::filesystem::path& path);
 
 enum class Overwrite { kRefuse, kAllow };
 

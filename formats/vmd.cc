@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <optional>
 #include <string_view>
-#include <unordered_set>
 
 #include "formats/text.h"
 
@@ -16,33 +16,90 @@ constexpr std::string_view kSignatureV2 = "Vocaloid Motion Data 0002";
 constexpr std::string_view kSignatureOld = "Vocaloid Motion Data file";
 constexpr std::size_t kSignatureCompare = 25;  // bytes after these 25 are NUL and junk
 
-// Checks each distinct name once; warns once per file for names that are not valid CP932.
+// A name field's bytes up to its NUL, zero-padded: equal keys are equal names.
+using NameKey = std::array<std::uint64_t, 3>;  // room for the 20-byte IK names
+
+NameKey name_key(const std::uint8_t* field, std::size_t size) {
+  std::array<std::uint8_t, sizeof(NameKey)> b{};
+  // A plain loop: for 15 or 20 bytes it beats a library memchr call (measured: 40 % of inspect).
+  for (std::size_t i = 0; i < size && field[i] != 0; ++i) b[i] = field[i];
+  NameKey key;
+  std::memcpy(key.data(), b.data(), sizeof key);
+  return key;
+}
+
+// The distinct names seen, in an open-addressing table (power-of-two size, at most half full).
+class NameSet {
+ public:
+  // True when `key` was not in the set before.
+  bool insert(const NameKey& key) {
+    if (2 * (count_ + 1) > slots_.size()) grow();
+    std::size_t i = hash(key) & (slots_.size() - 1);
+    while (used_[i]) {
+      if (slots_[i] == key) return false;
+      i = (i + 1) & (slots_.size() - 1);
+    }
+    used_[i] = 1;
+    slots_[i] = key;
+    ++count_;
+    return true;
+  }
+  std::size_t size() const { return count_; }
+
+ private:
+  static std::size_t hash(const NameKey& k) {
+    std::uint64_t h = (k[0] ^ (k[1] * 0x9E3779B97F4A7C15ull) ^ (k[2] * 0xC2B2AE3D27D4EB4Full)) * 0xFF51AFD7ED558CCDull;
+    return static_cast<std::size_t>(h ^ (h >> 29));
+  }
+  void grow() {
+    std::vector<NameKey> old_slots = std::move(slots_);
+    std::vector<std::uint8_t> old_used = std::move(used_);
+    slots_.assign(old_slots.empty() ? 64 : 2 * old_slots.size(), NameKey{});
+    used_.assign(slots_.size(), 0);
+    count_ = 0;
+    for (std::size_t i = 0; i < old_slots.size(); ++i)
+      if (old_used[i]) insert(old_slots[i]);
+  }
+  std::vector<NameKey> slots_;
+  std::vector<std::uint8_t> used_;
+  std::size_t count_ = 0;
+};
+
+enum class NameKind { kBone, kMorph, kIk };
+
+// Counts the distinct names of each kind, comparing raw bytes (no string per key), and checks
+// each distinct name's CP932 once; warns once per file for names that are not valid CP932.
 class NameChecker {
  public:
   explicit NameChecker(Warnings& warnings) : warnings_(warnings) {}
 
-  template <std::size_t N>
-  void check(const std::array<std::uint8_t, N>& field, std::size_t offset, const char* what) {
-    const Bytes name = text::until_nul(field);
-    const std::string_view key(reinterpret_cast<const char*>(name.data()), name.size());
-    if (key == previous_) return;  // keys of one bone usually come together
-    previous_.assign(key);
-    if (warned_ || !seen_.insert(previous_).second) return;
+  void check(const std::uint8_t* field, std::size_t size, std::size_t offset, NameKind kind) {
+    const NameKey key = name_key(field, size);
+    Last& last = last_[static_cast<int>(kind)];
+    if (last.valid && key == last.key) return;  // keys of one bone usually come together
+    last = {key, true};
+    if (!sets_[static_cast<int>(kind)].insert(key) || warned_) return;
     bool invalid = false;
-    const std::string decoded = text::cp932_to_utf8(name, &invalid);
+    const std::string decoded = text::cp932_to_utf8(text::until_nul(Bytes(field, size)), &invalid);
     if (invalid) {
+      static constexpr const char* kWhat[] = {"bone", "morph", "IK bone"};
       warnings_.push_back({fmt::format("{} name \"{}\" is not valid CP932 (shown with U+FFFD; its "
                                        "bytes are kept); later bad names are not reported",
-                                       what, decoded),
+                                       kWhat[static_cast<int>(kind)], decoded),
                            "names", offset, 0});
       warned_ = true;
     }
   }
+  std::size_t distinct(NameKind kind) const { return sets_[static_cast<int>(kind)].size(); }
 
  private:
+  struct Last {
+    NameKey key{};
+    bool valid = false;
+  };
   Warnings& warnings_;
-  std::string previous_;
-  std::unordered_set<std::string> seen_;
+  Last last_[3];
+  NameSet sets_[3];
   bool warned_ = false;
 };
 
@@ -56,43 +113,215 @@ constexpr SectionInfo kSections[6] = {
     {"self-shadow keys", kVmdSelfShadowKeySize}, {"show/IK keys", 0},
 };
 
-void read_bone(ByteReader& r, BoneKey& k) {
-  r.read(k.name);
-  r.read(k.frame);
-  r.read(k.position);
-  r.read(k.rotation);
-  r.read(k.interpolation.bytes);
+// Record decoders: `p` points at a whole record (the walker has checked that it fits).
+template <class T>
+const std::uint8_t* take(const std::uint8_t* p, T& out) {
+  std::memcpy(&out, p, sizeof(T));
+  return p + sizeof(T);
 }
-void read_morph(ByteReader& r, MorphKey& k) {
-  r.read(k.name);
-  r.read(k.frame);
-  r.read(k.weight);
+void decode(const std::uint8_t* p, BoneKey& k) {
+  p = take(take(take(take(p, k.name), k.frame), k.position), k.rotation);
+  take(p, k.interpolation.bytes);
 }
-void read_camera(ByteReader& r, CameraKey& k) {
-  r.read(k.frame);
-  r.read(k.distance);
-  r.read(k.target);
-  r.read(k.rotation);
-  r.read(k.interpolation);
-  r.read(k.view_angle);
-  r.read(k.perspective);
+void decode(const std::uint8_t* p, MorphKey& k) { take(take(take(p, k.name), k.frame), k.weight); }
+void decode(const std::uint8_t* p, CameraKey& k) {
+  p = take(take(take(take(p, k.frame), k.distance), k.target), k.rotation);
+  take(take(take(p, k.interpolation), k.view_angle), k.perspective);
 }
-void read_light(ByteReader& r, LightKey& k) {
-  r.read(k.frame);
-  r.read(k.color);
-  r.read(k.direction);
-}
-void read_shadow(ByteReader& r, SelfShadowKey& k) {
-  r.read(k.frame);
-  r.read(k.mode);
-  r.read(k.distance);
+void decode(const std::uint8_t* p, LightKey& k) { take(take(take(p, k.frame), k.color), k.direction); }
+void decode(const std::uint8_t* p, SelfShadowKey& k) { take(take(take(p, k.frame), k.mode), k.distance); }
+
+// Byte offsets inside a bone record: frame after the 15-byte name, the interpolation block last.
+constexpr std::size_t kBoneFrameAt = 15;
+constexpr std::size_t kBoneInterpolationAt = 15 + 4 + 12 + 16;
+
+// The file's structure, shared by read_vmd and census_vmd: the header, the six sections with
+// their counts checked against the bytes left, the variable show/IK records, the names checked.
+// Each section's records go to the sink as one run of bytes; what the sink makes of them is the
+// only difference between reading a motion and counting one.
+template <class Sink>
+std::optional<Diagnostic> walk_vmd(Bytes data, Warnings& warnings, NameChecker& names, Sink& sink) {
+  ByteReader r(data);
+  if (!looks_like_vmd(data)) {
+    return Diagnostic{"not a VMD file: expected \"Vocaloid Motion Data 0002\" or \"Vocaloid "
+                      "Motion Data file\" at the start",
+                      "signature", 0, 0, Problem::kNotThisFormat};
+  }
+  const std::string_view head(reinterpret_cast<const char*>(data.data()), kSignatureCompare);
+  const VmdVersion version = head == kSignatureV2 ? VmdVersion::kV2 : VmdVersion::kOld;
+  const std::size_t name_size = version == VmdVersion::kV2 ? 20 : 10;
+  Bytes signature, model_name;
+  if (!r.view(30, signature) || !r.view(name_size, model_name)) {
+    return Diagnostic{fmt::format("file ends inside the {}-byte header", 30 + name_size), "header", r.offset(), 0,
+                      Problem::kCut};
+  }
+  sink.header(version, signature, model_name);
+  for (int s = 0; s < 6; ++s) {
+    if (r.at_end()) return std::nullopt;  // a file may end at any section boundary
+    const std::size_t count_at = r.offset();
+    std::uint32_t count = 0;
+    if (!r.read(count)) {
+      warnings.push_back({fmt::format("{} trailing bytes where the {} count would be; dropped", r.remaining(),
+                                      kSections[s].name),
+                          kSections[s].name, count_at, 0});
+      return std::nullopt;
+    }
+    const std::size_t size = kSections[s].record_size;
+    if (size != 0 && !r.fits(count, size)) {
+      warnings.push_back({fmt::format("count {} needs {} bytes but {} are left: the count is damaged; this "
+                                      "section and everything after it were dropped",
+                                      count, std::uint64_t{count} * size, r.remaining()),
+                          kSections[s].name, count_at, 0, Problem::kCut});
+      return std::nullopt;
+    }
+    const std::size_t records_at = r.offset();
+    Bytes records;
+    if (size != 0) r.view(std::size_t{count} * size, records);
+    switch (s) {
+      case 0:
+        for (std::size_t i = 0; i < count; ++i)
+          names.check(records.data() + i * size, 15, records_at + i * size, NameKind::kBone);
+        sink.bones(records, count);
+        break;
+      case 1:
+        for (std::size_t i = 0; i < count; ++i)
+          names.check(records.data() + i * size, 15, records_at + i * size, NameKind::kMorph);
+        sink.morphs(records, count);
+        break;
+      case 2: sink.cameras(records, count); break;
+      case 3: sink.lights(records, count); break;
+      case 4: sink.shadows(records, count); break;
+      case 5: {
+        // Variable records: frame u32, show u8, n u32, n x (name 20, enabled u8). A record is
+        // at least 9 bytes, which bounds the count before anything is allocated.
+        if (!r.fits(count, 9)) {
+          warnings.push_back({fmt::format("count {} cannot fit in the {} bytes left; this section was dropped", count,
+                                          r.remaining()),
+                              kSections[s].name, count_at, 0, Problem::kCut});
+          return std::nullopt;
+        }
+        sink.begin_show_ik(count);
+        for (std::uint32_t i = 0; i < count; ++i) {
+          const std::size_t at = r.offset();
+          std::uint32_t frame = 0, n = 0;
+          std::uint8_t show = 0;
+          Bytes states;
+          if (!r.read(frame) || !r.read(show) || !r.read(n) || !r.fits(n, kVmdIkStateSize)) {
+            warnings.push_back({fmt::format("key {} of {} is cut or its IK count {} does not fit "
+                                            "in the {} bytes left; this section was dropped",
+                                            i, count, n, r.remaining()),
+                                kSections[s].name, at, 0, Problem::kCut});
+            sink.drop_show_ik();
+            return std::nullopt;
+          }
+          r.view(std::size_t{n} * kVmdIkStateSize, states);
+          for (std::uint32_t j = 0; j < n; ++j) names.check(states.data() + j * kVmdIkStateSize, 20, at, NameKind::kIk);
+          sink.show_ik(frame, show, states, n);
+        }
+        break;
+      }
+    }
+    sink.section_done(s + 1);
+  }
+  if (!r.at_end()) {
+    warnings.push_back(
+        {fmt::format("{} bytes after the last section were ignored", r.remaining()), "end", r.offset(), 0});
+  }
+  return std::nullopt;
 }
 
-template <class Key, class ReadOne>
-void read_fixed(ByteReader& r, std::uint32_t count, std::vector<Key>& out, ReadOne read_one) {
-  out.resize(count);  // the caller has checked that count records fit
-  for (Key& k : out) read_one(r, k);
-}
+// read_vmd's sink: every record decoded into the motion's arrays, each allocated once.
+struct MotionSink {
+  VmdMotion& m;
+
+  template <class Key>
+  static void decode_all(Bytes records, std::uint32_t count, std::size_t size, std::vector<Key>& out) {
+    out.resize(count);
+    for (std::uint32_t i = 0; i < count; ++i) decode(records.data() + std::size_t{i} * size, out[i]);
+  }
+  void header(VmdVersion v, Bytes signature, Bytes model_name) {
+    m.version = v;
+    std::memcpy(m.signature.data(), signature.data(), signature.size());
+    std::memcpy(m.model_name.data(), model_name.data(), model_name.size());
+    m.sections = 0;
+  }
+  void bones(Bytes r, std::uint32_t n) { decode_all(r, n, kVmdBoneKeySize, m.bones); }
+  void morphs(Bytes r, std::uint32_t n) { decode_all(r, n, kVmdMorphKeySize, m.morphs); }
+  void cameras(Bytes r, std::uint32_t n) { decode_all(r, n, kVmdCameraKeySize, m.cameras); }
+  void lights(Bytes r, std::uint32_t n) { decode_all(r, n, kVmdLightKeySize, m.lights); }
+  void shadows(Bytes r, std::uint32_t n) { decode_all(r, n, kVmdSelfShadowKeySize, m.shadows); }
+  void begin_show_ik(std::uint32_t n) { m.show_ik.reserve(n); }
+  void show_ik(std::uint32_t frame, std::uint8_t show, Bytes states, std::uint32_t n) {
+    ShowIkKey& k = m.show_ik.emplace_back();
+    k.frame = frame;
+    k.show = show;
+    k.ik.resize(n);
+    for (std::uint32_t j = 0; j < n; ++j) {
+      const std::uint8_t* p = states.data() + std::size_t{j} * kVmdIkStateSize;
+      take(take(p, k.ik[j].name), k.ik[j].enabled);
+    }
+  }
+  void drop_show_ik() { m.show_ik.clear(); }  // a cut show/IK section is dropped whole
+  void section_done(int sections) { m.sections = sections; }
+};
+
+// census_vmd's sink: counts, the last frame and the physics switches, read in place.
+struct CensusSink {
+  VmdCensus& c;
+
+  static std::uint32_t frame_at(const std::uint8_t* p) {
+    std::uint32_t f;
+    std::memcpy(&f, p, 4);
+    return f;
+  }
+  void last_of(Bytes r, std::uint32_t n, std::size_t size, std::size_t frame_at_offset) {
+    for (std::uint32_t i = 0; i < n; ++i)
+      c.last_frame = std::max(c.last_frame, frame_at(r.data() + std::size_t{i} * size + frame_at_offset));
+  }
+  void header(VmdVersion v, Bytes, Bytes model_name) {
+    c.version = v;
+    std::memcpy(c.model_name.data(), model_name.data(), model_name.size());
+    c.sections = 0;
+  }
+  void bones(Bytes r, std::uint32_t n) {
+    c.bone_keys = n;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const std::uint8_t* k = r.data() + std::size_t{i} * kVmdBoneKeySize;
+      c.last_frame = std::max(c.last_frame, frame_at(k + kBoneFrameAt));
+      c.physics_off_keys += k[kBoneInterpolationAt + 2] == 0x63 && k[kBoneInterpolationAt + 3] == 0x0F;
+    }
+  }
+  void morphs(Bytes r, std::uint32_t n) {
+    c.morph_keys = n;
+    last_of(r, n, kVmdMorphKeySize, 15);
+  }
+  void cameras(Bytes r, std::uint32_t n) {
+    c.camera_keys = n;
+    last_of(r, n, kVmdCameraKeySize, 0);
+  }
+  void lights(Bytes r, std::uint32_t n) {
+    c.light_keys = n;
+    last_of(r, n, kVmdLightKeySize, 0);
+  }
+  void shadows(Bytes r, std::uint32_t n) {
+    c.shadow_keys = n;
+    last_of(r, n, kVmdSelfShadowKeySize, 0);
+  }
+  void begin_show_ik(std::uint32_t) {}
+  void show_ik(std::uint32_t frame, std::uint8_t, Bytes, std::uint32_t) {
+    ++c.ik_keys;
+    last_frame_ik = std::max(last_frame_ik, frame);
+  }
+  void drop_show_ik() {
+    c.ik_keys = 0;
+    last_frame_ik = 0;
+  }
+  void section_done(int sections) {
+    c.sections = sections;
+    if (sections == 6) c.last_frame = std::max(c.last_frame, last_frame_ik);
+  }
+  std::uint32_t last_frame_ik = 0;
+};
 
 }  // namespace
 
@@ -137,97 +366,22 @@ bool looks_like_vmd(Bytes data) {
 }
 
 Result<VmdMotion> read_vmd(Bytes data, Warnings& warnings) {
-  ByteReader r(data);
   VmdMotion m;
-  if (!looks_like_vmd(data)) {
-    return Diagnostic{"not a VMD file: expected \"Vocaloid Motion Data 0002\" or \"Vocaloid "
-                      "Motion Data file\" at the start",
-                      "signature", 0, 0, Problem::kNotThisFormat};
-  }
-  const std::string_view head(reinterpret_cast<const char*>(data.data()), kSignatureCompare);
-  m.version = head == kSignatureV2 ? VmdVersion::kV2 : VmdVersion::kOld;
-  if (!r.read(m.signature) || !r.read_bytes(m.model_name.data(), m.model_name_size())) {
-    return Diagnostic{fmt::format("file ends inside the {}-byte header",
-                                  30 + m.model_name_size()),
-                      "header", r.offset(), 0, Problem::kCut};
-  }
-
   NameChecker names(warnings);
-  m.sections = 0;
-  for (int s = 0; s < 6; ++s) {
-    if (r.at_end()) return m;  // a file may end at any section boundary
-    const std::size_t count_at = r.offset();
-    std::uint32_t count = 0;
-    if (!r.read(count)) {
-      warnings.push_back({fmt::format("{} trailing bytes where the {} count would be; dropped",
-                                      r.remaining(), kSections[s].name),
-                          kSections[s].name, count_at, 0});
-      return m;
-    }
-    const std::size_t size = kSections[s].record_size;
-    if (size != 0 && !r.fits(count, size)) {
-      warnings.push_back(
-          {fmt::format("count {} needs {} bytes but {} are left: the count is damaged; this "
-                       "section and everything after it were dropped",
-                       count, std::uint64_t{count} * size, r.remaining()),
-           kSections[s].name, count_at, 0, Problem::kCut});
-      return m;
-    }
-    const std::size_t records_at = r.offset();
-    switch (s) {
-      case 0:
-        read_fixed(r, count, m.bones, read_bone);
-        for (std::size_t i = 0; i < m.bones.size(); ++i)
-          names.check(m.bones[i].name, records_at + i * size, "bone");
-        break;
-      case 1:
-        read_fixed(r, count, m.morphs, read_morph);
-        for (std::size_t i = 0; i < m.morphs.size(); ++i)
-          names.check(m.morphs[i].name, records_at + i * size, "morph");
-        break;
-      case 2: read_fixed(r, count, m.cameras, read_camera); break;
-      case 3: read_fixed(r, count, m.lights, read_light); break;
-      case 4: read_fixed(r, count, m.shadows, read_shadow); break;
-      case 5: {
-        // Variable records: frame u32, show u8, n u32, n x (name 20, enabled u8). A record is
-        // at least 9 bytes, which bounds the count before anything is allocated.
-        if (!r.fits(count, 9)) {
-          warnings.push_back({fmt::format("count {} cannot fit in the {} bytes left; this "
-                                          "section was dropped",
-                                          count, r.remaining()),
-                              kSections[s].name, count_at, 0, Problem::kCut});
-          return m;
-        }
-        std::vector<ShowIkKey> keys(count);
-        for (std::uint32_t i = 0; i < count; ++i) {
-          const std::size_t at = r.offset();
-          ShowIkKey& k = keys[i];
-          std::uint32_t n = 0;
-          if (!r.read(k.frame) || !r.read(k.show) || !r.read(n) || !r.fits(n, kVmdIkStateSize)) {
-            warnings.push_back({fmt::format("key {} of {} is cut or its IK count {} does not fit "
-                                            "in the {} bytes left; this section was dropped",
-                                            i, count, n, r.remaining()),
-                                kSections[s].name, at, 0, Problem::kCut});
-            return m;
-          }
-          k.ik.resize(n);
-          for (IkState& st : k.ik) {
-            r.read(st.name);
-            r.read(st.enabled);
-            names.check(st.name, at, "IK bone");
-          }
-        }
-        m.show_ik = std::move(keys);
-        break;
-      }
-    }
-    m.sections = s + 1;
-  }
-  if (!r.at_end()) {
-    warnings.push_back({fmt::format("{} bytes after the last section were ignored", r.remaining()),
-                        "end", r.offset(), 0});
-  }
+  MotionSink sink{m};
+  if (auto error = walk_vmd(data, warnings, names, sink)) return *error;
   return m;
+}
+
+Result<VmdCensus> census_vmd(Bytes data, Warnings& warnings) {
+  VmdCensus c;
+  NameChecker names(warnings);
+  CensusSink sink{c};
+  if (auto error = walk_vmd(data, warnings, names, sink)) return *error;
+  c.bones = names.distinct(NameKind::kBone);
+  c.morphs = names.distinct(NameKind::kMorph);
+  c.ik_states = c.sections == 6 ? names.distinct(NameKind::kIk) : 0;
+  return c;
 }
 
 std::vector<std::uint8_t> write_vmd(const VmdMotion& m) {

@@ -133,6 +133,23 @@ inline constexpr std::size_t kVmdIkStateSize = 21;
 bool looks_like_vmd(Bytes data);
 
 Result<VmdMotion> read_vmd(Bytes data, Warnings& warnings);
+
+// What `odoru inspect` says of a VMD, counted in place from the bytes (no key decoded into a
+// struct, no string made per key), with exactly read_vmd's errors and warnings: a section that
+// read_vmd drops is not counted.
+struct VmdCensus {
+  VmdVersion version = VmdVersion::kV2;
+  std::array<std::uint8_t, 20> model_name{};  // raw; only the first 10 bytes in kOld
+  std::size_t bone_keys = 0, morph_keys = 0, camera_keys = 0, light_keys = 0, shadow_keys = 0, ik_keys = 0;
+  std::size_t bones = 0, morphs = 0;  // distinct names of the bone and morph keys
+  std::size_t ik_states = 0;          // distinct IK bones the show/IK keys switch
+  std::size_t physics_off_keys = 0;   // bone keys whose interpolation says physics off (63 0F)
+  std::uint32_t last_frame = 0;       // largest frame of any key
+  int sections = 0;                   // section counts the file had (0..6)
+
+  std::size_t model_name_size() const { return version == VmdVersion::kV2 ? 20 : 10; }
+};
+Result<VmdCensus> census_vmd(Bytes data, Warnings& warnings);
 std::vector<std::uint8_t> write_vmd(const VmdMotion& motion);
 
 // The largest frame number of any key, 0 for an empty motion.

@@ -21,3 +21,8 @@ target_compile_definitions(odoru_style_bench PRIVATE ODORU_SHARED_DATA="${ODORU_
 add_executable(odoru_reduction_limits reduction_limits.cc)
 target_link_libraries(odoru_reduction_limits PRIVATE odoru::expressive odoru::retarget)
 target_compile_definitions(odoru_reduction_limits PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
+
+# The long inputs of the whole-process benchmarks (issue 14), made from the shared files.
+add_executable(odoru_make_long_inputs make_long_inputs.cc)
+target_link_libraries(odoru_make_long_inputs PRIVATE odoru::formats)
+target_compile_definitions(odoru_make_long_inputs PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")

@@ -5,4 +5,5 @@ odoru_gtest(formats_test
   pmx_test.cc
   pmd_test.cc
   bvh_test.cc
+  census_test.cc
 )

@@ -8,6 +8,12 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   odoru::formats::Warnings warnings;
   auto result = odoru::formats::read_bvh(odoru::formats::Bytes(data, size), warnings);
-  (void)result.ok();
+  // inspect's pass checks every value without storing it: the same verdict, the same counts.
+  odoru::formats::Warnings skip_warnings;
+  auto skipped = odoru::formats::read_bvh(odoru::formats::Bytes(data, size), skip_warnings,
+                                          odoru::formats::BvhValues::kSkip);
+  if (skipped.ok() != result.ok() || skip_warnings.size() != warnings.size()) __builtin_trap();
+  if (result.ok() && (skipped.value().frame_count != result.value().frame_count || !skipped.value().values.empty()))
+    __builtin_trap();
   return 0;
 }

@@ -1,0 +1,197 @@
+// The fast paths of `odoru inspect` (issue 14) against the full readers they stand in for:
+// census_vmd must say what counting read_vmd's decoded motion says (counted here, with strings,
+// the slow way), read_bvh(kSkip) what read_bvh(kKeep) says, and load_file must hold the bytes
+// read_file holds — on every real file, on every prefix of them, and on damaged copies.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "formats/bvh.h"
+#include "formats/file_io.h"
+#include "formats/vmd.h"
+#include "test_data.h"
+
+namespace odoru::formats {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<fs::path> shared_files(const char* folder, const char* extension) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(test::shared_data() / folder, ec))
+    if (e.path().extension() == extension) out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+template <class Keys>
+std::size_t distinct(const Keys& keys) {
+  std::set<std::string> names;
+  for (const auto& k : keys) {
+    const auto* b = reinterpret_cast<const char*>(k.name.data());
+    names.emplace(b, strnlen(b, k.name.size()));
+  }
+  return names.size();
+}
+
+// Every field of the census against the decoded motion, and the same diagnostics.
+void expect_census_matches(Bytes data, const std::string& what) {
+  Warnings wr, wc;
+  const auto full = read_vmd(data, wr);
+  const auto census = census_vmd(data, wc);
+  ASSERT_EQ(full.ok(), census.ok()) << what;
+  if (!full.ok()) {
+    EXPECT_EQ(full.error().what, census.error().what) << what;
+    EXPECT_EQ(full.error().offset, census.error().offset) << what;
+    EXPECT_EQ(full.error().problem, census.error().problem) << what;
+    return;
+  }
+  const VmdMotion& m = full.value();
+  const VmdCensus& c = census.value();
+  EXPECT_EQ(c.version, m.version) << what;
+  EXPECT_EQ(c.model_name, m.model_name) << what;
+  EXPECT_EQ(c.bone_keys, m.bones.size()) << what;
+  EXPECT_EQ(c.morph_keys, m.morphs.size()) << what;
+  EXPECT_EQ(c.camera_keys, m.cameras.size()) << what;
+  EXPECT_EQ(c.light_keys, m.lights.size()) << what;
+  EXPECT_EQ(c.shadow_keys, m.shadows.size()) << what;
+  EXPECT_EQ(c.ik_keys, m.show_ik.size()) << what;
+  EXPECT_EQ(c.bones, distinct(m.bones)) << what;
+  EXPECT_EQ(c.morphs, distinct(m.morphs)) << what;
+  std::set<std::string> ik;
+  for (const ShowIkKey& k : m.show_ik)
+    for (const IkState& s : k.ik) {
+      const auto* b = reinterpret_cast<const char*>(s.name.data());
+      ik.emplace(b, strnlen(b, s.name.size()));
+    }
+  EXPECT_EQ(c.ik_states, ik.size()) << what;
+  std::size_t physics_off = 0;
+  for (const BoneKey& k : m.bones) physics_off += k.interpolation.bytes[2] == 0x63 && k.interpolation.bytes[3] == 0x0F;
+  EXPECT_EQ(c.physics_off_keys, physics_off) << what;
+  EXPECT_EQ(c.last_frame, last_frame(m)) << what;
+  EXPECT_EQ(c.sections, m.sections) << what;
+  ASSERT_EQ(wr.size(), wc.size()) << what;
+  for (std::size_t i = 0; i < wr.size(); ++i) {
+    EXPECT_EQ(wr[i].what, wc[i].what) << what;
+    EXPECT_EQ(wr[i].offset, wc[i].offset) << what;
+  }
+}
+
+TEST(VmdCensus, SaysWhatTheDecodedMotionSaysOnEveryRealFileAndEveryPrefix) {
+  const auto files = shared_files("mmd", ".vmd");
+  if (files.empty()) ODORU_SKIP_OR_FAIL("real data folder " << test::shared_data().string() << "/mmd is absent");
+  std::size_t checked = 0;
+  for (const fs::path& p : files) {
+    const auto bytes = test::slurp(p);
+    expect_census_matches(bytes, p.filename().string());
+    // Prefixes: every byte of the header and the first records, then every 97th byte.
+    for (std::size_t n = 0; n < bytes.size(); n += n < 400 ? 1 : 97, ++checked)
+      expect_census_matches(Bytes(bytes.data(), n), p.filename().string() + " cut at " + std::to_string(n));
+  }
+  EXPECT_GT(checked, 3000u);
+}
+
+TEST(VmdCensus, PhysicsSwitchesAndDamagedCountsOnAHandMadeFile) {
+  // Two bone keys of two names (one with physics off), then a morph count that cannot fit.
+  std::vector<std::uint8_t> f(30 + 20, 0);
+  const char sig[] = "Vocaloid Motion Data 0002";
+  std::copy(sig, sig + 25, f.begin());
+  auto u32 = [&](std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) f.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+  };
+  u32(3);
+  for (std::uint32_t i = 0; i < 3; ++i) {
+    std::vector<std::uint8_t> key(kVmdBoneKeySize, 0);
+    key[0] = i == 1 ? 'B' : 'A';  // names A, B, A: two distinct
+    key[15] = static_cast<std::uint8_t>(10 * (i + 1));  // frames 10, 20, 30
+    if (i == 2) {
+      key[15 + 4 + 12 + 16 + 2] = 0x63;
+      key[15 + 4 + 12 + 16 + 3] = 0x0F;
+    }
+    f.insert(f.end(), key.begin(), key.end());
+  }
+  u32(1000);  // 1000 morph keys in 0 bytes: dropped with a warning
+  Warnings w;
+  const auto c = census_vmd(f, w);
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c.value().bone_keys, 3u);
+  EXPECT_EQ(c.value().bones, 2u);
+  EXPECT_EQ(c.value().physics_off_keys, 1u);
+  EXPECT_EQ(c.value().last_frame, 30u);
+  EXPECT_EQ(c.value().sections, 1);
+  EXPECT_EQ(c.value().morph_keys, 0u);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0].problem, Problem::kCut);
+  expect_census_matches(f, "hand-made");
+}
+
+TEST(BvhSkipValues, SameCountsErrorsAndWarningsAsKeepingThem) {
+  const auto files = shared_files("bvh", ".bvh");
+  if (files.empty()) ODORU_SKIP_OR_FAIL("real data folder " << test::shared_data().string() << "/bvh is absent");
+  for (const fs::path& p : files) {
+    const auto bytes = test::slurp(p);
+    std::vector<std::vector<std::uint8_t>> variants{bytes};
+    // Cut inside the values, one value spoiled, one line short of a value.
+    variants.emplace_back(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(bytes.size() * 9 / 10));
+    auto spoiled = bytes;
+    spoiled[spoiled.size() - 5] = 'x';
+    variants.push_back(spoiled);
+    for (std::size_t v = 0; v < variants.size(); ++v) {
+      Warnings wk, ws;
+      const auto keep = read_bvh(variants[v], wk, BvhValues::kKeep);
+      const auto skip = read_bvh(variants[v], ws, BvhValues::kSkip);
+      const std::string what = p.filename().string() + " variant " + std::to_string(v);
+      ASSERT_EQ(keep.ok(), skip.ok()) << what;
+      if (!keep.ok()) {
+        EXPECT_EQ(keep.error().what, skip.error().what) << what;
+        EXPECT_EQ(keep.error().line, skip.error().line) << what;
+        continue;
+      }
+      EXPECT_EQ(skip.value().frame_count, keep.value().frame_count) << what;
+      EXPECT_EQ(skip.value().joints, keep.value().joints) << what;
+      EXPECT_EQ(skip.value().frame_time, keep.value().frame_time) << what;
+      EXPECT_TRUE(skip.value().values.empty()) << what;
+      EXPECT_EQ(keep.value().values.size(), keep.value().frame_count * keep.value().channel_count()) << what;
+      ASSERT_EQ(wk.size(), ws.size()) << what;
+      for (std::size_t i = 0; i < wk.size(); ++i) EXPECT_EQ(wk[i].what, ws[i].what) << what;
+    }
+  }
+}
+
+TEST(LoadFile, HoldsWhatReadFileHoldsAndFailsTheSameWay) {
+  const fs::path dir = fs::temp_directory_path() / ("odoru-load-" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+  fs::create_directories(dir);
+  // Sizes around the 1 MiB line where load_file switches to pages of its own (mapped on Linux).
+  for (std::size_t size : {std::size_t{0}, std::size_t{1}, std::size_t{4095}, (std::size_t{1} << 20) - 1,
+                           std::size_t{1} << 20, (std::size_t{1} << 20) + 4097}) {
+    std::vector<std::uint8_t> bytes(size);
+    for (std::size_t i = 0; i < size; ++i) bytes[i] = static_cast<std::uint8_t>((i * 2654435761u) >> 13);
+    const fs::path p = dir / (std::to_string(size) + "-bytes.bin");
+    std::ofstream(p, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(size));
+    auto loaded = load_file(p);
+    ASSERT_TRUE(loaded.ok()) << size;
+    ASSERT_EQ(loaded.value().size(), size);
+    EXPECT_TRUE(std::equal(bytes.begin(), bytes.end(), loaded.value().data())) << size;
+    FileBytes moved = std::move(loaded.value());
+    EXPECT_EQ(moved.size(), size);
+    EXPECT_EQ(loaded.value().size(), 0u);  // moved from
+  }
+  // Japanese names, a missing file, a folder.
+  const fs::path jp = dir / fs::path(u8"踊る.vmd");
+  std::ofstream(jp, std::ios::binary) << "abc";
+  ASSERT_TRUE(load_file(jp).ok());
+  EXPECT_EQ(load_file(jp).value().size(), 3u);
+  EXPECT_EQ(load_file(dir / "missing.vmd").error().problem, read_file(dir / "missing.vmd").error().problem);
+  EXPECT_EQ(load_file(dir / "missing.vmd").error().problem, Problem::kNoSuchFile);
+  EXPECT_EQ(load_file(dir).error().problem, Problem::kIsFolder);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace odoru::formats
