@@ -8,7 +8,9 @@
 #include <cmath>
 #include <initializer_list>
 #include <optional>
+#include <vector>
 #include <system_error>
+#include <thread>
 #include <unordered_map>
 #include <utility>
 
@@ -67,6 +69,67 @@ std::string quote(std::string_view s) {
   return out;
 }
 
+// The frame lines of a large file are read in chunks, one per core, when the file is regular:
+// every line that holds values holds exactly one frame's worth, every token a finite number.
+// That is checked as the chunks are read; anything else (a short line, a bad token, values after
+// the last frame) and the parallel pass is thrown away and the one-thread loop reads the file
+// again, with its exact messages. The numbers are parsed by the same parse_number either way,
+// so the values are bit for bit those of one thread.
+constexpr std::size_t kParallelFrom = std::size_t{1} << 20;  // bytes of frame lines
+
+struct Chunk {
+  const char* first = nullptr;  // starts a line
+  const char* last = nullptr;   // ends just after a line break, or the file's end
+  std::vector<double> values;   // chunks after the first, when the values are kept
+  std::size_t count = 0;        // values read
+  bool clean = true;
+};
+
+// Reads one chunk: into `out` (room for `room` values) when given, else into chunk.values when
+// `keep`, else only checks and counts.
+void read_chunk(Chunk& chunk, std::size_t channels, double* out, std::size_t room, bool keep) {
+  const char* p = chunk.first;
+  const char* const last = chunk.last;
+  std::size_t on_line = 0;
+  for (;;) {
+    while (p != last) {
+      const char c = *p;
+      if (c == ' ' || c == '\t' || c == '\r') {
+        ++p;
+      } else if (c == '\n') {
+        if (on_line != 0 && on_line != channels) {
+          chunk.clean = false;
+          return;
+        }
+        on_line = 0;
+        ++p;
+      } else {
+        break;
+      }
+    }
+    if (p == last) break;
+    double v;
+    const char* e = parse_number(p, last, v);
+    if (e == nullptr || (e != last && !is_space(*e)) || !std::isfinite(v)) {
+      chunk.clean = false;
+      return;
+    }
+    if (out != nullptr) {
+      if (chunk.count == room) {
+        chunk.clean = false;  // more values than the frames hold
+        return;
+      }
+      out[chunk.count] = v;
+    } else if (keep) {
+      chunk.values.push_back(v);
+    }
+    ++chunk.count;
+    ++on_line;
+    p = e;
+  }
+  if (on_line != 0 && on_line != channels) chunk.clean = false;
+}
+
 struct Token {
   std::string_view text;  // empty at the end of the file
   const char* at;         // where it starts (the end of the data at the end of the file)
@@ -74,12 +137,13 @@ struct Token {
 
 class Reader {
  public:
-  Reader(Bytes data, Warnings& warnings, BvhValues keep)
+  Reader(Bytes data, Warnings& warnings, BvhValues keep, unsigned threads)
       : begin_(reinterpret_cast<const char*>(data.data())),
         end_(begin_ + data.size()),
         p_(begin_),
         warnings_(warnings),
-        keep_values_(keep == BvhValues::kKeep) {}
+        keep_values_(keep == BvhValues::kKeep),
+        threads_(threads) {}
 
   Result<BvhMotion> run() {
     if (!hierarchy() || !motion()) return std::move(*error_);
@@ -421,7 +485,51 @@ class Reader {
 
   // The hot loop: whitespace skipping and fast_float straight into the preallocated rows. Lines
   // are counted as they pass so the value count of each data line can be checked for free.
+  // The frame lines in parallel chunks (see read_chunk); false when the file is not regular
+  // enough for that, or is too small to gain, and then nothing was consumed.
+  bool parallel_values(std::size_t total, std::size_t channels) {
+    const auto bytes = static_cast<std::size_t>(end_ - p_);
+    unsigned n = threads_;
+    if (n == 0) n = bytes < kParallelFrom ? 1 : std::clamp(std::thread::hardware_concurrency(), 1u, 8u);
+    if (n < 2 || channels == 0) return false;
+    std::vector<Chunk> chunks;
+    const char* first = p_;
+    for (unsigned k = 1; k < n && first != end_; ++k) {
+      const char* cut = std::max(first, p_ + bytes / n * k);
+      cut = std::find(cut, end_, '\n');
+      if (cut == end_) break;
+      chunks.push_back({first, cut + 1});
+      first = cut + 1;
+    }
+    if (first != end_) chunks.push_back({first, end_});
+    if (chunks.size() < 2) return false;
+    double* const out = keep_values_ ? m_.values.data() : nullptr;
+    std::vector<std::thread> workers;
+    try {
+      for (std::size_t i = 1; i < chunks.size(); ++i)
+        workers.emplace_back([&chunks, i, channels, this] { read_chunk(chunks[i], channels, nullptr, 0, keep_values_); });
+    } catch (const std::system_error&) {
+      for (std::thread& w : workers) w.join();
+      return false;  // no thread to be had: the one-thread loop reads it
+    }
+    read_chunk(chunks[0], channels, out, total, false);
+    for (std::thread& w : workers) w.join();
+    std::size_t sum = 0;
+    for (const Chunk& c : chunks) {
+      if (!c.clean) return false;
+      sum += c.count;
+    }
+    if (sum != total) return false;
+    if (keep_values_) {
+      double* at = out + chunks[0].count;
+      for (std::size_t i = 1; i < chunks.size(); ++i) at = std::copy(chunks[i].values.begin(), chunks[i].values.end(), at);
+    }
+    p_ = end_;
+    return true;
+  }
+
   bool values(std::size_t total, std::size_t channels) {
+    if (parallel_values(total, channels)) return true;
     const char* p = p_;
     const char* const end = end_;
     double* const out = m_.values.data();
@@ -529,6 +637,7 @@ class Reader {
   const char* p_;
   Warnings& warnings_;
   const bool keep_values_;  // false: the values are checked and counted, not stored
+  const unsigned threads_;  // 0: one per core (up to 8) for large files; else exactly this many
   std::optional<Diagnostic> error_;
   std::string_view section_ = "HIERARCHY";
   BvhMotion m_;
@@ -575,8 +684,8 @@ bool looks_like_bvh(Bytes data) {
   return s.substr(0, 9) == "HIERARCHY";
 }
 
-Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings, BvhValues values) {
-  return Reader(data, warnings, values).run();
+Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings, BvhValues values, unsigned threads) {
+  return Reader(data, warnings, values, threads).run();
 }
 
 std::string write_bvh(const BvhMotion& m) {

@@ -94,7 +94,10 @@ bool looks_like_bvh(Bytes data);
 // `values` comes back empty while frame_count says how many frames the file holds. For
 // `odoru inspect`, which prints the counts only.
 enum class BvhValues { kKeep, kSkip };
-Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings, BvhValues values = BvhValues::kKeep);
+// threads: 0 reads the frame lines of a file with 1 MiB of them or more in one chunk per core (up
+// to 8), N > 1 in exactly N chunks whatever the size (for tests), 1 on the calling thread only.
+// The result is the same in every case, bit for bit, errors and warnings included.
+Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings, BvhValues values = BvhValues::kKeep, unsigned threads = 0);
 
 // Standard layout: tab indentation (capped at 64 tabs), LF line endings, every number in the
 // shortest form that reads back to the identical double (bit for bit, -0 included), so

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -162,6 +163,58 @@ TEST(BvhSkipValues, SameCountsErrorsAndWarningsAsKeepingThem) {
       for (std::size_t i = 0; i < wk.size(); ++i) EXPECT_EQ(wk[i].what, ws[i].what) << what;
     }
   }
+}
+
+// Variants that take the parallel pass and variants that make it give up: the same result.
+TEST(BvhThreads, SameBitsErrorsAndWarningsWithAnyNumberOfChunks) {
+  const auto files = shared_files("bvh", ".bvh");
+  if (files.empty()) ODORU_SKIP_OR_FAIL("real data folder " << test::shared_data().string() << "/bvh is absent");
+  std::size_t parallel_clean = 0;
+  for (const fs::path& p : files) {
+    const auto bytes = test::slurp(p);
+    const std::string text(bytes.begin(), bytes.end());
+    const std::size_t motion = text.find("Frame Time:");
+    ASSERT_NE(motion, std::string::npos);
+    const std::size_t rows = text.find('\n', motion) + 1;
+    const std::size_t mid = text.find('\n', rows + (text.size() - rows) / 2) + 1;  // a frame line's start
+    std::vector<std::string> variants{text};
+    variants.push_back(text.substr(0, text.size() * 9 / 10));            // cut mid-frame
+    variants.push_back(text.substr(0, mid) + "\n  \t\n" + text.substr(mid));  // blank lines between frames
+    std::string crlf;
+    for (char c : text) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+    variants.push_back(crlf);
+    std::string short_line = text;  // a value gone from the middle frame: read as one stream
+    short_line.erase(mid, short_line.find(' ', mid + 1) - mid);
+    variants.push_back(short_line);
+    variants.push_back(text + " 1 2 3\n");  // values after the last frame
+    std::string bad = text;
+    bad[mid + 1] = 'q';
+    variants.push_back(bad);
+    for (std::size_t v = 0; v < variants.size(); ++v) {
+      const Bytes b(reinterpret_cast<const std::uint8_t*>(variants[v].data()), variants[v].size());
+      Warnings w1;
+      const auto one = read_bvh(b, w1, BvhValues::kKeep, 1);
+      for (unsigned threads : {2u, 3u, 7u}) {
+        const std::string what = p.filename().string() + " variant " + std::to_string(v) + ", " + std::to_string(threads) + " chunks";
+        Warnings wn;
+        const auto many = read_bvh(b, wn, BvhValues::kKeep, threads);
+        ASSERT_EQ(one.ok(), many.ok()) << what;
+        if (!one.ok()) {
+          EXPECT_EQ(one.error().what, many.error().what) << what;
+          EXPECT_EQ(one.error().offset, many.error().offset) << what;
+          continue;
+        }
+        ASSERT_EQ(one.value().values.size(), many.value().values.size()) << what;
+        EXPECT_EQ(std::memcmp(one.value().values.data(), many.value().values.data(),
+                              one.value().values.size() * sizeof(double)), 0) << what;
+        EXPECT_EQ(one.value().joints, many.value().joints) << what;
+        ASSERT_EQ(w1.size(), wn.size()) << what;
+        for (std::size_t i = 0; i < w1.size(); ++i) EXPECT_EQ(w1[i].what, wn[i].what) << what;
+        parallel_clean += w1.empty();
+      }
+    }
+  }
+  EXPECT_GT(parallel_clean, 0u);
 }
 
 TEST(LoadFile, HoldsWhatReadFileHoldsAndFailsTheSameWay) {
