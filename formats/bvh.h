@@ -90,7 +90,14 @@ struct BvhMotion {
 // True when the bytes start with "HIERARCHY" after an optional UTF-8 BOM and whitespace.
 bool looks_like_bvh(Bytes data);
 
-Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings);
+// kSkip checks every value exactly as kKeep does (same errors, same warnings) but stores none:
+// `values` comes back empty while frame_count says how many frames the file holds. For
+// `odoru inspect`, which prints the counts only.
+enum class BvhValues { kKeep, kSkip };
+// threads: 0 reads the frame lines of a file with 1 MiB of them or more in one chunk per core (up
+// to 8), N > 1 in exactly N chunks whatever the size (for tests), 1 on the calling thread only.
+// The result is the same in every case, bit for bit, errors and warnings included.
+Result<BvhMotion> read_bvh(Bytes data, Warnings& warnings, BvhValues values = BvhValues::kKeep, unsigned threads = 0);
 
 // Standard layout: tab indentation (capped at 64 tabs), LF line endings, every number in the
 // shortest form that reads back to the identical double (bit for bit, -0 included), so
