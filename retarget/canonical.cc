@@ -81,12 +81,12 @@ void make_sign_continuous(Motion& m) {
   for (std::size_t j = 0; j < m.joints; ++j) make_sign_continuous(m, j);
 }
 
-Motion resample(const Skeleton& s, const Motion& in, double fps) {
+Motion resample(const Skeleton& s, const Motion& in, double fps, bool smooth) {
   (void)s;
   Motion src = in;
   make_sign_continuous(src);
   const double ratio = in.fps / fps;  // source frames per output frame
-  if (ratio > 1.5 && in.frames > 2) {
+  if (smooth && ratio > 1.5 && in.frames > 2) {
     // Gaussian low-pass, sigma = half an output frame in source frames. Quaternions of a
     // sign-continuous track are averaged component-wise and renormalised: exact enough for the
     // small angles one output frame spans.
@@ -94,7 +94,7 @@ Motion resample(const Skeleton& s, const Motion& in, double fps) {
     const int radius = static_cast<int>(std::ceil(3 * sigma));
     std::vector<double> w(2 * radius + 1);
     for (int k = -radius; k <= radius; ++k) w[k + radius] = std::exp(-0.5 * k * k / (sigma * sigma));
-    Motion smooth = src;
+    Motion filtered = src;
     const auto last = static_cast<int>(in.frames) - 1;
     for (int f = 0; f <= last; ++f) {
       for (std::size_t j = 0; j < in.joints; ++j) {
@@ -107,11 +107,11 @@ Motion resample(const Skeleton& s, const Motion& in, double fps) {
           p += w[k + radius] * src.root_position(g, j);
           sum += w[k + radius];
         }
-        smooth.rotation(f, j).coeffs() = q.normalized();
-        smooth.root_position(f, j) = p / sum;
+        filtered.rotation(f, j).coeffs() = q.normalized();
+        filtered.root_position(f, j) = p / sum;
       }
     }
-    src = std::move(smooth);
+    src = std::move(filtered);
   }
   Motion out;
   out.fps = fps;

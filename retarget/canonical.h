@@ -91,11 +91,13 @@ void make_sign_continuous(Motion& m, std::size_t joint);
 // near 0 where 2 acos(w) is not.
 inline double rotation_angle(const Quat& q) { return 2 * std::atan2(q.vec().norm(), std::abs(q.w())); }
 
-// Resample to `fps` by time (slerp / lerp between source frames). When the rate drops by more
-// than 1.5x, each track is low-passed first (Gaussian, sigma = half a target frame) so a
-// 120 fps capture does not alias at 30 fps. The last output frame is the last one at or before
+// Resample to `fps` by time: each output frame takes the source's pose at its own instant
+// (slerp / lerp between the two nearest source frames), so a dance's hits stay as sharp as
+// captured. With `smooth` (convert --smooth) and the rate dropping by more than 1.5x, each
+// track is low-passed first (Gaussian, sigma = half a target frame), trading hits for less
+// aliasing of a 120 fps capture's jitter. The last output frame is the last one at or before
 // the source's last time: 1300 frames at 40 fps (32.475 s) give 975 frames at 30 fps.
-Motion resample(const Skeleton& s, const Motion& m, double fps);
+Motion resample(const Skeleton& s, const Motion& m, double fps, bool smooth = false);
 
 // MMD's left-handed unit space <-> canonical metres.
 inline Vec3 from_mmd(const Vec3& p) { return Vec3(p.x(), p.y(), -p.z()) * kMetresPerMmdUnit; }

@@ -43,12 +43,6 @@ Quat swing_to(const Quat& r, const Vec3& rest_dir, const Vec3& want) {
   return (Quat::FromTwoVectors(now, want) * r).normalized();
 }
 
-// Source poses in MMD axes (after turning the source to face the model's way), metres.
-struct SourceWorld {
-  std::vector<WorldFrame> frames;  // position (metres, MMD axes), rotation (MMD axes)
-  WorldFrame rest;
-  std::vector<Quat> rest_inverse;  // per joint
-};
 
 Vec3 end_point(const Skeleton& s, const WorldFrame& w, int joint, int end) {
   if (end >= 0) return w.position[end];
@@ -437,6 +431,160 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vec
 
 }  // namespace
 
+namespace {
+
+// ---- Stage 1: source world poses and facing (see retarget.h "Facing and the reference pose") ----
+
+// A direction between two roles' joints in `w`, zero when either is missing.
+Vec3 role_direction(const Skeleton& src, const WorldFrame& w, Role from, Role to) {
+  const int a = src.find(from), b = src.find(to);
+  if (a < 0 || b < 0) return Vec3::Zero();
+  return w.position[b] - w.position[a];
+}
+
+// The bones whose directions tell a standing figure: thighs and shins (down), hips -> neck (up),
+// upper arms (not raised past 45 degrees), and the left-right line of the thighs (horizontal).
+struct StandingBones {
+  std::vector<Vec3> down, up, arms;
+  Vec3 hips_line = Vec3::Zero();  // left thigh - right thigh
+};
+StandingBones standing_bones(const Skeleton& src, const WorldFrame& w) {
+  StandingBones b;
+  for (auto [from, to] : {std::pair{Role::kLeftUpperLeg, Role::kLeftLowerLeg},
+                          std::pair{Role::kLeftLowerLeg, Role::kLeftFoot},
+                          std::pair{Role::kRightUpperLeg, Role::kRightLowerLeg},
+                          std::pair{Role::kRightLowerLeg, Role::kRightFoot}}) {
+    const Vec3 d = role_direction(src, w, from, to);
+    if (!degenerate(d)) b.down.push_back(d.normalized());
+  }
+  Vec3 spine = role_direction(src, w, Role::kHips, Role::kNeck);
+  if (degenerate(spine)) spine = role_direction(src, w, Role::kHips, Role::kHead);
+  if (!degenerate(spine)) b.up.push_back(spine.normalized());
+  for (auto [from, to] : {std::pair{Role::kLeftUpperArm, Role::kLeftLowerArm},
+                          std::pair{Role::kRightUpperArm, Role::kRightLowerArm}}) {
+    const Vec3 d = role_direction(src, w, from, to);
+    if (!degenerate(d)) b.arms.push_back(d.normalized());
+  }
+  b.hips_line = role_direction(src, w, Role::kRightUpperLeg, Role::kLeftUpperLeg);
+  return b;
+}
+
+// Why the pose `w` is no pose to align on, or empty when it is one. Thresholds: legs within 37
+// degrees of straight down, the spine within 37 degrees of straight up, upper arms below 45
+// degrees above horizontal, the thighs' left-right line within 30 degrees of horizontal. Real
+// rest poses (T, A, arms hanging) pass with room to spare; Bandai Namco's zero pose (every bone
+// along a joint's local X: spine and legs sideways) and Vicon's (arms straight up) do not.
+std::string pose_problem(const Skeleton& src, const WorldFrame& w) {
+  const StandingBones b = standing_bones(src, w);
+  for (const Vec3& d : b.down)
+    if (d.y() > -0.8) return "a leg does not point down";
+  for (const Vec3& d : b.up)
+    if (d.y() < 0.8) return "the spine is not upright";
+  for (const Vec3& d : b.arms)
+    if (d.y() > 0.7071) return "an arm is raised";
+  if (!degenerate(b.hips_line)) {
+    const Vec3 flat(b.hips_line.x(), 0, b.hips_line.z());
+    if (flat.norm() < 0.866 * b.hips_line.norm()) return "the hips' left-right line is not horizontal";
+  }
+  return {};
+}
+
+// How far `w` is from standing: 0 for straight legs down, the spine up and arms down; each bone
+// adds 1 - cos of its angle from there (arms only count when raised above horizontal).
+double standing_distance(const Skeleton& src, const WorldFrame& w) {
+  const StandingBones b = standing_bones(src, w);
+  double d = 0;
+  for (const Vec3& v : b.down) d += 1 + v.y();
+  for (const Vec3& v : b.up) d += 1 - v.y();
+  for (const Vec3& v : b.arms) d += std::max(0.0, v.y());
+  return d;
+}
+
+// The turn about the vertical that brings the pose's left (left thigh - right thigh, else left
+// arm - right arm, flattened) onto +X: the reference faces the front. Identity without either.
+Quat turn_to_front(const Skeleton& src, const WorldFrame& w) {
+  for (auto [l, r] : {std::pair{Role::kLeftUpperLeg, Role::kRightUpperLeg},
+                      std::pair{Role::kLeftUpperArm, Role::kRightUpperArm}}) {
+    Vec3 d = role_direction(src, w, r, l);
+    d.y() = 0;
+    if (!degenerate(d) && d.norm() > 1e-6) return Quat::FromTwoVectors(d.normalized(), Vec3::UnitX());
+  }
+  return Quat::Identity();
+}
+
+struct SourceWorld {
+  std::vector<WorldFrame> frames;  // FK per frame: positions (metres) and rotations, MMD axes
+  WorldFrame rest;                 // the reference pose, turned to face the front, MMD axes
+  std::vector<Quat> rest_inverse;  // per joint: rest.rotation^-1
+  std::optional<std::size_t> reference_frame;  // the motion frame the reference is, if any
+};
+
+// Every frame's FK in MMD axes with the dancer's own world facing (BVH +Z front -> MMD front:
+// no turn), and the reference pose the bones are aligned on (retarget.h).
+SourceWorld source_world(const Skeleton& src, const Motion& motion, const RetargetOptions& options,
+                         std::vector<std::string>& notes) {
+  const std::size_t nj = src.joints.size();
+  SourceWorld sw;
+  sw.frames.resize(motion.frames);
+  auto to_mmd_axes = [&](WorldFrame& w) {
+    for (std::size_t j = 0; j < nj; ++j) {
+      w.position[j] = dir_to_mmd(w.position[j]);
+      w.rotation[j] = rot_to_mmd(w.rotation[j]);
+    }
+  };
+  for (std::size_t f = 0; f < motion.frames; ++f) {
+    forward_kinematics(src, motion, f, sw.frames[f]);
+    to_mmd_axes(sw.frames[f]);
+  }
+  // The zero-rotation pose (every joint at its OFFSET), canonical axes.
+  WorldFrame zero;
+  {
+    Motion rest_motion;
+    rest_motion.fps = motion.fps;
+    rest_motion.resize(1, nj);
+    for (std::size_t j = 0; j < nj; ++j) rest_motion.root_position(0, j) = src.joints[j].offset;
+    forward_kinematics(src, rest_motion, 0, zero);
+  }
+  // The canonical pose is tested (axes do not matter to the test: only heights and lengths).
+  const std::string problem = options.rest_frame ? std::string() : pose_problem(src, zero);
+  if (options.rest_frame && *options.rest_frame < motion.frames) {
+    sw.reference_frame = *options.rest_frame;
+  } else if (!problem.empty() && motion.frames > 0) {
+    std::size_t best = 0;
+    double best_d = std::numeric_limits<double>::max();
+    for (std::size_t f = 0; f < motion.frames; ++f) {
+      const double d = standing_distance(src, sw.frames[f]);  // heights and lengths: MMD axes do
+      if (d < best_d) {
+        best_d = d;
+        best = f;
+      }
+    }
+    sw.reference_frame = best;
+    notes.push_back(fmt::format("the source's zero-rotation pose is not a standing pose ({}): bones aligned on "
+                                "frame {} (30 fps), the one closest to standing",
+                                problem, best));
+  }
+  if (sw.reference_frame) {
+    sw.rest = sw.frames[*sw.reference_frame];
+  } else {
+    sw.rest = zero;
+    to_mmd_axes(sw.rest);
+  }
+  // Facing the front: the reference turned about the vertical (through the origin; only its
+  // directions, heights and lengths are used), so bones align on a front-facing pose and the
+  // motion's own facing comes through every frame's delta from it.
+  const Quat turn = turn_to_front(src, sw.rest);
+  for (std::size_t j = 0; j < nj; ++j) {
+    sw.rest.position[j] = turn * sw.rest.position[j];
+    sw.rest.rotation[j] = (turn * sw.rest.rotation[j]).normalized();
+  }
+  sw.rest_inverse.resize(nj);
+  for (std::size_t j = 0; j < nj; ++j) sw.rest_inverse[j] = sw.rest.rotation[j].conjugate();
+  return sw;
+}
+
+}  // namespace
+
 RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
                         const RetargetOptions& options) {
   RetargetResult out;
@@ -445,53 +593,9 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   const std::size_t nb = tgt.bones.size();
   const std::size_t nj = src.joints.size();
 
-  // ---- source: world poses, turned to face the model's way, in MMD axes ----
-  SourceWorld sw;
-  sw.frames.resize(frames);
-  {
-    Motion rest_motion;
-    rest_motion.fps = motion.fps;
-    rest_motion.resize(1, nj);
-    if (options.rest_frame && *options.rest_frame < frames) {
-      for (std::size_t j = 0; j < nj; ++j) {
-        rest_motion.rotation(0, j) = motion.rotation(*options.rest_frame, j);
-        rest_motion.root_position(0, j) = motion.root_position(*options.rest_frame, j);
-      }
-    } else {
-      for (std::size_t j = 0; j < nj; ++j) rest_motion.root_position(0, j) = src.joints[j].offset;
-    }
-    WorldFrame rest_canon;
-    forward_kinematics(src, rest_motion, 0, rest_canon);
-    // Facing: the source's left (left thigh - right thigh, else left arm - right arm) onto +X.
-    Vec3 left = Vec3::UnitX();
-    for (auto [l, r] : {std::pair{Role::kLeftUpperLeg, Role::kRightUpperLeg},
-                        std::pair{Role::kLeftUpperArm, Role::kRightUpperArm}}) {
-      const int li = src.find(l), ri = src.find(r);
-      if (li >= 0 && ri >= 0) {
-        Vec3 d = rest_canon.position[li] - rest_canon.position[ri];
-        d.y() = 0;
-        if (!degenerate(d)) {
-          left = d.normalized();
-          break;
-        }
-      }
-    }
-    const Quat yaw = Quat::FromTwoVectors(left, Vec3::UnitX());
-    auto to_model = [&](WorldFrame& w) {
-      for (std::size_t j = 0; j < nj; ++j) {
-        w.position[j] = dir_to_mmd(yaw * w.position[j]);
-        w.rotation[j] = rot_to_mmd(yaw * w.rotation[j]);
-      }
-    };
-    sw.rest = rest_canon;
-    to_model(sw.rest);
-    sw.rest_inverse.resize(nj);
-    for (std::size_t j = 0; j < nj; ++j) sw.rest_inverse[j] = sw.rest.rotation[j].conjugate();
-    for (std::size_t f = 0; f < frames; ++f) {
-      forward_kinematics(src, motion, f, sw.frames[f]);
-      to_model(sw.frames[f]);
-    }
-  }
+  // ---- source: world poses (the dancer's own facing) and the reference pose ----
+  const SourceWorld sw = source_world(src, motion, options, out.notes);
+  out.reference_frame = sw.reference_frame;
   auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
 
   auto tbone = [&](Role r) { return tgt.find(mmd_name(r)); };
@@ -587,12 +691,19 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   // Hips: the pelvis frame (left thigh - right thigh, up) of the model onto the source's.
   const int t_hips = tbone(Role::kHips), s_hips = src.find(Role::kHips);
   Quat hips_align = Quat::Identity();
+  bool hips_lines = false;        // both thighs mapped on both sides
+  Vec3 t_hips_line = Vec3::Zero();  // model: left thigh - right thigh at rest
+  int s_hips_l = -1, s_hips_r = -1;
   if (t_hips >= 0 && s_hips >= 0) {
     const int tl = tbone(Role::kLeftUpperLeg), tr = tbone(Role::kRightUpperLeg);
     const int sl = src.find(Role::kLeftUpperLeg), sr = src.find(Role::kRightUpperLeg);
     if (tl >= 0 && tr >= 0 && sl >= 0 && sr >= 0) {
-      hips_align = frame_align(Vec3(tgt.bones[tl].position - tgt.bones[tr].position), Vec3::UnitY(),
-                               Vec3(sw.rest.position[sl] - sw.rest.position[sr]), Vec3::UnitY());
+      t_hips_line = tgt.bones[tl].position - tgt.bones[tr].position;
+      hips_align = frame_align(t_hips_line, Vec3::UnitY(), Vec3(sw.rest.position[sl] - sw.rest.position[sr]),
+                               Vec3::UnitY());
+      hips_lines = !degenerate(t_hips_line);
+      s_hips_l = sl;
+      s_hips_r = sr;
     }
   } else {
     out.notes.push_back("hips not mapped: no 下半身 on the model or no hips in the source");
@@ -804,7 +915,13 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
         mapped_rot[sb.target] = swing_to(r0, sb.rest_dir, want);
       }
     }
-    if (t_hips >= 0 && s_hips >= 0) mapped_rot[t_hips] = (delta(f, s_hips) * hips_align).normalized();
+    if (t_hips >= 0 && s_hips >= 0) {
+      // The hips' rotation, then swung so the model's thigh line lies along the source's: in
+      // CMU-style files a hip joint (LHipJoint) between the hips and the thigh moves the
+      // thighs, so the hips joint's rotation alone misses their line by degrees (3.4 on Xia).
+      mapped_rot[t_hips] = (delta(f, s_hips) * hips_align).normalized();
+      if (hips_lines) mapped_rot[t_hips] = swing_to(mapped_rot[t_hips], t_hips_line, w.position[s_hips_l] - w.position[s_hips_r]);
+    }
     // Locals through the hierarchy. A mapped bone's effective local rotation is whatever puts
     // it at its world rotation; an unmapped bone's is identity, or what its inherit (付与)
     // gives it (足D follows 足). The key of a mapped bone that also inherits (上半身3 taking 0.4

@@ -2,6 +2,15 @@
 // on the model, and the VMD that carries them.
 //
 // How (DESIGN.md "Retargeting"):
+//  - Facing and the reference pose (the decision is made in retarget.cc, source_world()): the
+//    dance keeps the source's WORLD facing at every frame, BVH +Z front -> MMD's front, whatever
+//    the file's rest pose (no turn of the whole take). Bones are aligned on a reference pose:
+//    the zero-rotation pose (every joint at its OFFSET) when it is a real standing pose (legs
+//    down, spine up, arms not raised, the thighs' left-right line level: T-, A- and arms-down
+//    poses); otherwise (Bandai Namco's bones along local X with Maya joint orient, Vicon's arms
+//    straight up, a figure lying down) the motion's frame closest to standing, or the frame
+//    --rest-frame names. The reference is turned about the vertical to face the front before
+//    aligning, so where the dancer faces at that frame does not turn the take.
 //  - Rest poses are aligned by bone DIRECTIONS: for every mapped bone the world direction
 //    bone -> child on the model equals the source's at every frame; twist about the bone comes
 //    from the source's rotation. A T-pose source on an A-pose model gets horizontal arms.
@@ -31,7 +40,8 @@ namespace odoru::retarget {
 
 struct RetargetOptions {
   bool ik = true;
-  // Frame of the source whose pose counts as its rest pose; the zero pose when unset.
+  // Frame of the source whose pose counts as its rest pose (the reference the bones are aligned
+  // on); when unset, the zero pose if it is a standing pose, else the frame closest to standing.
   std::optional<std::size_t> rest_frame;
   // While a source foot is on the floor, keep the model's foot moving as the source's does
   // (mostly by moving the body, the rest by bending the leg), so legs of other proportions than
@@ -75,6 +85,8 @@ struct RetargetResult {
   double floor_shift = 0;     // MMD units added to the height so the lowest toe is on the floor
   bool ik = true;
   std::vector<std::string> notes;  // what could not be mapped, and why
+  // The 30 fps frame the bones were aligned on; unset: the source's zero-rotation pose.
+  std::optional<std::size_t> reference_frame;
 };
 
 // `motion` must be at 30 fps (resample() first). Joint roles must be assigned (assign_roles).

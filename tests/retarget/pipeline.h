@@ -7,6 +7,7 @@
 
 #include <string>
 
+#include "formats/pmd.h"
 #include "formats/pmx.h"
 #include "formats/vmd.h"
 #include "retarget/bone_map.h"
@@ -17,11 +18,16 @@
 
 namespace odoru::retarget::test {
 
-// A PMX of ../shared/data/mmd by file name; the default skeleton for an empty name.
+// A PMX or PMD of ../shared/data/mmd by file name; the default skeleton for an empty name.
 inline MmdSkeleton load_model(const std::string& name) {
   if (name.empty()) return default_skeleton();
   const auto bytes = odoru::test::slurp(odoru::test::shared_data() / "mmd" / name);
   formats::Warnings w;
+  if (formats::looks_like_pmd(bytes)) {
+    auto pmd = formats::read_pmd(bytes, w);
+    EXPECT_TRUE(pmd.ok()) << name;
+    return skeleton_from_pmd(pmd.value());
+  }
   auto pmx = formats::read_pmx(bytes, w);
   EXPECT_TRUE(pmx.ok()) << name;
   return skeleton_from_pmx(pmx.value());

@@ -358,22 +358,211 @@ INSTANTIATE_TEST_SUITE_P(RealFiles, PerfumeOnModel,
                                       : std::string("sample_model");
                          });
 
-TEST(RetargetEveryBvh, ConvertsOntoEveryModel) {
-  const auto dir = odoru::test::shared_data() / "bvh";
-  if (!std::filesystem::exists(dir))
-    ODORU_SKIP_OR_FAIL("real data folder " << dir.string() << " is absent (../shared/data not beside the checkout)");
-  for (const auto& e : std::filesystem::directory_iterator(dir)) {
-    for (const char* model : {"", "MMD-Blender__blender_mmd_tools__hatsune_miku.pmx",
-                              "miu200521358__mlib_go__sample_model.pmx"}) {
-      const Converted c = convert(e.path(), model);
-      EXPECT_GT(c.result.track.frames, 0u) << e.path();
-      EXPECT_GT(c.result.pairs.size(), 10u) << e.path() << " " << model;
-      // Nothing non-finite reaches the file.
-      for (const WorldPose& w : c.played)
-        for (const auto& p : w.position) ASSERT_TRUE(p.allFinite()) << e.path() << " " << model;
+// ---- every BVH family onto every model (issue 11) ---------------------------------------------
+//
+// One conversion per family x model, measured many ways in one test (ctest runs each test in its
+// own process, so nothing is shared across tests): the written VMD played with IK on against
+// this file's own FK of the source, at every 30 fps frame that falls on a source frame.
+//  - Facing: the yaw of the hips' left-right line (left thigh - right thigh, flattened) on the
+//    model against the source's, BVH +Z front as MMD's front: within 2 degrees at every frame.
+//  - Arms, neck, head (every mapped pair but the legs) and the spine: p99 <= 1 degree, max <= 3.
+//    The spine is measured bone by bone against the source's spine polyline (the joints from
+//    the hips' child up to the neck) cut at the same fractions of rest length as the model's
+//    chain 上半身 .. 首, the lengths taken from the file's OFFSETs.
+//  Frames where a measured source bone turns by more than 30 degrees from the source frame
+//  before or to the one after (a calibration T-pose snapping into the dance) are excluded and
+//  counted.
+struct FamilyCase {
+  const char* bvh;
+  const char* model;  // "" = default skeleton
+};
+
+void PrintTo(const FamilyCase& c, std::ostream* os) { *os << c.bvh << " on " << (*c.model ? c.model : "default"); }
+
+class FamilyOnModel : public ::testing::TestWithParam<FamilyCase> {};
+
+double yaw_of(const Eigen::Vector3d& left) { return std::atan2(-left.z(), left.x()); }
+
+double wrapped_degrees(double radians) { return std::abs(std::remainder(radians, 2 * 3.14159265358979323846)) * kDeg; }
+
+double angle_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * kDeg;
+}
+
+// A point on the polyline `pts` at fraction t of its length by `fractions`.
+Eigen::Vector3d along(const std::vector<Eigen::Vector3d>& pts, const std::vector<double>& fractions, double t) {
+  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+    if (t <= fractions[i + 1] || i + 2 == pts.size()) {
+      const double span = fractions[i + 1] - fractions[i];
+      const double a = span > 1e-12 ? std::clamp((t - fractions[i]) / span, 0.0, 1.0) : 0.0;
+      return (1 - a) * pts[i] + a * pts[i + 1];
     }
   }
+  return pts.back();
 }
+
+std::vector<double> cumulative_fractions(const std::vector<double>& lengths) {
+  std::vector<double> f(lengths.size() + 1, 0.0);
+  for (std::size_t i = 0; i < lengths.size(); ++i) f[i + 1] = f[i] + lengths[i];
+  for (double& x : f) x /= f.back();
+  return f;
+}
+
+TEST_P(FamilyOnModel, FacesAndFollowsTheSource) {
+  const FamilyCase fc = GetParam();
+  ODORU_REAL_FILE(path, std::string("bvh/") + fc.bvh);
+  if (*fc.model) {
+    ODORU_REAL_FILE(m, std::string("mmd/") + fc.model);
+  }
+  const Converted c = convert(path, fc.model);
+  for (const WorldPose& w : c.played)
+    for (const auto& p : w.position) ASSERT_TRUE(p.allFinite());
+  const int t_l = c.model.find("左足"), t_r = c.model.find("右足"), t_neck = c.model.find("首");
+  const int t_upper = c.model.find("上半身");
+  if (t_l < 0 || t_r < 0 || t_neck < 0 || t_upper < 0) {
+    // No humanoid (the PMX 2.1 sample's one bone, the PMD glasses): nothing to follow; the
+    // conversion must still write a file and say what it could not map.
+    std::printf("  %s has no humanoid bones: %zu notes, %zu pairs\n", fc.model, c.result.notes.size(),
+                c.result.pairs.size());
+    EXPECT_TRUE(c.result.pairs.empty());
+    EXPECT_FALSE(c.result.notes.empty());
+    return;
+  }
+  const Skeleton& sk = c.source.skeleton;
+  const int s_l = sk.find(Role::kLeftUpperLeg), s_r = sk.find(Role::kRightUpperLeg);
+  const int s_hips = sk.find(Role::kHips), s_neck = sk.find(Role::kNeck);
+  ASSERT_GE(s_l, 0);
+  ASSERT_GE(s_r, 0);
+  ASSERT_GE(s_neck, 0);
+  // Spine chains: the model's from 上半身 up to 首, the source's from the hips' child to the neck.
+  std::vector<int> t_chain{t_neck}, s_chain{s_neck};
+  for (int b = c.model.bones[t_neck].parent; b >= 0; b = c.model.bones[b].parent) {
+    t_chain.insert(t_chain.begin(), b);
+    if (b == t_upper) break;
+  }
+  ASSERT_EQ(t_chain.front(), t_upper);
+  for (int j = c.bvh.joints[s_neck].parent; j >= 0 && j != s_hips; j = c.bvh.joints[j].parent)
+    s_chain.insert(s_chain.begin(), j);
+  std::vector<double> t_len, s_len;
+  for (std::size_t i = 0; i + 1 < t_chain.size(); ++i)
+    t_len.push_back((c.model.bones[t_chain[i + 1]].position - c.model.bones[t_chain[i]].position).norm());
+  for (std::size_t i = 1; i < s_chain.size(); ++i) {
+    const auto& o = c.bvh.joints[s_chain[i]].offset;
+    s_len.push_back(Eigen::Vector3d(o[0], o[1], o[2]).norm());
+  }
+  const std::vector<double> t_frac = cumulative_fractions(t_len), s_frac = cumulative_fractions(s_len);
+
+  // The source directions measured, per pair (bones but the legs) and spine piece.
+  std::vector<const BonePair*> pairs;
+  for (const BonePair& p : c.result.pairs) {
+    const bool leg = p.label.find("足 <-") != std::string::npos || p.label.find("ひざ <-") != std::string::npos;
+    if (!leg) pairs.push_back(&p);
+  }
+  auto source_dirs = [&](const BvhWorld& w) {
+    std::vector<Eigen::Vector3d> d;
+    for (const BonePair* p : pairs) d.push_back(to_model_axes(bvh_point(c.bvh, w, p->source, p->source_end) - w.pos[p->source]));
+    std::vector<Eigen::Vector3d> pts;
+    for (int j : s_chain) pts.push_back(w.pos[j]);
+    for (std::size_t i = 0; i + 1 < t_chain.size(); ++i)
+      d.push_back(to_model_axes(along(pts, s_frac, t_frac[i + 1]) - along(pts, s_frac, t_frac[i])));
+    return d;
+  };
+  auto turned = [](const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
+    double worst = 0;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (a[i].norm() > 1e-9 && b[i].norm() > 1e-9) worst = std::max(worst, angle_between(a[i], b[i]));
+    return worst;
+  };
+
+  const double src_fps = 1.0 / c.bvh.frame_time;
+  std::vector<double> facing, upper;
+  std::map<std::string, double> worst_by;
+  std::size_t checked = 0, excluded = 0;
+  for (std::size_t fr = 0; fr < c.played.size(); ++fr) {
+    // Frame Time is written rounded (0.0083333 s): within 0.02 of a source frame counts.
+    const double s = static_cast<double>(fr) * src_fps / 30.0;
+    if (std::abs(s - std::round(s)) > 0.02) continue;
+    const auto sf = static_cast<std::size_t>(std::llround(s));
+    if (sf >= c.bvh.frame_count) continue;
+    ++checked;
+    const BvhWorld w = bvh_fk(c.bvh, sf);
+    const std::vector<Eigen::Vector3d> ds = source_dirs(w);
+    bool jump = false;
+    if (sf > 0) jump = turned(ds, source_dirs(bvh_fk(c.bvh, sf - 1))) > 30;
+    if (sf + 1 < c.bvh.frame_count) jump = jump || turned(ds, source_dirs(bvh_fk(c.bvh, sf + 1))) > 30;
+    if (jump) {
+      ++excluded;
+      continue;
+    }
+    const WorldPose& m = c.played[fr];
+    const Eigen::Vector3d s_left = to_model_axes(w.pos[s_l] - w.pos[s_r]);
+    const Eigen::Vector3d t_left = m.position[t_l] - m.position[t_r];
+    facing.push_back(wrapped_degrees(yaw_of(t_left) - yaw_of(s_left)));
+    for (std::size_t i = 0; i < ds.size(); ++i) {
+      Eigen::Vector3d dt;
+      std::string label;
+      if (i < pairs.size()) {
+        dt = model_point(c.model, m, pairs[i]->target, pairs[i]->target_end) - m.position[pairs[i]->target];
+        label = pairs[i]->label;
+      } else {
+        const std::size_t k = i - pairs.size();
+        dt = m.position[t_chain[k + 1]] - m.position[t_chain[k]];
+        label = c.model.bones[t_chain[k]].name + " (spine)";
+      }
+      if (ds[i].norm() < 1e-9 || dt.norm() < 1e-9) continue;  // a zero End Site: no direction
+      const double a = angle_between(ds[i], dt);
+      upper.push_back(a);
+      worst_by[label] = std::max(worst_by[label], a);
+    }
+  }
+  ASSERT_FALSE(facing.empty());
+  const double facing_max = *std::max_element(facing.begin(), facing.end());
+  const double upper_max = upper.empty() ? 0 : *std::max_element(upper.begin(), upper.end());
+  std::string worst_label;
+  double worst = -1;
+  for (const auto& [label, a] : worst_by)
+    if (a > worst) {
+      worst = a;
+      worst_label = label;
+    }
+  std::printf("  %s on %s: %zu frames checked, %zu excluded (source turns > 30 deg/frame)%s\n", fc.bvh,
+              *fc.model ? fc.model : "the default skeleton", checked, excluded,
+              c.result.reference_frame ? (" aligned on frame " + std::to_string(*c.result.reference_frame)).c_str() : "");
+  std::printf("  facing (hips' left-right yaw): max %.4f deg; arms/neck/head/spine: p99 %.4f deg, max %.4f deg (%s)\n",
+              facing_max, percentile(upper, 0.99), upper_max, worst_label.c_str());
+  EXPECT_LE(facing_max, 2.0);
+  EXPECT_LE(percentile(upper, 0.99), 1.0);
+  EXPECT_LE(upper_max, 3.0);
+  EXPECT_GE(upper.size(), 8 * facing.size());  // shoulders, upper arms, forearms, neck, spine
+}
+
+constexpr const char* kFamilies[] = {"perfume_A_test.bvh", "cmu_94_01_stefang.bvh", "bn1_walk_normal_001.bvh",
+                                     "bn1_walk_happy_001.bvh", "vicon_6ch_all_joints.bvh", "xia_neutral_01_000.bvh"};
+constexpr const char* kModels[] = {"", "MMD-Blender__blender_mmd_tools__hatsune_miku.pmx",
+                                   "miu200521358__mlib_go__sample_model.pmx",
+                                   "miu200521358__mlib_go__sample_model_PMX2.1_UTF-8.pmx",
+                                   "mmdagent-ex__example__glasses.pmd"};
+
+std::vector<FamilyCase> every_family_on_every_model() {
+  std::vector<FamilyCase> v;
+  for (const char* b : kFamilies)
+    for (const char* m : kModels) v.push_back({b, m});
+  return v;
+}
+
+std::string case_name(const ::testing::TestParamInfo<FamilyCase>& info) {
+  std::string b = info.param.bvh;
+  b = b.substr(0, b.find('.'));
+  const std::string m = info.param.model;
+  const std::string model = m.empty() ? "default_skeleton"
+                            : m.find("miku") != std::string::npos   ? "hatsune_miku_pmx20"
+                            : m.find("PMX2.1") != std::string::npos ? "sample_model_pmx21"
+                            : m.find(".pmd") != std::string::npos   ? "glasses_pmd"
+                                                                    : "sample_model_pmx20";
+  return b + "__" + model;
+}
+
+INSTANTIATE_TEST_SUITE_P(RealFiles, FamilyOnModel, ::testing::ValuesIn(every_family_on_every_model()), case_name);
 
 }  // namespace
 }  // namespace odoru::retarget
