@@ -8,6 +8,9 @@
 #include <span>
 #include <string>
 #include <system_error>
+#include <optional>
+#include <tuple>
+#include <utility>
 
 #include "cli/common.h"
 #include "cli/console.h"
@@ -160,6 +163,59 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
   return c;
 }
 
+// Whether a capture is a dancer odoru can convert (issue 11): some frames, the hips and at least
+// two limbs (an arm: upper and lower arm; a leg: thigh and shin). The error lists what was
+// found and points to --map.
+std::optional<f::Diagnostic> not_a_dancer(const rt::BvhSource& source, const rt::MapReport& map) {
+  const rt::Skeleton& s = source.skeleton;
+  if (source.motion.frames == 0) return option_error(tr(msg::kNoFrames));
+  int limbs = 0;
+  for (auto [a, b] : {std::pair{rt::Role::kLeftUpperArm, rt::Role::kLeftLowerArm},
+                      std::pair{rt::Role::kRightUpperArm, rt::Role::kRightLowerArm},
+                      std::pair{rt::Role::kLeftUpperLeg, rt::Role::kLeftLowerLeg},
+                      std::pair{rt::Role::kRightUpperLeg, rt::Role::kRightLowerLeg}})
+    if (s.find(a) >= 0 && s.find(b) >= 0) ++limbs;
+  if (s.find(rt::Role::kHips) >= 0 && limbs >= 2) return std::nullopt;
+  std::string found;
+  for (const auto& [name, role] : map.mapped) found += fmt::format(" {}={}", name, rt::role_name(role));
+  return option_error(tr(msg::kNotADancer, s.joints.size(), found.empty() ? tr(msg::kNothingMapped) : found, limbs));
+}
+
+// What the summary says about a capture that converts but is not a whole, sound dancer: no legs
+// (they stay at rest), or bone lengths no body has (by joint name).
+std::string dancer_warnings(const rt::BvhSource& source) {
+  const rt::Skeleton& s = source.skeleton;
+  std::string out;
+  if (s.find(rt::Role::kLeftUpperLeg) < 0 && s.find(rt::Role::kRightUpperLeg) < 0) out += tr(msg::kNoLegs);
+  auto length = [&](rt::Role child) {  // metres from the joint's parent at rest
+    const int j = s.find(child);
+    return j >= 0 ? s.joints[j].offset.norm() : 0.0;
+  };
+  for (auto [thigh, knee, ankle, toes] :
+       {std::tuple{rt::Role::kLeftUpperLeg, rt::Role::kLeftLowerLeg, rt::Role::kLeftFoot, rt::Role::kLeftToes},
+        std::tuple{rt::Role::kRightUpperLeg, rt::Role::kRightLowerLeg, rt::Role::kRightFoot, rt::Role::kRightToes}}) {
+    (void)thigh;
+    const double thigh_m = length(knee), shin_m = length(ankle), foot_m = length(toes);
+    // A body's shin is 0.8-1.2 of its thigh and its toes sit 10-20 cm from the ankle: 3x and
+    // 0.5 m are far outside any dancer, and inside what a broken export gives.
+    if (thigh_m > 0 && shin_m > 0 && (shin_m > 3 * thigh_m || thigh_m > 3 * shin_m))
+      out += tr(msg::kBrokenShin, s.joints[s.find(ankle)].name, shin_m, thigh_m);
+    if (foot_m > 0.5) out += tr(msg::kBrokenToe, s.joints[s.find(toes)].name, foot_m);
+  }
+  return out;
+}
+
+// A calibration T-pose opening the capture (issue 11): found, reported, and unless
+// --keep-calibration-frame given the first dance frame's pose (times kept), so the VMD does not
+// snap out of a T-pose. Returns the summary line, empty when there is none.
+std::string calibration_line(rt::BvhSource& source, const ConvertOptions& o) {
+  const rt::CalibrationFrames cal = rt::find_calibration_frames(source.skeleton, source.motion);
+  if (cal.count == 0) return {};
+  if (o.keep_calibration_frame) return tr(msg::kCalibrationKept, cal.count - 1, cal.jump_deg);
+  rt::hold_first_dance_frame(source.motion, cal.count);
+  return tr(msg::kCalibrationHeld, cal.count - 1, cal.jump_deg, cal.count);
+}
+
 // A capture: resampled to 30 fps, through the style, retargeted onto the model.
 f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, const expressive::StylePreset& preset,
                                  const rt::MmdSkeleton& target,
@@ -170,12 +226,15 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
   c.styled = !expressive::is_identity(preset, o.strength);
   rt::BvhSource source = rt::bvh_to_canonical(bvh);
   c.map = rt::assign_roles(source.skeleton, user_map);
+  if (auto problem = not_a_dancer(source, c.map)) return *problem;
   if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
     return option_error(tr(msg::kRestFramePast, *o.rest_frame, source.motion.frames == 0 ? 0 : source.motion.frames - 1));
   }
+  const std::string calibration = calibration_line(source, o);
   rt::RetargetOptions ro;
   ro.ik = o.ik;
-  const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0);
+  ro.plant_feet = !o.feet_follow;
+  const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0, o.smooth);
   if (o.rest_frame) {
     // The rest frame is given in the source's frames; the 30 fps frame at the same time.
     ro.rest_frame =
@@ -197,6 +256,7 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
   c.vmd = rt::to_vmd(c.result, target);
   c.source_line = tr(msg::kSourceBvh, f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
                      source.motion.fps, source.unit, source.height, c.map.convention);
+  c.source_line += calibration + dancer_warnings(source);
   return c;
 }
 

@@ -29,6 +29,10 @@ struct ConvertOptions {
   std::string part;                   // --part paper|auto|legs|arms|trunk; empty: the preset's
   bool force = false;
   bool quiet = false;
+  // Issue 11: capture handling.
+  bool keep_calibration_frame = false;  // --keep-calibration-frame: keep an opening T-pose as captured
+  bool smooth = false;                  // --smooth: low-pass before dropping to 30 fps
+  bool feet_follow = false;             // --feet follow (true) | plant (false, the default)
 };
 
 // The preset `style` names: a built-in one (happy, none, sharp, flowing, lonely) or a JSON file.

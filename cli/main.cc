@@ -178,7 +178,8 @@ struct Rewrite : Command {
 struct Convert : Command {
   std::string in, out, map, source_model, report;
   long long rest_frame = -1;
-  bool force = false, quiet = false;
+  bool force = false, quiet = false, keep_calibration = false, smooth = false;
+  std::string feet;
   SettingArgs setting_args;
   explicit Convert(CLI::App& app) {
     cmd = app.add_subcommand("convert", "Convert a BVH or VMD dance into a VMD for an MMD model (or odoru's default "
@@ -196,6 +197,16 @@ struct Convert : Command {
                     "Source frame (0-based, the file's own frame rate) whose pose is the rest "
                     "pose, instead of the zero pose")
         ->check(CLI::NonNegativeNumber);
+    cmd->add_flag("--keep-calibration-frame", keep_calibration,
+                  "BVH input: keep an opening calibration T-pose as captured (by default it takes the first "
+                  "dance frame's pose, every frame's time kept)");
+    cmd->add_flag("--smooth", smooth,
+                  "BVH input: low-pass the capture (Gaussian, sigma half a 30 fps frame) before dropping "
+                  "from 40/60/120 fps to 30; by default each 30 fps frame is the pose at its own instant");
+    cmd->add_option("--feet", feet,
+                    "plant (default): feet the dancer keeps still stay still on the model, legs bent for it; "
+                    "follow: every leg bone as close to the dancer's direction as the knee hinge allows")
+        ->check(CLI::IsMember({"plant", "follow"}));
     cmd->add_option("--report", report, "Write the key reduction's report (JSON) here");
     cmd->add_flag("--force", force, "Overwrite the output (and report) if it exists");
     cmd->add_flag("-q,--quiet", quiet, "Print nothing but errors");
@@ -207,6 +218,9 @@ struct Convert : Command {
     if (!source_model.empty()) o.source_model = path_from_utf8(source_model);
     if (!map.empty()) o.map = path_from_utf8(map);
     if (rest_frame >= 0) o.rest_frame = static_cast<std::size_t>(rest_frame);
+    o.keep_calibration_frame = keep_calibration;
+    o.smooth = smooth;
+    if (!feet.empty()) o.feet_follow = feet == "follow";
     if (!report.empty()) o.report = path_from_utf8(report);
     o.force = force;
     o.quiet = quiet;

@@ -144,6 +144,32 @@ inline constexpr Text kFromCwdToml{"odoru.toml in the current folder ({})", "現
 inline constexpr Text kFromCommandLine{"command line", "コマンドライン"};
 inline constexpr Text kFromSystem{"the system's language", "システムの言語"};
 inline constexpr Text kUnset{"(unset)", "（未設定）"};
+
+// Issue 11: captures that are not Perfume's (calibration frames, inputs that are not a dancer).
+inline constexpr Text kCalibrationHeld{
+    "  calibration T-pose at the start (source frames 0-{}, then a {:.0f} deg jump into the dance): given frame {}'s "
+    "pose, every frame's time kept (--keep-calibration-frame keeps it)\n",
+    "  冒頭にキャリブレーション用の T ポーズ（元のフレーム 0-{}、その後ダンスへ {:.0f}° の跳び）: フレーム {} の"
+    "ポーズにしました。各フレームの時刻はそのまま（--keep-calibration-frame で残せます）\n"};
+inline constexpr Text kCalibrationKept{
+    "  calibration T-pose at the start (source frames 0-{}, then a {:.0f} deg jump into the dance): kept "
+    "(--keep-calibration-frame)\n",
+    "  冒頭にキャリブレーション用の T ポーズ（元のフレーム 0-{}、その後ダンスへ {:.0f}° の跳び）: "
+    "そのまま残しました（--keep-calibration-frame）\n"};
+inline constexpr Text kNoFrames{"the capture has no frames: nothing to convert",
+                                 "キャプチャにフレームがありません: 変換するものがありません"};
+inline constexpr Text kNotADancer{
+    "no humanoid found: {} joints, mapped:{} ({} limbs); odoru needs the hips and at least two arms or legs. "
+    "Name the joints with --map FILE (one \"joint = role\" per line, e.g. \"Thigh_L = leftUpperLeg\")",
+    "人型が見つかりません: 関節 {} 個、対応付け:{}（手足 {} 本）。腰と、少なくとも腕か脚が 2 本必要です。"
+    "--map ファイル で関節に役割を付けてください（1 行に「関節 = 役割」、例: \"Thigh_L = leftUpperLeg\"）"};
+inline constexpr Text kNothingMapped{" nothing", " なし"};
+inline constexpr Text kNoLegs{"  no legs in the capture (upper body only): the model's legs stay at rest\n",
+                              "  キャプチャに脚がありません（上半身のみ）: モデルの脚は初期姿勢のままです\n"};
+inline constexpr Text kBrokenShin{"  warning: {} looks broken: shin {:.2f} m against thigh {:.2f} m\n",
+                                  "  警告: {} の長さがおかしいようです: すね {:.2f} m、もも {:.2f} m\n"};
+inline constexpr Text kBrokenToe{"  warning: {} looks broken: {:.2f} m from its ankle\n",
+                                 "  警告: {} の位置がおかしいようです: 足首から {:.2f} m\n"};
 }  // namespace msg
 
 }  // namespace odoru::cli

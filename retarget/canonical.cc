@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
+#include <utility>
 
 namespace odoru::retarget {
 namespace {
@@ -135,6 +137,70 @@ Motion resample(const Skeleton& s, const Motion& in, double fps, bool smooth) {
   }
   make_sign_continuous(out);
   return out;
+}
+
+namespace {
+
+// Unit directions of the bones a calibration pose is told by, at one frame (zero when a role is
+// missing): upper arms, thighs, shins, hips -> neck.
+std::array<Vec3, 7> calibration_bones(const Skeleton& s, const WorldFrame& w) {
+  constexpr std::array<std::pair<Role, Role>, 7> kBones = {{
+      {Role::kLeftUpperArm, Role::kLeftLowerArm}, {Role::kRightUpperArm, Role::kRightLowerArm},
+      {Role::kLeftUpperLeg, Role::kLeftLowerLeg}, {Role::kLeftLowerLeg, Role::kLeftFoot},
+      {Role::kRightUpperLeg, Role::kRightLowerLeg}, {Role::kRightLowerLeg, Role::kRightFoot},
+      {Role::kHips, Role::kNeck}}};
+  std::array<Vec3, 7> d;
+  for (std::size_t i = 0; i < kBones.size(); ++i) {
+    const int a = s.find(kBones[i].first), b = s.find(kBones[i].second);
+    d[i] = Vec3::Zero();
+    if (a >= 0 && b >= 0 && (w.position[b] - w.position[a]).norm() > 1e-9) d[i] = (w.position[b] - w.position[a]).normalized();
+  }
+  return d;
+}
+
+bool is_t_pose(const std::array<Vec3, 7>& d) {
+  const double sin20 = std::sin(20.0 * std::numbers::pi / 180), cos20 = std::cos(20.0 * std::numbers::pi / 180);
+  if (d[0].isZero() || d[1].isZero()) return false;
+  if (std::abs(d[0].y()) > sin20 || std::abs(d[1].y()) > sin20 || d[0].dot(d[1]) > -cos20) return false;
+  for (std::size_t i = 2; i < 6; ++i)
+    if (d[i].isZero() || d[i].y() > -cos20) return false;
+  return true;
+}
+
+}  // namespace
+
+CalibrationFrames find_calibration_frames(const Skeleton& s, const Motion& m) {
+  CalibrationFrames out;
+  const auto limit = std::min<std::size_t>(m.frames, static_cast<std::size_t>(std::ceil(0.5 * m.fps)) + 1);
+  WorldFrame w;
+  std::array<Vec3, 7> last{};
+  for (std::size_t f = 0; f < limit; ++f) {
+    forward_kinematics(s, m, f, w);
+    const std::array<Vec3, 7> d = calibration_bones(s, w);
+    if (f > 0) {
+      double turn = 0;  // degrees
+      for (std::size_t i = 0; i < d.size(); ++i)
+        if (!d[i].isZero() && !last[i].isZero())
+          turn = std::max(turn, std::atan2(d[i].cross(last[i]).norm(), d[i].dot(last[i])) * 180 / std::numbers::pi);
+      if (turn > 30) {
+        out.count = f;
+        out.jump_deg = turn;
+        return out;
+      }
+    }
+    if (!is_t_pose(d)) return out;  // not (or no longer) a T-pose, and no jump out of it
+    last = d;
+  }
+  return out;
+}
+
+void hold_first_dance_frame(Motion& m, std::size_t count) {
+  if (count == 0 || count >= m.frames) return;
+  for (std::size_t f = 0; f < count; ++f)
+    for (std::size_t j = 0; j < m.joints; ++j) {
+      m.rotation(f, j) = m.rotation(count, j);
+      m.root_position(f, j) = m.root_position(count, j);
+    }
 }
 
 }  // namespace odoru::retarget

@@ -99,6 +99,18 @@ inline double rotation_angle(const Quat& q) { return 2 * std::atan2(q.vec().norm
 // the source's last time: 1300 frames at 40 fps (32.475 s) give 975 frames at 30 fps.
 Motion resample(const Skeleton& s, const Motion& m, double fps, bool smooth = false);
 
+// A calibration pose opening a take (Perfume's and cgspeed's frame 0): leading frames, within
+// the first 0.5 s, in a T-pose (both upper arms within 20 degrees of horizontal and pointing
+// apart, every leg bone within 20 degrees of straight down), after which some arm, leg or spine
+// bone turns by more than 30 degrees in one frame (the jump into the dance). Needs the roles.
+struct CalibrationFrames {
+  std::size_t count = 0;  // frames [0, count) are the calibration pose; 0: none found
+  double jump_deg = 0;    // the largest bone turn from frame count - 1 to frame count, degrees
+};
+CalibrationFrames find_calibration_frames(const Skeleton& s, const Motion& m);
+// Frames [0, count) take frame `count`'s pose; every frame keeps its time.
+void hold_first_dance_frame(Motion& m, std::size_t count);
+
 // MMD's left-handed unit space <-> canonical metres.
 inline Vec3 from_mmd(const Vec3& p) { return Vec3(p.x(), p.y(), -p.z()) * kMetresPerMmdUnit; }
 inline Vec3 to_mmd(const Vec3& p) { return Vec3(p.x(), p.y(), -p.z()) / kMetresPerMmdUnit; }

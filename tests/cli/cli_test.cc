@@ -12,8 +12,10 @@
 #include <map>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
+#include "formats/text.h"
 #include "formats/vmd.h"
 #include "child_process.h"
 #include "test_data.h"
@@ -716,6 +718,158 @@ TEST(Preview, WritesASelfContainedPageWithBothTakes) {
   r = odoru("preview " + bvh + " -o " + out);  // exists: refused
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
+}
+
+// ---- issue 11: inputs that are not a dancer, calibration frames ------------------------------
+
+// A BVH of `joints` ("NAME PARENT X Y Z" with the parent's index, -1 for the root; cm), 3
+// rotation channels each (6 on the root), `frames` frames of zeros but the root's height.
+std::string tiny_bvh(const std::vector<std::tuple<std::string, int, double, double, double>>& joints, int frames) {
+  std::string text = "HIERARCHY\n";
+  std::vector<int> depth;
+  std::size_t channels = 0;
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    const auto& [name, parent, x, y, z] = joints[i];
+    // close the open joints that are not ancestors of this one
+    while (!depth.empty() && depth.back() != parent) {
+      text += "}\n";
+      depth.pop_back();
+    }
+    text += (parent < 0 ? "ROOT " : "JOINT ") + name + "\n{\n  OFFSET " + std::to_string(x) + " " + std::to_string(y) +
+            " " + std::to_string(z) + "\n";
+    text += parent < 0 ? "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+                       : "  CHANNELS 3 Zrotation Xrotation Yrotation\n";
+    channels += parent < 0 ? 6 : 3;
+    depth.push_back(static_cast<int>(i));
+  }
+  while (!depth.empty()) {
+    text += "}\n";
+    depth.pop_back();
+  }
+  text += "MOTION\nFrames: " + std::to_string(frames) + "\nFrame Time: 0.0333333\n";
+  for (int f = 0; f < frames; ++f) {
+    for (std::size_t c = 0; c < channels; ++c) text += c == 1 ? "90 " : "0 ";
+    text += "\n";
+  }
+  return text;
+}
+
+CliRun convert_text(const std::string& name, const std::string& bvh, const odoru::test::Environment& env) {
+  const fs::path dir = temp_dir(name);
+  {
+    std::ofstream out(dir / "in.bvh", std::ios::binary);
+    out << bvh;
+  }
+  return odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense", env);
+}
+
+const odoru::test::Environment kJa{{"LC_ALL", "ja_JP.UTF-8"}};
+
+// Parents come first; the legs' shins are `shin` cm (the thighs 40).
+std::vector<std::tuple<std::string, int, double, double, double>> body(bool legs, double shin = 40) {
+  std::vector<std::tuple<std::string, int, double, double, double>> j = {
+      {"Hips", -1, 0, 0, 0},         {"Spine", 0, 0, 10, 0},          {"Chest", 1, 0, 20, 0},
+      {"Neck", 2, 0, 20, 0},         {"Head", 3, 0, 10, 0},           {"LeftShoulder", 2, 5, 18, 0},
+      {"LeftArm", 5, 10, 0, 0},      {"LeftForeArm", 6, 25, 0, 0},    {"LeftHand", 7, 25, 0, 0},
+      {"RightShoulder", 2, -5, 18, 0}, {"RightArm", 9, -10, 0, 0},    {"RightForeArm", 10, -25, 0, 0},
+      {"RightHand", 11, -25, 0, 0}};
+  if (legs) {
+    const int base = static_cast<int>(j.size());
+    j.push_back({"LeftUpLeg", 0, 10, -5, 0});
+    j.push_back({"LeftLeg", base, 0, -40, 0});
+    j.push_back({"LeftFoot", base + 1, 0, -shin, 0});
+    j.push_back({"LeftToeBase", base + 2, 0, -5, 12});
+    j.push_back({"RightUpLeg", 0, -10, -5, 0});
+    j.push_back({"RightLeg", base + 4, 0, -40, 0});
+    j.push_back({"RightFoot", base + 5, 0, -shin, 0});
+    j.push_back({"RightToeBase", base + 6, 0, -5, 12});
+  }
+  return j;
+}
+
+TEST(ConvertNotADancer, NoHumanoidIsAnErrorListingWhatWasFoundAndPointingToMap) {
+  const std::string bvh = tiny_bvh({{"pelvis", -1, 0, 0, 0}, {"stick", 0, 0, 10, 0}, {"tip", 1, 0, 10, 0}}, 3);
+  CliRun r = convert_text("no-humanoid", bvh, {{"LC_ALL", "C"}});
+  EXPECT_EQ(r.exit_code, 1);
+  // The guesser takes "pelvis" for the hips; no limb.
+  EXPECT_NE(r.output.find("no humanoid found: 3 joints, mapped: pelvis=hips (0 limbs); odoru needs the hips and at "
+                          "least two arms or legs. Name the joints with --map FILE"),
+            std::string::npos)
+      << r.output;
+  r = convert_text("no-humanoid-ja", bvh, kJa);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("人型が見つかりません: 関節 3 個、対応付け: pelvis=hips（手足 0 本）"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--map"), std::string::npos) << r.output;
+}
+
+TEST(ConvertNotADancer, ZeroFramesIsAnError) {
+  CliRun r = convert_text("zero-frames", tiny_bvh(body(true), 0), {{"LC_ALL", "C"}});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("the capture has no frames: nothing to convert"), std::string::npos) << r.output;
+  r = convert_text("zero-frames-ja", tiny_bvh(body(true), 0), kJa);
+  EXPECT_NE(r.output.find("キャプチャにフレームがありません"), std::string::npos) << r.output;
+}
+
+TEST(ConvertNotADancer, UpperBodyOnlyConvertsWithTheLegsAtRestAndSaysSo) {
+  CliRun r = convert_text("no-legs", tiny_bvh(body(false), 5), {{"LC_ALL", "C"}});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("no legs in the capture (upper body only): the model's legs stay at rest"), std::string::npos)
+      << r.output;
+  r = convert_text("no-legs-ja", tiny_bvh(body(false), 5), kJa);
+  EXPECT_NE(r.output.find("キャプチャに脚がありません（上半身のみ）"), std::string::npos) << r.output;
+}
+
+TEST(ConvertNotADancer, BrokenProportionsAreWarnedAboutByJointName) {
+  // Shins of 200 cm under 40 cm thighs: five times. The figure (340 cm) is taller than any
+  // unit makes a person, so it is scaled to 1.65 m: the lengths are read back, their ratio is 5.
+  CliRun r = convert_text("broken", tiny_bvh(body(true, 200), 5), {{"LC_ALL", "C"}});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  const std::string left = "warning: LeftFoot looks broken: shin ";
+  const auto at = r.output.find(left);
+  ASSERT_NE(at, std::string::npos) << r.output;
+  double shin = 0, thigh = 0;
+  ASSERT_EQ(std::sscanf(r.output.c_str() + at + left.size(), "%lf m against thigh %lf m", &shin, &thigh), 2);
+  EXPECT_NEAR(shin / thigh, 5.0, 0.05);
+  EXPECT_NE(r.output.find("warning: RightFoot looks broken"), std::string::npos) << r.output;
+  r = convert_text("broken-ja", tiny_bvh(body(true, 200), 5), kJa);
+  EXPECT_NE(r.output.find("警告: LeftFoot の長さがおかしいようです: すね "), std::string::npos) << r.output;
+}
+
+// Perfume A opens with a one-frame calibration T-pose (MANIFEST.tsv): said and held by default,
+// kept with --keep-calibration-frame; frame 0's arms then differ between the two VMDs.
+TEST(ConvertCalibration, PerfumesTPoseFrameIsReportedAndHeldUnlessKept) {
+  ODORU_REAL_FILE(perfume, "bvh/perfume_A_test.bvh");
+  const fs::path dir = temp_dir("calibration");
+  const std::string in = quote(u8(perfume));
+  CliRun r = odoru("convert " + in + " -o " + quote(u8(dir / "held.vmd")) + " --keys dense");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("calibration T-pose at the start (source frames 0-0, then a "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("given frame 1's pose, every frame's time kept"), std::string::npos) << r.output;
+  r = odoru("convert " + in + " -o " + quote(u8(dir / "kept.vmd")) + " --keys dense --keep-calibration-frame");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("kept (--keep-calibration-frame)"), std::string::npos) << r.output;
+  r = odoru("convert " + in + " -o " + quote(u8(dir / "ja.vmd")) + " --keys dense", kJa);
+  EXPECT_NE(r.output.find("冒頭にキャリブレーション用の T ポーズ"), std::string::npos) << r.output;
+  odoru::formats::Warnings w;
+  auto held = odoru::formats::read_vmd(odoru::test::slurp(dir / "held.vmd"), w);
+  auto kept = odoru::formats::read_vmd(odoru::test::slurp(dir / "kept.vmd"), w);
+  ASSERT_TRUE(held.ok());
+  ASSERT_TRUE(kept.ok());
+  ASSERT_EQ(held.value().bones.size(), kept.value().bones.size());
+  // The arms (their keys depend on the source's upper body only, not on the feet's planning over
+  // the take): only frame 0 changes (40 fps, no smoothing to spread it).
+  const auto arm = odoru::formats::text::to_field<15>(odoru::formats::text::utf8_to_cp932("左腕").bytes);
+  std::size_t differ_at_0 = 0, differ_later = 0, arm_keys = 0;
+  for (std::size_t i = 0; i < held.value().bones.size(); ++i) {
+    const auto& a = held.value().bones[i];
+    const auto& b = kept.value().bones[i];
+    if (a.name != arm) continue;
+    ++arm_keys;
+    if (a.rotation != b.rotation) ++(a.frame == 0 ? differ_at_0 : differ_later);
+  }
+  EXPECT_GT(arm_keys, 900u);
+  EXPECT_EQ(differ_at_0, 1u);
+  EXPECT_EQ(differ_later, 0u);
 }
 
 }  // namespace

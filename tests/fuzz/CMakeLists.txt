@@ -5,3 +5,9 @@ foreach(reader vmd pmx pmd bvh)
   target_link_libraries(fuzz_${reader} PRIVATE odoru::formats)
   target_link_options(fuzz_${reader} PRIVATE -fsanitize=fuzzer)
 endforeach()
+
+# The whole pipeline (issue 11): BVH bytes through convert (style none and happy, beat keys).
+add_executable(fuzz_convert fuzz_convert.cc)
+target_link_libraries(fuzz_convert PRIVATE odoru_cli)
+target_include_directories(fuzz_convert PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_options(fuzz_convert PRIVATE -fsanitize=fuzzer)

@@ -70,7 +70,7 @@ double p99(std::vector<double> v) {
   ODORU_REAL_FILE(bvh_path, "bvh/perfume_A_test.bvh");                         \
   ODORU_REAL_FILE(model_path, "mmd/miu200521358__mlib_go__sample_model.pmx")
 
-// Perfume onto the sample model as the CLI converts it (dense keys).
+// A capture onto the sample model as the CLI converts it (dense keys).
 struct PerfumeOnSample {
   MmdSkeleton model;
   RetargetResult result;
@@ -90,11 +90,16 @@ PerfumeOnSample convert_perfume(const fs::path& bvh_path, const fs::path& model_
   return c;
 }
 
-TEST(ThreeJs, PlaysOdorusVmdLikeOdorusEvaluator) {
+// Perfume A, and the Bandai Namco walk (bones along local X: aligned on a frame of its motion,
+// issue 11), played by three.js against odoru's evaluator.
+class ThreeJsPlays : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ThreeJsPlays, OdorusVmdLikeOdorusEvaluator) {
   ODORU_NEED_THREE_AND_FILES();
+  ODORU_REAL_FILE(capture, std::string("bvh/") + GetParam());
 
   // Convert as the CLI does and write the VMD where node can read it.
-  const auto [model, result] = convert_perfume(bvh_path, model_path);
+  const auto [model, result] = convert_perfume(capture, model_path);
   const std::vector<std::uint8_t> file = f::write_vmd(to_vmd(result, model));
   const fs::path vmd_path = fs::temp_directory_path() / ("odoru-three-" + std::to_string(getpid()) + ".vmd");
   {
@@ -159,6 +164,12 @@ TEST(ThreeJs, PlaysOdorusVmdLikeOdorusEvaluator) {
   EXPECT_LE(leg_p99, 2e-5);
   EXPECT_LE(*std::max_element(leg_err.begin(), leg_err.end()), 2.2e-4);
 }
+
+INSTANTIATE_TEST_SUITE_P(RealFiles, ThreeJsPlays, ::testing::Values("perfume_A_test.bvh", "bn1_walk_normal_001.bvh"),
+                         [](const auto& p) {
+                           return std::string(p.param).find("perfume") != std::string::npos ? std::string("perfume_A")
+                                                                                             : std::string("bandai_walk");
+                         });
 
 using three::TempVmd;
 

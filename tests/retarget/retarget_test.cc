@@ -91,7 +91,10 @@ struct Converted {
 
 using test::load_model;
 
-Converted convert(const std::filesystem::path& bvh_path, const std::string& model, bool ik = true) {
+// `hold_calibration`: as convert does by default, an opening calibration T-pose takes the first
+// dance frame's pose.
+Converted convert(const std::filesystem::path& bvh_path, const std::string& model, bool ik = true,
+                  bool hold_calibration = false) {
   Converted c;
   const auto bytes = odoru::test::slurp(bvh_path);
   f::Warnings w;
@@ -100,6 +103,8 @@ Converted convert(const std::filesystem::path& bvh_path, const std::string& mode
   c.bvh = bvh.value();
   c.source = bvh_to_canonical(c.bvh);
   assign_roles(c.source.skeleton);
+  if (hold_calibration)
+    hold_first_dance_frame(c.source.motion, find_calibration_frames(c.source.skeleton, c.source.motion).count);
   const Motion at30 = resample(c.source.skeleton, c.source.motion, 30.0);
   c.model = load_model(model);
   RetargetOptions o;
@@ -414,7 +419,7 @@ TEST_P(FamilyOnModel, FacesAndFollowsTheSource) {
   if (*fc.model) {
     ODORU_REAL_FILE(m, std::string("mmd/") + fc.model);
   }
-  const Converted c = convert(path, fc.model);
+  const Converted c = convert(path, fc.model, true, true);
   for (const WorldPose& w : c.played)
     for (const auto& p : w.position) ASSERT_TRUE(p.allFinite());
   const int t_l = c.model.find("左足"), t_r = c.model.find("右足"), t_neck = c.model.find("首");
@@ -563,6 +568,57 @@ std::string case_name(const ::testing::TestParamInfo<FamilyCase>& info) {
 }
 
 INSTANTIATE_TEST_SUITE_P(RealFiles, FamilyOnModel, ::testing::ValuesIn(every_family_on_every_model()), case_name);
+
+// The calibration T-pose the files are known to open with (MANIFEST.tsv: Perfume's frame 0), and
+// none where the take starts in the dance: this cgspeed file's frames 0-2 differ by a tenth of a
+// degree per channel (its first lines, read by eye), so it has none, whatever issue 11 says of
+// cgspeed files in general.
+TEST(CalibrationFrames, FoundWhereTheCaptureOpensWithATPose) {
+  for (const auto& [file, expected] : std::vector<std::pair<std::string, std::size_t>>{
+           {"perfume_A_test.bvh", 1}, {"cmu_94_01_stefang.bvh", 0}, {"bn1_walk_normal_001.bvh", 0},
+           {"vicon_6ch_all_joints.bvh", 0}, {"xia_neutral_01_000.bvh", 0}}) {
+    ODORU_REAL_FILE(path, "bvh/" + file);
+    f::Warnings w;
+    auto bvh = f::read_bvh(odoru::test::slurp(path), w);
+    ASSERT_TRUE(bvh.ok());
+    BvhSource src = bvh_to_canonical(bvh.value());
+    assign_roles(src.skeleton);
+    const CalibrationFrames cal = find_calibration_frames(src.skeleton, src.motion);
+    std::printf("  %s: %zu calibration frame(s), jump %.1f deg\n", file.c_str(), cal.count, cal.jump_deg);
+    EXPECT_EQ(cal.count, expected) << file;
+    if (expected == 0) continue;
+    EXPECT_GT(cal.jump_deg, 30.0);
+    Motion held = src.motion;
+    hold_first_dance_frame(held, cal.count);
+    for (std::size_t j = 0; j < held.joints; ++j) {
+      EXPECT_TRUE(held.rotation(0, j).isApprox(src.motion.rotation(1, j))) << file;
+      EXPECT_TRUE(held.rotation(2, j).isApprox(src.motion.rotation(2, j))) << file;
+    }
+    EXPECT_EQ(held.frames, src.motion.frames);
+  }
+}
+
+// Resampling 120 -> 30 fps: a one-frame hit (a 60 degree turn at 1/30 s) is kept whole at the
+// output frame that falls on it; --smooth's low-pass (Gaussian, sigma 2 source frames) spreads
+// it: weight 1 / sum(exp(-k^2/8), |k| <= 6) = 0.2 of the turn.
+TEST(Resample, TakesEachFramesOwnPoseUnlessSmoothed) {
+  Skeleton s;
+  s.joints.push_back({"root", -1, Vec3::Zero(), Role::kHips, std::nullopt, false});
+  Motion m;
+  m.fps = 120;
+  m.resize(13, 1);
+  const double hit = 60 * 3.14159265358979323846 / 180;
+  m.rotation(4, 0) = Quat(Eigen::AngleAxisd(hit, Vec3::UnitY()));
+  const Motion sharp = resample(s, m, 30.0), smooth = resample(s, m, 30.0, true);
+  ASSERT_EQ(sharp.frames, 4u);
+  EXPECT_NEAR(rotation_angle(sharp.rotation(1, 0)), hit, 1e-12);
+  EXPECT_NEAR(rotation_angle(sharp.rotation(0, 0)), 0, 1e-12);
+  double sum = 0;
+  for (int k = -6; k <= 6; ++k) sum += std::exp(-k * k / 8.0);
+  std::printf("  the hit at 30 fps: %.2f deg sharp, %.2f deg smoothed (expected about %.2f)\n",
+              rotation_angle(sharp.rotation(1, 0)) * kDeg, rotation_angle(smooth.rotation(1, 0)) * kDeg, 60 / sum);
+  EXPECT_NEAR(rotation_angle(smooth.rotation(1, 0)) * kDeg, 60 / sum, 0.5);
+}
 
 }  // namespace
 }  // namespace odoru::retarget
