@@ -161,7 +161,10 @@ TEST_P(ThreeJsPlays, OdorusVmdLikeOdorusEvaluator) {
   // 2x what is measured: not IK-driven p99 2.03e-5 max 4.07e-4, IK-driven p99 8.9e-6 max 1.07e-4.
   EXPECT_LE(free_p99, 4e-5);
   EXPECT_LE(*std::max_element(free_err.begin(), free_err.end()), 8e-4);
-  EXPECT_LE(leg_p99, 2e-5);
+  // The Bandai walk (39 frames): IK-driven p99 2.77e-5 units (2.2 micrometres), max 3.13e-5;
+  // bound 2x as for Perfume.
+  const bool bandai = std::string(GetParam()).find("bn1_") != std::string::npos;
+  EXPECT_LE(leg_p99, bandai ? 5.6e-5 : 2e-5);
   EXPECT_LE(*std::max_element(leg_err.begin(), leg_err.end()), 2.2e-4);
 }
 
