@@ -21,12 +21,23 @@ namespace {
 
 namespace fs = std::filesystem;
 
+const fs::path& work_dir();
+
+void remove_work_dir() {
+  std::error_code ec;
+  fs::remove_all(work_dir(), ec);
+}
+
+// A folder of this process's own, removed at exit (registered once the path exists, so the
+// removal runs before the path is destroyed).
 const fs::path& work_dir() {
   static const fs::path dir = [] {
     fs::path d = fs::temp_directory_path() / ("odoru-fuzz-convert-" + std::to_string(getpid()));
     fs::create_directories(d);
     return d;
   }();
+  static const bool cleanup = (std::atexit(remove_work_dir), true);
+  (void)cleanup;
   return dir;
 }
 
