@@ -71,6 +71,12 @@ struct Converted {
   expressive::TempoEstimate tempo;  // estimated only when keys go on a beat grid without --bpm
   expressive::StylePreset preset;
   expressive::StyleReport style_report;
+  // VMD input (issue 16). kept_keys: the output's bone keys are the input's (the plain
+  // conversion onto the dance's own model). Otherwise the reduction's seeds and the keys passed
+  // through by name (ReductionOptions::seed_frames, fixed_keys).
+  bool kept_keys = false;
+  std::size_t kept_bones = 0;
+  rt::ReductionOptions seeds;
 };
 
 // How the keys were placed.
@@ -98,8 +104,59 @@ std::optional<f::Diagnostic> first_cut(const f::Warnings& warnings) {
   return std::nullopt;
 }
 
-// An MMD dance: played on the target model as MMD plays it, then written back as dense keys
-// with the legs' IK recomputed. Morph, camera, light and shadow keys pass through.
+// Names for a note: the first 12, then how many more.
+std::string name_list(const std::vector<std::string>& names) {
+  std::string s;
+  for (std::size_t i = 0; i < names.size() && i < 12; ++i) s += " " + names[i];
+  if (names.size() > 12) s += fmt::format(" (+{})", names.size() - 12);
+  return s;
+}
+
+// The plain conversion of an MMD dance onto its own model (no --source-model, no style, IK on,
+// keys on the beat): nothing changes a bone's motion, so the output's bone keys are the input's,
+// byte for byte — every bone without --model, the model's bones with it (the others drop, and a
+// note says so). Everything else of the file passes through too.
+void keep_keys(const f::VmdMotion& input, const rt::MmdSkeleton& target, const ConvertOptions& o, Converted& c) {
+  const rt::input_keys::Kept kept = rt::input_keys::keep_input_keys(input, target, o.model.empty());
+  c.kept_keys = true;
+  c.kept_bones = kept.bones;
+  c.vmd = input;
+  c.vmd.bones = kept.keys;
+  if (!o.model.empty()) c.vmd.model_name = rt::to_vmd(rt::RetargetResult{}, target).model_name;
+  c.result.track.frames = input.bones.empty() && input.morphs.empty() ? 0 : f::last_frame(input) + 1;
+  c.result.scale = 1.0 / rt::kMetresPerMmdUnit;
+  if (!kept.by_name.empty())
+    c.result.notes.push_back(tr(msg::kPassedByName, kept.by_name.size(), "", name_list(kept.by_name)));
+  if (!kept.dropped.empty())
+    c.result.notes.push_back(tr(msg::kDroppedBones, kept.dropped.size(), kept.dropped_keys, name_list(kept.dropped)));
+}
+
+// Sizing or a style: the bones the retarget leaves to the input pass through by name (warped,
+// scaled); the others are reduced later starting from the input's key frames (place_keys).
+void seed_from_input(const f::VmdMotion& input, const rt::MmdSkeleton& target, const ConvertOptions& o,
+                     Converted& c) {
+  const std::vector<double>& warp = c.styled ? c.style_report.warp : std::vector<double>{};
+  const double ratio = c.result.scale * rt::kMetresPerMmdUnit;
+  std::vector<std::string> unkeyed;
+  rt::input_keys::PassedByName passed =
+      rt::input_keys::pass_by_name(input, target, o.model.empty(), warp, ratio, c.result, unkeyed);
+  rt::input_keys::seed_reduction(input, target, warp, c.result, c.seeds);
+  c.seeds.fixed_keys = std::move(passed.keys);
+  if (!passed.names.empty())
+    c.result.notes.push_back(tr(msg::kPassedByName, passed.names.size(), c.styled ? tr(msg::kPassedWarped) : "",
+                                name_list(passed.names)));
+  if (!passed.dropped.empty())
+    c.result.notes.push_back(
+        tr(msg::kDroppedBones, passed.dropped.size(), passed.dropped_keys, name_list(passed.dropped)));
+  if (!unkeyed.empty()) c.result.notes.push_back(tr(msg::kUnkeyedLinks, unkeyed.size(), name_list(unkeyed)));
+}
+
+// An MMD dance (issue 16: the output keyed like the animator's file). Plain onto the dance's own
+// model (IK on, keys on the beat): the input's bone keys, unchanged (keep_keys). --ik off or
+// --keys dense without sizing or style: played on the model as MMD plays it, written back as
+// dense keys (bake_vmd). Sizing (--source-model) or a style: retargeted like a capture; bones it
+// does not key pass through by name, the others are reduced from the input's key frames
+// (seed_from_input, place_keys). Morph, camera, light, shadow and show/IK keys pass through.
 f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, const expressive::StylePreset& preset,
                                  const rt::MmdSkeleton& target,
                                  const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, bool estimate,
@@ -113,6 +170,11 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
   ro.ik = o.ik;
   expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
   if (on_stage) on_stage(Stage::kRetarget);
+  c.source_line = tr(msg::kSourceVmd, f::path_utf8(in), input.bones.size(), f::last_frame(input));
+  if (o.source_model.empty() && !c.styled && o.ik && !o.dense_keys) {
+    keep_keys(input, target, o, c);
+    return c;
+  }
   if (o.source_model.empty() && !c.styled) {
     c.result = rt::bake_vmd(input, target, ro);
     if (estimate) {
@@ -148,15 +210,17 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
     }
     ro.source_on_mmd_ground = true;
     c.result = rt::retarget(skeleton, motion, target, ro);
-    rt::pass_through(source, *made_for, target, c.result.scale * rt::kMetresPerMmdUnit, c.result);
+    seed_from_input(input, target, o, c);
   }
   c.vmd = rt::to_vmd(c.result, target);
+  // With --keys dense these are the file's keys of the bones passed by name; otherwise place_keys
+  // writes them (ReductionOptions::fixed_keys).
+  c.vmd.bones.insert(c.vmd.bones.end(), c.seeds.fixed_keys.begin(), c.seeds.fixed_keys.end());
   c.vmd.morphs = input.morphs;
   c.vmd.cameras = input.cameras;
   c.vmd.lights = input.lights;
   c.vmd.shadows = input.shadows;
   if (o.ik) c.vmd.show_ik = input.show_ik;
-  c.source_line = tr(msg::kSourceVmd, f::path_utf8(in), input.bones.size(), f::last_frame(input));
   return c;
 }
 
@@ -204,7 +268,7 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
 // independently on the model. With --keys dense, one key per frame as converted.
 Keys place_keys(Converted& c, const rt::MmdSkeleton& target, const ConvertOptions& o) {
   Keys k;
-  if (o.dense_keys) return k;
+  if (o.dense_keys || c.kept_keys) return k;
   if (o.bpm) {
     k.bpm = *o.bpm;
     k.offset = o.beat_offset.value_or(0.0);
@@ -216,11 +280,12 @@ Keys place_keys(Converted& c, const rt::MmdSkeleton& target, const ConvertOption
   } else {
     k.tempo_line = tr(msg::kTempoNone);
   }
-  rt::ReductionOptions ropt;
+  rt::ReductionOptions ropt = c.seeds;  // VMD input: its key frames and bones passed by name
   if (k.bpm > 0) ropt.grid = rt::BeatGrid{k.bpm, k.offset};
   ropt.tolerance = o.tolerance;
   // The expressive filter's segment boundaries are keys too: the poses it keeps exactly.
-  if (c.styled)
+  // (Not for VMD input: its own key frames are the keys there, more only where the error wants.)
+  if (c.styled && !c.vmd_input)
     for (std::size_t i = 1; i < c.style_report.segments.size(); ++i)
       ropt.forced_frames.push_back(static_cast<std::uint32_t>(c.style_report.segments[i].first));
   c.vmd = rt::reduce_keys(c.result, target, ropt, k.reduction, c.vmd);
@@ -255,7 +320,9 @@ std::string summary(const Converted& c, const Keys& k, const fs::path& out, cons
   } else if (o.style != "none") {
     s += tr(msg::kStyleNothing, c.preset.name, o.strength);
   }
-  if (!o.dense_keys) {
+  if (c.kept_keys) {
+    s += tr(msg::kKeptKeys, c.vmd.bones.size(), c.kept_bones);
+  } else if (!o.dense_keys) {
     const rt::ReductionReport& red = k.reduction;
     s += fmt::format("  {}\n", k.tempo_line);
     s += tr(msg::kKeysLine, red.keys_before, red.keys_after,
@@ -274,13 +341,13 @@ std::string report_json(const Converted& c, const Keys& k, const fs::path& in, c
       {"input", f::path_utf8(in)},
       {"output", f::path_utf8(out)},
       {"frames", c.result.track.frames},
-      {"keys", o.dense_keys ? "dense" : "beat"},
+      {"keys", c.kept_keys ? "kept" : o.dense_keys ? "dense" : "beat"},
       {"bpm", k.bpm},
       {"bpm_source", o.bpm ? "given" : (c.tempo.bpm > 0 ? "estimated" : "none")},
       {"bpm_confidence", c.tempo.confidence},
       {"beat_offset", k.offset},
       {"tolerance_units", o.tolerance},
-      {"keys_before", o.dense_keys ? c.vmd.bones.size() : red.keys_before},
+      {"keys_before", o.dense_keys || c.kept_keys ? c.vmd.bones.size() : red.keys_before},
       {"keys_after", c.vmd.bones.size()},
       {"max_error_units", red.max_error},
       {"max_error_cm", red.max_error * 8},

@@ -144,6 +144,17 @@ inline constexpr Text kFromCwdToml{"odoru.toml in the current folder ({})", "現
 inline constexpr Text kFromCommandLine{"command line", "コマンドライン"};
 inline constexpr Text kFromSystem{"the system's language", "システムの言語"};
 inline constexpr Text kUnset{"(unset)", "（未設定）"};
+
+// Issue 16: MMD dances in, keyed like the animator's file.
+inline constexpr Text kKeptKeys{"  keys kept as the input's: {} bone keys on {} bones (the plain conversion onto the dance's own model changes no bone's motion)\n",
+                                "  キーは入力のまま: {} 個のボーンキー（{} ボーン）（ダンス自身のモデルへの通常の変換はどのボーンの動きも変えません）\n"};
+inline constexpr Text kPassedByName{"{} bones odoru has no role for passed through by name, keys unchanged{}:{}",
+                                    "odoru が役割を持たない {} ボーンは名前でそのまま渡しました（キーは変更なし{}）:{}"};
+inline constexpr Text kPassedWarped{" (moved by the timing warp)", "、タイミングの変形で移動"};
+inline constexpr Text kDroppedBones{"the model lacks {} bones of the dance; their {} keys are dropped:{}",
+                                    "モデルにダンスの {} ボーンがないため、その {} 個のキーを落としました:{}"};
+inline constexpr Text kUnkeyedLinks{"{} IK links the dance did not key stay unkeyed (the IK solve moves them):{}",
+                                    "ダンスがキーを打っていない IK リンク {} 個はキーなしのまま（IK が動かします）:{}"};
 }  // namespace msg
 
 }  // namespace odoru::cli

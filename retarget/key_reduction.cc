@@ -126,6 +126,7 @@ struct Track {
   std::vector<std::uint8_t> mandatory;      // per frame
   std::vector<std::uint8_t> pinned;         // per frame: a key that keeps the dense values
   bool optimize = true;                     // key values fitted (not for IK links under IK)
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> physics_off;  // frames [first, second)
   // Result.
   std::vector<std::uint8_t> is_key;                   // per frame
   std::vector<std::array<formats::Bezier, 4>> curve;  // per frame: curves of the span ending here
@@ -795,9 +796,12 @@ void write_track(const Track& t, const MmdSkeleton& model, std::vector<formats::
     if (first)
       c = {formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier,
            formats::kLinearBezier};
-    // Row 0 bytes 2-3 hold Z x1, R x1; 63 0F there means "physics off" to MMD 9.
-    if (c[2].x1 == 0x63 && c[3].x1 == 0x0F) c[3].x1 = 0x10;
-    k.interpolation = formats::BoneInterpolation::make(c);
+    // Row 0 bytes 2-3 hold Z x1, R x1; 63 0F there means "physics off" to MMD 9: set only on
+    // the keys inside a span the input switched physics off in (Z and R still read their own rows).
+    bool physics_off = false;
+    for (const auto& [from, to] : t.physics_off) physics_off = physics_off || (f >= from && f < to);
+    if (!physics_off && c[2].x1 == 0x63 && c[3].x1 == 0x0F) c[3].x1 = 0x10;
+    k.interpolation = formats::BoneInterpolation::make(c, physics_off);
     out.push_back(k);
     first = false;
   }
@@ -838,6 +842,7 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
 
   formats::VmdMotion reference = sections;
   reference.bones = to_vmd(dense, model).bones;
+  reference.bones.insert(reference.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
   formats::VmdMotion out = sections;
   out.bones.clear();
   report.keys_before = reference.bones.size();
@@ -924,6 +929,11 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
     }
     for (std::uint32_t f : options.forced_frames)
       if (f < frames) t.mandatory[f] = 1;
+    // VMD input: the input's key frames (key_reduction.h).
+    if (b < options.seed_frames.size())
+      for (std::uint32_t f : options.seed_frames[b])
+        if (f < frames) t.mandatory[f] = 1;
+    if (b < options.physics_off.size()) t.physics_off = options.physics_off[b];
   });
 
   // Which keyed bones move each bone.
@@ -947,6 +957,7 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
   for (int pass = 1;; ++pass) {
     out.bones.clear();
     for (const Track& t : tracks) write_track(t, model, out.bones);
+    out.bones.insert(out.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
     meter.measure(out, pass == 1 ? nullptr : &remeasure, errors);
     measured = meter.summarize(errors);
     report.passes = pass;

@@ -41,9 +41,25 @@
 //     played again. At most 12 rounds; the report's figures are the last measurement, which
 //     covers every frame of the VMD returned (it may, in a pathological case, still exceed the
 //     tolerance: the report says so rather than hiding it).
+// Which rules apply to which input:
+//  - A capture (BVH): steps 1-5 as above; every keyed bone starts from its first and last frame.
+//  - An MMD dance (VMD input) onto its own model, plain (no --source-model, no style, IK on):
+//    reduce_keys does not run at all; the output's bone keys are the input's byte for byte
+//    (retarget/mmd_source.h, input_keys::keep_input_keys), every bone without --model.
+//  - An MMD dance sized onto another model or styled: the bones the retarget does not key
+//    (no humanoid role, IK bones of chains without one) are ReductionOptions::fixed_keys, the
+//    input's keys passed by name (frames through the timing warp, translations scaled), the same
+//    in the reference and the result; so are the IK links of the legs' IKs (their keys seed MMD's
+//    solver as the animator set them; the motion comes from the IK bones' keys), and an IK link
+//    the input did not key gets no key at all (the solve moves it). The other retargeted bones
+//    take the input's key frames (warped) as mandatory keys (seed_frames), no segment boundaries,
+//    and step 2 adds keys between them only where the budget needs one, curves refitted. Inside a
+//    span where the input switched a bone's physics off (physics_off), every key written
+//    carries 63 0F.
 // Keys hold their positions and rotations as floats; each key's block holds the curves of the
 // span ending at it (the first key: linear). A key whose Z and R curves start with x1 = 99 and 15
-// would read as "physics off" (63 0F) in MMD 9; its R x1 becomes 16 instead.
+// would read as "physics off" (63 0F) in MMD 9; its R x1 becomes 16 instead (outside a
+// physics-off span).
 // The bones are reduced, and the frames measured, on up to 8 threads (the machine's count).
 //
 // Validation: tolerance <= 0 or not finite keeps every frame; a grid with bpm <= 0 or a value
@@ -87,6 +103,15 @@ struct ReductionOptions {
   double tolerance = kDefaultTolerance;      // MMD units, max shell distance (see above)
   std::vector<std::uint32_t> forced_frames;  // keys for every keyed bone (segment boundaries)
   std::vector<int> dense_bones;              // model bone indices keyed on every frame (exact)
+  // VMD input (issue 16), each indexed by model bone, empty for none. seed_frames: the input's
+  // key frames (after the timing warp), mandatory keys the greedy fills between only where the
+  // tolerance needs it. physics_off: output frames [first, second) in which the bone's physics
+  // is off; every key written inside carries the switch (63 0F).
+  std::vector<std::vector<std::uint32_t>> seed_frames;
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> physics_off;
+  // Keys of bones no dense track holds (passed through by name), written unchanged into both
+  // the reference the error is measured against and the result.
+  std::vector<formats::BoneKey> fixed_keys;
 };
 
 struct ReductionReport {

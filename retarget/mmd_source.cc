@@ -1,6 +1,10 @@
 #include "retarget/mmd_source.h"
 
 #include <algorithm>
+#include <map>
+#include <set>
+
+#include "formats/text.h"
 
 #include "retarget/bone_map.h"
 #include "retarget/mmd_eval.h"
@@ -96,5 +100,157 @@ void pass_through(const MmdSource& source, const MmdSkeleton& source_model,
     t.keyed[b] = 1;
   }
 }
+
+
+// ---- the animator's own keys (issue 16) ---------------------------------------------------------
+
+namespace input_keys {
+namespace {
+
+namespace text = formats::text;
+
+std::string utf8_of(const std::string& cp932) {
+  return text::cp932_to_utf8(formats::Bytes(reinterpret_cast<const std::uint8_t*>(cp932.data()), cp932.size()));
+}
+
+// Key indices of the input per key name (bytes up to the NUL), in file order.
+std::map<std::string, std::vector<std::size_t>> keys_by_name(const formats::VmdMotion& vmd) {
+  std::map<std::string, std::vector<std::size_t>> out;
+  for (std::size_t i = 0; i < vmd.bones.size(); ++i) out[key_name(vmd.bones[i])].push_back(i);
+  return out;
+}
+
+// Model bone per VMD name (the first bone of that name, as MMD binds keys).
+std::map<std::string, int> bones_by_name(const MmdSkeleton& model) {
+  std::map<std::string, int> out;
+  for (std::size_t b = 0; b < model.bones.size(); ++b) out.emplace(vmd_name(model.bones[b]), static_cast<int>(b));
+  return out;
+}
+
+// Bones a humanoid role or the legs' IK concern: an IK bone whose target or links include a bone
+// with a role (足ＩＫ, つま先ＩＫ), as opposed to hair, necktie and skirt IKs.
+bool role_ik(const MmdSkeleton& model, const MmdBone& bone) {
+  if (!bone.ik) return false;
+  auto has_role = [&](int b) { return b >= 0 && mmd_role(model.bones[b].name) != Role::kNone; };
+  if (has_role(bone.ik->target)) return true;
+  for (const IkLink& l : bone.ik->links)
+    if (has_role(l.bone)) return true;
+  return false;
+}
+
+}  // namespace
+
+std::string key_name(const formats::BoneKey& key) {
+  const formats::Bytes n = text::until_nul(formats::Bytes(key.name.data(), key.name.size()));
+  return std::string(reinterpret_cast<const char*>(n.data()), n.size());
+}
+
+std::string vmd_name(const MmdBone& bone) {
+  return std::string(text::truncate_raw(bone.name_cp932, 15));
+}
+
+Kept keep_input_keys(const formats::VmdMotion& vmd, const MmdSkeleton& model, bool keep_all) {
+  Kept out;
+  const auto bones = bones_by_name(model);
+  const auto builtin = bones_by_name(default_skeleton());
+  std::set<std::string> kept, dropped;
+  for (const formats::BoneKey& k : vmd.bones) {
+    const std::string name = key_name(k);
+    if (keep_all || bones.count(name)) {
+      out.keys.push_back(k);
+      if (kept.insert(name).second && !builtin.count(name)) out.by_name.push_back(utf8_of(name));
+    } else {
+      ++out.dropped_keys;
+      if (dropped.insert(name).second) out.dropped.push_back(utf8_of(name));
+    }
+  }
+  out.bones = kept.size();
+  return out;
+}
+
+std::uint32_t warp_frame(const std::vector<double>& warp, std::uint32_t frame) {
+  if (warp.empty()) return frame;
+  const double f = static_cast<double>(frame);
+  const auto it = std::lower_bound(warp.begin(), warp.end(), f);
+  if (it == warp.end()) return static_cast<std::uint32_t>(warp.size() - 1);
+  const std::size_t t = static_cast<std::size_t>(it - warp.begin());
+  if (t > 0 && f - warp[t - 1] < *it - f) return static_cast<std::uint32_t>(t - 1);
+  return static_cast<std::uint32_t>(t);
+}
+
+PassedByName pass_by_name(const formats::VmdMotion& vmd, const MmdSkeleton& target, bool keep_all,
+                          const std::vector<double>& warp, double length_ratio, RetargetResult& result,
+                          std::vector<std::string>& unkeyed_links) {
+  PassedByName out;
+  MmdTrack& t = result.track;
+  const auto keys = keys_by_name(vmd);
+  for (std::size_t b = 0; b < target.bones.size() && b < t.keyed.size(); ++b) {
+    const MmdBone& bone = target.bones[b];
+    if (!bone.ik) continue;
+    // IK bones of chains without a role bone pass through with their chains.
+    if (!role_ik(target, bone)) t.keyed[b] = 0;
+    if (!result.ik) continue;
+    for (const IkLink& l : bone.ik->links) {
+      if (l.bone < 0 || static_cast<std::size_t>(l.bone) >= t.keyed.size() || !t.keyed[l.bone]) continue;
+      t.keyed[l.bone] = 0;
+      if (!keys.count(vmd_name(target.bones[l.bone]))) unkeyed_links.push_back(target.bones[l.bone].name);
+    }
+  }
+  const auto bones = bones_by_name(target);
+  for (const auto& [name, indices] : keys) {
+    const auto it = bones.find(name);
+    if (it == bones.end() && !keep_all) {
+      out.dropped.push_back(utf8_of(name));
+      out.dropped_keys += indices.size();
+      continue;
+    }
+    if (it != bones.end() && static_cast<std::size_t>(it->second) < t.keyed.size() && t.keyed[it->second]) continue;
+    out.names.push_back(utf8_of(name));
+    // Warped frames; two keys landing on one frame keep the later (MMD would too: one key per
+    // frame and bone).
+    std::map<std::uint32_t, formats::BoneKey> by_frame;
+    for (std::size_t i : indices) {
+      formats::BoneKey k = vmd.bones[i];
+      k.frame = warp_frame(warp, k.frame);
+      if (length_ratio != 1.0)
+        for (float& p : k.position) p = static_cast<float>(length_ratio * p);
+      by_frame[k.frame] = k;
+    }
+    for (const auto& [frame, k] : by_frame) out.keys.push_back(k);
+  }
+  return out;
+}
+
+void seed_reduction(const formats::VmdMotion& vmd, const MmdSkeleton& target, const std::vector<double>& warp,
+                    const RetargetResult& result, ReductionOptions& options) {
+  const std::size_t nb = target.bones.size();
+  const MmdTrack& t = result.track;
+  options.seed_frames.assign(nb, {});
+  options.physics_off.assign(nb, {});
+  const auto keys = keys_by_name(vmd);
+  for (std::size_t b = 0; b < nb && b < t.keyed.size(); ++b) {
+    if (!t.keyed[b]) continue;
+    const auto it = keys.find(vmd_name(target.bones[b]));
+    if (it == keys.end()) continue;
+    std::vector<std::pair<std::uint32_t, bool>> frames;  // input frame, physics off
+    for (std::size_t i : it->second) frames.emplace_back(vmd.bones[i].frame, vmd.bones[i].interpolation.physics_off());
+    std::sort(frames.begin(), frames.end());
+    std::vector<std::uint32_t>& seeds = options.seed_frames[b];
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const std::uint32_t at = warp_frame(warp, frames[i].first);
+      if (at < t.frames) seeds.push_back(at);
+      // Physics off from this key up to the bone's next key (to the end after the last).
+      if (frames[i].second) {
+        const std::uint32_t to = i + 1 < frames.size() ? warp_frame(warp, frames[i + 1].first)
+                                                       : static_cast<std::uint32_t>(t.frames);
+        options.physics_off[b].emplace_back(at, std::max(to, at + 1));
+      }
+    }
+    std::sort(seeds.begin(), seeds.end());
+    seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+  }
+}
+
+}  // namespace input_keys
 
 }  // namespace odoru::retarget

@@ -7,6 +7,7 @@
 
 #include "formats/vmd.h"
 #include "retarget/canonical.h"
+#include "retarget/key_reduction.h"
 #include "retarget/mmd_skeleton.h"
 #include "retarget/retarget.h"
 
@@ -26,5 +27,66 @@ MmdSource mmd_to_canonical(const formats::VmdMotion& vmd, const MmdSkeleton& sou
 // units (both MMD units here, so only the proportions' ratio).
 void pass_through(const MmdSource& source, const MmdSkeleton& source_model,
                   const MmdSkeleton& target, double length_ratio, RetargetResult& result);
+
+
+// ---- The animator's own keys (issue 16) ---------------------------------------------------------
+// For VMD input the input's bone keys are the starting point of the output's:
+//  - plain conversion onto the dance's own model (no --source-model, no style, IK on): the keys
+//    themselves, byte for byte (keep_input_keys);
+//  - sizing or a style: bones the retarget does not key (no humanoid role: hair, skirt, fingers,
+//    eyes, physics bones, and the IK bones whose chain holds no role bone) pass through by name,
+//    each key's frame moved by the timing warp and its translation scaled by the proportions'
+//    ratio, rotation and curve bytes (the physics switch included) unchanged (pass_by_name); the
+//    retargeted bones are reduced with the input's warped key frames as mandatory keys
+//    (seed_reduction, key_reduction.h); IK links pass through by name like the bones without a
+//    role (their keys seed the solver; the IK bones' keys carry the motion), and an IK link the
+//    input did not key gets none.
+namespace input_keys {
+
+// The bytes of a VMD key's name field up to its first NUL.
+std::string key_name(const formats::BoneKey& key);
+// The name a model bone has in a VMD key (CP932 cut to 15 bytes).
+std::string vmd_name(const MmdBone& bone);
+
+struct Kept {
+  std::vector<formats::BoneKey> keys;    // in the input's order
+  std::vector<std::string> dropped;      // UTF-8 names of the input's bones the model lacks
+  std::size_t dropped_keys = 0;
+  std::vector<std::string> by_name;      // UTF-8 names of kept bones odoru has no role for
+  std::size_t bones = 0;                 // distinct bones kept
+};
+
+// The input's bone keys unchanged, for the bones `model` has; every bone when `keep_all` (no
+// --model: the VMD is for the dancer's own model, whose bones odoru cannot know). `by_name` lists
+// the kept bones that odoru's built-in skeleton lacks (odoru has no role for them).
+Kept keep_input_keys(const formats::VmdMotion& vmd, const MmdSkeleton& model, bool keep_all);
+
+// Input frame -> output frame through a timing warp (warp[t]: the input time shown at output
+// frame t, monotone); the frame itself when `warp` is empty. Rounds to the nearest output frame.
+std::uint32_t warp_frame(const std::vector<double>& warp, std::uint32_t frame);
+
+struct PassedByName {
+  std::vector<formats::BoneKey> keys;
+  std::vector<std::string> names;  // UTF-8
+  std::vector<std::string> dropped;
+  std::size_t dropped_keys = 0;
+};
+
+// The keys of the input's bones that `result` leaves to the input (see above), warped and scaled;
+// IK bones whose chain has no role bone are taken out of `result` (their chain passes through),
+// and so is every IK link (with IK on): its keys pass through when the input has any, otherwise
+// it stays unkeyed (`unkeyed_links` gets its UTF-8 name).
+// With `keep_all` (no --model) bones the target lacks pass through too; otherwise they drop.
+PassedByName pass_by_name(const formats::VmdMotion& vmd, const MmdSkeleton& target, bool keep_all,
+                          const std::vector<double>& warp, double length_ratio, RetargetResult& result,
+                          std::vector<std::string>& unkeyed_links);
+
+// Seeds for reduce_keys from the input's keys, per bone `result` keys: the input's key frames
+// (warped) become mandatory keys (ReductionOptions::seed_frames); the spans after a key with
+// physics off (ReductionOptions::physics_off) carry the switch onto every key added inside them.
+void seed_reduction(const formats::VmdMotion& vmd, const MmdSkeleton& target, const std::vector<double>& warp,
+                    const RetargetResult& result, ReductionOptions& options);
+
+}  // namespace input_keys
 
 }  // namespace odoru::retarget

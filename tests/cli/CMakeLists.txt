@@ -15,3 +15,11 @@ add_test(NAME samples_are_regenerated_identically
 odoru_gtest(windows_user_test windows_user_test.cc)
 target_compile_definitions(windows_user_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
 add_dependencies(windows_user_test odoru)
+
+# Issue 16: MMD dances in, keyed like the animator's file (every VMD of ../shared/data, each
+# conversion measured by odoru's player and three.js).
+odoru_gtest(vmd_input_accept_test vmd_input_accept_test.cc)
+target_link_libraries(vmd_input_accept_test PRIVATE odoru::retarget nlohmann_json::nlohmann_json)
+target_include_directories(vmd_input_accept_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration)
+target_compile_definitions(vmd_input_accept_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+add_dependencies(vmd_input_accept_test odoru)
