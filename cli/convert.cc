@@ -145,6 +145,9 @@ void seed_from_input(const f::VmdMotion& input, const rt::MmdSkeleton& target, c
   if (!passed.names.empty())
     c.result.notes.push_back(tr(msg::kPassedByName, passed.names.size(), c.styled ? tr(msg::kPassedWarped) : "",
                                 name_list(passed.names)));
+  if (!passed.links.empty())
+    c.result.notes.push_back(tr(msg::kLinksKept, passed.links.size(), c.styled ? tr(msg::kPassedWarped) : "",
+                                name_list(passed.links)));
   if (!passed.dropped.empty())
     c.result.notes.push_back(
         tr(msg::kDroppedBones, passed.dropped.size(), passed.dropped_keys, name_list(passed.dropped)));

@@ -153,6 +153,8 @@ inline constexpr Text kPassedByName{"{} bones odoru has no role for passed throu
 inline constexpr Text kPassedWarped{" (moved by the timing warp)", "、タイミングの変形で移動"};
 inline constexpr Text kDroppedBones{"the model lacks {} bones of the dance; their {} keys are dropped:{}",
                                     "モデルにダンスの {} ボーンがないため、その {} 個のキーを落としました:{}"};
+inline constexpr Text kLinksKept{"{} IK links keep the dance's keys (they seed the IK solve; the IK bones' keys carry the motion){}:{}",
+                                "IK リンク {} 個はダンスのキーのまま（IK の初期値。動きは IK ボーンのキーが運びます{}）:{}"};
 inline constexpr Text kUnkeyedLinks{"{} IK links the dance did not key stay unkeyed (the IK solve moves them):{}",
                                     "ダンスがキーを打っていない IK リンク {} 個はキーなしのまま（IK が動かします）:{}"};
 }  // namespace msg

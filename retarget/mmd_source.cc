@@ -184,6 +184,7 @@ PassedByName pass_by_name(const formats::VmdMotion& vmd, const MmdSkeleton& targ
   PassedByName out;
   MmdTrack& t = result.track;
   const auto keys = keys_by_name(vmd);
+  std::set<std::string> links;  // VMD names of the IK links taken out
   for (std::size_t b = 0; b < target.bones.size() && b < t.keyed.size(); ++b) {
     const MmdBone& bone = target.bones[b];
     if (!bone.ik) continue;
@@ -193,6 +194,7 @@ PassedByName pass_by_name(const formats::VmdMotion& vmd, const MmdSkeleton& targ
     for (const IkLink& l : bone.ik->links) {
       if (l.bone < 0 || static_cast<std::size_t>(l.bone) >= t.keyed.size() || !t.keyed[l.bone]) continue;
       t.keyed[l.bone] = 0;
+      links.insert(vmd_name(target.bones[l.bone]));
       if (!keys.count(vmd_name(target.bones[l.bone]))) unkeyed_links.push_back(target.bones[l.bone].name);
     }
   }
@@ -205,7 +207,7 @@ PassedByName pass_by_name(const formats::VmdMotion& vmd, const MmdSkeleton& targ
       continue;
     }
     if (it != bones.end() && static_cast<std::size_t>(it->second) < t.keyed.size() && t.keyed[it->second]) continue;
-    out.names.push_back(utf8_of(name));
+    (links.count(name) ? out.links : out.names).push_back(utf8_of(name));
     // Warped frames; two keys landing on one frame keep the later (MMD would too: one key per
     // frame and bone).
     std::map<std::uint32_t, formats::BoneKey> by_frame;

@@ -67,7 +67,8 @@ std::uint32_t warp_frame(const std::vector<double>& warp, std::uint32_t frame);
 
 struct PassedByName {
   std::vector<formats::BoneKey> keys;
-  std::vector<std::string> names;  // UTF-8
+  std::vector<std::string> names;  // UTF-8, bones without a role
+  std::vector<std::string> links;  // UTF-8, IK links (the input's keys seed the solve)
   std::vector<std::string> dropped;
   std::size_t dropped_keys = 0;
 };
