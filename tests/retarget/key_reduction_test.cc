@@ -24,6 +24,7 @@
 #include "retarget/bone_map.h"
 #include "retarget/bvh_source.h"
 #include "retarget/mmd_eval.h"
+#include "retarget/mmd_source.h"
 #include "retarget/retarget.h"
 #include "pipeline.h"
 #include "test_data.h"
@@ -750,6 +751,80 @@ TEST(key_reduction_accept, perfume_on_sample_model_at_the_estimated_tempo) {
   const Acceptance& a = perfume_on_sample_model();
   print_report("perfume_A_test.bvh -> sample_model, estimated tempo", a.report);
   EXPECT_LE(a.report.keys_after * 14, a.report.keys_before * 5);  // the restated <= 1/2.8
+}
+
+// ---- VMD input (issue 16): the input's key frames, physics spans, keys passed by name ----------
+
+// Seed frames are keys of their bone and nowhere else forced; a physics-off span puts 63 0F on
+// every key written inside it and nowhere outside; fixed keys come out unchanged and count in
+// neither the measurement's differences (they are in the reference too) nor the tracks.
+TEST(key_reduction, seed_frames_physics_spans_and_fixed_keys) {
+  const MmdSkeleton& s = default_skeleton();
+  const RetargetResult dense = convert(odoru::test::source_dir() / "samples" / "dance.bvh", s);
+  const int head = s.find("頭");
+  const int arm = s.find("左腕");
+  ASSERT_GE(head, 0);
+  ASSERT_GE(arm, 0);
+  ASSERT_TRUE(dense.track.keyed[head]);
+  ASSERT_TRUE(dense.track.keyed[arm]);
+  ReductionOptions o;
+  o.grid = BeatGrid{120, 0};
+  o.seed_frames.assign(s.bones.size(), {});
+  o.seed_frames[head] = {7, 31, 58};
+  o.physics_off.assign(s.bones.size(), {});
+  o.physics_off[arm] = {{20, 60}};
+  f::BoneKey fixed;
+  const std::string name = "not a bone";  // ASCII: the same bytes in CP932
+  std::copy(name.begin(), name.end(), fixed.name.begin());
+  fixed.frame = 12;
+  fixed.position = {1, 2, 3};
+  fixed.interpolation = f::BoneInterpolation::make({f::kLinearBezier, f::kLinearBezier, f::kLinearBezier,
+                                                    f::kLinearBezier}, true);
+  o.fixed_keys = {fixed};
+  ReductionReport r;
+  const f::VmdMotion out = reduce_keys(dense, s, o, r);
+  std::set<std::uint32_t> head_frames;
+  std::size_t fixed_seen = 0, arm_keys = 0;
+  for (const f::BoneKey& k : out.bones) {
+    const std::string n = utf8(k.name);
+    if (n == name) {
+      ++fixed_seen;
+      EXPECT_EQ(k.frame, 12u);
+      EXPECT_EQ(k.position, (f::Vec3f{1, 2, 3}));
+      EXPECT_TRUE(k.interpolation.physics_off());
+      continue;
+    }
+    if (n == "頭") head_frames.insert(k.frame);
+    if (n == "左腕") {
+      ++arm_keys;
+      EXPECT_EQ(k.interpolation.physics_off(), k.frame >= 20 && k.frame < 60) << "frame " << k.frame;
+      // The physics switch takes row 0 bytes 2-3 (63 0F); R's x1 (C[3]) is still in rows 1-3,
+      // at bytes 16 + 2, 32 + 1 and 48 + 0 (row k is C shifted left by k), the three alike.
+      const auto& by = k.interpolation.bytes;
+      if (k.interpolation.physics_off()) EXPECT_EQ(by[3], 0x0F);
+      EXPECT_EQ(by[18], by[48]);
+      EXPECT_EQ(by[33], by[48]);
+      EXPECT_EQ(k.interpolation.curve(f::BoneChannel::kRotation).x1, by[48]);
+    }
+  }
+  EXPECT_EQ(fixed_seen, 1u);
+  EXPECT_GT(arm_keys, 2u);
+  for (std::uint32_t f : {7u, 31u, 58u}) EXPECT_TRUE(head_frames.count(f)) << f;
+  EXPECT_LE(r.max_error, o.tolerance);
+}
+
+TEST(input_keys, warp_frame_rounds_to_the_nearest_output_frame) {
+  namespace ik = input_keys;
+  // Output frame t shows input time warp[t]: 0, 0.7, 1.4, 2.5, 4, 5. Input frame k goes to the
+  // output frame whose time is nearest k.
+  const std::vector<double> warp = {0, 0.7, 1.4, 2.5, 4, 5};
+  EXPECT_EQ(ik::warp_frame(warp, 0), 0u);
+  EXPECT_EQ(ik::warp_frame(warp, 1), 1u);  // 0.7 is 0.3 away, 1.4 is 0.4
+  EXPECT_EQ(ik::warp_frame(warp, 2), 3u);  // 1.4 is 0.6 away, 2.5 is 0.5
+  EXPECT_EQ(ik::warp_frame(warp, 3), 3u);  // 2.5 is 0.5 away, 4 is 1
+  EXPECT_EQ(ik::warp_frame(warp, 4), 4u);
+  EXPECT_EQ(ik::warp_frame(warp, 9), 5u);  // past the end: the last frame
+  EXPECT_EQ(ik::warp_frame({}, 17), 17u);  // no warp
 }
 
 }  // namespace
