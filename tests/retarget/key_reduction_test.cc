@@ -801,7 +801,9 @@ TEST(key_reduction, seed_frames_physics_spans_and_fixed_keys) {
       // The physics switch takes row 0 bytes 2-3 (63 0F); R's x1 (C[3]) is still in rows 1-3,
       // at bytes 16 + 2, 32 + 1 and 48 + 0 (row k is C shifted left by k), the three alike.
       const auto& by = k.interpolation.bytes;
-      if (k.interpolation.physics_off()) EXPECT_EQ(by[3], 0x0F);
+      if (k.interpolation.physics_off()) {
+        EXPECT_EQ(by[3], 0x0F);
+      }
       EXPECT_EQ(by[18], by[48]);
       EXPECT_EQ(by[33], by[48]);
       EXPECT_EQ(k.interpolation.curve(f::BoneChannel::kRotation).x1, by[48]);
