@@ -13,6 +13,10 @@
 //    0xFFFFFFE7). Bytes after the last section: a warning, dropped.
 //  - Names stay raw bytes (CP932, NUL then 0x00 or 0xFD padding) so a rewrite is byte-identical;
 //    names that are not valid CP932 are warned about once per file.
+// Writer rules: every record is written as it is held, the 64 interpolation bytes included, so a
+// dance converted plainly onto its own model (issue 16) comes back with the animator's curves,
+// row tails and physics switches (63 0F) byte for byte; odoru's own keys are made with
+// BoneInterpolation::make.
 #pragma once
 
 #include <array>

@@ -10,6 +10,7 @@
 // Expected figures of the files are their known contents (MANIFEST.tsv), written out here.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -63,6 +64,15 @@ const Dance kDances[] = {
     {"mmdagent-ex__example__walk.vmd", 872, 222},
     {"noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd", 454, 439},
 };
+// Test names from the file names ("mmdagent_ex__example__walk_vmd"): stable across runs, so
+// ctest's discovered names match.
+std::string test_name(std::string file) {
+  for (char& c : file)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return file;
+}
+std::string dance_name(const ::testing::TestParamInfo<Dance>& info) { return test_name(info.param.file); }
+
 const char* kPhysicsToggle = "noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd";
 
 std::string name_of(const f::BoneKey& k) {
@@ -187,7 +197,7 @@ TEST_P(PlainNoModel, BoneKeysAreTheInputsByteForByte) {
   // The bones the built-in skeleton lacks are named in the note.
   EXPECT_NE(r.output.find("passed through by name"), std::string::npos) << r.output;
 }
-INSTANTIATE_TEST_SUITE_P(EveryDance, PlainNoModel, ::testing::ValuesIn(kDances));
+INSTANTIATE_TEST_SUITE_P(EveryDance, PlainNoModel, ::testing::ValuesIn(kDances), dance_name);
 
 // Onto a model of each family: the bones it has keep their keys byte for byte (same count, same
 // frames); the keys of bones it lacks drop, and the note says how many.
@@ -231,7 +241,10 @@ INSTANTIATE_TEST_SUITE_P(
                       OntoModel{"mmdagent-ex__example__mei_greeting.vmd",
                                 "miu200521358__mlib_go__sample_model_PMX2.1_UTF-8.pmx"},
                       OntoModel{"noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd",
-                                "mmdagent-ex__example__glasses.pmd"}));
+                                "mmdagent-ex__example__glasses.pmd"}),
+    [](const ::testing::TestParamInfo<OntoModel>& info) {
+      return test_name(std::string(info.param.dance) + "_onto_" + info.param.model);
+    });
 
 // The camera-only file and the damaged one.
 TEST(PlainOtherVmds, CameraLightShadowPassThroughAndACutFileIsRefused) {
@@ -414,7 +427,7 @@ TEST_P(Styled, AtMostOnePointThreeTimesTheKeysAndWithinTheToleranceInBothRuntime
   }
   EXPECT_EQ(keyed_unkeyed_links(rt::default_skeleton(), read(path), r.vmd), std::vector<std::string>{});
 }
-INSTANTIATE_TEST_SUITE_P(EveryDance, Styled, ::testing::ValuesIn(kDances));
+INSTANTIATE_TEST_SUITE_P(EveryDance, Styled, ::testing::ValuesIn(kDances), dance_name);
 
 class Sizing : public ::testing::TestWithParam<Dance> {};
 TEST_P(Sizing, AtMostOnePointFiveTimesTheKeysNoKeyOnAnUnkeyedIkLink) {
@@ -430,6 +443,6 @@ TEST_P(Sizing, AtMostOnePointFiveTimesTheKeysNoKeyOnAnUnkeyedIkLink) {
   EXPECT_EQ(keyed_unkeyed_links(load("MMD-Blender__blender_mmd_tools__hatsune_miku.pmx"), read(path), r.vmd),
             std::vector<std::string>{});
 }
-INSTANTIATE_TEST_SUITE_P(EveryDance, Sizing, ::testing::ValuesIn(kDances));
+INSTANTIATE_TEST_SUITE_P(EveryDance, Sizing, ::testing::ValuesIn(kDances), dance_name);
 
 }  // namespace
