@@ -242,8 +242,8 @@ INSTANTIATE_TEST_SUITE_P(
                                 "miu200521358__mlib_go__sample_model_PMX2.1_UTF-8.pmx"},
                       OntoModel{"noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd",
                                 "mmdagent-ex__example__glasses.pmd"}),
-    [](const ::testing::TestParamInfo<OntoModel>& info) {
-      return test_name(std::string(info.param.dance) + "_onto_" + info.param.model);
+    [](const ::testing::TestParamInfo<OntoModel>& p) {
+      return test_name(std::string(p.param.dance) + "_onto_" + p.param.model);
     });
 
 // The camera-only file and the damaged one.
