@@ -20,6 +20,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <ostream>
 #include <set>
 #include <string>
 #include <vector>
@@ -64,6 +65,10 @@ const Dance kDances[] = {
     {"mmdagent-ex__example__walk.vmd", 872, 222},
     {"noname0310__babylon-mmd__physics_toggle_test_yyb10th.vmd", 454, 439},
 };
+// gtest prints a parameter in the test's listing: the file names, not the struct's bytes (which
+// hold addresses, different on every run).
+void PrintTo(const Dance& d, std::ostream* os) { *os << d.file; }
+
 // Test names from the file names ("mmdagent_ex__example__walk_vmd"): stable across runs, so
 // ctest's discovered names match.
 std::string test_name(std::string file) {
@@ -205,6 +210,7 @@ struct OntoModel {
   const char* dance;
   const char* model;
 };
+void PrintTo(const OntoModel& o, std::ostream* os) { *os << o.dance << " onto " << o.model; }
 class PlainOntoModel : public ::testing::TestWithParam<OntoModel> {};
 TEST_P(PlainOntoModel, KeysOfTheModelsBonesKeptTheOthersDropWithANote) {
   ODORU_REAL_FILE(path, std::string("mmd/") + GetParam().dance);
