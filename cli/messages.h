@@ -202,6 +202,20 @@ inline constexpr Text kBrokenShin{"  warning: {} looks broken: shin {:.2f} m aga
                                   "  警告: {} の長さがおかしいようです: すね {:.2f} m、もも {:.2f} m\n"};
 inline constexpr Text kBrokenToe{"  warning: {} looks broken: {:.2f} m from its ankle\n",
                                  "  警告: {} の位置がおかしいようです: 足首から {:.2f} m\n"};
+
+
+// Issue 16: MMD dances in, keyed like the animator's file.
+inline constexpr Text kKeptKeys{"  keys kept as the input's: {} bone keys on {} bones (the plain conversion onto the dance's own model changes no bone's motion)\n",
+                                "  キーは入力のまま: {} 個のボーンキー（{} ボーン）（ダンス自身のモデルへの通常の変換はどのボーンの動きも変えません）\n"};
+inline constexpr Text kPassedByName{"{} bones odoru has no role for passed through by name, keys unchanged{}:{}",
+                                    "odoru が役割を持たない {} ボーンは名前でそのまま渡しました（キーは変更なし{}）:{}"};
+inline constexpr Text kPassedWarped{" (moved by the timing warp)", "、タイミングの変形で移動"};
+inline constexpr Text kDroppedBones{"the model lacks {} bones of the dance; their {} keys are dropped:{}",
+                                    "モデルにダンスの {} ボーンがないため、その {} 個のキーを落としました:{}"};
+inline constexpr Text kLinksKept{"{} IK links keep the dance's keys (they seed the IK solve; the IK bones' keys carry the motion){}:{}",
+                                "IK リンク {} 個はダンスのキーのまま（IK の初期値。動きは IK ボーンのキーが運びます{}）:{}"};
+inline constexpr Text kUnkeyedLinks{"{} IK links the dance did not key stay unkeyed (the IK solve moves them):{}",
+                                    "ダンスがキーを打っていない IK リンク {} 個はキーなしのまま（IK が動かします）:{}"};
 }  // namespace msg
 
 }  // namespace odoru::cli
