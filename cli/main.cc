@@ -275,19 +275,21 @@ struct Learn : Command {
 };
 
 struct Preview : Command {
-  std::string in, out;
-  cli::AnalyzeOptions options;
+  std::string in, out, song;
+  cli::PreviewOptions options;
   FilterArgs filter_args;
   explicit Preview(CLI::App& app) {
-    cmd = app.add_subcommand("preview", "Write an HTML page playing the dance before and after the style side by side "
-                                        "(stick figures, front and side views; open it in a browser)");
+    cmd = app.add_subcommand("preview", "Write one HTML page playing the converted dance on the model (three.js, no "
+                                        "network), before and after the style side by side; open it in any browser");
     cmd->add_option("input", in, "BVH or VMD file")->required();
     cmd->add_option("-o,--output", out, "HTML file to write")->required();
-    filter_args.add(cmd, options);
-    cmd->add_flag("--force", options.force, "Overwrite the output if it exists");
+    filter_args.add(cmd, options.filter);
+    cmd->add_option("--song", song, "Audio file played in time with the dance (linked by relative path, not copied)");
+    cmd->add_flag("--force", options.filter.force, "Overwrite the output if it exists");
   }
   int run(cli::Settings&) override {
-    filter_args.apply(options);
+    filter_args.apply(options.filter);
+    if (!song.empty()) options.song = path_from_utf8(song);
     return cli::preview_file(path_from_utf8(in), path_from_utf8(out), options);
   }
 };

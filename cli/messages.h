@@ -144,6 +144,40 @@ inline constexpr Text kFromCwdToml{"odoru.toml in the current folder ({})", "現
 inline constexpr Text kFromCommandLine{"command line", "コマンドライン"};
 inline constexpr Text kFromSystem{"the system's language", "システムの言語"};
 inline constexpr Text kUnset{"(unset)", "（未設定）"};
+
+// Issue 13: odoru preview (the dance on the model in a browser). The kPage* texts are the page's
+// own words, shown in the user's language; they take no arguments.
+inline constexpr Text kPreviewTextureMissing{"texture {} is not beside the model ({}): drawn grey",
+                                             "テクスチャ {} がモデルの横にありません（{}）: 灰色で描きます"};
+inline constexpr Text kPreviewWritten{"{}: {} on {}, before and after style {} side by side ({} frames, {} bytes)\n",
+                                      "{}: {} を {} で、スタイル {} の前と後を並べて表示（{} フレーム、{} バイト）\n"};
+inline constexpr Text kPreviewConvertFailed{"the conversion for the preview failed", "プレビュー用の変換に失敗しました"};
+inline constexpr Text kPreviewSongMissing{"--song {}: no such file", "--song {}: ファイルがありません"};
+inline constexpr Text kPageTitle{"odoru preview", "odoru プレビュー"};
+inline constexpr Text kPageBefore{"before (no style)", "スタイルなし（前）"};
+inline constexpr Text kPageAfter{"after: style", "スタイル適用後:"};
+inline constexpr Text kPagePlay{"play", "再生"};
+inline constexpr Text kPagePause{"pause", "一時停止"};
+inline constexpr Text kPageFrame{"frame", "フレーム"};
+inline constexpr Text kPageInput{"dance", "ダンス"};
+inline constexpr Text kPageModel{"model", "モデル"};
+inline constexpr Text kPageDefaultModel{"odoru's default skeleton (bones drawn as diamonds)",
+                                        "odoru の標準スケルトン（ボーンをひし形で表示）"};
+inline constexpr Text kPageStyle{"style", "スタイル"};
+inline constexpr Text kPageTempo{"tempo", "テンポ"};
+inline constexpr Text kPageTempoEstimated{"estimated from the motion", "動きから推定"};
+inline constexpr Text kPageTempoNone{"none found", "見つかりません"};
+inline constexpr Text kPageFrames{"frames (30 fps)", "フレーム数（30 fps）"};
+inline constexpr Text kPageSong{"song", "曲"};
+inline constexpr Text kPageIk{"IK", "IK"};
+inline constexpr Text kPagePhysics{"physics (needs ammo.js, which Debian does not ship: off)",
+                                   "物理演算（ammo.js が必要ですが Debian にないため無効）"};
+inline constexpr Text kPageSegments{"segments (letters) and beats", "区間（文字）と拍"};
+inline constexpr Text kPageEffort{"Weight Effort (degrees per frame)", "Weight Effort（度／フレーム）"};
+inline constexpr Text kPageMissing{"textures not found, drawn grey", "見つからず灰色で描いたテクスチャ"};
+inline constexpr Text kPageLoading{"loading the model...", "モデルを読み込み中..."};
+inline constexpr Text kPageDrag{"drag to turn the camera, wheel or pinch to zoom (both views)",
+                                "ドラッグでカメラを回転、ホイールやピンチで拡大縮小（両方の表示）"};
 }  // namespace msg
 
 }  // namespace odoru::cli

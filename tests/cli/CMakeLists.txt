@@ -15,3 +15,14 @@ add_test(NAME samples_are_regenerated_identically
 odoru_gtest(windows_user_test windows_user_test.cc)
 target_compile_definitions(windows_user_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
 add_dependencies(windows_user_test odoru)
+
+# odoru preview's page in headless chromium (Debian's, WebGL through SwiftShader): the bones
+# against odoru's MMD evaluator, the screenshot's pixels, no request outside the page. Linux
+# only (chromium is a Linux program); one page load per case.
+if(NOT WIN32)
+  find_package(ZLIB REQUIRED)
+  odoru_gtest(preview_browser_test preview_browser_test.cc)
+  target_link_libraries(preview_browser_test PRIVATE odoru::retarget nlohmann_json::nlohmann_json ZLIB::ZLIB)
+  target_compile_definitions(preview_browser_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+  add_dependencies(preview_browser_test odoru)
+endif()
