@@ -238,6 +238,9 @@ double compare_bones(const BrowserRun& r, const std::vector<std::string>& names,
         const rt::Vec3 theirs(p[0].get<double>(), p[1].get<double>(), -p[2].get<double>());
         const double d = (theirs - pose.position[mine]).norm();
         ++compared;
+        if (d > 0.01 && std::getenv("ODORU_PREVIEW_DEBUG"))
+          std::printf("%s frame %d view %d: browser %.3f %.3f %.3f odoru %.3f %.3f %.3f\n", name.c_str(), frame, view, theirs.x(),
+                      theirs.y(), theirs.z(), pose.position[mine].x(), pose.position[mine].y(), pose.position[mine].z());
         if (d > max_d) {
           max_d = d;
           worst = name + " frame " + std::to_string(frame) + (view == 0 ? " before" : " after");
@@ -272,7 +275,7 @@ const std::vector<std::string> kMainBones = {"センター", "上半身", "首",
                                              "左ひじ", "右ひじ", "左手首", "右手首", "左足", "右足", "左ひざ", "右ひざ",
                                              "左足首", "右足首", "左つま先", "右つま先"};
 
-void check_page(const BrowserRun& r, double tolerance) {
+void check_page(const BrowserRun& r, double tolerance, long min_pixels) {
   ASSERT_FALSE(r.page.empty()) << r.log;
   ASSERT_TRUE(r.hook.is_object()) << "no test report in the DOM; " << r.log;
   ASSERT_TRUE(r.hook["errors"].empty()) << r.hook["errors"].dump();
@@ -293,8 +296,8 @@ void check_page(const BrowserRun& r, double tolerance) {
   ASSERT_EQ(r.shot.width, 1280);
   const std::array<long, 2> px = model_pixels(r);
   // The model fills a good part of each view (a 1.6 m figure seen whole, ~60 % of the height).
-  EXPECT_GT(px[0], 4000);
-  EXPECT_GT(px[1], 4000);
+  EXPECT_GT(px[0], min_pixels);
+  EXPECT_GT(px[1], min_pixels);
   std::printf("bones: %d positions, largest difference %.5f units (%s); model pixels before %ld, after %ld; "
               "first frame %.0f ms after navigation; chromium %.1f s; page %zu bytes\n",
               compared, d, worst.c_str(), px[0], px[1], r.hook.value("first_frame_ms", -1.0), r.wall_seconds, r.page.size());
@@ -311,15 +314,16 @@ TEST(PreviewBrowser, PerfumeOnMikuHappyMatchesOdorusEvaluator) {
   ODORU_REAL_FILE(bvh, "bvh/perfume_A_test.bvh");
   ODORU_REAL_FILE(pmx, "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
   const BrowserRun r = open_in_chromium(bvh, pmx, "happy", "miku");
-  check_page(r, 0.01);
+  check_page(r, 0.01, 20000);
 }
 
-// Bandai Namco's happy walk on odoru's default skeleton (a mesh of its bones), style sharp.
-TEST(PreviewBrowser, BandaiOnDefaultSkeletonMatchesOdorusEvaluator) {
+// CMU 94_01 (cgspeed names, 120 fps, 30 s: frame 500 is inside it) on odoru's default
+// skeleton (a mesh of its bones, thinner than a model: fewer pixels), style sharp.
+TEST(PreviewBrowser, CmuOnDefaultSkeletonMatchesOdorusEvaluator) {
   if (const char* why = missing_prerequisite()) ODORU_SKIP_OR_FAIL(why);
-  ODORU_REAL_FILE(bvh, "bvh/bn1_walk_happy_001.bvh");
+  ODORU_REAL_FILE(bvh, "bvh/cmu_94_01_stefang.bvh");
   const BrowserRun r = open_in_chromium(bvh, {}, "sharp", "default");
-  check_page(r, 0.01);
+  check_page(r, 0.01, 1500);
 }
 
 }  // namespace
