@@ -7,12 +7,14 @@
 #include <cctype>
 #include <mutex>
 #include <set>
+#include <span>
 #include <system_error>
 #include <thread>
 
 #include "cli/common.h"
 #include "cli/console.h"
 #include "cli/messages.h"
+#include "cli/preview.h"
 #include "formats/file_io.h"
 
 namespace odoru::cli {
@@ -149,6 +151,46 @@ std::string summary_table(const std::vector<Job>& jobs) {
   return out;
 }
 
+// preview = true: for each motion whose conversions all succeeded, <stem>_preview.html beside
+// them (a fresh name if taken), the styled VMD just written reused as the page's "after".
+void write_drop_previews(const std::vector<fs::path>& motions, const std::vector<Job>& jobs, const ConvertOptions& base) {
+  for (const fs::path& in : motions) {
+    fs::path before, after, folder;
+    bool ok = true, any = false;
+    for (const Job& j : jobs) {
+      if (j.in != in) continue;
+      any = true;
+      ok = ok && j.outcome.status == 0;
+      folder = j.out.parent_path();
+      if (j.options.style != "none") after = j.out;
+      else before = j.out;
+    }
+    if (!ok || !any) continue;
+    PreviewOptions o;
+    o.convert = base;
+    o.filter.model = base.model;
+    o.filter.style = base.style;
+    o.filter.strength = base.strength;
+    o.filter.part = base.part;
+    o.filter.bpm = base.bpm;
+    o.filter.beat_offset = base.beat_offset;
+    o.ik = base.ik;
+    const fs::path page_path = fresh_name(folder / f::path_from_utf8(f::path_utf8(in.stem()) + "_preview.html"));
+    auto page = build_preview(in, page_path, o, before, after);
+    if (!page.ok()) {
+      write_text(Stream::kErr, error_line(in, page.error()));
+      continue;
+    }
+    for (const std::string& w : page.value().warnings) write_text(Stream::kErr, tr(msg::kWarning, w));
+    const std::string& html = page.value().html;
+    auto done = f::write_file_atomic(page_path, std::span(reinterpret_cast<const std::uint8_t*>(html.data()), html.size()),
+                                     f::Overwrite::kRefuse);
+    if (!done.ok()) write_text(Stream::kErr, error_line(page_path, done.error()));
+    else write_text(Stream::kOut, tr(msg::kPreviewWritten, f::path_utf8(page_path), f::path_utf8(in.filename()),
+                                     page.value().model_name, page.value().style, page.value().frames, html.size()));
+  }
+}
+
 }  // namespace
 
 fs::path fresh_name(const fs::path& wanted) {
@@ -212,6 +254,8 @@ int drop_files(const std::vector<fs::path>& files, const Settings& settings) {
   work();
   for (std::thread& t : pool) t.join();
   progress.clear();
+
+  if (settings.preview) write_drop_previews(motions, jobs, base);
 
   std::size_t failed = 0;
   for (const Job& j : jobs) failed += j.outcome.status != 0;

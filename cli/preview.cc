@@ -212,7 +212,7 @@ struct ScratchDir {
 // One conversion of `in` for the page (style `style`), its VMD's bytes.
 f::Result<std::vector<std::uint8_t>> convert_for_page(const fs::path& in, const PreviewOptions& o, const std::string& style,
                                                       const fs::path& scratch, const char* name) {
-  ConvertOptions c;
+  ConvertOptions c = o.convert;
   c.model = o.filter.model;
   c.style = style;
   c.strength = o.filter.strength;
@@ -308,7 +308,7 @@ std::string fill_page(const nlohmann::json& data, const std::string& title) {
 }  // namespace
 
 f::Result<PreviewPage> build_preview(const fs::path& in, const fs::path& out, const PreviewOptions& o,
-                                     const fs::path& after_vmd) {
+                                     const fs::path& before_vmd, const fs::path& after_vmd) {
   auto style = load_style(o.filter.style);
   if (!style.ok()) return style.error();
   auto skeleton = load_model_or_default(o.filter.model);
@@ -332,7 +332,7 @@ f::Result<PreviewPage> build_preview(const fs::path& in, const fs::path& out, co
   (void)ex::apply_style(t.skeleton, t.motion, style.value(), so, &report);
 
   ScratchDir scratch;
-  auto before = convert_for_page(in, o, "none", scratch.path, "before.vmd");
+  auto before = before_vmd.empty() ? convert_for_page(in, o, "none", scratch.path, "before.vmd") : f::read_file(before_vmd);
   if (!before.ok()) return before.error();
   auto after = after_vmd.empty() ? (style.value().name == "none" ? before : convert_for_page(in, o, o.filter.style, scratch.path, "after.vmd"))
                                  : f::read_file(after_vmd);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cli/analyze.h"
+#include "cli/convert.h"
 #include "formats/diagnostics.h"
 
 namespace odoru::cli {
@@ -17,6 +18,9 @@ struct PreviewOptions {
   AnalyzeOptions filter;       // model, style, strength, part, bpm, offset, force
   std::filesystem::path song;  // --song: linked from the page by relative path (not inlined)
   bool ik = true;              // the conversion's --ik (the page's IK switch starts on)
+  // The conversions' other options (map, keys, tolerance...): a drop passes its settings; the
+  // model, style, strength, part, bpm, offset and ik above override theirs.
+  ConvertOptions convert;
 };
 
 struct PreviewPage {
@@ -28,10 +32,10 @@ struct PreviewPage {
 };
 
 // Builds the page for `in` to be written at `out` (the song's link is relative to out's folder).
-// `after_vmd`: a VMD already converted with the style (a drop's output), read instead of
-// converting again; empty: converted here.
+// `before_vmd` / `after_vmd`: VMDs already converted without / with the style (a drop's
+// outputs), read instead of converting again; empty: converted here.
 formats::Result<PreviewPage> build_preview(const std::filesystem::path& in, const std::filesystem::path& out,
-                                           const PreviewOptions& options,
+                                           const PreviewOptions& options, const std::filesystem::path& before_vmd = {},
                                            const std::filesystem::path& after_vmd = {});
 
 // Builds and writes `out` (refused if it exists, unless options.filter.force). Returns the exit code.

@@ -133,6 +133,10 @@ f::Result<f::Done> read_settings_file(const fs::path& toml_file, Origin origin, 
     s.threads = static_cast<unsigned>(std::clamp<std::int64_t>(v, 0, 64));
     return v >= 0 && v <= 64;
   });
+  read.operator()<bool>("preview", msg::kMustBool, [&](bool v) {
+    s.preview = v;
+    return true;
+  });
   if (error) return *error;
   return f::Done{};
 }
@@ -170,6 +174,7 @@ std::string describe_settings(const Settings& s) {
     if (key == "ik") return c.ik ? "true" : "false";
     if (key == "model") return c.model.empty() ? tr(msg::kUnset) : fmt::format("\"{}\"", f::path_utf8(c.model));
     if (key == "lang") return s.lang == Lang::kJa ? "\"ja\"" : "\"en\"";
+    if (key == "preview") return s.preview ? "true" : "false";
     return fmt::format("{}", s.threads);
   };
   std::string out = tr(msg::kConfigHead);

@@ -14,6 +14,7 @@
 //   model = "C:/MMD/model.pmx"   # used when no model is dropped or given
 //   lang = "ja"          # or "en"; absent: the system's language
 //   threads = 0          # files converted at once in a drop; 0: one per core
+//   preview = true       # a drop also writes <stem>_preview.html beside the outputs (odoru preview)
 #pragma once
 
 #include <array>
@@ -29,13 +30,14 @@ namespace odoru::cli {
 
 enum class Origin { kDefault, kExeToml, kCwdToml, kCommandLine };
 
-inline constexpr std::array<std::string_view, 11> kSettingNames = {
-    "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads"};
+inline constexpr std::array<std::string_view, 12> kSettingNames = {
+    "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads", "preview"};
 
 struct Settings {
   ConvertOptions convert;  // style, strength, part, bpm, offset, keys, tolerance, ik, model
   Lang lang = Lang::kEn;
   unsigned threads = 0;  // 0: one per core
+  bool preview = false;  // a drop also writes <stem>_preview.html (issue 13)
   std::array<Origin, kSettingNames.size()> origin{};  // by kSettingNames' order
   std::filesystem::path exe_toml, cwd_toml;
 

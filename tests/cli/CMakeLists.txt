@@ -26,3 +26,10 @@ if(NOT WIN32)
   target_compile_definitions(preview_browser_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
   add_dependencies(preview_browser_test odoru)
 endif()
+
+# odoru preview's page as bytes, both builds: a drop's page, textures, the default skeleton's
+# mesh, Debian's three.js embedded, and (Linux build) the Windows build's page under Wine.
+odoru_gtest(preview_page_test preview_page_test.cc)
+target_link_libraries(preview_page_test PRIVATE odoru::retarget nlohmann_json::nlohmann_json)
+target_compile_definitions(preview_page_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+add_dependencies(preview_page_test odoru)

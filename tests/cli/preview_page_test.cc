@@ -1,0 +1,248 @@
+// odoru preview's page as bytes (both builds; the browser tests are preview_browser_test):
+// a drop with `preview = true` writes <stem>_preview.html whose VMDs are the drop's own outputs,
+// in the odoru.toml's language; a model's textures are found beside it (sub-folder, '\', any
+// ASCII case) and inlined byte for byte, a missing one is named in a warning and drawn grey;
+// the default skeleton's mesh is a PMX that odoru's own reader takes, with the skeleton's bones;
+// the embedded three.js is Debian's files byte for byte; the Windows build writes the same page.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "child_process.h"
+#include "formats/pmx.h"
+#include "formats/vmd.h"
+#include "retarget/mmd_skeleton.h"
+#include "test_data.h"
+
+namespace {
+namespace fs = std::filesystem;
+namespace f = odoru::formats;
+using json = nlohmann::json;
+using odoru::test::u8;
+using odoru::test::u8path;
+
+fs::path odoru_bin() {
+  const char* env = std::getenv("ODORU_BIN");
+  return u8path(env ? env : ODORU_BIN);
+}
+
+const odoru::test::Environment kEnglish = {{"LC_ALL", "C.UTF-8"}, {"ODORU_LANG", "en"}};
+
+fs::path temp_dir(const std::string& tag) {
+  const fs::path d = fs::temp_directory_path() / ("odoru-preview-page-" + tag + "-" + std::to_string(odoru::test::process_id()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string text_of(const fs::path& p) {
+  const auto b = odoru::test::slurp(p);
+  return {b.begin(), b.end()};
+}
+
+std::vector<std::uint8_t> unbase64(const std::string& s) {
+  auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+  };
+  std::vector<std::uint8_t> out;
+  std::uint32_t acc = 0;
+  int bits = 0;
+  for (char c : s) {
+    const int v = value(c);
+    if (v < 0) continue;
+    acc = (acc << 6) | static_cast<std::uint32_t>(v);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(static_cast<std::uint8_t>((acc >> bits) & 0xFF));
+    }
+  }
+  return out;
+}
+
+json page_data(const std::string& page) {
+  const std::string open = "<script id=\"odoru-data\" type=\"application/json\">";
+  const std::size_t a = page.find(open), b = page.find("</script>", a);
+  EXPECT_NE(a, std::string::npos);
+  std::string text = page.substr(a + open.size(), b - a - open.size());
+  for (std::size_t p; (p = text.find("<\\/")) != std::string::npos;) text.replace(p, 3, "</");
+  return json::parse(text);
+}
+
+// A drop onto a BVH with preview = true (and lang = "ja"): the page beside the two VMDs plays
+// exactly those VMDs, and speaks Japanese.
+TEST(PreviewPage, DropWithPreviewTrueWritesThePageOfItsOwnOutputs) {
+  ODORU_REAL_FILE(bvh, "bvh/bn1_walk_normal_001.bvh");
+  const fs::path dir = temp_dir("drop");
+  const fs::path in = dir / u8path("歩く.bvh");
+  fs::copy_file(bvh, in);
+  std::ofstream(dir / "odoru.toml") << "preview = true\nstyle = \"happy\"\nlang = \"ja\"\nthreads = 1\n";
+  const auto r = odoru::test::run_program(odoru_bin(), {u8(in)}, {{"LC_ALL", "C.UTF-8"}}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const fs::path page = dir / u8path("歩く_preview.html");
+  ASSERT_TRUE(fs::exists(page)) << r.output;
+  const std::string html = text_of(page);
+  const json d = page_data(html);
+  EXPECT_EQ(unbase64(d["before"].get<std::string>()), odoru::test::slurp(dir / u8path("歩く.vmd")));
+  EXPECT_EQ(unbase64(d["after"].get<std::string>()), odoru::test::slurp(dir / u8path("歩く_happy.vmd")));
+  EXPECT_NE(html.find("<html lang=\"ja\">"), std::string::npos);
+  EXPECT_EQ(d["text"]["title"], "odoru プレビュー");
+  EXPECT_EQ(d["input"], "歩く.bvh");
+  EXPECT_EQ(d["style"], "happy");
+  fs::remove_all(dir);
+}
+
+// sample_model.pmx names "tex\_12.png" and "tex\_12_Toon.bmp": the first is put beside a copy
+// of the model as Tex/_12.PNG (other case, sub-folder) and must come out byte for byte; the
+// second is absent: a warning naming it, and the grey texture in its place.
+TEST(PreviewPage, TexturesBesideTheModelAreInlinedAndAMissingOneIsNamedAndGrey) {
+  ODORU_REAL_FILE(bvh, "bvh/bn1_walk_normal_001.bvh");
+  ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
+  const fs::path dir = temp_dir("textures");
+  fs::copy_file(pmx, dir / "model.pmx");
+  fs::create_directories(dir / "Tex");
+  const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n', 1, 2, 3, 4, 5};
+  std::ofstream(dir / "Tex" / "_12.PNG", std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());
+  const auto r = odoru::test::run_program(
+      odoru_bin(), {"preview", u8(bvh), "--model", u8(dir / "model.pmx"), "-o", u8(dir / "p.html"), "--style", "none"}, kEnglish);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: texture tex\\_12_Toon.bmp is not beside the model"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("tex\\_12.png is not"), std::string::npos) << r.output;
+  const json d = page_data(text_of(dir / "p.html"));
+  const std::string inlined = d["textures"]["tex/_12.png"].get<std::string>();
+  const std::string prefix = "data:image/png;base64,";
+  ASSERT_EQ(inlined.substr(0, prefix.size()), prefix);
+  EXPECT_EQ(unbase64(inlined.substr(prefix.size())), png);
+  EXPECT_EQ(d["textures"]["tex/_12_toon.bmp"], d["grey_png"]);
+  // Every other texture of the model is absent too: each is listed and named in a warning.
+  const auto missing = d["missing"].get<std::vector<std::string>>();
+  EXPECT_NE(std::find(missing.begin(), missing.end(), "tex\\_12_Toon.bmp"), missing.end());
+  EXPECT_EQ(std::find(missing.begin(), missing.end(), "tex\\_12.png"), missing.end());
+  for (const std::string& m : missing) EXPECT_NE(r.output.find("warning: texture " + m + " is not beside"), std::string::npos) << m;
+  // The grey: a 1x1 PNG whose one pixel is (128, 128, 128): IHDR 1 x 1, 8-bit RGB.
+  const auto grey = unbase64(d["grey_png"].get<std::string>().substr(prefix.size()));
+  ASSERT_GT(grey.size(), 24u);
+  EXPECT_EQ(grey[19], 1);
+  EXPECT_EQ(grey[23], 1);
+  fs::remove_all(dir);
+}
+
+// No model: the page's model is a PMX odoru's own reader takes, with the default skeleton's
+// bones (names, parents, rest positions) and a diamond of 24 vertices per drawn bone.
+TEST(PreviewPage, DefaultSkeletonGetsAMeshOfItsBones) {
+  ODORU_REAL_FILE(bvh, "bvh/xia_neutral_01_000.bvh");
+  const fs::path dir = temp_dir("default");
+  const auto r = odoru::test::run_program(odoru_bin(), {"preview", u8(bvh), "-o", u8(dir / "p.html")}, kEnglish);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json d = page_data(text_of(dir / "p.html"));
+  EXPECT_EQ(d["model_ext"], "pmx");
+  const auto bytes = unbase64(d["model"].get<std::string>());
+  f::Warnings w;
+  auto pmx = f::read_pmx(bytes, w);
+  ASSERT_TRUE(pmx.ok()) << pmx.error().what;
+  EXPECT_TRUE(w.empty());
+  EXPECT_EQ(pmx.value().globals.encoding, f::PmxEncoding::kUtf16le);  // UTF-16LE: three.js's mmdparser reads no other
+  const auto& s = odoru::retarget::default_skeleton();
+  ASSERT_EQ(pmx.value().bones.size(), s.bones.size());
+  std::size_t ik = 0;
+  for (std::size_t i = 0; i < s.bones.size(); ++i) {
+    EXPECT_EQ(pmx.value().bones[i].name, s.bones[i].name);
+    EXPECT_EQ(pmx.value().bones[i].parent, s.bones[i].parent);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(pmx.value().bones[i].position[k], s.bones[i].position[k], 1e-5);
+    ik += s.bones[i].ik.has_value();
+  }
+  EXPECT_EQ(ik, 4u);  // 足ＩＫ and つま先ＩＫ, both sides
+  EXPECT_GT(pmx.value().vertices.size(), 0u);
+  EXPECT_EQ(pmx.value().vertices.size() % 24, 0u);
+  EXPECT_EQ(pmx.value().indices.size(), pmx.value().vertices.size());
+  fs::remove_all(dir);
+}
+
+#ifndef _WIN32
+// Debian's three.js files are in the page byte for byte, each in its own <script>.
+TEST(PreviewPage, EmbedsDebiansThreeJsFilesUnchanged) {
+  const fs::path three = "/usr/share/javascript/three";
+  if (!fs::exists(three / "three.min.js")) ODORU_SKIP_OR_FAIL("Debian's libjs-three is not installed (.ci/deps)");
+  ODORU_REAL_FILE(bvh, "bvh/xia_neutral_01_000.bvh");
+  const fs::path dir = temp_dir("three");
+  ASSERT_EQ(odoru::test::run_program(odoru_bin(), {"preview", u8(bvh), "-o", u8(dir / "p.html")}, kEnglish).exit_code, 0);
+  const std::string page = text_of(dir / "p.html");
+  for (const char* file : {"three.min.js", "examples/js/libs/mmdparser.module.js", "examples/js/loaders/TGALoader.js",
+                           "examples/js/loaders/MMDLoader.js", "examples/js/animation/CCDIKSolver.js",
+                           "examples/js/animation/MMDAnimationHelper.js", "examples/js/controls/OrbitControls.js"}) {
+    const std::string js = text_of(three / file);
+    ASSERT_GT(js.size(), 1000u);
+    EXPECT_NE(page.find("<script>/* " + std::string(file) + " */\n" + js + "\n</script>"), std::string::npos) << file;
+  }
+  fs::remove_all(dir);
+}
+
+// The Windows odoru.exe (under Wine) writes the page the Linux build writes: every byte but the
+// two VMDs, whose keys agree as the convert comparison's do (WindowsBuild tests in
+// windows_user_test: same names, frames and curves, values within 1e-4).
+TEST(WindowsBuild, PreviewPageIsTheLinuxBuildsPage) {
+  const fs::path exe = odoru::test::source_dir() / "build-windows/cli/odoru.exe";
+  if (!fs::exists(exe)) ODORU_SKIP_OR_FAIL("the Windows build " << exe.string() << " is absent (bash .ci/windows makes it)");
+  ODORU_REAL_FILE(bvh, "bvh/bn1_walk_normal_001.bvh");
+  ODORU_REAL_FILE(pmx, "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
+  const fs::path dir = temp_dir("wine");
+  auto windows_path = [](const fs::path& p) {
+    std::string s = "Z:" + u8(fs::absolute(p));
+    for (char& c : s)
+      if (c == '/') c = '\\';
+    return s;
+  };
+  const std::vector<std::string> args{"preview", "--style", "happy"};
+  std::vector<std::string> wa{u8(exe)}, la = args;
+  wa.insert(wa.end(), args.begin(), args.end());
+  wa.insert(wa.end(), {windows_path(bvh), "--model", windows_path(pmx), "-o", windows_path(dir / "w.html")});
+  la.insert(la.end(), {u8(bvh), "--model", u8(pmx), "-o", u8(dir / "l.html")});
+  odoru::test::ProcessResult w;
+  for (int attempt = 0; attempt < 3; ++attempt) {  // Wine dropping a process as it starts: again
+    w = odoru::test::run_program(odoru::test::source_dir() / ".ci/wine-run", wa, kEnglish);
+    if (w.output.find("wine client error") == std::string::npos) break;
+  }
+  ASSERT_EQ(w.exit_code, 0) << w.output;
+  ASSERT_EQ(odoru::test::run_program(odoru_bin(), la, kEnglish).exit_code, 0);
+  const std::string wp = text_of(dir / "w.html"), lp = text_of(dir / "l.html");
+  json wd = page_data(wp), ld = page_data(lp);
+  for (const char* vmd : {"before", "after"}) {
+    f::Warnings warnings;
+    auto a = f::read_vmd(unbase64(wd[vmd].get<std::string>()), warnings), b = f::read_vmd(unbase64(ld[vmd].get<std::string>()), warnings);
+    ASSERT_TRUE(a.ok() && b.ok());
+    ASSERT_EQ(a.value().bones.size(), b.value().bones.size());
+    double largest = 0;
+    for (std::size_t i = 0; i < a.value().bones.size(); ++i) {
+      EXPECT_EQ(a.value().bones[i].name, b.value().bones[i].name);
+      EXPECT_EQ(a.value().bones[i].frame, b.value().bones[i].frame);
+      for (int k = 0; k < 4; ++k)
+        largest = std::max(largest, static_cast<double>(std::abs(a.value().bones[i].rotation[k] - b.value().bones[i].rotation[k])));
+    }
+    EXPECT_LE(largest, 1e-4) << vmd;
+    wd[vmd] = ld[vmd] = "";
+  }
+  EXPECT_EQ(wd.dump(), ld.dump());
+  // Outside the data (the page, its words, three.js): identical bytes.
+  auto outside = [](const std::string& p) {
+    const std::size_t a = p.find("<script id=\"odoru-data\""), b = p.find("</script>", a);
+    return p.substr(0, a) + p.substr(b);
+  };
+  EXPECT_TRUE(outside(wp) == outside(lp)) << "the pages differ outside their data";
+  std::printf("Windows and Linux pages: %zu and %zu bytes\n", wp.size(), lp.size());
+  fs::remove_all(dir);
+}
+#endif
+
+}  // namespace
