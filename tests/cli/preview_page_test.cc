@@ -170,6 +170,29 @@ TEST(PreviewPage, DefaultSkeletonGetsAMeshOfItsBones) {
   fs::remove_all(dir);
 }
 
+// --song: linked from the page by a relative, percent-encoded UTF-8 path (the audio is not
+// copied into the page); a missing song is refused before anything is written.
+TEST(PreviewPage, SongIsLinkedByRelativePath) {
+  ODORU_REAL_FILE(bvh, "bvh/xia_neutral_01_000.bvh");
+  const fs::path dir = temp_dir("song");
+  fs::create_directories(dir / u8path("曲 1"));
+  const std::string audio(200000, 'x');  // stands for an audio file: the page must not hold it
+  std::ofstream(dir / u8path("曲 1") / "a.ogg", std::ios::binary) << audio;
+  fs::create_directories(dir / "pages");
+  const auto r = odoru::test::run_program(
+      odoru_bin(), {"preview", u8(bvh), "-o", u8(dir / "pages" / "p.html"), "--song", u8(dir / u8path("曲 1") / "a.ogg")}, kEnglish);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string page = text_of(dir / "pages" / "p.html");
+  EXPECT_EQ(page_data(page)["song"], "../%E6%9B%B2%201/a.ogg");  // 曲 = E6 9B B2 in UTF-8, space = %20
+  EXPECT_EQ(page.find(audio.substr(0, 1000)), std::string::npos);
+  const auto missing = odoru::test::run_program(
+      odoru_bin(), {"preview", u8(bvh), "-o", u8(dir / "q.html"), "--song", u8(dir / "none.ogg")}, kEnglish);
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.output.find("no such file"), std::string::npos) << missing.output;
+  EXPECT_FALSE(fs::exists(dir / "q.html"));
+  fs::remove_all(dir);
+}
+
 #ifndef _WIN32
 // Debian's three.js files are in the page byte for byte, each in its own <script>.
 TEST(PreviewPage, EmbedsDebiansThreeJsFilesUnchanged) {
