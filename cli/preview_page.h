@@ -240,7 +240,7 @@ function frameCamera(mesh) {
 function testHook(spec) {
   const want = {};
   for (const part of spec.split(';')) { const [k, v] = part.split(':'); want[k] = v; }
-  playing = false;
+  setPlaying(false);
   for (const v of views) v.grid.visible = false;
   const out = { bones: views[0].mesh.skeleton.bones.map((b) => b.name), frames: {} };
   for (const f of (want.frames || '').split(',').filter((s) => s !== '')) {
