@@ -699,16 +699,20 @@ TEST(Preview, WritesASelfContainedPageWithBothTakes) {
   std::ifstream in(dir / "p.html");
   const std::string page((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(page.rfind("<!DOCTYPE html>", 0), 0u);
-  EXPECT_EQ(page.find("http"), std::string::npos);  // nothing fetched from anywhere
-  const std::string open = "<script id=\"data\" type=\"application/json\">";
+  // Nothing fetched from anywhere: no element with a source or a link (three.js's own text holds
+  // URLs in comments and XML namespaces, so "http" alone says nothing; the browser test checks
+  // what a browser actually requests).
+  EXPECT_EQ(page.find(" src="), std::string::npos);
+  EXPECT_EQ(page.find("<link"), std::string::npos);
+  const std::string open = "<script id=\"odoru-data\" type=\"application/json\">";
   const auto a = page.find(open);
   ASSERT_NE(a, std::string::npos);
   const auto b = page.find("</script>", a);
   const json d = json::parse(page.substr(a + open.size(), b - a - open.size()));
   EXPECT_EQ(d["frames"], 241);
-  EXPECT_EQ(d["parents"].size(), 23u);
-  EXPECT_EQ(d["before"].size(), 241u * 23 * 3);
-  EXPECT_EQ(d["after"].size(), 241u * 23 * 3);
+  EXPECT_EQ(d["style"], "happy");
+  EXPECT_EQ(d["model_ext"], "pmx");  // the default skeleton as a mesh of its bones
+  EXPECT_GT(d["before"].get<std::string>().size(), 1000u);  // the two VMDs, base64
   EXPECT_NE(d["before"], d["after"]);
   const json analysed = json::parse(odoru("analyze " + bvh + " --json").output);
   EXPECT_EQ(d["letters"], analysed["letters"]);
