@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -256,7 +257,21 @@ TEST(WindowsBuild, PreviewPageIsTheLinuxBuildsPage) {
     EXPECT_LE(largest, 1e-4) << vmd;
     wd[vmd] = ld[vmd] = "";
   }
-  EXPECT_EQ(wd.dump(), ld.dump());
+  // The rest of the data: the same, numbers (tempo, beats, Weight Effort: each build's libm)
+  // within 1e-9 relative.
+  std::function<bool(const json&, const json&)> same = [&](const json& a, const json& b) {
+    if (a.is_number() && b.is_number())
+      return std::abs(a.get<double>() - b.get<double>()) <= 1e-9 * std::max(1.0, std::abs(b.get<double>()));
+    if (a.is_array() && b.is_array()) {
+      if (a.size() != b.size()) return false;
+      for (std::size_t i = 0; i < a.size(); ++i)
+        if (!same(a[i], b[i])) return false;
+      return true;
+    }
+    return a == b;
+  };
+  for (const auto& [key, value] : ld.items()) EXPECT_TRUE(wd.contains(key) && same(wd[key], value)) << "data \"" << key << "\" differs";
+  EXPECT_EQ(wd.size(), ld.size());
   // Outside the data (the page, its words, three.js): identical bytes.
   auto outside = [](const std::string& p) {
     const std::size_t a = p.find("<script id=\"odoru-data\""), b = p.find("</script>", a);
