@@ -38,7 +38,8 @@ const odoru::test::Environment kEnglish = {{"LC_ALL", "C.UTF-8"}, {"ODORU_LANG",
 
 fs::path temp_dir(const std::string& tag) {
   const fs::path d = fs::temp_directory_path() / ("odoru-preview-page-" + tag + "-" + std::to_string(odoru::test::process_id()));
-  fs::remove_all(d);
+  std::error_code ec;
+  fs::remove_all(d, ec);
   fs::create_directories(d);
   return d;
 }
@@ -89,6 +90,7 @@ TEST(PreviewPage, DropWithPreviewTrueWritesThePageOfItsOwnOutputs) {
   const fs::path dir = temp_dir("drop");
   const fs::path in = dir / u8path("歩く.bvh");
   fs::copy_file(bvh, in);
+  fs::permissions(in, fs::perms::owner_write, fs::perm_options::add);  // the shared files are read-only
   std::ofstream(dir / "odoru.toml") << "preview = true\nstyle = \"happy\"\nlang = \"ja\"\nthreads = 1\n";
   const auto r = odoru::test::run_program(odoru_bin(), {u8(in)}, {{"LC_ALL", "C.UTF-8"}}, dir);
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -113,6 +115,7 @@ TEST(PreviewPage, TexturesBesideTheModelAreInlinedAndAMissingOneIsNamedAndGrey) 
   ODORU_REAL_FILE(pmx, "mmd/miu200521358__mlib_go__sample_model.pmx");
   const fs::path dir = temp_dir("textures");
   fs::copy_file(pmx, dir / "model.pmx");
+  fs::permissions(dir / "model.pmx", fs::perms::owner_write, fs::perm_options::add);  // read-only, as shared
   fs::create_directories(dir / "Tex");
   const std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n', 1, 2, 3, 4, 5};
   std::ofstream(dir / "Tex" / "_12.PNG", std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());
