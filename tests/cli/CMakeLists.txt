@@ -23,3 +23,21 @@ target_link_libraries(vmd_input_accept_test PRIVATE odoru::retarget nlohmann_jso
 target_include_directories(vmd_input_accept_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration)
 target_compile_definitions(vmd_input_accept_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
 add_dependencies(vmd_input_accept_test odoru)
+
+# odoru preview's page in headless chromium (Debian's, WebGL through SwiftShader): the bones
+# against odoru's MMD evaluator, the screenshot's pixels, no request outside the page. Linux
+# only (chromium is a Linux program); one page load per case.
+if(NOT WIN32)
+  find_package(ZLIB REQUIRED)
+  odoru_gtest(preview_browser_test preview_browser_test.cc)
+  target_link_libraries(preview_browser_test PRIVATE odoru::retarget nlohmann_json::nlohmann_json ZLIB::ZLIB)
+  target_compile_definitions(preview_browser_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+  add_dependencies(preview_browser_test odoru)
+endif()
+
+# odoru preview's page as bytes, both builds: a drop's page, textures, the default skeleton's
+# mesh, Debian's three.js embedded, and (Linux build) the Windows build's page under Wine.
+odoru_gtest(preview_page_test preview_page_test.cc)
+target_link_libraries(preview_page_test PRIVATE odoru::retarget nlohmann_json::nlohmann_json)
+target_compile_definitions(preview_page_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+add_dependencies(preview_page_test odoru)
