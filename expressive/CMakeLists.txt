@@ -10,6 +10,7 @@ add_library(odoru_expressive STATIC
   ground.cc
   style.cc
   learn.cc
+  song_beats.cc
   ${CMAKE_CURRENT_BINARY_DIR}/generated/expressive/builtin_styles.h
 )
 file(GLOB ODORU_STYLE_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/styles/*.json)

@@ -297,7 +297,8 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
     // so nothing bends a straight leg there.
     for (std::size_t f : minima) {
       const bool bend = a[f] <= 180 - options.hysteresis_deg;
-      keys.emplace_back(f, bend ? effective : 1.0);
+      const double here = f < options.strength_curve.size() ? 1 + options.strength_curve[f] * (ratio - 1) : effective;
+      keys.emplace_back(f, bend ? here : 1.0);
       if (!bend) ++unbent[k];
     }
     // Standing runs on the angle clamped at 180: a leg straight or bent backwards stands,
@@ -337,7 +338,7 @@ void apply_knee_filter(const Skeleton& s, Motion& m, double ratio, double streng
   }
 
   // strength 0 (or ratio 1): the motion is not touched at all, bit for bit.
-  const bool identity = effective == 1.0;
+  const bool identity = effective == 1.0 && (options.strength_curve.empty() || ratio == 1.0);
   std::array<double, 2> max_error = {0, 0};
   std::array<std::size_t, 2> hyperextended = {0, 0};
   if (!identity) {

@@ -149,6 +149,10 @@ struct KneeOptions {
   // across the run. A leg straight for half a second is standing, not bending; a bounce at dance
   // tempos (Happy: a beat of 0.5 s, its straightest stretch a fraction of that) passes faster.
   double standing_seconds = 0.5;
+  // --strength auto (issue 12): the strength at each frame of the motion, replacing `strength`
+  // at each bend (the ratio keyed at a minimum f is 1 + strength_curve[f] x (ratio - 1)). Empty:
+  // the one strength everywhere.
+  std::vector<double> strength_curve;
 };
 
 struct KneeSideReport {

@@ -88,16 +88,18 @@ std::vector<Segment> find_segments(std::span<const double> w, double fps, const 
   return segments_from_boundaries(minima, frames);
 }
 
-std::vector<Segment> snap_to_beats(std::span<const Segment> segments, const BeatGrid& grid) {
+std::vector<Segment> snap_to_beats(std::span<const Segment> segments, const retarget::BeatGrid& grid,
+                                   const SnapOptions& options) {
   std::vector<Segment> in(segments.begin(), segments.end());
-  if (in.empty() || !(grid.bpm > 0) || !(grid.fps > 0)) return in;
+  if (in.empty() || !grid.valid() || !(options.fps > 0)) return in;
   const int frames = in.back().last + 1;
-  // Grid step in frames: a beat, or half of one.
-  const double step = 60.0 * grid.fps / grid.bpm / (grid.half_beats ? 2.0 : 1.0);
-  const double tolerance = grid.tolerance_seconds * grid.fps;  // frames
+  const double to30 = 30.0 / options.fps;  // the grid counts 30 fps frames
+  const double step = options.half_beats ? 0.5 : 1.0;  // in beats
+  const double tolerance = options.tolerance_seconds * options.fps;  // frames
   std::vector<int> moved;
   for (int b : boundaries(in)) {
-    const double t = grid.offset + std::round((b - grid.offset) / step) * step;  // nearest grid time
+    const double p = std::round(grid.position(b * to30) / step) * step;  // nearest grid position
+    const double t = grid.frame_at(p) / to30;                           // its time, motion frames
     const double lo = std::floor(t), hi = std::ceil(t);
     const double target = std::abs(lo - b) <= std::abs(hi - b) ? lo : hi;
     const int snapped = std::abs(target - b) <= tolerance ? static_cast<int>(target) : b;
@@ -108,6 +110,52 @@ std::vector<Segment> snap_to_beats(std::span<const Segment> segments, const Beat
   std::sort(moved.begin(), moved.end());
   moved.erase(std::unique(moved.begin(), moved.end()), moved.end());
   return segments_from_boundaries(moved, frames);
+}
+
+namespace {
+
+// The frame to cut [first, last] at, or -1 when none is usable: the beat nearest the middle.
+int cut_frame(const Segment& s, const retarget::BeatGrid& grid, double fps, double fallback_frames, bool& needs) {
+  const double to30 = 30.0 / fps;
+  const double mid = 0.5 * (s.first + s.last);
+  if (!grid.valid()) {
+    needs = s.length() > fallback_frames;
+    return needs ? static_cast<int>(std::lround(mid)) : -1;
+  }
+  const double p0 = grid.position(s.first * to30), p1 = grid.position(s.last * to30);
+  needs = p1 - p0 > grid.beats_per_bar + 1e-9;
+  if (!needs) return -1;
+  const double pm = grid.position(mid * to30);
+  // Beats from the nearest to the middle outwards; the first strictly inside by more than a frame.
+  for (int d = 0; d <= grid.beats_per_bar + 1; ++d)
+    for (double k : {std::round(pm) - d, std::round(pm) + d}) {
+      const int f = static_cast<int>(std::lround(grid.frame_at(k) / to30));
+      if (f > s.first + 1 && f < s.last - 1) return f;
+    }
+  return static_cast<int>(std::lround(mid));
+}
+
+}  // namespace
+
+std::vector<Segment> cut_at_bars(std::span<const Segment> segments, const retarget::BeatGrid& grid, double fps,
+                                 double fallback_bar_seconds) {
+  std::vector<Segment> todo(segments.rbegin(), segments.rend());  // a stack, first on top
+  std::vector<Segment> out;
+  if (!(fps > 0)) return {segments.begin(), segments.end()};
+  const double fallback = fallback_bar_seconds * fps;
+  while (!todo.empty()) {
+    const Segment s = todo.back();
+    todo.pop_back();
+    bool needs = false;
+    const int f = s.length() >= 4 ? cut_frame(s, grid, fps, fallback, needs) : -1;
+    if (f < 0) {
+      out.push_back(s);
+      continue;
+    }
+    todo.push_back({f, s.last});
+    todo.push_back({s.first, f});
+  }
+  return out;
 }
 
 }  // namespace odoru::expressive

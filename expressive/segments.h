@@ -20,6 +20,8 @@
 #include <span>
 #include <vector>
 
+#include "retarget/beat_grid.h"
+
 namespace odoru::expressive {
 
 // Frames first..last inclusive. Consecutive segments share their boundary frame:
@@ -54,10 +56,9 @@ std::vector<int> boundaries(std::span<const Segment> segments);
 // Segments from interior boundaries (strictly increasing, inside (0, frames - 1)).
 std::vector<Segment> segments_from_boundaries(std::span<const int> interior, int frames);
 
-// The song's beat grid: beat k at offset + k * 60 * fps / bpm frames (fractional).
-struct BeatGrid {
-  double bpm = 0;
-  double offset = 0;  // frame of a beat (any one; the grid extends both ways)
+// How boundaries snap to a beat grid (retarget/beat_grid.h: the song's beats, --bpm, or the
+// motion's own tempo) for a motion at `fps`.
+struct SnapOptions {
   double fps = 30;
   // How far (seconds) a boundary may move to a beat: 0.1 s, 3 frames at 30 fps, a fifth of a
   // beat at 120 BPM: a W minimum a little off the beat is the dancer's timing, further off it is
@@ -69,9 +70,19 @@ struct BeatGrid {
 // Moves each interior boundary to the nearest integer frame within one frame of a beat (or half
 // beat) time, i.e. floor(t) or ceil(t) of the grid time t nearest the boundary, whichever is
 // closer to it, when that is within the tolerance; others stay. Boundaries that land on the same
-// frame, on frame 0 or on the last frame merge; the rest keep their order. A grid with bpm <= 0 or
-// fps <= 0 leaves the segments as they are.
-std::vector<Segment> snap_to_beats(std::span<const Segment> segments, const BeatGrid& grid);
+// frame, on frame 0 or on the last frame merge; the rest keep their order. An invalid grid or
+// fps <= 0 leaves the segments as they are. Tempo changes of a measured grid are followed.
+std::vector<Segment> snap_to_beats(std::span<const Segment> segments, const retarget::BeatGrid& grid,
+                                   const SnapOptions& options = {});
+
+// Issue 12, item 4: no segment spans more than one bar of the grid (grid.beats_per_bar beats,
+// measured where the segment is, so a tempo change is followed). A longer one is cut at the beat
+// nearest its middle (its frame rounded), and the halves again until every segment fits; a beat
+// on the segment's own ends (or within a frame of them) is not used. Without a valid grid: cut
+// at the middle frame whenever a segment is longer than `fallback_bar_seconds` (one bar at 120
+// BPM: 2 s). Every part of the body is then back in sync with the input at least once a bar.
+std::vector<Segment> cut_at_bars(std::span<const Segment> segments, const retarget::BeatGrid& grid, double fps,
+                                 double fallback_bar_seconds = 2.0);
 
 // Quantile q (0..1) of the values, linear between order statistics. 0 for no values.
 double quantile(std::span<const double> values, double q);

@@ -159,17 +159,19 @@ retarget::Motion apply_style(const retarget::Skeleton& skeleton, const retarget:
                         ? weight_effort_euler(skeleton, motion, gamma, options.euler_orders)
                         : weight_effort_speed(skeleton, motion, gamma);
   r.segments = find_segments(r.weight_effort, motion.fps, preset.segments);
-  if (options.bpm && *options.bpm > 0) {
-    BeatGrid grid;
-    grid.bpm = *options.bpm;
-    grid.offset = options.beat_offset;
-    grid.fps = motion.fps;
-    grid.tolerance_seconds = options.snap_tolerance_seconds;
-    r.segments = snap_to_beats(r.segments, grid);
+  // The grid (issue 12): given, or the constant one of --bpm; snapped, then cut at bars.
+  std::optional<retarget::BeatGrid> grid = options.grid;
+  if (!(grid && grid->valid()) && options.bpm && *options.bpm > 0) {
+    grid = retarget::BeatGrid{*options.bpm, options.beat_offset * 30.0 / motion.fps};
   }
+  if (grid && grid->valid())
+    r.segments = snap_to_beats(r.segments, *grid, {motion.fps, options.snap_tolerance_seconds, true});
+  if (options.cut_at_bars)
+    r.segments = cut_at_bars(r.segments, grid ? *grid : retarget::BeatGrid{0, 0}, motion.fps);
   for (std::size_t k = 0; k < r.segments.size(); ++k) r.letters += filter_letter(filter_for(k, preset.timing));
 
-  r.identity = is_identity(preset, options.strength);
+  const bool curve = !options.strength_curve.empty();
+  r.identity = curve ? is_identity(preset, 1.0) : is_identity(preset, options.strength);
   if (r.identity || motion.frames < 2) {
     r.warp.resize(motion.frames);
     for (std::size_t f = 0; f < motion.frames; ++f) r.warp[f] = static_cast<double>(f);
@@ -183,11 +185,22 @@ retarget::Motion apply_style(const retarget::Skeleton& skeleton, const retarget:
   }
 
   // 2. Timing.
-  r.warp = timing_warp(r.segments, motion.fps, preset.timing, options.strength);
+  if (curve) {
+    // --strength auto: each segment at the strength of its middle frame.
+    std::vector<double> per_segment;
+    for (const Segment& sg : r.segments)
+      per_segment.push_back(options.strength_curve[std::min<std::size_t>(
+          static_cast<std::size_t>((sg.first + sg.last) / 2), options.strength_curve.size() - 1)]);
+    r.warp = TimeWarp(r.segments, motion.fps, preset.timing, per_segment).input_times();
+  } else {
+    r.warp = timing_warp(r.segments, motion.fps, preset.timing, options.strength);
+  }
   retarget::Motion timed = apply_time_warp(motion, r.warp);
   // 3. Knees.
   retarget::Motion out = timed;
-  apply_knee_filter(skeleton, out, preset.knee_ratio, options.strength, &r.knee);
+  KneeOptions knee_options;
+  knee_options.strength_curve = options.strength_curve;
+  apply_knee_filter(skeleton, out, preset.knee_ratio, options.strength, &r.knee, knee_options);
   // 4. Feet.
   if (preset.fix_feet && preset.knee_ratio != 1.0) fix_feet(skeleton, timed, out, FeetOptions{}, &r.feet);
   return out;

@@ -75,6 +75,13 @@ struct StyleOptions {
   double snap_tolerance_seconds = 0.1;
   // Each joint's Euler order for eq. (1) (a BVH's own channel orders); empty: ZXY for all.
   std::vector<EulerOrder> euler_orders;
+  // Issue 12. The beat grid (the song's, --bpm's or a trusted motion estimate): when valid it
+  // replaces bpm/beat_offset for the snapping, and segments are cut at a bar of it (cut_at_bars;
+  // without a grid, at 2 s).
+  std::optional<retarget::BeatGrid> grid;
+  bool cut_at_bars = true;
+  // --strength auto: the strength per frame of the motion (strength_from_energy); empty: strength.
+  std::vector<double> strength_curve;
 };
 
 struct StyleReport {

@@ -19,10 +19,25 @@ Filter filter_for(std::size_t k, const TimingParams& params) {
 }
 
 TimeWarp::TimeWarp(std::span<const Segment> segments, double fps, const TimingParams& params, double strength) {
-  frames_ = segments.empty() ? 0 : segments.back().last + 1;
   const double s = std::max(0.0, strength);
-  const double wanted = s * params.amount_seconds * fps;  // D before clamping, input frames
-  identity_ = !(wanted > 0);
+  build(segments, fps, params, std::span<const double>(&s, 1));
+}
+
+TimeWarp::TimeWarp(std::span<const Segment> segments, double fps, const TimingParams& params,
+                   std::span<const double> segment_strength) {
+  build(segments, fps, params, segment_strength);
+}
+
+void TimeWarp::build(std::span<const Segment> segments, double fps, const TimingParams& params,
+                     std::span<const double> segment_strength) {
+  frames_ = segments.empty() ? 0 : segments.back().last + 1;
+  // D before clamping of segment k, input frames.
+  auto wanted_at = [&](std::size_t k) {
+    const double s = segment_strength.empty() ? 1.0 : segment_strength[std::min(k, segment_strength.size() - 1)];
+    return std::max(0.0, s) * params.amount_seconds * fps;
+  };
+  identity_ = true;
+  for (std::size_t k = 0; k < segments.size(); ++k) identity_ = identity_ && !(wanted_at(k) > 0);
   const double fraction = std::clamp(params.peak_fraction, 0.05, 0.95);
   const double min_rate = std::clamp(params.min_rate, 0.0, 0.99);
   if (identity_) return;
@@ -36,7 +51,7 @@ TimeWarp::TimeWarp(std::span<const Segment> segments, double fps, const TimingPa
     const double rise = fraction * length;      // frames from the start to the peak
     const double fall = length - rise;          // frames from the peak to the end
     const double slow = p.filter == Filter::kA ? fall : rise;  // the piece where w' < 1
-    p.amount = length > 0 ? std::min(wanted, (1.0 - min_rate) * slow / kSlopeBound) : 0.0;
+    p.amount = length > 0 ? std::min(wanted_at(k), (1.0 - min_rate) * slow / kSlopeBound) : 0.0;
     p.peak = segments[k].first + rise;
     rise_secant[k] = rise > 0 ? p.amount / rise : 0.0;
     fall_secant[k] = fall > 0 ? p.amount / fall : 0.0;

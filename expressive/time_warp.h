@@ -65,6 +65,10 @@ class TimeWarp {
 
   // `segments` must cover 0..frames-1 as find_segments returns them; fps > 0.
   TimeWarp(std::span<const Segment> segments, double fps, const TimingParams& params, double strength = 1.0);
+  // Each segment its own strength (--strength auto: one per segment, from the song's energy);
+  // a missing entry counts as the last one given (none: 1).
+  TimeWarp(std::span<const Segment> segments, double fps, const TimingParams& params,
+           std::span<const double> segment_strength);
 
   // Input time (fractional frame) of output time t; outside the segments, t itself.
   double operator()(double t) const;
@@ -75,6 +79,8 @@ class TimeWarp {
   const std::vector<Piece>& pieces() const { return pieces_; }
 
  private:
+  void build(std::span<const Segment> segments, double fps, const TimingParams& params,
+             std::span<const double> segment_strength);
   const Piece* piece_at(double t) const;
   std::vector<Piece> pieces_;
   int frames_ = 0;

@@ -9,10 +9,17 @@ add_library(odoru_formats
   pmx.cc
   pmd.cc
   bvh.cc
+  song.cc
 )
 target_include_directories(odoru_formats PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(odoru_formats PRIVATE ${FAST_FLOAT_INCLUDE_DIR})
 target_link_libraries(odoru_formats PUBLIC fmt::fmt)
+# The song (issue 12): libsndfile, Debian's libsndfile1-dev on Linux; on Windows the static
+# MinGW build .ci/windows-audio makes from Debian's source package.
+find_path(SNDFILE_INCLUDE_DIR sndfile.h REQUIRED)
+find_library(SNDFILE_LIBRARY NAMES sndfile libsndfile REQUIRED)
+target_include_directories(odoru_formats SYSTEM PRIVATE ${SNDFILE_INCLUDE_DIR})
+target_link_libraries(odoru_formats PRIVATE ${SNDFILE_LIBRARY} ${ODORU_SNDFILE_EXTRA_LIBS})
 if(NOT WIN32)
   target_link_libraries(odoru_formats PRIVATE ICU::uc)
 endif()

@@ -11,6 +11,7 @@ add_library(odoru_retarget STATIC
   bezier_fit.cc
   key_reduction.cc
   shell_error.cc
+  beat_grid.cc
 )
 target_include_directories(odoru_retarget PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(odoru_retarget PUBLIC odoru::formats Eigen3::Eigen)

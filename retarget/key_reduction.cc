@@ -55,7 +55,7 @@ constexpr double kBlameShare = 0.5;
 constexpr double kStill = 1e-9;
 
 bool valid_grid(const std::optional<BeatGrid>& g) {
-  return g && std::isfinite(g->bpm) && std::isfinite(g->offset) && g->bpm > 0;
+  return g && g->valid();
 }
 
 
@@ -809,14 +809,14 @@ void write_track(const Track& t, const MmdSkeleton& model, std::vector<formats::
 // ---------------------------------------------------------------------------------------
 
 int grid_level(const BeatGrid& grid, std::uint32_t frame) {
-  if (!valid_grid(grid)) return -1;
-  const double beat = 1800.0 / grid.bpm;
+  if (!grid.valid()) return -1;
   const double f = static_cast<double>(frame);
+  const double p = grid.position(f);  // fractional beat index (tempo changes followed)
   for (int level = 0; level <= 3; ++level) {
-    const double step = beat / static_cast<double>(1 << level);
-    const double k0 = std::round((f - grid.offset) / step);
+    const double step = 1.0 / static_cast<double>(1 << level);
+    const double k0 = std::round(p / step);
     for (double k = k0 - 1; k <= k0 + 1; k += 1) {
-      if (std::round(grid.offset + k * step) == f) return level;
+      if (std::round(grid.frame_at(k * step)) == f) return level;
     }
   }
   return -1;

@@ -57,16 +57,14 @@
 #include <vector>
 
 #include "formats/vmd.h"
+#include "retarget/beat_grid.h"
 #include "retarget/mmd_skeleton.h"
 #include "retarget/retarget.h"
 #include "retarget/shell_error.h"
 
 namespace odoru::retarget {
 
-struct BeatGrid {
-  double bpm = 120;   // beats per minute
-  double offset = 0;  // frame (30 fps, may be fractional) of the first beat
-};
+// BeatGrid: retarget/beat_grid.h (constant, or measured beats from the song).
 
 // 0 beat, 1 half beat, 2 quarter, 3 eighth; -1 when the frame is on none of them (or the grid is
 // invalid).

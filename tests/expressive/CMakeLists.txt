@@ -13,3 +13,7 @@ target_link_libraries(style_accept_test PRIVATE odoru::expressive)
 # learn: a preset from the ground truth's Natural/Happy pair (samples/natural.bvh, happy.bvh).
 odoru_gtest(learn_test learn_test.cc)
 target_link_libraries(learn_test PRIVATE odoru::expressive)
+# Issue 12, the song: synthetic click/drum songs (steady, tempo change, swing, verse/chorus) read
+# through libsndfile; beats, tempo, alignment of a synthetic dance, bar cuts, --strength auto.
+odoru_gtest(song_test song_test.cc)
+target_link_libraries(song_test PRIVATE odoru::expressive)

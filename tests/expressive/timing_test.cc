@@ -371,7 +371,7 @@ TEST(timing_test, segments_of_a_stepping_dance_sit_on_its_beats) {
         EXPECT_EQ(bounds.size(), expected) << bpm << " BPM at " << fps;
         // Snapped to the true grid: every boundary within one frame of its beat.
         const std::vector<Segment> snapped =
-            snap_to_beats(seg, {.bpm = bpm, .offset = d.first_beat, .fps = fps, .half_beats = false});
+            snap_to_beats(seg, retarget::BeatGrid{bpm, d.first_beat * 30 / fps}, {.fps = fps, .half_beats = false});
         double worst_snapped = 0;
         for (int v : boundaries(snapped)) worst_snapped = std::max(worst_snapped, nearest(beats, v));
         EXPECT_LT(worst_snapped, 1.0);
@@ -390,28 +390,29 @@ TEST(timing_test, beat_snapping_by_hand) {
   //   58 -> 54.8 (3.2) or 62.3 (4.3): 54.8 -> 55, 3 frames: stays;
   //   61 -> 62.3 -> 62 (1 frame): moves.
   const std::vector<Segment> seg = segments_from_boundaries(std::vector<int>{20, 31, 47, 58, 61}, 70);
-  const BeatGrid grid{.bpm = 120, .offset = 2.3, .fps = 30, .tolerance_seconds = 0.05};
-  EXPECT_EQ(boundaries(snap_to_beats(seg, grid)), (std::vector<int>{20, 32, 47, 58, 62}));
+  const retarget::BeatGrid grid{120, 2.3};
+  const SnapOptions snap{.fps = 30, .tolerance_seconds = 0.05};
+  EXPECT_EQ(boundaries(snap_to_beats(seg, grid, snap)), (std::vector<int>{20, 32, 47, 58, 62}));
   // Whole beats only: 47 -> 47.3 still; 31 -> 32.3 -> 32; 61 -> 62.3 -> 62; 20 -> 17.3 -> 18
   // (2 > 1.5): stays; 58 -> 62.3 -> 62 is 4 away: stays.
-  BeatGrid whole = grid;
+  SnapOptions whole = snap;
   whole.half_beats = false;
-  EXPECT_EQ(boundaries(snap_to_beats(seg, whole)), (std::vector<int>{20, 32, 47, 58, 62}));
+  EXPECT_EQ(boundaries(snap_to_beats(seg, grid, whole)), (std::vector<int>{20, 32, 47, 58, 62}));
   // Tolerance 0.1 s = 3 frames: 20 -> 18, 58 -> 55 too.
-  BeatGrid wide = grid;
+  SnapOptions wide = snap;
   wide.tolerance_seconds = 0.1;
-  EXPECT_EQ(boundaries(snap_to_beats(seg, wide)), (std::vector<int>{18, 32, 47, 55, 62}));
+  EXPECT_EQ(boundaries(snap_to_beats(seg, grid, wide)), (std::vector<int>{18, 32, 47, 55, 62}));
   // Two boundaries that land on the same frame merge: 31 -> 32 and 32 stays 32.
   const std::vector<Segment> close = segments_from_boundaries(std::vector<int>{31, 32, 47}, 70);
-  EXPECT_EQ(boundaries(snap_to_beats(close, grid)), (std::vector<int>{32, 47}));
+  EXPECT_EQ(boundaries(snap_to_beats(close, grid, snap)), (std::vector<int>{32, 47}));
   // Fractional beats: 128 BPM at 30 fps is 14.0625 frames; offset 0: beat 3 at 42.1875 ->
   // 42 or 43; from 44 (tolerance 1.5) it goes to 43.
   const std::vector<Segment> frac = segments_from_boundaries(std::vector<int>{44}, 70);
-  EXPECT_EQ(boundaries(snap_to_beats(frac, {.bpm = 128, .offset = 0, .fps = 30, .tolerance_seconds = 0.05,
-                                            .half_beats = false})),
+  EXPECT_EQ(boundaries(snap_to_beats(frac, retarget::BeatGrid{128, 0},
+                                     {.fps = 30, .tolerance_seconds = 0.05, .half_beats = false})),
             (std::vector<int>{43}));
   // No grid: unchanged.
-  EXPECT_EQ(snap_to_beats(seg, {.bpm = 0}), seg);
+  EXPECT_EQ(snap_to_beats(seg, retarget::BeatGrid{0, 0}), seg);
 }
 
 // ---- the timing filters ----------------------------------------------------------------------

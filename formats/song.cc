@@ -1,0 +1,147 @@
+#include "formats/song.h"
+
+#include <fmt/format.h>
+#include <sndfile.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace odoru::formats {
+namespace {
+
+Diagnostic audio_error(std::string what, Problem problem = Problem::kOther) {
+  return {std::move(what), "audio", 0, 0, problem};
+}
+
+// libsndfile reads through these from the bytes in memory (no temporary file, no path encoding).
+struct MemoryFile {
+  std::span<const std::uint8_t> bytes;
+  sf_count_t at = 0;
+};
+
+sf_count_t mem_length(void* user) { return static_cast<sf_count_t>(static_cast<MemoryFile*>(user)->bytes.size()); }
+
+sf_count_t mem_seek(sf_count_t offset, int whence, void* user) {
+  auto* m = static_cast<MemoryFile*>(user);
+  const auto size = static_cast<sf_count_t>(m->bytes.size());
+  sf_count_t to = offset;
+  if (whence == SEEK_CUR) to = m->at + offset;
+  if (whence == SEEK_END) to = size + offset;
+  m->at = std::clamp<sf_count_t>(to, 0, size);
+  return m->at;
+}
+
+sf_count_t mem_read(void* out, sf_count_t count, void* user) {
+  auto* m = static_cast<MemoryFile*>(user);
+  const auto size = static_cast<sf_count_t>(m->bytes.size());
+  const sf_count_t n = std::clamp<sf_count_t>(count, 0, size - m->at);
+  if (n > 0) std::memcpy(out, m->bytes.data() + m->at, static_cast<std::size_t>(n));
+  m->at += n;
+  return n;
+}
+
+sf_count_t mem_write(const void*, sf_count_t, void*) { return 0; }  // read only
+sf_count_t mem_tell(void* user) { return static_cast<MemoryFile*>(user)->at; }
+
+void put16(std::vector<std::uint8_t>& v, unsigned x) {
+  v.push_back(static_cast<std::uint8_t>(x & 0xff));
+  v.push_back(static_cast<std::uint8_t>((x >> 8) & 0xff));
+}
+void put32(std::vector<std::uint8_t>& v, std::uint32_t x) {
+  put16(v, x & 0xffff);
+  put16(v, x >> 16);
+}
+
+}  // namespace
+
+Result<Song> read_song(std::span<const std::uint8_t> bytes) {
+  if (bytes.empty()) return audio_error("the file is empty", Problem::kNotThisFormat);
+  MemoryFile file{bytes, 0};
+  SF_VIRTUAL_IO io{mem_length, mem_seek, mem_read, mem_write, mem_tell};
+  SF_INFO info{};
+  SNDFILE* sf = sf_open_virtual(&io, SFM_READ, &info, &file);
+  if (!sf)
+    return audio_error(fmt::format("not a song this build reads ({}): {}", song_formats(), sf_strerror(nullptr)),
+                       Problem::kNotThisFormat);
+  struct Closer {
+    SNDFILE* f;
+    ~Closer() { sf_close(f); }
+  } closer{sf};
+  if (info.channels < 1 || info.channels > 64)
+    return audio_error(fmt::format("{} channels; expected 1 to 64", info.channels));
+  if (info.samplerate < 1000 || info.samplerate > 384000)
+    return audio_error(fmt::format("sample rate {} Hz; expected 1000 to 384000", info.samplerate));
+  if (info.frames <= 0) return audio_error("the song has no samples");
+  const double seconds = static_cast<double>(info.frames) / info.samplerate;
+  if (seconds > kMaxSongSeconds)
+    return audio_error(fmt::format("the song lasts {:.0f} s; at most {:.0f} s is read", seconds, kMaxSongSeconds),
+                       Problem::kTooLarge);
+
+  Song song;
+  song.sample_rate = info.samplerate;
+  song.channels = info.channels;
+  SF_FORMAT_INFO fi{};
+  fi.format = info.format & SF_FORMAT_TYPEMASK;
+  if (sf_command(sf, SFC_GET_FORMAT_INFO, &fi, sizeof fi) == 0 && fi.name) song.format = fi.name;
+  song.samples.reserve(static_cast<std::size_t>(info.frames));
+  // Blocks of 4096 frames, each mixed down as it comes (the interleaved file never sits in memory).
+  constexpr sf_count_t kBlock = 4096;
+  std::vector<float> block(static_cast<std::size_t>(kBlock * info.channels));
+  const float inv = 1.0f / static_cast<float>(info.channels);
+  for (;;) {
+    const sf_count_t got = sf_readf_float(sf, block.data(), kBlock);
+    if (got <= 0) break;
+    for (sf_count_t i = 0; i < got; ++i) {
+      float sum = 0;
+      for (int c = 0; c < info.channels; ++c) sum += block[static_cast<std::size_t>(i * info.channels + c)];
+      const float v = sum * inv;
+      song.samples.push_back(std::isfinite(v) ? std::clamp(v, -1.0f, 1.0f) : 0.0f);
+    }
+    if (song.samples.size() >= static_cast<std::size_t>(info.frames)) break;
+  }
+  if (sf_error(sf) != SF_ERR_NO_ERROR && song.samples.empty())
+    return audio_error(fmt::format("the audio data cannot be read: {}", sf_strerror(sf)));
+  if (song.samples.empty()) return audio_error("the song has no samples", Problem::kCut);
+  return song;
+}
+
+std::vector<std::uint8_t> write_wav16(std::span<const float> samples, int sample_rate) {
+  std::vector<std::uint8_t> v;
+  const auto data = static_cast<std::uint32_t>(2 * samples.size());
+  v.insert(v.end(), {'R', 'I', 'F', 'F'});
+  put32(v, 36 + data);
+  v.insert(v.end(), {'W', 'A', 'V', 'E', 'f', 'm', 't', ' '});
+  put32(v, 16);
+  put16(v, 1);  // PCM
+  put16(v, 1);  // mono
+  put32(v, static_cast<std::uint32_t>(sample_rate));
+  put32(v, static_cast<std::uint32_t>(2 * sample_rate));
+  put16(v, 2);
+  put16(v, 16);
+  v.insert(v.end(), {'d', 'a', 't', 'a'});
+  put32(v, data);
+  for (float s : samples) {
+    const long q = std::lround(std::clamp(s, -1.0f, 1.0f) * 32767.0f);
+    put16(v, static_cast<unsigned>(static_cast<std::int16_t>(q)) & 0xffffu);
+  }
+  return v;
+}
+
+std::string song_formats() {
+  int count = 0;
+  sf_command(nullptr, SFC_GET_FORMAT_MAJOR_COUNT, &count, sizeof count);
+  std::string out;
+  for (int i = 0; i < count; ++i) {
+    SF_FORMAT_INFO fi{};
+    fi.format = i;
+    if (sf_command(nullptr, SFC_GET_FORMAT_MAJOR, &fi, sizeof fi) != 0 || !fi.extension) continue;
+    const std::string ext = fi.extension;
+    if (ext != "wav" && ext != "aiff" && ext != "flac" && ext != "oga" && ext != "ogg") continue;
+    if (out.find(ext) != std::string::npos) continue;
+    out += (out.empty() ? "" : ", ") + ext;
+  }
+  return out.empty() ? std::string("wav") : out;
+}
+
+}  // namespace odoru::formats
