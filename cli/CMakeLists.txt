@@ -1,5 +1,5 @@
 # cli: the odoru executable. Thin: argument parsing and reports; the work is in the libraries.
-add_library(odoru_cli STATIC analyze.cc common.cc console.cc convert.cc drop.cc inspect.cc learn.cc messages.cc preview.cc rewrite.cc settings.cc)
+add_library(odoru_cli STATIC analyze.cc beats.cc common.cc console.cc convert.cc drop.cc inspect.cc learn.cc messages.cc preview.cc rewrite.cc settings.cc)
 target_include_directories(odoru_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(odoru_cli SYSTEM PUBLIC ${CLI11_INCLUDE_DIR})
 target_link_libraries(odoru_cli PUBLIC odoru::expressive odoru::retarget odoru::formats nlohmann_json::nlohmann_json

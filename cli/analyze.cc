@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/beats.h"
 #include "cli/common.h"
 #include "cli/convert.h"
 #include "expressive/style.h"
@@ -96,7 +97,47 @@ std::string legend(const Panel& p, const std::vector<std::pair<std::string, std:
   return s;
 }
 
-std::string plot_svg(const ex::StyleReport& r, const std::string& title) {
+// Issue 12: the song under the W curve: its waveform envelope (grey, +-peak), its energy (dB,
+// orange, right scale -60..0 dBFS) and the grid's beats (thin lines; bar lines thicker).
+std::string song_panel(const Panel& p, const SongView& v) {
+  std::string s = axes(p, "waveform (peak, full scale)", "Song: waveform, energy (dBFS, 0 at top, -60 at bottom) and beats");
+  if (!v.peak.empty()) {
+    std::string up, down;
+    // One point per pixel column: the largest peak in it.
+    const int columns = static_cast<int>(p.width);
+    for (int c = 0; c <= columns; ++c) {
+      const double t0 = p.x0 + (p.x1 - p.x0) * c / columns, t1 = p.x0 + (p.x1 - p.x0) * (c + 1) / columns;
+      float pk = 0;
+      for (long h = std::lround((t0 - v.start_seconds) * v.rate); h < std::lround((t1 - v.start_seconds) * v.rate); ++h)
+        if (h >= 0 && h < static_cast<long>(v.peak.size())) pk = std::max(pk, v.peak[static_cast<std::size_t>(h)]);
+      up += fmt::format("{:.1f},{:.1f} ", p.left + c, p.py(pk));
+      down = fmt::format("{:.1f},{:.1f} ", p.left + c, p.py(-pk)) + down;
+    }
+    s += fmt::format("<polygon fill=\"#bbb\" stroke=\"none\" points=\"{}{}\"/>\n", up, down);
+    std::string energy;
+    for (int c = 0; c <= columns; c += 2) {
+      const double t = p.x0 + (p.x1 - p.x0) * c / columns;
+      const long h = std::lround((t - v.start_seconds) * v.rate);
+      if (h < 0 || h >= static_cast<long>(v.energy_db.size())) continue;
+      const double db = std::clamp(v.energy_db[static_cast<std::size_t>(h)], -60.0, 0.0);
+      energy += fmt::format("{:.1f},{:.1f} ", p.left + c, p.top + p.height * (-db / 60.0));
+    }
+    s += fmt::format("<polyline fill=\"none\" stroke=\"#d07000\" stroke-width=\"1.2\" points=\"{}\"/>\n", energy);
+  }
+  if (v.grid.valid()) {
+    const double k0 = std::ceil(v.grid.position(p.x0 * 30)), k1 = std::floor(v.grid.position(p.x1 * 30));
+    for (double k = k0; k <= k1; k += 1) {
+      const double x = p.px(v.grid.frame_at(k) / 30);
+      const bool bar = std::fmod(std::abs(k), v.grid.beats_per_bar) == 0;
+      s += fmt::format("<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{0:.1f}\" y2=\"{2:.1f}\" stroke=\"#2a2\" stroke-width=\"{3}\"/>\n",
+                       x, p.top, p.top + p.height, bar ? 1.6 : 0.6);
+    }
+  }
+  s += legend(p, {{"#bbb", "waveform envelope"}, {"#d07000", "energy (RMS, dBFS)"}, {"#2a2", "beats (bars thicker)"}});
+  return s;
+}
+
+std::string plot_svg(const ex::StyleReport& r, const std::string& title, const SongView& song) {
   const double fps = r.fps;
   const double seconds = std::max(1.0 / fps, static_cast<double>(r.frames > 0 ? r.frames - 1 : 0) / fps);
   const double w_max = std::max(1.0, ex::quantile(r.weight_effort, 0.995) * 1.1);
@@ -106,9 +147,11 @@ std::string plot_svg(const ex::StyleReport& r, const std::string& title) {
     for (std::span<const double> v : {std::span<const double>(side.before_deg), std::span<const double>(side.after_deg)})
       for (double a : v) k_lo = std::min(k_lo, a);
   Panel bottom{70, 330, 1000, 220, 0, seconds, std::floor(k_lo / 10) * 10, 180};
-  std::string s = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-                  "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"1100\" height=\"600\" font-family=\"sans-serif\">\n"
-                  "<rect width=\"1100\" height=\"600\" fill=\"#fff\"/>\n";
+  const bool with_song = song.grid.valid() || !song.peak.empty();
+  const int height = with_song ? 880 : 600;
+  std::string s = fmt::format("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+                              "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"1100\" height=\"{0}\" font-family=\"sans-serif\">\n"
+                              "<rect width=\"1100\" height=\"{0}\" fill=\"#fff\"/>\n", height);
   s += axes(top, "Weight Effort W (deg/frame)", fmt::format("{}: Weight Effort of the {} and segments", title, r.part));
   for (std::size_t k = 0; k < r.segments.size(); ++k) {
     const double x = static_cast<double>(r.segments[k].first) / fps;
@@ -134,6 +177,7 @@ std::string plot_svg(const ex::StyleReport& r, const std::string& title) {
     entries.push_back({colours[i], fmt::format("{} knee after (dashed: before)", names[i])});
   }
   s += legend(bottom, entries);
+  if (with_song) s += song_panel(Panel{70, 620, 1000, 220, 0, seconds, -1, 1}, song);
   s += "</svg>\n";
   return s;
 }
@@ -152,13 +196,24 @@ int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
   const rt::Motion& motion = take.value().motion;
   so.euler_orders = take.value().orders;
 
-  const ex::TempoEstimate tempo = ex::estimate_tempo(skeleton, motion);
+  // The beats (issue 12): the song's, --bpm's, or the motion's when trusted (cli/beats.h).
+  std::optional<ex::SongAnalysis> song;
+  if (!o.song.empty()) {
+    auto s = load_song(o.song);
+    if (!s.ok()) return fail(o.song, s.error());
+    song = std::move(s.value());
+  }
+  const GridChoice beats = choose_grid(skeleton, motion, {song ? &*song : nullptr, o.bpm, o.beat_offset, true});
+  // The motion's own estimate is reported whatever the grid (and checked by halves).
+  const ex::TempoTrust trust = beats.trust ? *beats.trust : ex::check_tempo(skeleton, motion);
+  const ex::TempoEstimate& tempo = trust.whole;
   so.estimated_bpm = tempo.bpm;
+  so.grid = beats.grid;
   ex::StyleReport r;
   (void)ex::apply_style(skeleton, motion, style.value(), so, &r);  // fills both knees' after_deg
 
   if (!o.svg.empty()) {
-    const std::string svg = plot_svg(r, f::path_utf8(in.filename()));
+    const std::string svg = plot_svg(r, f::path_utf8(in.filename()), song_view(beats, song ? &*song : nullptr));
     auto done = f::write_file_atomic(o.svg, std::span(reinterpret_cast<const std::uint8_t*>(svg.data()), svg.size()),
                                      o.force ? f::Overwrite::kAllow : f::Overwrite::kRefuse);
     if (!done.ok()) return fail(o.svg, done.error());
@@ -183,12 +238,16 @@ int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
         {"bpm", tempo.bpm},
         {"bpm_confidence", tempo.confidence},
         {"beat_offset", tempo.beat_offset},
+        {"beat_source", beats.source},
+        {"beats", beats.grid && beats.grid->measured() ? beats.grid->beats : std::vector<double>{}},
+        {"song_offset_seconds", beats.song_offset_seconds},
+        {"tempo_trusted", trust.trusted},
+        {"half_bpm", {trust.first_half.bpm, trust.second_half.bpm}},
     };
     fmt::print("{}\n", j.dump());
   } else {
     fmt::print("{}: {} frames at {:g} fps\n", f::path_utf8(in), r.frames, r.fps);
-    fmt::print("  tempo {:.2f} BPM (confidence {:.2f}), first beat at frame {:.2f}\n", tempo.bpm, tempo.confidence,
-               tempo.beat_offset);
+    fmt::print("  {}\n", beats.tempo_line);
     fmt::print("  style {}: {} segments at the Weight Effort minima of the {}: {}\n", style.value().name,
                r.segments.size(), r.part, r.letters);
     std::string bounds;

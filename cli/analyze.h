@@ -15,7 +15,8 @@ struct AnalyzeOptions {
   double strength = 1;
   std::string part;              // empty: the preset's
   std::optional<double> bpm;     // boundaries snap to beats / half beats
-  std::optional<double> beat_offset;
+  std::optional<double> beat_offset;  // with song: the frame (30 fps) where the song starts
+  std::filesystem::path song;         // issue 12: beats, waveform and energy from it
   bool json = false;             // JSON on stdout
   std::filesystem::path svg;     // write the plot here
   bool force = false;

@@ -9,6 +9,7 @@
 #include <string>
 #include <system_error>
 
+#include "cli/beats.h"
 #include "cli/common.h"
 #include "cli/console.h"
 #include "cli/messages.h"
@@ -69,6 +70,7 @@ struct Converted {
   std::string source_line;  // what was read, for the summary
   rt::MapReport map;
   expressive::TempoEstimate tempo;  // estimated only when keys go on a beat grid without --bpm
+  GridChoice beats;                 // the grid of the keys and the segment cuts (cli/beats.h)
   expressive::StylePreset preset;
   expressive::StyleReport style_report;
 };
@@ -98,11 +100,19 @@ std::optional<f::Diagnostic> first_cut(const f::Warnings& warnings) {
   return std::nullopt;
 }
 
+// The chosen grid into the filter: its beats snap and cut the segments; --strength auto's curve.
+void set_beats(Converted& c, expressive::StyleOptions& filter_options) {
+  if (c.beats.trust) c.tempo = c.beats.trust->whole;
+  filter_options.estimated_bpm = c.tempo.bpm;
+  filter_options.grid = c.beats.grid;
+  filter_options.strength_curve = c.beats.strength_curve;
+}
+
 // An MMD dance: played on the target model as MMD plays it, then written back as dense keys
 // with the legs' IK recomputed. Morph, camera, light and shadow keys pass through.
 f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, const expressive::StylePreset& preset,
                                  const rt::MmdSkeleton& target,
-                                 const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, bool estimate,
+                                 const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, const GridRequest& beats,
                                  const StageListener& on_stage, std::string& err_text, fs::path& blame) {
   Converted c;
   c.vmd_input = true;
@@ -115,9 +125,9 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
   if (on_stage) on_stage(Stage::kRetarget);
   if (o.source_model.empty() && !c.styled) {
     c.result = rt::bake_vmd(input, target, ro);
-    if (estimate) {
+    if (!o.dense_keys) {
       const rt::MmdSource as_played = rt::mmd_to_canonical(input, target);
-      c.tempo = expressive::estimate_tempo(as_played.skeleton, as_played.motion);
+      c.beats = choose_grid(as_played.skeleton, as_played.motion, beats);
     }
   } else {
     // Onto another model's proportions, or through the expressive filter: played on the model
@@ -139,8 +149,8 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
     const rt::MmdSource source = rt::mmd_to_canonical(input, *made_for);
     rt::Skeleton skeleton = source.skeleton;
     c.map = rt::assign_roles(skeleton, user_map);
-    if (estimate) c.tempo = expressive::estimate_tempo(skeleton, source.motion);
-    filter_options.estimated_bpm = c.tempo.bpm;
+    c.beats = choose_grid(skeleton, source.motion, beats);
+    set_beats(c, filter_options);
     rt::Motion motion = source.motion;
     if (c.styled) {
       if (on_stage) on_stage(Stage::kStyle);
@@ -163,7 +173,7 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
 // A capture: resampled to 30 fps, through the style, retargeted onto the model.
 f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, const expressive::StylePreset& preset,
                                  const rt::MmdSkeleton& target,
-                                 const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, bool estimate,
+                                 const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, const GridRequest& beats,
                                  const StageListener& on_stage) {
   Converted c;
   c.preset = preset;
@@ -181,9 +191,9 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
     ro.rest_frame =
         static_cast<std::size_t>(std::llround(static_cast<double>(*o.rest_frame) * 30.0 / source.motion.fps));
   }
-  if (estimate) c.tempo = expressive::estimate_tempo(source.skeleton, at30);
   expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
-  filter_options.estimated_bpm = c.tempo.bpm;
+  if (!o.dense_keys || c.styled) c.beats = choose_grid(source.skeleton, at30, beats);
+  set_beats(c, filter_options);
   if (c.styled) {
     if (on_stage) on_stage(Stage::kStyle);
     filter_options.euler_orders = expressive::bvh_euler_orders(bvh);
@@ -205,19 +215,15 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
 Keys place_keys(Converted& c, const rt::MmdSkeleton& target, const ConvertOptions& o) {
   Keys k;
   if (o.dense_keys) return k;
-  if (o.bpm) {
-    k.bpm = *o.bpm;
-    k.offset = o.beat_offset.value_or(0.0);
-    k.tempo_line = tr(msg::kTempoGiven, k.bpm, k.offset);
-  } else if (c.tempo.bpm > 0) {
-    k.bpm = c.tempo.bpm;
-    k.offset = o.beat_offset.value_or(c.tempo.beat_offset);  // estimated on the 30 fps motion
-    k.tempo_line = tr(msg::kTempoEstimated, k.bpm, c.tempo.confidence, k.offset);
-  } else {
-    k.tempo_line = tr(msg::kTempoNone);
-  }
+  // The grid chosen before the style (cli/beats.h): the song's beats, --bpm, or a trusted
+  // motion tempo; none: keys placed freely ("tempo unclear").
+  k.tempo_line = c.beats.tempo_line;
   rt::ReductionOptions ropt;
-  if (k.bpm > 0) ropt.grid = rt::BeatGrid{k.bpm, k.offset};
+  if (c.beats.grid && c.beats.grid->valid()) {
+    ropt.grid = *c.beats.grid;
+    k.bpm = c.beats.grid->bpm;
+    k.offset = c.beats.grid->offset;
+  }
   ropt.tolerance = o.tolerance;
   // The expressive filter's segment boundaries are keys too: the poses it keeps exactly.
   if (c.styled)
@@ -276,7 +282,9 @@ std::string report_json(const Converted& c, const Keys& k, const fs::path& in, c
       {"frames", c.result.track.frames},
       {"keys", o.dense_keys ? "dense" : "beat"},
       {"bpm", k.bpm},
-      {"bpm_source", o.bpm ? "given" : (c.tempo.bpm > 0 ? "estimated" : "none")},
+      {"bpm_source", c.beats.source},
+      {"song_offset_seconds", c.beats.song_offset_seconds},
+      {"beats", c.beats.grid ? c.beats.grid->beats.size() : 0},
       {"bpm_confidence", c.tempo.confidence},
       {"beat_offset", k.offset},
       {"tolerance_units", o.tolerance},
@@ -341,8 +349,18 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
   auto bytes = f::read_file(in);
   if (!bytes.ok()) return failed(in, bytes.error());
   f::Warnings warnings;
-  // The tempo is estimated only when keys go on a beat grid and no --bpm is given.
-  const bool estimate = !o.dense_keys && !o.bpm;
+  // The beats: the song's (read before the dance, so a bad song writes nothing), --bpm's, or
+  // the motion's when it can be trusted (cli/beats.h).
+  std::optional<expressive::SongAnalysis> song;
+  if (!o.song.empty()) {
+    auto s = load_song(o.song);
+    if (!s.ok()) return failed(o.song, s.error());
+    song = std::move(s.value());
+  } else if (o.strength_auto) {
+    return failed(in, option_error(tr(msg::kStrengthAutoNeedsSong)));
+  }
+  const GridRequest beats{song ? &*song : nullptr, o.bpm, o.beat_offset, !o.dense_keys && !o.bpm, o.strength_auto,
+                          o.strength};
   f::Result<Converted> converted = f::Diagnostic{};
   fs::path blame = in;  // the file a conversion error is about
   if (f::looks_like_vmd(bytes.value())) {
@@ -353,12 +371,12 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
       return failed(in, *cut);
     }
     outcome.err_text += warning_lines(in, warnings);
-    converted = convert_vmd(input.value(), in, style.value(), *target, user_map.value(), o, estimate, on_stage, outcome.err_text, blame);
+    converted = convert_vmd(input.value(), in, style.value(), *target, user_map.value(), o, beats, on_stage, outcome.err_text, blame);
   } else if (f::looks_like_bvh(bytes.value())) {
     auto bvh = f::read_bvh(bytes.value(), warnings);
     if (!bvh.ok()) return failed(in, bvh.error());
     outcome.err_text += warning_lines(in, warnings);
-    converted = convert_bvh(bvh.value(), in, style.value(), *target, user_map.value(), o, estimate, on_stage);
+    converted = convert_bvh(bvh.value(), in, style.value(), *target, user_map.value(), o, beats, on_stage);
   } else {
     return failed(in, {tr(msg::kConvertReads), "signature", 0, 0, f::Problem::kNotThisFormat});
   }

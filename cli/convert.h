@@ -27,6 +27,8 @@ struct ConvertOptions {
   std::string style = "none";         // --style: a built-in preset's name or a JSON file
   double strength = 1;                // --strength: 0 identity, 1 the preset, > 1 exaggerates
   std::string part;                   // --part paper|auto|legs|arms|trunk; empty: the preset's
+  std::filesystem::path song;         // --song: WAV/FLAC/Ogg the dance goes to (issue 12)
+  bool strength_auto = false;         // --strength auto: the strength follows the song's loudness
   bool force = false;
   bool quiet = false;
 };

@@ -149,6 +149,20 @@ std::string summary_table(const std::vector<Job>& jobs) {
   return out;
 }
 
+// Issue 12: the audio a drop pairs with a dance.
+bool is_song(const std::string& lower_ext) { return lower_ext == ".wav" || lower_ext == ".ogg" || lower_ext == ".flac"; }
+
+// A song with the dance's name beside it (dance.bvh + dance.wav / .ogg / .flac), or none.
+fs::path song_beside(const fs::path& motion) {
+  std::error_code ec;
+  for (const char* ext : {".wav", ".ogg", ".flac", ".WAV", ".OGG", ".FLAC"}) {
+    fs::path p = motion;
+    p.replace_extension(ext);
+    if (fs::is_regular_file(p, ec)) return p;
+  }
+  return {};
+}
+
 }  // namespace
 
 fs::path fresh_name(const fs::path& wanted) {
@@ -167,6 +181,7 @@ int drop_files(const std::vector<fs::path>& files, const Settings& settings) {
   for (const fs::path& p : files) {
     const std::string e = lower_extension(p);
     if (e == ".pmx" || e == ".pmd") base.model = p;  // the last model dropped wins
+    else if (is_song(e)) base.song = p;           // the song dropped with the dance (issue 12)
     else motions.push_back(p);
   }
   if (motions.empty()) {
@@ -179,8 +194,10 @@ int drop_files(const std::vector<fs::path>& files, const Settings& settings) {
   for (const fs::path& in : motions) {
     const bool bvh = lower_extension(in) == ".bvh";
     const std::string stem = f::path_utf8(in.stem());
+    ConvertOptions with_song = base;
+    if (with_song.song.empty()) with_song.song = song_beside(in);
     if (bvh) {
-      ConvertOptions plain = base;
+      ConvertOptions plain = with_song;
       plain.style = "none";
       jobs.push_back({in, reserve(in.parent_path() / f::path_from_utf8(stem + ".vmd"), taken), plain, {}});
     }
@@ -189,7 +206,7 @@ int drop_files(const std::vector<fs::path>& files, const Settings& settings) {
     if (styled || !bvh) {
       // A preset file's name ("my_style.json") gives the suffix its stem.
       const std::string suffix = f::path_utf8(f::path_from_utf8(base.style).stem());
-      jobs.push_back({in, reserve(in.parent_path() / f::path_from_utf8(stem + "_" + suffix + ".vmd"), taken), base, {}});
+      jobs.push_back({in, reserve(in.parent_path() / f::path_from_utf8(stem + "_" + suffix + ".vmd"), taken), with_song, {}});
     }
   }
 

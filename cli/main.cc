@@ -43,10 +43,19 @@ const CLI::Validator kPositive(
     },
     "POSITIVE");
 
+// --strength: a number from 0 to 3, or auto.
+const CLI::Validator kStrength(
+    [](std::string& text) -> std::string {
+      double v = 0;
+      if (text == "auto" || (CLI::detail::lexical_cast(text, v) && v >= 0 && v <= 3)) return std::string();
+      return "Value " + text + " is not a number from 0 to 3 or auto";
+    },
+    "0..3|auto");
+
 // The settings convert and config take from the command line, over odoru.toml's (cli/settings.h).
 struct SettingArgs {
-  std::string style, part, keys, ik, model, lang;
-  double strength = 1, bpm = 0, offset = 0, tolerance = 0;
+  std::string style, part, keys, ik, model, lang, strength = "1", song;
+  double bpm = 0, offset = 0, tolerance = 0;
   unsigned threads = 0;
   std::vector<std::pair<std::string, CLI::Option*>> given;  // setting name -> its option
 
@@ -59,8 +68,14 @@ struct SettingArgs {
                                  "conversion, the default), sharp, flowing, lonely (approximations, NOT from the "
                                  "paper), or a preset JSON file"));
     opt("strength", cmd->add_option("--strength", strength,
-                                    "How much of the style: 0 = none, 1 = the preset (default), above 1 exaggerates")
-                        ->check(CLI::Range(0.0, 3.0)));
+                                    "How much of the style: 0 = none, 1 = the preset (default), above 1 exaggerates "
+                                    "(up to 3); auto (with --song): per bar by the song's loudness, 0.5 (6 dB under the "
+                                    "song's median) to 1.5 (6 dB over)")
+                        ->check(kStrength));
+    opt("song", cmd->add_option("--song", song,
+                                "The song (WAV; FLAC, Ogg where the build reads them): keys go on its beats (tempo changes "
+                                "followed) and segments are cut at its bars; the motion is aligned to it unless --offset "
+                                "gives the frame (30 fps) where the song starts"));
     opt("part", cmd->add_option("--part", part,
                                 "Body part whose Weight Effort cuts the dance into beats: paper (the right "
                                 "leg's hip, knee and ankle, as the paper), auto (the part with the strongest "
@@ -73,7 +88,8 @@ struct SettingArgs {
     opt("bpm", cmd->add_option("--bpm", bpm, "Song tempo in beats per minute (default: estimated from the motion)")
                    ->check(CLI::Range(20.0, 400.0)));
     opt("offset", cmd->add_option("--offset", offset,
-                                  "Frame (30 fps, may be fractional) of the first beat (default: estimated, or 0 with --bpm)"));
+                                  "Frame (30 fps, may be fractional) of the first beat (default: estimated, or 0 with --bpm); "
+                                  "with --song, the frame where the song starts (default: found by alignment)"));
     opt("tolerance",
         cmd->add_option("--tolerance", tolerance,
                         "Largest error allowed from reducing keys, in MMD units measured on a shell "
@@ -99,7 +115,11 @@ struct SettingArgs {
       if (option->count() == 0) continue;
       s.set_origin(name, cli::Origin::kCommandLine);
       if (name == "style") c.style = style;
-      if (name == "strength") c.strength = strength;
+      if (name == "strength") {
+        c.strength_auto = strength == "auto";
+        if (!c.strength_auto) c.strength = std::stod(strength);
+      }
+      if (name == "song") c.song = path_from_utf8(song);
       if (name == "part") c.part = part;
       if (name == "keys") c.dense_keys = keys == "dense";
       if (name == "bpm") c.bpm = bpm;
@@ -116,7 +136,7 @@ struct SettingArgs {
 // The options analyze and preview share with convert's filter: the model a VMD plays on, the
 // style, its strength and part, and the beat grid.
 struct FilterArgs {
-  std::string model;
+  std::string model, song;
   double bpm = 0;
   double offset = -1e300;  // unset
   void add(CLI::App* cmd, cli::AnalyzeOptions& o) {
@@ -126,12 +146,16 @@ struct FilterArgs {
     cmd->add_option("--part", o.part, "As convert --part")->check(CLI::IsMember({"paper", "auto", "legs", "arms", "trunk"}));
     cmd->add_option("--bpm", bpm, "Song tempo (beats per minute): boundaries snap to beats and half beats")
         ->check(CLI::Range(20.0, 400.0));
-    cmd->add_option("--offset", offset, "Frame (30 fps) of the first beat (default 0 with --bpm)");
+    cmd->add_option("--offset", offset,
+                    "Frame (30 fps) of the first beat (default 0 with --bpm); with --song, the frame where the song starts "
+                    "(default: found by aligning the motion to the song)");
+    cmd->add_option("--song", song, "The song (WAV, FLAC, Ogg): beats, tempo and energy from it, as convert --song");
   }
   void apply(cli::AnalyzeOptions& o) const {
     if (!model.empty()) o.model = path_from_utf8(model);
     if (bpm > 0) o.bpm = bpm;
     if (offset > -1e299) o.beat_offset = offset;
+    if (!song.empty()) o.song = path_from_utf8(song);
   }
 };
 
@@ -330,8 +354,9 @@ int run(const std::vector<std::string>& args) {
   app.allow_windows_style_options(false);
   app.footer("Drag and drop: `odoru FILE...` with no subcommand turns each BVH or VMD dance into "
              "<name>_happy.vmd beside it (a BVH also into <name>.vmd, the plain conversion); a "
-             ".pmx or .pmd among the files is the target model. Settings (style, strength, part, "
-             "bpm, offset, keys, tolerance, ik, model, lang, threads) come from odoru.toml beside the "
+             ".pmx or .pmd among the files is the target model; a .wav, .ogg or .flac among them (or one with a "
+             "dance's name beside it) is the song the keys go on the beats of. Settings (style, strength, part, "
+             "bpm, offset, keys, tolerance, ik, model, lang, threads, song) come from odoru.toml beside the "
              "executable and in the current folder; `odoru config` shows them. "
              "Existing files are never overwritten: a new name gets \" (2)\". "
              "Exit codes: 0 all done, 1 some files failed, 2 usage or settings error.");

@@ -73,7 +73,7 @@ inline constexpr Text kSettingsFile{"{}: line {}: {}", "設定ファイル {} �
 
 // What a setting must be ("a number from 0 to 3"), for kSettingMust.
 inline constexpr Text kMustString{"a string", "文字列"};
-inline constexpr Text kMustStrength{"a number from 0 to 3", "0 から 3 の数"};
+inline constexpr Text kMustStrength{"a number from 0 to 3, or \"auto\"", "0 から 3 の数、または \"auto\""};
 inline constexpr Text kMustPart{"\"paper\", \"auto\", \"legs\", \"arms\" or \"trunk\"",
                                 "\"paper\"、\"auto\"、\"legs\"、\"arms\"、\"trunk\" のどれか"};
 inline constexpr Text kMustBpm{"a number from 20 to 400", "20 から 400 の数"};
@@ -144,6 +144,23 @@ inline constexpr Text kFromCwdToml{"odoru.toml in the current folder ({})", "現
 inline constexpr Text kFromCommandLine{"command line", "コマンドライン"};
 inline constexpr Text kFromSystem{"the system's language", "システムの言語"};
 inline constexpr Text kUnset{"(unset)", "（未設定）"};
+// Issue 12: the song, its beats, the alignment and the no-song trust rule.
+inline constexpr Text kSongNoBeat{"no beat found in the song ({:.1f} s of audio)",
+                                  "曲から拍が見つかりません（音声 {:.1f} 秒）"};
+inline constexpr Text kTempoSong{"tempo {} BPM from the song ({} beats, confidence {:.2f}); the song starts at frame {:.2f} ({})",
+                                 "テンポ {} BPM（曲から、拍 {} 個、確信度 {:.2f}）。曲の始まりはフレーム {:.2f}（{}）"};
+inline constexpr Text kOffsetAligned{"found by aligning the motion's accents to the beats; --offset overrides",
+                                     "動きのアクセントを拍に合わせて求めました。--offset で指定できます"};
+inline constexpr Text kOffsetGiven{"given", "指定"};
+inline constexpr Text kTempoUnclear{"tempo unclear: pass --bpm or --song (the motion gives {:.2f} BPM at confidence {:.2f}; its halves "
+                                    "{:.2f} and {:.2f}; needed: halves within 2 % and confidence {:.2f}); keys placed freely",
+                                    "テンポが不明です: --bpm か --song を指定してください（動きからは {:.2f} BPM、確信度 {:.2f}、前半 "
+                                    "{:.2f}、後半 {:.2f}。前後半の差 2 % 以内と確信度 {:.2f} 以上が必要）。キーは拍に合わせずに置きます"};
+inline constexpr Text kSongRead{"song {}: {:.1f} s", "曲 {}: {:.1f} 秒"};
+inline constexpr Text kStrengthAuto{"  strength auto: {:.2f} to {:.2f} by the song's loudness per bar\n",
+                                    "  強さ auto: 小節ごとの曲の音量で {:.2f} から {:.2f}\n"};
+inline constexpr Text kStrengthAutoNeedsSong{"--strength auto needs a song (--song FILE)",
+                                             "--strength auto には曲（--song FILE）が必要です"};
 }  // namespace msg
 
 }  // namespace odoru::cli

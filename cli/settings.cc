@@ -89,9 +89,23 @@ f::Result<f::Done> read_settings_file(const fs::path& toml_file, Origin origin, 
     c.style = file ? f::path_utf8(toml_file.parent_path() / p) : v;
     return true;
   });
-  read.operator()<double>("strength", msg::kMustStrength, [&](double v) {
-    c.strength = v;
-    return v >= 0 && v <= 3;
+  if (t.contains("strength") && t["strength"].is_string()) {
+    read.operator()<std::string>("strength", msg::kMustStrength, [&](const std::string& v) {
+      c.strength_auto = v == "auto";
+      return c.strength_auto;
+    });
+  } else {
+    read.operator()<double>("strength", msg::kMustStrength, [&](double v) {
+      c.strength = v;
+      c.strength_auto = false;
+      return v >= 0 && v <= 3;
+    });
+  }
+  read.operator()<std::string>("song", msg::kMustString, [&](const std::string& v) {
+    // Relative to the settings file's folder, like model.
+    const fs::path p = f::path_from_utf8(v);
+    c.song = p.is_relative() ? toml_file.parent_path() / p : p;
+    return true;
   });
   read.operator()<std::string>("part", msg::kMustPart, [&](const std::string& v) {
     c.part = v;
@@ -161,7 +175,8 @@ std::string describe_settings(const Settings& s) {
   const ConvertOptions& c = s.convert;
   auto value = [&](std::string_view key) -> std::string {
     if (key == "style") return fmt::format("\"{}\"", c.style);
-    if (key == "strength") return fmt::format("{}", c.strength);
+    if (key == "strength") return c.strength_auto ? std::string("\"auto\"") : fmt::format("{}", c.strength);
+    if (key == "song") return c.song.empty() ? tr(msg::kUnset) : fmt::format("\"{}\"", f::path_utf8(c.song));
     if (key == "part") return c.part.empty() ? tr(msg::kUnset) : fmt::format("\"{}\"", c.part);
     if (key == "bpm") return c.bpm ? fmt::format("{}", *c.bpm) : tr(msg::kUnset);
     if (key == "offset") return c.beat_offset ? fmt::format("{}", *c.beat_offset) : tr(msg::kUnset);

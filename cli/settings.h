@@ -4,7 +4,7 @@
 // up; `odoru config` prints the result.
 //
 //   style = "happy"      # happy, none, sharp, flowing, lonely, or a preset file's path
-//   strength = 1.0       # 0 = none, 1 = the preset, up to 3
+//   strength = 1.0       # 0 = none, 1 = the preset, up to 3; "auto": by the song's loudness
 //   part = "paper"       # paper, auto, legs, arms, trunk
 //   bpm = 128.0          # the song's tempo; absent: estimated from the motion
 //   offset = 0.0         # frame (30 fps) of the first beat
@@ -14,6 +14,7 @@
 //   model = "C:/MMD/model.pmx"   # used when no model is dropped or given
 //   lang = "ja"          # or "en"; absent: the system's language
 //   threads = 0          # files converted at once in a drop; 0: one per core
+//   song = "song.wav"    # the song (WAV/FLAC/Ogg) the keys go on the beats of (issue 12)
 #pragma once
 
 #include <array>
@@ -29,8 +30,8 @@ namespace odoru::cli {
 
 enum class Origin { kDefault, kExeToml, kCwdToml, kCommandLine };
 
-inline constexpr std::array<std::string_view, 11> kSettingNames = {
-    "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads"};
+inline constexpr std::array<std::string_view, 12> kSettingNames = {
+    "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads", "song"};
 
 struct Settings {
   ConvertOptions convert;  // style, strength, part, bpm, offset, keys, tolerance, ik, model

@@ -115,13 +115,9 @@ std::vector<Segment> snap_to_beats(std::span<const Segment> segments, const reta
 namespace {
 
 // The frame to cut [first, last] at, or -1 when none is usable: the beat nearest the middle.
-int cut_frame(const Segment& s, const retarget::BeatGrid& grid, double fps, double fallback_frames, bool& needs) {
+int cut_frame(const Segment& s, const retarget::BeatGrid& grid, double fps, bool& needs) {
   const double to30 = 30.0 / fps;
   const double mid = 0.5 * (s.first + s.last);
-  if (!grid.valid()) {
-    needs = s.length() > fallback_frames;
-    return needs ? static_cast<int>(std::lround(mid)) : -1;
-  }
   const double p0 = grid.position(s.first * to30), p1 = grid.position(s.last * to30);
   needs = p1 - p0 > grid.beats_per_bar + 1e-9;
   if (!needs) return -1;
@@ -137,17 +133,15 @@ int cut_frame(const Segment& s, const retarget::BeatGrid& grid, double fps, doub
 
 }  // namespace
 
-std::vector<Segment> cut_at_bars(std::span<const Segment> segments, const retarget::BeatGrid& grid, double fps,
-                                 double fallback_bar_seconds) {
+std::vector<Segment> cut_at_bars(std::span<const Segment> segments, const retarget::BeatGrid& grid, double fps) {
   std::vector<Segment> todo(segments.rbegin(), segments.rend());  // a stack, first on top
   std::vector<Segment> out;
-  if (!(fps > 0)) return {segments.begin(), segments.end()};
-  const double fallback = fallback_bar_seconds * fps;
+  if (!(fps > 0) || !grid.valid()) return {segments.begin(), segments.end()};
   while (!todo.empty()) {
     const Segment s = todo.back();
     todo.pop_back();
     bool needs = false;
-    const int f = s.length() >= 4 ? cut_frame(s, grid, fps, fallback, needs) : -1;
+    const int f = s.length() >= 4 ? cut_frame(s, grid, fps, needs) : -1;
     if (f < 0) {
       out.push_back(s);
       continue;

@@ -78,11 +78,10 @@ std::vector<Segment> snap_to_beats(std::span<const Segment> segments, const reta
 // Issue 12, item 4: no segment spans more than one bar of the grid (grid.beats_per_bar beats,
 // measured where the segment is, so a tempo change is followed). A longer one is cut at the beat
 // nearest its middle (its frame rounded), and the halves again until every segment fits; a beat
-// on the segment's own ends (or within a frame of them) is not used. Without a valid grid: cut
-// at the middle frame whenever a segment is longer than `fallback_bar_seconds` (one bar at 120
-// BPM: 2 s). Every part of the body is then back in sync with the input at least once a bar.
-std::vector<Segment> cut_at_bars(std::span<const Segment> segments, const retarget::BeatGrid& grid, double fps,
-                                 double fallback_bar_seconds = 2.0);
+// on the segment's own ends (or within a frame of them) is not used. Without a valid grid the
+// segments stay as they are (nothing says how long a bar is). Every part of the body is then
+// back in sync with the input at least once a bar.
+std::vector<Segment> cut_at_bars(std::span<const Segment> segments, const retarget::BeatGrid& grid, double fps);
 
 // Quantile q (0..1) of the values, linear between order statistics. 0 for no values.
 double quantile(std::span<const double> values, double q);

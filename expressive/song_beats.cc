@@ -288,7 +288,8 @@ SongAnalysis analyze_song(const formats::Song& song, const SongOptions& options)
   return a;
 }
 
-Alignment align_to_beats(std::span<const double> w, double fps, std::span<const double> beats, double max_shift) {
+Alignment align_to_beats(std::span<const double> w_in, double fps, std::span<const double> beats, double max_shift) {
+  std::span<const double> w = w_in;
   Alignment out;
   const auto n = static_cast<long>(w.size());
   if (n < 3 || beats.size() < 2 || !(fps > 0)) return out;
@@ -297,6 +298,9 @@ Alignment align_to_beats(std::span<const double> w, double fps, std::span<const 
   for (std::size_t i = 1; i < beats.size(); ++i) iv.push_back(beats[i] - beats[i - 1]);
   const long half = std::max(1L, std::lround(0.5 * median(iv) * fps));
   std::vector<double> acc(static_cast<std::size_t>(n));
+  std::vector<double> w_own(w.begin(), w.end());
+  w_own[0] = w_own[1];  // W(0) = 0 by definition, not a pause
+  w = w_own;
   for (long f = 0; f < n; ++f) {
     double s = 0;
     long c = 0;
@@ -337,7 +341,7 @@ Alignment align_to_beats(std::span<const double> w, double fps, std::span<const 
     for (double b : beats) {
       const double frame = (b - offset) * fps;
       if (frame < 0 || frame > static_cast<double>(n - 1)) continue;
-      s += accent(frame);
+      s += accent(frame + 0.5);  // W(f) is the speed over frames f-1..f: it belongs to f - 1/2
       ++c;
     }
     if (count) *count = c;

@@ -54,7 +54,9 @@ struct SongOptions {
 
 SongAnalysis analyze_song(const formats::Song& song, const SongOptions& options = {});
 
-// Where the motion sits on the song: song time = motion time + offset (seconds). The motion's
+// Where the motion sits on the song: song time = motion time + offset (seconds). `weight_effort`
+// is a backward difference per frame (weight_effort_speed: W(f) over frames f-1..f, so it is
+// read at f - 1/2; W(0) = 0 is taken as W(1)). The motion's
 // accents are its Weight Effort's minima: a(f) = (W's running mean over a beat) - W(f), made
 // zero-mean; the score of an offset is the sum of a at the beats (Gaussian of 1 frame, read at
 // fractional frames). The offset searched in +-max_shift seconds at 1 ms, the best refined by a

@@ -166,8 +166,7 @@ retarget::Motion apply_style(const retarget::Skeleton& skeleton, const retarget:
   }
   if (grid && grid->valid())
     r.segments = snap_to_beats(r.segments, *grid, {motion.fps, options.snap_tolerance_seconds, true});
-  if (options.cut_at_bars)
-    r.segments = cut_at_bars(r.segments, grid ? *grid : retarget::BeatGrid{0, 0}, motion.fps);
+  if (options.cut_at_bars && grid && grid->valid()) r.segments = cut_at_bars(r.segments, *grid, motion.fps);
   for (std::size_t k = 0; k < r.segments.size(); ++k) r.letters += filter_letter(filter_for(k, preset.timing));
 
   const bool curve = !options.strength_curve.empty();

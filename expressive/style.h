@@ -76,8 +76,8 @@ struct StyleOptions {
   // Each joint's Euler order for eq. (1) (a BVH's own channel orders); empty: ZXY for all.
   std::vector<EulerOrder> euler_orders;
   // Issue 12. The beat grid (the song's, --bpm's or a trusted motion estimate): when valid it
-  // replaces bpm/beat_offset for the snapping, and segments are cut at a bar of it (cut_at_bars;
-  // without a grid, at 2 s).
+  // replaces bpm/beat_offset for the snapping; with a grid (this or bpm's) segments are cut at a
+  // bar of it (cut_at_bars) unless cut_at_bars is false.
   std::optional<retarget::BeatGrid> grid;
   bool cut_at_bars = true;
   // --strength auto: the strength per frame of the motion (strength_from_energy); empty: strength.

@@ -590,3 +590,40 @@ TempoEstimate estimate_tempo(const retarget::Skeleton& skeleton, const retarget:
 }
 
 }  // namespace odoru::expressive
+
+namespace odoru::expressive {
+
+TempoTrust check_tempo(const retarget::Skeleton& skeleton, const retarget::Motion& motion, double min_bpm,
+                       double max_bpm) {
+  TempoTrust t;
+  t.whole = estimate_tempo(skeleton, motion, min_bpm, max_bpm);
+  const std::size_t half = motion.frames / 2;
+  auto part = [&](std::size_t first, std::size_t count) {
+    retarget::Motion m;
+    m.fps = motion.fps;
+    m.resize(count, motion.joints);
+    for (std::size_t f = 0; f < count; ++f)
+      for (std::size_t j = 0; j < motion.joints; ++j) {
+        m.rotation(f, j) = motion.rotation(first + f, j);
+        m.root_position(f, j) = motion.root_position(first + f, j);
+      }
+    return estimate_tempo(skeleton, m, min_bpm, max_bpm);
+  };
+  t.first_half = part(0, half);
+  t.second_half = part(half, motion.frames - half);
+  auto agrees = [&](const TempoEstimate& e) {
+    return e.bpm > 0 && t.whole.bpm > 0 && std::abs(e.bpm / t.whole.bpm - 1) <= 0.02;
+  };
+  t.halves_agree = agrees(t.first_half) && agrees(t.second_half);
+  t.trusted = t.halves_agree && t.whole.confidence >= kTrustedConfidence;
+  return t;
+}
+
+retarget::BeatGrid motion_grid(const TempoEstimate& t, double fps) {
+  retarget::BeatGrid g{t.bpm, t.beat_offset * 30.0 / fps};
+  g.confidence = t.confidence;
+  g.source = retarget::BeatSource::kMotion;
+  return g;
+}
+
+}  // namespace odoru::expressive

@@ -76,3 +76,30 @@ TempoEstimate estimate_tempo(const retarget::Skeleton& skeleton, const retarget:
                              double min_bpm = 60, double max_bpm = 200);
 
 }  // namespace odoru::expressive
+
+#include "retarget/beat_grid.h"
+
+namespace odoru::expressive {
+
+// Issue 12, item 5: when the tempo from the motion may place keys (without a song or --bpm).
+// The estimator must agree with itself on one piece of music: the take's first and second
+// halves are estimated on their own, and the whole take's estimate is trusted only when
+//  - its confidence is at least kTrustedConfidence, and
+//  - both halves' estimates lie within +-2 % of it (an octave error, B/2 or 2B, is an error).
+// kTrustedConfidence = 0.15: the tests' synthetic dances give 0.4-0.98 and the samples/ dances
+// more than 0.2; real captures whose choreography changes every few bars give under 0.05 (the
+// Perfume takes 0.036-0.047), capture noise about 0.01. Halves shorter than two beats at
+// min_bpm count as disagreeing.
+inline constexpr double kTrustedConfidence = 0.15;
+struct TempoTrust {
+  TempoEstimate whole, first_half, second_half;
+  bool halves_agree = false;  // both within +-2 % of the whole
+  bool trusted = false;       // halves_agree and whole.confidence >= kTrustedConfidence
+};
+TempoTrust check_tempo(const retarget::Skeleton& skeleton, const retarget::Motion& motion,
+                       double min_bpm = 60, double max_bpm = 200);
+
+// The motion estimate as a beat grid (constant; frames at 30 fps from the motion's fps).
+retarget::BeatGrid motion_grid(const TempoEstimate& t, double fps);
+
+}  // namespace odoru::expressive

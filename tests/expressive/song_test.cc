@@ -224,8 +224,8 @@ TEST(song_test, segments_cut_at_one_bar) {
     const double beats_spanned = changing.position(s.last) - changing.position(s.first);
     EXPECT_LE(beats_spanned, 4.0 + 1e-9) << s.first << ".." << s.last;
   }
-  // Without a grid: 2 s at most.
-  for (const Segment& s : cut_at_bars(one, r::BeatGrid{0, 0}, 30)) EXPECT_LE(s.length(), 60);
+  // Without a grid: unchanged.
+  EXPECT_EQ(cut_at_bars(one, r::BeatGrid{0, 0}, 30), one);
 }
 
 TEST(song_test, strength_auto_follows_the_loudness) {

@@ -543,6 +543,7 @@ void check_beats(const Take& t, double bpm, double offset, const char* why) {
   StyleOptions o = options_for(t);
   o.bpm = bpm;
   o.beat_offset = offset;
+  o.cut_at_bars = false;  // the snapping alone (the bar cuts: song_test, song_accept_test)
   StyleReport rep;
   const r::Motion out = apply_style(t.skeleton, t.motion, happy(), o, &rep);
   ASSERT_EQ(out.frames, t.motion.frames);
