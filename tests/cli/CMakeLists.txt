@@ -15,3 +15,8 @@ add_test(NAME samples_are_regenerated_identically
 odoru_gtest(windows_user_test windows_user_test.cc)
 target_compile_definitions(windows_user_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
 add_dependencies(windows_user_test odoru)
+
+# Issue 12: the song's acceptance, on converted files played back (Perfume A, samples/natural.bvh
+# with a drum track made by the test).
+odoru_gtest(song_accept_test song_accept_test.cc)
+target_link_libraries(song_accept_test PRIVATE odoru_cli)
