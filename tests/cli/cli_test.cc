@@ -637,7 +637,7 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
            {"ik = 3\n", "\"ik\" must be true or false"},
            {"style = 5\n", "\"style\" must be a string"},
            {"speed = 2\n", "unknown setting \"speed\" (known: style, strength, part, bpm, offset, keys, "
-                           "tolerance, ik, model, lang, threads)"}}) {
+                           "tolerance, ik, model, lang, threads, song)"}}) {
     std::ofstream(dir / "odoru.toml") << toml;
     r = drop({dir / "dance.bvh"});
     EXPECT_EQ(r.exit_code, 2) << toml;

@@ -18,7 +18,10 @@
 #include <fstream>
 #include <random>
 
+#include "cli/analyze.h"
 #include "cli/convert.h"
+#include "cli/drop.h"
+#include "cli/settings.h"
 #include "cli/messages.h"
 #include "expressive/dtw.h"
 #include "formats/file_io.h"
@@ -241,6 +244,51 @@ TEST(song_accept_test, a_bad_song_writes_nothing) {
   EXPECT_EQ(r.status, 1);
   EXPECT_FALSE(fs::exists(out));
   EXPECT_NE(r.err_text.find("bad.wav"), std::string::npos);
+}
+
+// A drop pairs the song beside the dance (natural.wav next to natural.bvh): the drop's VMD is
+// byte for byte the one convert --style happy --song writes, and differs from the one without.
+TEST(song_accept_test, a_drop_pairs_the_song_beside_the_dance) {
+  const fs::path dir = work_dir() / "drop";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  fs::copy_file(odoru::test::source_dir() / "samples" / "natural.bvh", dir / "natural.bvh");
+  fs::copy_file(natural_song(), dir / "natural.wav");
+  fs::path failed;
+  auto settings = load_settings(dir / "none.toml", dir / "none.toml", "happy", failed);
+  ASSERT_TRUE(settings.ok());
+  settings.value().convert.quiet = true;
+  ASSERT_EQ(drop_files({dir / "natural.bvh"}, settings.value()), 0);
+  ASSERT_TRUE(fs::exists(dir / "natural_happy.vmd"));
+  ConvertOptions with, without;
+  with.style = without.style = "happy";
+  with.song = dir / "natural.wav";
+  convert(dir / "natural.bvh", dir / "with.vmd", with);
+  convert(dir / "natural.bvh", dir / "without.vmd", without);
+  const auto dropped = odoru::test::slurp(dir / "natural_happy.vmd");
+  EXPECT_EQ(dropped, odoru::test::slurp(dir / "with.vmd"));
+  EXPECT_NE(dropped, odoru::test::slurp(dir / "without.vmd"));
+}
+
+// analyze --svg --song: the song's panel with one beat line per beat of the song inside the take
+// (natural.bvh: 8 s, beats every 0.5 s from 0: 17, the last at the last frame).
+TEST(song_accept_test, analyze_svg_draws_the_song) {
+  AnalyzeOptions o;
+  o.song = natural_song();
+  o.svg = work_dir() / "natural.svg";
+  o.force = true;
+  ASSERT_EQ(analyze_file(odoru::test::source_dir() / "samples" / "natural.bvh", o), 0);
+  const auto bytes = odoru::test::slurp(o.svg);
+  const std::string svg(bytes.begin(), bytes.end());
+  EXPECT_NE(svg.find("Song: waveform"), std::string::npos);
+  std::size_t beats = 0;
+  // Beat lines are 0.6 px wide, bar lines 1.6 (the legend's sample line is 2).
+  for (const char* line : {"stroke=\"#2a2\" stroke-width=\"0.6\"", "stroke=\"#2a2\" stroke-width=\"1.6\""})
+    for (std::size_t at = 0; (at = svg.find(line, at)) != std::string::npos; ++at) ++beats;
+  EXPECT_NE(svg.find("<polygon fill=\"#bbb\""), std::string::npos);  // the waveform envelope
+  std::printf("  analyze --svg --song: %zu beat lines\n", beats);
+  EXPECT_GE(beats, 16u);
+  EXPECT_LE(beats, 17u);
 }
 
 }  // namespace
