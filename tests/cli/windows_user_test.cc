@@ -284,7 +284,8 @@ TEST(Settings, ConfigSaysWhereEachSettingComesFrom) {
       "  ik         = true                     # default\n"
       "  model      = \"" + u8(work / "m.pmx") + "\" # odoru.toml in the current folder (" + work_toml + ")\n"
       "  lang       = \"en\"                     # the system's language\n"
-      "  threads    = 0                        # default\n";
+      "  threads    = 0                        # default\n"
+      "  song       = (unset)                  # default\n";
   EXPECT_EQ(r.output, expected);
   // In Japanese.
   const odoru::test::ProcessResult ja = odoru::test::run_program(exe, {"config"}, kJapanese, work);
