@@ -16,7 +16,7 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/three_js.cc
   DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embed_three.cmake ${ODORU_THREE_FILES}
   COMMENT "Embedding Debian's three.js for odoru preview")
 
-add_library(odoru_cli STATIC analyze.cc common.cc console.cc convert.cc drop.cc inspect.cc learn.cc messages.cc preview.cc
+add_library(odoru_cli STATIC analyze.cc beats.cc common.cc console.cc convert.cc drop.cc inspect.cc learn.cc messages.cc preview.cc
   preview_model.cc rewrite.cc settings.cc ${CMAKE_CURRENT_BINARY_DIR}/three_js.cc)
 target_include_directories(odoru_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(odoru_cli SYSTEM PUBLIC ${CLI11_INCLUDE_DIR})

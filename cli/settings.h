@@ -4,7 +4,7 @@
 // up; `odoru config` prints the result.
 //
 //   style = "happy"      # happy, none, sharp, flowing, lonely, or a preset file's path
-//   strength = 1.0       # 0 = none, 1 = the preset, up to 3
+//   strength = 1.0       # 0 = none, 1 = the preset, up to 3; "auto": by the song's loudness
 //   part = "paper"       # paper, auto, legs, arms, trunk
 //   bpm = 128.0          # the song's tempo; absent: estimated from the motion
 //   offset = 0.0         # frame (30 fps) of the first beat
@@ -15,6 +15,7 @@
 //   lang = "ja"          # or "en"; absent: the system's language
 //   threads = 0          # files converted at once in a drop; 0: one per core
 //   preview = true       # a drop also writes <stem>_preview.html beside the outputs (odoru preview)
+//   song = "song.wav"    # the song (WAV/FLAC/Ogg) the keys go on the beats of (issue 12)
 #pragma once
 
 #include <array>
@@ -31,7 +32,7 @@ namespace odoru::cli {
 enum class Origin { kDefault, kExeToml, kCwdToml, kCommandLine };
 
 inline constexpr std::array<std::string_view, 12> kSettingNames = {
-    "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads", "preview"};
+    "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads", "preview", "song"};
 
 struct Settings {
   ConvertOptions convert;  // style, strength, part, bpm, offset, keys, tolerance, ik, model

@@ -12,6 +12,7 @@ add_library(odoru_expressive STATIC
   learn.cc
   posture.cc
   sha256.cc
+  song_beats.cc
   ${CMAKE_CURRENT_BINARY_DIR}/generated/expressive/builtin_styles.h
 )
 file(GLOB ODORU_STYLE_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/styles/*.json)

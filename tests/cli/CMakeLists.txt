@@ -41,3 +41,8 @@ odoru_gtest(preview_page_test preview_page_test.cc)
 target_link_libraries(preview_page_test PRIVATE odoru::retarget nlohmann_json::nlohmann_json)
 target_compile_definitions(preview_page_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
 add_dependencies(preview_page_test odoru)
+
+# Issue 12: the song's acceptance, on converted files played back (Perfume A, samples/natural.bvh
+# with a drum track made by the test).
+odoru_gtest(song_accept_test song_accept_test.cc)
+target_link_libraries(song_accept_test PRIVATE odoru_cli)

@@ -286,6 +286,7 @@ TEST(Settings, ConfigSaysWhereEachSettingComesFrom) {
       "  lang       = \"en\"                     # the system's language\n"
       "  threads    = 0                        # default\n"
       "  preview    = false                    # default\n";
+      "  song       = (unset)                  # default\n";
   EXPECT_EQ(r.output, expected);
   // In Japanese.
   const odoru::test::ProcessResult ja = odoru::test::run_program(exe, {"config"}, kJapanese, work);
