@@ -149,7 +149,8 @@ struct FilterArgs {
     cmd->add_option("--offset", offset,
                     "Frame (30 fps) of the first beat (default 0 with --bpm); with --song, the frame where the song starts "
                     "(default: found by aligning the motion to the song)");
-    cmd->add_option("--song", song, "The song (WAV, FLAC, Ogg): beats, tempo and energy from it, as convert --song");
+    cmd->add_option("--song", song, "The song (WAV, FLAC, Ogg): beats, tempo and energy from it, as convert --song (preview: also "
+                                   "played in time by the page, linked by relative path)");
   }
   void apply(cli::AnalyzeOptions& o) const {
     if (!model.empty()) o.model = path_from_utf8(model);
@@ -318,7 +319,7 @@ struct Learn : Command {
 };
 
 struct Preview : Command {
-  std::string in, out, song;
+  std::string in, out;
   cli::PreviewOptions options;
   FilterArgs filter_args;
   explicit Preview(CLI::App& app) {
@@ -327,12 +328,13 @@ struct Preview : Command {
     cmd->add_option("input", in, "BVH or VMD file")->required();
     cmd->add_option("-o,--output", out, "HTML file to write")->required();
     filter_args.add(cmd, options.filter);
-    cmd->add_option("--song", song, "Audio file played in time with the dance (linked by relative path, not copied)");
     cmd->add_flag("--force", options.filter.force, "Overwrite the output if it exists");
   }
   int run(cli::Settings&) override {
     filter_args.apply(options.filter);
-    if (!song.empty()) options.song = path_from_utf8(song);
+    // --song (FilterArgs): the song's beats for the keys, and played in time by the page, linked
+    // by relative path, not copied.
+    options.song = options.filter.song;
     return cli::preview_file(path_from_utf8(in), path_from_utf8(out), options);
   }
 };

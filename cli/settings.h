@@ -31,7 +31,7 @@ namespace odoru::cli {
 
 enum class Origin { kDefault, kExeToml, kCwdToml, kCommandLine };
 
-inline constexpr std::array<std::string_view, 12> kSettingNames = {
+inline constexpr std::array<std::string_view, 13> kSettingNames = {
     "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads", "preview", "song"};
 
 struct Settings {

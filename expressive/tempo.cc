@@ -611,10 +611,12 @@ TempoTrust check_tempo(const retarget::Skeleton& skeleton, const retarget::Motio
   };
   t.first_half = part(0, half);
   t.second_half = part(half, motion.frames - half);
-  auto agrees = [&](const TempoEstimate& e) {
-    return e.bpm > 0 && t.whole.bpm > 0 && std::abs(e.bpm / t.whole.bpm - 1) <= 0.02;
-  };
-  t.halves_agree = agrees(t.first_half) && agrees(t.second_half);
+  // A half too short to give any estimate (bpm 0) cannot contradict the whole; one that gives
+  // another tempo does. At least one half must confirm it.
+  auto agrees = [&](const TempoEstimate& e) { return t.whole.bpm > 0 && std::abs(e.bpm / t.whole.bpm - 1) <= 0.02; };
+  auto silent = [](const TempoEstimate& e) { return !(e.bpm > 0); };
+  t.halves_agree = (agrees(t.first_half) || silent(t.first_half)) && (agrees(t.second_half) || silent(t.second_half)) &&
+                   !(silent(t.first_half) && silent(t.second_half));
   t.trusted = t.halves_agree && t.whole.confidence >= kTrustedConfidence;
   return t;
 }

@@ -85,15 +85,16 @@ namespace odoru::expressive {
 // The estimator must agree with itself on one piece of music: the take's first and second
 // halves are estimated on their own, and the whole take's estimate is trusted only when
 //  - its confidence is at least kTrustedConfidence, and
-//  - both halves' estimates lie within +-2 % of it (an octave error, B/2 or 2B, is an error).
+//  - both halves' estimates lie within +-2 % of it (an octave error, B/2 or 2B, is an error); a
+//    half too short to give an estimate at all (samples/dance.bvh's first 2 s) cannot contradict
+//    the whole and is passed over, but at least one half must confirm it.
 // kTrustedConfidence = 0.15: the tests' synthetic dances give 0.4-0.98 and the samples/ dances
 // more than 0.2; real captures whose choreography changes every few bars give under 0.05 (the
-// Perfume takes 0.036-0.047), capture noise about 0.01. Halves shorter than two beats at
-// min_bpm count as disagreeing.
+// Perfume takes 0.036-0.047), capture noise about 0.01.
 inline constexpr double kTrustedConfidence = 0.15;
 struct TempoTrust {
   TempoEstimate whole, first_half, second_half;
-  bool halves_agree = false;  // both within +-2 % of the whole
+  bool halves_agree = false;  // each half within +-2 % of the whole or without an estimate, not both without
   bool trusted = false;       // halves_agree and whole.confidence >= kTrustedConfidence
 };
 TempoTrust check_tempo(const retarget::Skeleton& skeleton, const retarget::Motion& motion,

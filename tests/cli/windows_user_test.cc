@@ -285,7 +285,7 @@ TEST(Settings, ConfigSaysWhereEachSettingComesFrom) {
       "  model      = \"" + u8(work / "m.pmx") + "\" # odoru.toml in the current folder (" + work_toml + ")\n"
       "  lang       = \"en\"                     # the system's language\n"
       "  threads    = 0                        # default\n"
-      "  preview    = false                    # default\n";
+      "  preview    = false                    # default\n"
       "  song       = (unset)                  # default\n";
   EXPECT_EQ(r.output, expected);
   // In Japanese.

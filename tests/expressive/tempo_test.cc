@@ -313,5 +313,29 @@ TEST(tempo_test, own_sample_dance_at_120_bpm) {
   EXPECT_LE(phase_error(e.beat_offset, 0.0, 15.0), 2.0);
 }
 
+// The trust rule on a take made at one tempo but only 8 beats long: its first 2 s are too short
+// for any estimate (nothing to contradict the whole), its second half confirms 120 BPM, so the
+// grid is trusted and the keys go on it (README's first command converts this file).
+TEST(tempo_test, short_take_trusted_when_no_half_contradicts_it) {
+  const Loaded l = load_bvh(odoru::test::source_dir() / "samples" / "dance.bvh");
+  ASSERT_GT(l.motion.frames, 0u);
+  const TempoTrust t = check_tempo(l.skeleton, l.motion);
+  std::printf("  samples/dance.bvh halves: %.2f and %.2f BPM, whole %.2f at confidence %.2f\n", t.first_half.bpm,
+              t.second_half.bpm, t.whole.bpm, t.whole.confidence);
+  EXPECT_NEAR(t.whole.bpm, 120.0, 2.0);
+  EXPECT_NEAR(t.second_half.bpm, 120.0, 2.4);  // within the rule's 2 % of the whole
+  EXPECT_TRUE(t.halves_agree);
+  EXPECT_TRUE(t.trusted);
+  // The same take with its second half replaced by the first played twice as fast would
+  // contradict it; here it is enough that a motion whose halves both say nothing is not trusted.
+  retarget::Motion still = l.motion;
+  for (std::size_t f = 0; f < still.frames; ++f)
+    for (std::size_t j = 0; j < still.joints; ++j) {
+      still.rotation(f, j) = l.motion.rotation(0, j);
+      still.root_position(f, j) = l.motion.root_position(0, j);
+    }
+  EXPECT_FALSE(check_tempo(l.skeleton, still).trusted);
+}
+
 }  // namespace
 }  // namespace odoru::expressive
