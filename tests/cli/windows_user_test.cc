@@ -182,8 +182,8 @@ TEST(BadInput, CutModelAndBadSettingsFile) {
   std::ofstream(toml) << "style = \"happy\"\nstrength = \"lots\"\n";
   expect_case(exe,
               {"bad odoru.toml", {u8(dir / "dance.bvh")}, 2,
-               "error: " + u8(toml) + ": odoru.toml at line 2 (byte 0): \"strength\" must be a number from 0 to 3\n",
-               "エラー: 設定ファイル " + u8(toml) + " の 2 行目: \"strength\" は0 から 3 の数で指定してください\n"},
+               "error: " + u8(toml) + ": odoru.toml at line 2 (byte 0): \"strength\" must be a number from 0 to 3, or \"auto\"\n",
+               "エラー: 設定ファイル " + u8(toml) + " の 2 行目: \"strength\" は0 から 3 の数、または \"auto\"で指定してください\n"},
               dir);
   std::ofstream(toml) << "lang = \"en\"\n";  // odoru.toml's lang wins over the system's
   const odoru::test::ProcessResult r = odoru::test::run_program(exe, {"convert", u8(dir / "none.bvh"), "-o", out}, kJapanese);
