@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "child_process.h"
+#include "page_data.h"
 #include "formats/pmx.h"
 #include "formats/vmd.h"
 #include "retarget/mmd_skeleton.h"
@@ -49,30 +50,7 @@ std::string text_of(const fs::path& p) {
   return {b.begin(), b.end()};
 }
 
-std::vector<std::uint8_t> unbase64(const std::string& s) {
-  auto value = [](char c) -> int {
-    if (c >= 'A' && c <= 'Z') return c - 'A';
-    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
-    if (c >= '0' && c <= '9') return c - '0' + 52;
-    if (c == '+') return 62;
-    if (c == '/') return 63;
-    return -1;
-  };
-  std::vector<std::uint8_t> out;
-  std::uint32_t acc = 0;
-  int bits = 0;
-  for (char c : s) {
-    const int v = value(c);
-    if (v < 0) continue;
-    acc = (acc << 6) | static_cast<std::uint32_t>(v);
-    bits += 6;
-    if (bits >= 8) {
-      bits -= 8;
-      out.push_back(static_cast<std::uint8_t>((acc >> bits) & 0xFF));
-    }
-  }
-  return out;
-}
+using odoru::test::unbase64;
 
 json page_data(const std::string& page) {
   const std::string open = "<script id=\"odoru-data\" type=\"application/json\">";
