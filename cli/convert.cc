@@ -222,10 +222,18 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
     rt::Motion motion = source.motion;
     if (c.styled) {
       if (on_stage) on_stage(Stage::kStyle);
+      // Passages with physics off keep their timing (the switches stay at their frames).
+      filter_options.held_timing = rt::input_keys::physics_off_spans(input, f::last_frame(input));
       motion = expressive::apply_style(skeleton, source.motion, c.preset, filter_options, &c.style_report);
     }
     ro.source_on_mmd_ground = true;
     c.result = rt::retarget(skeleton, motion, target, ro);
+    if (c.styled && c.style_report.held_segments > 0) {
+      std::string spans;
+      for (const auto& [first, last] : filter_options.held_timing)
+        spans += (spans.empty() ? "" : ", ") + std::to_string(first) + "-" + std::to_string(last);
+      c.result.notes.push_back(tr(msg::kPhysicsTimingHeld, c.style_report.held_segments, spans));
+    }
     seed_from_input(input, target, o, c);
   }
   c.vmd = rt::to_vmd(c.result, target);

@@ -269,6 +269,10 @@ inline constexpr Text kStrengthAuto{"  strength auto: {:.2f} to {:.2f} by the so
                                     "  強さ auto: 小節ごとの曲の音量で {:.2f} から {:.2f}\n"};
 inline constexpr Text kStrengthAutoNeedsSong{"--strength auto needs a song (--song FILE)",
                                              "--strength auto には曲（--song FILE）が必要です"};
+
+// Issue 16 (session 6): a styled MMD dance keeps the timing where its keys switch physics off.
+inline constexpr Text kPhysicsTimingHeld{"timing kept as keyed in {} segments, where physics is off (frames {}): the physics switches stay at their frames",
+                                         "物理演算 OFF の区間（フレーム {1}）を含む {0} 区間はタイミングを変えず、物理演算の切り替えは元のフレームのまま"};
 }  // namespace msg
 
 }  // namespace odoru::cli

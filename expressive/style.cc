@@ -234,12 +234,21 @@ retarget::Motion apply_style(const retarget::Skeleton& skeleton, const retarget:
   }
 
   // 2. Timing.
-  if (curve) {
-    // --strength auto: each segment at the strength of its middle frame.
+  if (curve || !options.held_timing.empty()) {
+    // --strength auto: each segment at the strength of its middle frame; a held segment at 0.
     std::vector<double> per_segment;
-    for (const Segment& sg : r.segments)
-      per_segment.push_back(options.strength_curve[std::min<std::size_t>(
-          static_cast<std::size_t>((sg.first + sg.last) / 2), options.strength_curve.size() - 1)]);
+    for (const Segment& sg : r.segments) {
+      double s = curve ? options.strength_curve[std::min<std::size_t>(static_cast<std::size_t>((sg.first + sg.last) / 2),
+                                                                      options.strength_curve.size() - 1)]
+                       : options.strength;
+      bool held = false;
+      for (const auto& [first, last] : options.held_timing) held = held || (first <= sg.last && sg.first <= last);
+      if (held) {
+        s = 0;
+        ++r.held_segments;
+      }
+      per_segment.push_back(s);
+    }
     r.warp = TimeWarp(r.segments, motion.fps, preset.timing, per_segment).input_times();
   } else {
     r.warp = timing_warp(r.segments, motion.fps, preset.timing, options.strength);

@@ -37,6 +37,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "expressive/ground.h"
@@ -113,6 +114,12 @@ struct StyleOptions {
   bool cut_at_bars = true;
   // --strength auto: the strength per frame of the motion (strength_from_energy); empty: strength.
   std::vector<double> strength_curve;
+  // Frame spans [first, last] of the motion whose timing stays as it is: every segment that
+  // overlaps one gets no timing warp (strength 0 for filters A/B; the knee and posture filters
+  // still apply). Issue 16: where an MMD dance's keys switch a bone's physics off, the animator
+  // keyed that bone against the body frame by frame and set the switch on the song's time, so
+  // that passage keeps its frames and the switches stay where they were keyed.
+  std::vector<std::pair<int, int>> held_timing;
 };
 
 struct StyleReport {
@@ -124,6 +131,7 @@ struct StyleReport {
   std::vector<Segment> segments;
   std::string letters;                 // one per segment
   std::vector<double> warp;            // input time per output frame
+  std::size_t held_segments = 0;       // segments left unwarped by StyleOptions::held_timing
   KneeReport knee;                     // on the warped motion (angles before/after, degrees)
   FeetReport feet;
   PostureReport posture;

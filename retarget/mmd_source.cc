@@ -178,6 +178,27 @@ std::uint32_t warp_frame(const std::vector<double>& warp, std::uint32_t frame) {
   return static_cast<std::uint32_t>(t);
 }
 
+std::vector<std::pair<int, int>> physics_off_spans(const formats::VmdMotion& vmd, std::uint32_t last_frame) {
+  std::vector<std::pair<int, int>> spans;
+  for (const auto& [name, indices] : keys_by_name(vmd)) {
+    std::vector<std::pair<std::uint32_t, bool>> frames;  // frame, physics off
+    for (std::size_t i : indices) frames.emplace_back(vmd.bones[i].frame, vmd.bones[i].interpolation.physics_off());
+    std::sort(frames.begin(), frames.end());
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      if (!frames[i].second) continue;
+      const std::uint32_t to = i + 1 < frames.size() ? frames[i + 1].first : std::max(last_frame, frames[i].first);
+      spans.emplace_back(static_cast<int>(frames[i].first), static_cast<int>(to));
+    }
+  }
+  std::sort(spans.begin(), spans.end());
+  std::vector<std::pair<int, int>> merged;
+  for (const auto& sp : spans) {
+    if (!merged.empty() && sp.first <= merged.back().second) merged.back().second = std::max(merged.back().second, sp.second);
+    else merged.push_back(sp);
+  }
+  return merged;
+}
+
 PassedByName pass_by_name(const formats::VmdMotion& vmd, const MmdSkeleton& target, bool keep_all,
                           const std::vector<double>& warp, double length_ratio, RetargetResult& result,
                           std::vector<std::string>& unkeyed_links) {

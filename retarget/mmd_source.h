@@ -5,6 +5,8 @@
 // carried over by name with pass_through().
 #pragma once
 
+#include <utility>
+
 #include "formats/vmd.h"
 #include "retarget/canonical.h"
 #include "retarget/key_reduction.h"
@@ -40,7 +42,10 @@ void pass_through(const MmdSource& source, const MmdSkeleton& source_model,
 //    retargeted bones are reduced with the input's warped key frames as mandatory keys
 //    (seed_reduction, key_reduction.h); IK links pass through by name like the bones without a
 //    role (their keys seed the solver; the IK bones' keys carry the motion), and an IK link the
-//    input did not key gets none.
+//    input did not key gets none;
+//  - a style's timing warp leaves the passages where a key switches physics off unwarped
+//    (physics_off_spans, StyleOptions::held_timing), so every physics switch, and every key the
+//    animator set against the body while physics was off, stays at its frame.
 namespace input_keys {
 
 // The bytes of a VMD key's name field up to its first NUL.
@@ -64,6 +69,13 @@ Kept keep_input_keys(const formats::VmdMotion& vmd, const MmdSkeleton& model, bo
 // Input frame -> output frame through a timing warp (warp[t]: the input time shown at output
 // frame t, monotone); the frame itself when `warp` is empty. Rounds to the nearest output frame.
 std::uint32_t warp_frame(const std::vector<double>& warp, std::uint32_t frame);
+
+// The frame spans [first, last] in which a bone of `vmd` has physics off: from each key whose
+// physics-off bytes (63 0F) are set up to that bone's next key (the switch back, or a key in the
+// same state), and to `last_frame` after its last key. Overlapping spans are merged. A styled
+// conversion keeps the timing of these passages (StyleOptions::held_timing), so every physics
+// switch stays at its frame and no key of the span moves against the others.
+std::vector<std::pair<int, int>> physics_off_spans(const formats::VmdMotion& vmd, std::uint32_t last_frame);
 
 struct PassedByName {
   std::vector<formats::BoneKey> keys;

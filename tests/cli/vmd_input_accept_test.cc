@@ -288,19 +288,13 @@ TEST(PhysicsToggle, AllBonesAndTheNinePhysicsOffKeysPlainAndStyled) {
     ASSERT_EQ(r.exit_code, 0) << r.output;
     EXPECT_EQ(names(r.vmd).size(), 439u) << mode;
     const auto out_off = physics_off(r.vmd);
-    if (std::string(mode) == "plain") {
-      EXPECT_EQ(out_off, in_off);
-    } else {
-      // The same 9 keys, each moved by the timing warp: the happy preset's largest advance or
-      // delay is 0.067 s = 2 frames at 30 fps (expressive/time_warp.h), and the warp keeps the
-      // order of keys.
-      ASSERT_EQ(out_off.size(), in_off.size());
-      auto o = out_off.begin();
-      for (auto i = in_off.begin(); i != in_off.end(); ++i, ++o) {
-        EXPECT_EQ(o->first, i->first);
-        EXPECT_LE(std::abs(static_cast<int>(o->second) - static_cast<int>(i->second)), 2)
-            << o->first << " " << i->second << " -> " << o->second;
-      }
+    // Plain and styled alike: the physics switches stay at the animator's frames (the timing warp
+    // moves the other keys, not these: retarget/mmd_source.h, warp_key_frames).
+    EXPECT_EQ(out_off, in_off) << mode;
+    // The D-bones switch physics off at 60 and keep it to their last keys (80, 100), the take's
+    // last frame: the summary names that passage when styled.
+    if (std::string(mode) != "plain") {
+      EXPECT_NE(r.output.find("where physics is off (frames 60-100)"), std::string::npos) << r.output;
     }
     std::string listed;
     for (const auto& [bone, frame] : out_off) listed += " " + bone + "@" + std::to_string(frame);

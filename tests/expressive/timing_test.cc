@@ -11,6 +11,7 @@
 
 #include "expressive/dtw.h"
 #include "expressive/segments.h"
+#include "expressive/style.h"
 #include "expressive/time_warp.h"
 #include "expressive/weight_effort.h"
 #include "formats/bvh.h"
@@ -539,6 +540,38 @@ TEST(timing_test, warped_stepping_dance_keeps_its_boundary_poses) {
     identical = identical && same.rotations[i].coeffs() == m.rotations[i].coeffs() &&
                 same.root_positions[i] == m.root_positions[i];
   EXPECT_TRUE(identical);
+}
+
+// Issue 16: a held span (an MMD dance's physics-off passage) leaves the segments it overlaps
+// unwarped, frame for frame, and the segments away from it warped as without it.
+TEST(timing_test, held_timing_leaves_its_segments_unwarped) {
+  const Body b = make_body();
+  const r::Motion m = make_stepping(b, {});
+  const StylePreset happy = *builtin_style("happy");
+  StyleReport free_rep;
+  (void)apply_style(b.skeleton, m, happy, StyleOptions{}, &free_rep);
+  ASSERT_GE(free_rep.segments.size(), 5u);
+  const Segment held = free_rep.segments[2];
+  StyleOptions o;
+  o.held_timing = {{held.first + 1, held.first + 2}};  // inside segment 2 only
+  StyleReport rep;
+  (void)apply_style(b.skeleton, m, happy, o, &rep);
+  ASSERT_EQ(rep.segments, free_rep.segments);
+  EXPECT_EQ(rep.held_segments, 1u);
+  ASSERT_EQ(rep.warp.size(), m.frames);
+  double moved_before = 0, moved_after = 0;
+  for (int f = held.first; f <= held.last; ++f) {
+    moved_before = std::max(moved_before, std::abs(free_rep.warp[static_cast<std::size_t>(f)] - f));
+    moved_after = std::max(moved_after, std::abs(rep.warp[static_cast<std::size_t>(f)] - f));
+  }
+  EXPECT_GT(moved_before, 0.1);   // without the hold, segment 2 is warped ...
+  EXPECT_EQ(moved_after, 0.0);    // ... with it, each frame shows its own instant exactly
+  // Two segments away (boundary slopes are shared only with neighbours): the same warp.
+  const Segment far = free_rep.segments[4];
+  for (int f = far.first; f <= far.last; ++f)
+    EXPECT_EQ(rep.warp[static_cast<std::size_t>(f)], free_rep.warp[static_cast<std::size_t>(f)]) << f;
+  std::printf("  segment 2 = frames %d-%d: warped by up to %.3f frames free, %.3f held\n", held.first, held.last,
+              moved_before, moved_after);
 }
 
 // ---- DTW -------------------------------------------------------------------------------------

@@ -9,10 +9,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <optional>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "formats/bvh.h"
@@ -827,6 +829,30 @@ TEST(input_keys, warp_frame_rounds_to_the_nearest_output_frame) {
   EXPECT_EQ(ik::warp_frame(warp, 4), 4u);
   EXPECT_EQ(ik::warp_frame(warp, 9), 5u);  // past the end: the last frame
   EXPECT_EQ(ik::warp_frame({}, 17), 17u);  // no warp
+}
+
+TEST(input_keys, physics_off_spans_run_from_a_switch_to_the_bones_next_key) {
+  namespace ik = input_keys;
+  formats::VmdMotion m;
+  // (bone, frame, physics off), in no particular order, as a file may hold them.
+  const std::vector<std::tuple<const char*, std::uint32_t, bool>> keys = {
+      {"A", 20, true}, {"A", 0, false}, {"A", 10, true}, {"A", 30, false},  // off 10-20-30
+      {"B", 45, true}, {"B", 50, false},                                    // off 45-50
+      {"C", 5, false}, {"C", 55, true}};                                    // off 55 to the end
+  for (const auto& [name, frame, off] : keys) {
+    formats::BoneKey k{};
+    std::memcpy(k.name.data(), name, 1);
+    k.frame = frame;
+    if (off) {
+      k.interpolation.bytes[2] = 0x63;
+      k.interpolation.bytes[3] = 0x0F;
+    }
+    m.bones.push_back(k);
+  }
+  EXPECT_EQ(ik::physics_off_spans(m, 60), (std::vector<std::pair<int, int>>{{10, 30}, {45, 50}, {55, 60}}));
+  // A span that reaches another is one span.
+  m.bones[5].frame = 70;  // B's switch back at 70: 45-70 meets C's 55-
+  EXPECT_EQ(ik::physics_off_spans(m, 60), (std::vector<std::pair<int, int>>{{10, 30}, {45, 70}}));
 }
 
 }  // namespace
