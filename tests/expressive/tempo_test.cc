@@ -77,7 +77,8 @@ r::Motion make_dance(const Body& b, const Dance& d) {
     const double swing = env * std::cos(kPi * u);                  // two-beat period, ends on beats
     auto n = [&] { return noise(rng); };
     auto set = [&](int j, double x, double y, double z) {
-      m.rotation(f, static_cast<std::size_t>(j)) = euler(x + n(), y + n(), z + n());
+      const double nz = n(), ny = n(), nx = n();  // gcc's order (a call's argument order is unspecified)
+      m.rotation(f, static_cast<std::size_t>(j)) = euler(x + nx, y + ny, z + nz);
     };
     const bool arms = d.style != Style::kPureBounce;
     double knee[2], drop;
@@ -95,8 +96,10 @@ r::Motion make_dance(const Body& b, const Dance& d) {
       knee[0] = knee[1] = size * (10 + 30 * down);
       drop = 0.06 * size * down;
     }
+    // One draw per declarator (a call's argument order is unspecified; gcc's order, kept).
+    const double jz = jitter(rng), jy = jitter(rng), jx = jitter(rng);
     m.root_position(f, static_cast<std::size_t>(b.hips)) =
-        r::Vec3((arms ? 0.03 * swing * size : 0) + jitter(rng), 0.95 - drop + jitter(rng), jitter(rng));
+        r::Vec3((arms ? 0.03 * swing * size : 0) + jx, 0.95 - drop + jy, jz);
     set(b.hips, 0, arms ? 10 * swing * size : 0, 0);
     set(b.spine, 5 * down * size, 0, arms ? -3 * swing : 0);
     set(b.chest, 3 * down, 0, 0);
@@ -281,8 +284,13 @@ TEST(tempo_test, noise_has_low_confidence) {
   std::mt19937 rng(24);
   std::normal_distribution<double> deg(0.0, 1.0), metres(0.0, 0.003);
   for (std::size_t f = 0; f < m.frames; ++f) {
-    for (std::size_t j = 0; j < m.joints; ++j) m.rotation(f, j) = euler(deg(rng), deg(rng), deg(rng));
-    m.root_position(f, 0) = r::Vec3(metres(rng), 0.95 + metres(rng), metres(rng));
+    // One draw per declarator (a call's argument order is unspecified; gcc's order, kept).
+    for (std::size_t j = 0; j < m.joints; ++j) {
+      const double c = deg(rng), b2 = deg(rng), a = deg(rng);
+      m.rotation(f, j) = euler(a, b2, c);
+    }
+    const double mz = metres(rng), my = metres(rng), mx = metres(rng);
+    m.root_position(f, 0) = r::Vec3(mx, 0.95 + my, mz);
   }
   r::make_sign_continuous(m);
   const TempoEstimate e = estimate_tempo(b.skeleton, m);

@@ -244,8 +244,10 @@ r::Motion make_stepping(const Body& b, const Stepping& d, unsigned seed = 7) {
     const bool even = std::fmod(std::abs(k), 2.0) == 0;
     const double up = even ? s3 : 1 - s3;
     auto set = [&](int j, double x, double y, double z) {
-      m.rotation(f, static_cast<std::size_t>(j)) =
-          from_euler(kDefaultEulerOrder, z + noise(rng), x + noise(rng), y + noise(rng));
+      // One draw per statement: the order of a call's arguments is unspecified (gcc and clang
+      // differ), and the take must be the same on every compiler. This order is gcc's.
+      const double ny = noise(rng), nx = noise(rng), nz = noise(rng);
+      m.rotation(f, static_cast<std::size_t>(j)) = from_euler(kDefaultEulerOrder, z + nz, x + nx, y + ny);
     };
     m.root_position(f, static_cast<std::size_t>(b.hips)) = r::Vec3(0, 0.95, 0);
     set(b.hips, 0, 0, 0);
