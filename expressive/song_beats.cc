@@ -414,7 +414,11 @@ std::vector<double> strength_from_energy(const SongAnalysis& song, const retarge
   std::vector<double> heard;
   for (double l : level)
     if (l > -119) heard.push_back(l);
-  const double mid = median(heard);
+  // The song's middle loudness: halfway between its quieter and louder quartile bars. Not the
+  // median: a song of as many quiet bars as loud ones has its median on the loud group's edge,
+  // and one bar more or less (a last-digit difference on a bar line) put it on the other group's.
+  std::sort(heard.begin(), heard.end());
+  const double mid = heard.empty() ? 0 : (heard[(heard.size() - 1) / 4] + heard[3 * (heard.size() - 1) / 4]) / 2;
   for (std::size_t f = 0; f < frames; ++f) {
     const double l = level[static_cast<std::size_t>(bar_of(f) - first)];
     const double x = l > -119 ? std::clamp((l - mid) / 6.0, -1.0, 1.0) : 0.0;

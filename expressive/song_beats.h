@@ -74,8 +74,10 @@ Alignment align_to_beats(std::span<const double> weight_effort, double fps, std:
 retarget::BeatGrid song_grid(const SongAnalysis& song, double offset_seconds);
 
 // --strength auto (issue 12, item 6): the strength per motion frame (at fps) from the song's
-// loudness. Per bar of the grid, L = the mean energy (dB) over the bar; s = base x (1 + 0.5 x
-// clamp((L - median L) / 6 dB, -1, 1)), so a bar 6 dB louder than the song's median dances 1.5x,
+// loudness. Per bar of the grid, L = the mean energy (dB) over the bar; M = halfway between the
+// bars' lower and upper quartile levels (the song's middle loudness, which a verse/chorus song
+// of equal parts puts between the two, not on one's edge as its median would);
+// s = base x (1 + 0.5 x clamp((L - M) / 6 dB, -1, 1)), so a bar 6 dB louder than M dances 1.5x,
 // 6 dB quieter 0.5x, bounded to [0.5, 1.5] x base. Constant within a bar (it never jumps inside
 // one); it changes only on bar lines.
 std::vector<double> strength_from_energy(const SongAnalysis& song, const retarget::BeatGrid& grid,

@@ -240,8 +240,11 @@ TEST(song_test, strength_auto_follows_the_loudness) {
   const double verse = s[300], chorus = s[700];
   std::printf("  strength: verse %.2f, chorus %.2f\n", verse, chorus);
   EXPECT_LT(verse, chorus);
-  EXPECT_GE(verse, 0.5 - 1e-9);
-  EXPECT_LE(chorus, 1.5 + 1e-9);
+  // By hand: the chorus is 17.5 dB above the verse, so the song's middle loudness (halfway between
+  // its quiet and loud quartile bars, one in each part) is 8.75 dB from both, past the 6 dB clamp:
+  // exactly 0.5 and 1.5 (on every build: session 5's Windows run gave 1.50 where Linux gave 1.01).
+  EXPECT_NEAR(verse, 0.5, 1e-12);
+  EXPECT_NEAR(chorus, 1.5, 1e-12);
   // Never a jump inside a bar: changes only on bar lines (every 4 beats = 60 frames, +-1 frame).
   for (std::size_t f = 1; f < frames; ++f) {
     if (s[f] == s[f - 1]) continue;
