@@ -32,9 +32,11 @@ if(ODORU_TESTS)
   add_subdirectory(cli)
   add_subdirectory(retarget)
   add_subdirectory(expressive)
-  if(NOT WIN32)
+  if(NOT WIN32 AND NOT ODORU_SANITIZE)
     # three.js runs in node, a Linux program here; the Windows build writes the same VMD bytes
     # (tests/cli's drop test compares them), so the comparison is made once, in the Linux build.
+    # Not in the sanitizer build: its time goes into node, and the odoru runs it makes are the
+    # conversions the other tests already make there.
     add_subdirectory(integration)
   endif()
 endif()

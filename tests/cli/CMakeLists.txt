@@ -26,8 +26,9 @@ add_dependencies(vmd_input_accept_test odoru)
 
 # odoru preview's page in headless chromium (Debian's, WebGL through SwiftShader): the bones
 # against odoru's MMD evaluator, the screenshot's pixels, no request outside the page. Linux
-# only (chromium is a Linux program); one page load per case.
-if(NOT WIN32)
+# only (chromium is a Linux program); one page load per case. Not in the sanitizer build (its time
+# goes into chromium; the pages it loads are written by conversions other tests make there).
+if(NOT WIN32 AND NOT ODORU_SANITIZE)
   find_package(ZLIB REQUIRED)
   odoru_gtest(preview_browser_test preview_browser_test.cc)
   target_link_libraries(preview_browser_test PRIVATE odoru::retarget nlohmann_json::nlohmann_json ZLIB::ZLIB)
