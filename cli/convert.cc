@@ -184,6 +184,7 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
   c.styled = !expressive::is_identity(preset, o.strength);
   rt::RetargetOptions ro;
   ro.ik = o.ik;
+  ro.threads = o.threads;
   expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
   if (on_stage) on_stage(Stage::kRetarget);
   c.source_line = tr(msg::kSourceVmd, f::path_utf8(in), input.bones.size(), f::last_frame(input));
@@ -310,6 +311,7 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
   const std::string calibration = calibration_line(source, o);
   rt::RetargetOptions ro;
   ro.ik = o.ik;
+  ro.threads = o.threads;
   ro.plant_feet = !o.feet_follow;
   const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0, o.smooth);
   if (o.rest_frame) {
@@ -357,7 +359,9 @@ Keys place_keys(Converted& c, const rt::MmdSkeleton& target, const ConvertOption
   if (c.styled && !c.vmd_input)
     for (std::size_t i = 1; i < c.style_report.segments.size(); ++i)
       ropt.forced_frames.push_back(static_cast<std::uint32_t>(c.style_report.segments[i].first));
-  c.vmd = rt::reduce_keys(c.result, target, ropt, k.reduction, c.vmd);
+  ropt.threads = o.threads;
+  // c.vmd is the dense conversion (to_vmd, then the bones passed by name): the reference as is.
+  c.vmd = rt::reduce_dense_vmd(c.result, target, ropt, k.reduction, std::move(c.vmd));
   return k;
 }
 

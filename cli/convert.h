@@ -35,6 +35,9 @@ struct ConvertOptions {
   bool keep_calibration_frame = false;  // --keep-calibration-frame: keep an opening T-pose as captured
   bool smooth = false;                  // --smooth: low-pass before dropping to 30 fps
   bool feet_follow = false;             // --feet follow (true) | plant (false, the default)
+  // Issue 14: threads the conversion's frames and bones are split across (0: the machine's);
+  // the output is the same, byte for byte, whatever the count.
+  std::size_t threads = 0;
 };
 
 // The preset `style` names: a built-in one (happy, none, sharp, flowing, lonely) or a JSON file.

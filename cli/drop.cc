@@ -257,6 +257,9 @@ int drop_files(const std::vector<fs::path>& files, const Settings& settings) {
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   const unsigned workers = static_cast<unsigned>(
       std::min<std::size_t>(jobs.size(), settings.threads == 0 ? cores : settings.threads));
+  // The threads left over go into each conversion (one file alone gets them all).
+  const unsigned total = settings.threads == 0 ? cores : settings.threads;
+  for (Job& j : jobs) j.options.threads = std::max(1u, total / std::max(1u, workers));
   Progress progress(jobs.size(), is_terminal(Stream::kErr));
   std::atomic<std::size_t> next{0};
   auto work = [&] {

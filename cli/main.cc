@@ -104,7 +104,7 @@ struct SettingArgs {
                                  "Target model (PMX or PMD); without it, odoru's built-in standard skeleton"));
     opt("lang", cmd->add_option("--lang", lang, "Language of the messages: en or ja (default: the system's)")
                     ->check(CLI::IsMember({"en", "ja"})));
-    opt("threads", cmd->add_option("--threads", threads, "Files converted at once in a batch (0: one per core)")
+    opt("threads", cmd->add_option("--threads", threads, cli::tr(cli::msg::kHelpThreads))
                        ->check(CLI::Range(0u, 64u)));
   }
 
@@ -249,6 +249,7 @@ struct Convert : Command {
     if (!report.empty()) o.report = path_from_utf8(report);
     o.force = force;
     o.quiet = quiet;
+    o.threads = settings.threads;
     return cli::convert_file(path_from_utf8(in), path_from_utf8(out), o);
   }
 };

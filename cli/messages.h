@@ -269,6 +269,13 @@ inline constexpr Text kStrengthAuto{"  strength auto: {:.2f} to {:.2f} by the so
                                     "  強さ auto: 小節ごとの曲の音量で {:.2f} から {:.2f}\n"};
 inline constexpr Text kStrengthAutoNeedsSong{"--strength auto needs a song (--song FILE)",
                                              "--strength auto には曲（--song FILE）が必要です"};
+
+// Issue 14: threads.
+inline constexpr Text kHelpThreads{
+    "Threads (0: one per core): a conversion splits its frames and bones across them (the output is the same, "
+    "byte for byte, with any count); a batch (drag and drop) converts that many files at once, sharing them",
+    "スレッド数（0: コア数）。変換はフレームとボーンをこの数のスレッドに分けて処理します（出力はスレッド数によらずバイト単位で同じ）。"
+    "一括変換（ドラッグ＆ドロップ）では同時にこの数のファイルを変換し、スレッドを分け合います"};
 }  // namespace msg
 
 }  // namespace odoru::cli

@@ -826,6 +826,21 @@ int grid_level(const BeatGrid& grid, std::uint32_t frame) {
   return -1;
 }
 
+// A VMD's every section but its bone keys.
+formats::VmdMotion without_bones(const formats::VmdMotion& vmd) {
+  formats::VmdMotion out;
+  out.version = vmd.version;
+  out.signature = vmd.signature;
+  out.sections = vmd.sections;
+  out.model_name = vmd.model_name;
+  out.morphs = vmd.morphs;
+  out.cameras = vmd.cameras;
+  out.lights = vmd.lights;
+  out.shadows = vmd.shadows;
+  out.show_ik = vmd.show_ik;
+  return out;
+}
+
 formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,
                                const ReductionOptions& options, ReductionReport& report) {
   return reduce_keys(dense, model, options, report, to_vmd(dense, model));
@@ -834,17 +849,23 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
 formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,
                                const ReductionOptions& options, ReductionReport& report,
                                const formats::VmdMotion& sections) {
+  formats::VmdMotion reference = without_bones(sections);
+  reference.bones = to_vmd(dense, model).bones;
+  reference.bones.insert(reference.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
+  return reduce_dense_vmd(dense, model, options, report, std::move(reference));
+}
+
+formats::VmdMotion reduce_dense_vmd(const RetargetResult& dense, const MmdSkeleton& model,
+                                    const ReductionOptions& options, ReductionReport& report,
+                                    formats::VmdMotion&& dense_vmd) {
   report = ReductionReport{};
   const MmdTrack& dt = dense.track;
   const std::size_t frames = dt.frames;
   const std::size_t nb = std::min(dt.bones, model.bones.size());
-  const std::size_t workers = worker_count();
+  const std::size_t workers = worker_count(options.threads);
 
-  formats::VmdMotion reference = sections;
-  reference.bones = to_vmd(dense, model).bones;
-  reference.bones.insert(reference.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
-  formats::VmdMotion out = sections;
-  out.bones.clear();
+  formats::VmdMotion reference = std::move(dense_vmd);
+  formats::VmdMotion out = without_bones(reference);
   report.keys_before = reference.bones.size();
 
   const bool grid = valid_grid(options.grid);
@@ -858,6 +879,8 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
 
   // The dense motion as played: the reference of every measurement, and where the bones are.
   const ShellMeter meter(model, reference, frames, workers);
+  // Played once: the meter holds its poses, the keys are no longer needed.
+  std::vector<formats::BoneKey>().swap(reference.bones);
   // IK links: with IK on, the chain's solve overrides most of a link's keyed rotation (a knee's
   // hinge angle follows from the hip-ankle distance; a thigh keeps only its swivel about the
   // hip-ankle line, an ankle its twist): their budgets start wider and the measurement narrows

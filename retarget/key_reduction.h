@@ -60,7 +60,8 @@
 // span ending at it (the first key: linear). A key whose Z and R curves start with x1 = 99 and 15
 // would read as "physics off" (63 0F) in MMD 9; its R x1 becomes 16 instead (outside a
 // physics-off span).
-// The bones are reduced, and the frames measured, on up to 8 threads (the machine's count).
+// The bones are reduced, and the frames measured, on ReductionOptions::threads threads (default:
+// the machine's, at most 8).
 //
 // Validation: tolerance <= 0 or not finite keeps every frame; a grid with bpm <= 0 or a value
 // that is not finite counts as no grid; forced frames past the last frame are ignored.
@@ -110,6 +111,9 @@ struct ReductionOptions {
   // Keys of bones no dense track holds (passed through by name), written unchanged into both
   // the reference the error is measured against and the result.
   std::vector<formats::BoneKey> fixed_keys;
+  // Threads the bones are reduced and the frames measured on (0: the machine's, at most 8); the
+  // result is the same, bit for bit, whatever the count.
+  std::size_t threads = 0;
 };
 
 struct ReductionReport {
@@ -135,5 +139,12 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
 formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,
                                const ReductionOptions& options, ReductionReport& report,
                                const formats::VmdMotion& sections);
+
+// The same, given the dense VMD itself: `dense_vmd` must be `sections` with the bone keys
+// to_vmd(dense, model) followed by options.fixed_keys (what the converter writes with --keys
+// dense). It is taken as the reference as it is, not built again (a 5-minute dance's is 25 MB).
+formats::VmdMotion reduce_dense_vmd(const RetargetResult& dense, const MmdSkeleton& model,
+                                    const ReductionOptions& options, ReductionReport& report,
+                                    formats::VmdMotion&& dense_vmd);
 
 }  // namespace odoru::retarget

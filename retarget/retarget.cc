@@ -5,11 +5,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <numbers>
 
 #include "formats/text.h"
 #include "retarget/bone_map.h"
 #include "retarget/mmd_eval.h"
+#include "retarget/parallel.h"
 
 namespace odoru::retarget {
 namespace {
@@ -222,29 +224,31 @@ namespace {
 // after inherit, frames x bones; IK bones are moved parents first (つま先ＩＫ hangs from 足ＩＫ).
 void key_ik_bones(const MmdSkeleton& tgt, const std::vector<int>& order,
                   const std::vector<Quat>& effective, const std::vector<int>& ik_bones,
-                  const std::vector<std::vector<Vec3>>& goals, MmdTrack& track) {
+                  const std::vector<std::vector<Vec3>>& goals, MmdTrack& track, std::size_t workers) {
   const std::size_t nb = tgt.bones.size();
   std::vector<int> goal_of(nb, -1);
   for (std::size_t k = 0; k < ik_bones.size(); ++k) goal_of[ik_bones[k]] = static_cast<int>(k);
-  std::vector<Quat> world_rot(nb);
-  std::vector<Vec3> world_pos(nb);
-  for (std::size_t f = 0; f < track.frames; ++f) {
-    for (int b : order) {
-      const MmdBone& bone = tgt.bones[b];
-      const int p = bone.parent;
-      const Quat parent_rot = p >= 0 ? world_rot[p] : Quat::Identity();
-      const Vec3 parent_pos = p >= 0 ? world_pos[p] : Vec3::Zero();
-      const Vec3 rest_rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero());
-      world_rot[b] = parent_rot * effective[f * nb + b];
-      if (goal_of[b] >= 0) {
-        const Vec3& goal = goals[goal_of[b]][f];
-        track.pos(f, b) = parent_rot.conjugate() * (goal - parent_pos) - rest_rel;
-        world_pos[b] = goal;
-      } else {
-        world_pos[b] = parent_pos + parent_rot * (rest_rel + track.pos(f, b));
+  detail::parallel_blocks(track.frames, workers, 64, [&](std::size_t first, std::size_t last, std::size_t) {
+    std::vector<Quat> world_rot(nb);
+    std::vector<Vec3> world_pos(nb);
+    for (std::size_t f = first; f < last; ++f) {
+      for (int b : order) {
+        const MmdBone& bone = tgt.bones[b];
+        const int p = bone.parent;
+        const Quat parent_rot = p >= 0 ? world_rot[p] : Quat::Identity();
+        const Vec3 parent_pos = p >= 0 ? world_pos[p] : Vec3::Zero();
+        const Vec3 rest_rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero());
+        world_rot[b] = parent_rot * effective[f * nb + b];
+        if (goal_of[b] >= 0) {
+          const Vec3& goal = goals[goal_of[b]][f];
+          track.pos(f, b) = parent_rot.conjugate() * (goal - parent_pos) - rest_rel;
+          world_pos[b] = goal;
+        } else {
+          world_pos[b] = parent_pos + parent_rot * (rest_rel + track.pos(f, b));
+        }
       }
     }
-  }
+  });
   for (int b : ik_bones) track.keyed[b] = 1;
 }
 
@@ -305,7 +309,8 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
     for (std::size_t k = 0; k < ik_bones.size(); ++k) goals[k][f] = pose.position[model.bones[ik_bones[k]].ik->target];
   }
   if (options.ik && !ik_bones.empty()) {
-    key_ik_bones(model, parent_first_order(model), effective, ik_bones, goals, track);
+    key_ik_bones(model, parent_first_order(model), effective, ik_bones, goals, track,
+                 detail::worker_count(options.threads));
   } else {
     for (int b : ik_bones) track.keyed[b] = 0;
   }
@@ -532,10 +537,13 @@ SourceWorld source_world(const Skeleton& src, const Motion& motion, const Retarg
       w.rotation[j] = rot_to_mmd(w.rotation[j]);
     }
   };
-  for (std::size_t f = 0; f < motion.frames; ++f) {
-    forward_kinematics(src, motion, f, sw.frames[f]);
-    to_mmd_axes(sw.frames[f]);
-  }
+  detail::parallel_blocks(motion.frames, detail::worker_count(options.threads), 64,
+                          [&](std::size_t first, std::size_t last, std::size_t) {
+                            for (std::size_t f = first; f < last; ++f) {
+                              forward_kinematics(src, motion, f, sw.frames[f]);
+                              to_mmd_axes(sw.frames[f]);
+                            }
+                          });
   // The zero-rotation pose (every joint at its OFFSET), canonical axes.
   WorldFrame zero;
   {
@@ -852,11 +860,18 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   if (groove >= 0) track.keyed[groove] = 1;
 
   const std::vector<int> order = parent_first_order(tgt);
-  std::vector<Quat> world_rot(nb);
-  std::vector<Vec3> world_pos(nb);
-  std::vector<Quat> mapped_rot(nb);
-  std::vector<Quat> effective(nb, Quat::Identity());  // local rotation after inherit
-  std::vector<Quat> eff_all(frames * nb);              // the same for every frame
+  // One frame's working pose: each thread has its own (a frame reads none of another's).
+  struct FramePose {
+    explicit FramePose(std::size_t bones)
+        : world_rot(bones), world_pos(bones), mapped_rot(bones), effective(bones, Quat::Identity()) {}
+    std::vector<Quat> world_rot;
+    std::vector<Vec3> world_pos;
+    std::vector<Quat> mapped_rot;
+    std::vector<Quat> effective;  // local rotation after inherit
+    double lowest_toe = std::numeric_limits<double>::max();
+  };
+  const std::size_t workers = detail::worker_count(options.threads);
+  std::vector<Quat> eff_all(frames * nb);  // the local rotations after inherit, every frame
   std::vector<std::vector<Vec3>> ik_goal;  // per IK bone: world position of its chain target
   std::vector<int> ik_bones;
   for (std::size_t b = 0; b < nb; ++b)
@@ -893,7 +908,11 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   std::vector<Vec3> foot_goal(frames * legs.size());  // where a planted ankle goes
   bool measuring = false;
 
-  auto pose_frame = [&](std::size_t f) {
+  auto pose_frame = [&](std::size_t f, FramePose& fp) {
+    std::vector<Quat>& world_rot = fp.world_rot;
+    std::vector<Vec3>& world_pos = fp.world_pos;
+    std::vector<Quat>& mapped_rot = fp.mapped_rot;
+    std::vector<Quat>& effective = fp.effective;
     const WorldFrame& w = sw.frames[f];
     // World rotations of the mapped bones (independent of the model hierarchy).
     for (const Segment& s : segments) {
@@ -944,8 +963,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
         }
         world_rot[b] = (parent_rot * effective[b]).normalized();
         eff_all[f * nb + b] = effective[b];
-        if (f > 0 && key.dot(track.rot(f - 1, b)) < 0) key.coeffs() = -key.coeffs();
-        track.rot(f, b) = key;
+        track.rot(f, b) = key;  // its sign made continuous once every frame is posed
         const Vec3 rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero()) + track.pos(f, b);
         world_pos[b] = p >= 0 ? Vec3(world_pos[p] + world_rot[p] * rel) : rel;
       }
@@ -1015,13 +1033,26 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
       }
       if (moved) pose_pass();
     }
-    for (int t : t_toes) lowest_toe = std::min(lowest_toe, world_pos[t].y());
+    for (int t : t_toes) fp.lowest_toe = std::min(fp.lowest_toe, world_pos[t].y());
     for (std::size_t k = 0; k < ik_bones.size(); ++k) ik_goal[k][f] = world_pos[tgt.bones[ik_bones[k]].ik->target];
   };
 
+  // Every frame posed, in contiguous blocks on the threads; the lowest toe is the least of the
+  // blocks' (a minimum does not depend on the order it is taken in).
+  auto pose_frames = [&] {
+    std::vector<double> block_lowest;
+    std::mutex lowest_mutex;
+    detail::parallel_blocks(frames, workers, 64, [&](std::size_t first, std::size_t last, std::size_t) {
+      FramePose fp(nb);
+      for (std::size_t f = first; f < last; ++f) pose_frame(f, fp);
+      const std::lock_guard<std::mutex> lock(lowest_mutex);
+      block_lowest.push_back(fp.lowest_toe);
+    });
+    for (double low : block_lowest) lowest_toe = std::min(lowest_toe, low);
+  };
   if (options.plant_feet && !legs.empty() && root_mover >= 0) {
     measuring = true;
-    for (std::size_t f = 0; f < frames; ++f) pose_frame(f);
+    pose_frames();
     measuring = false;
     plan_body_offset(legs.size(), frames, motion.fps, body_offset, foot_goal, [&](std::size_t f, std::size_t i) {
       const WorldFrame& w = sw.frames[f];
@@ -1029,7 +1060,11 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
                         ankle_by_direction[f * legs.size() + i], w.position[legs[i].s_ankle]};
     });
   }
-  for (std::size_t f = 0; f < frames; ++f) pose_frame(f);
+  pose_frames();
+  // Keys' signs continuous: each key on the same side as the one before it (as MMD interpolates).
+  for (std::size_t f = 1; f < frames; ++f)
+    for (std::size_t b = 0; b < nb; ++b)
+      if (track.rot(f, b).dot(track.rot(f - 1, b)) < 0) track.rot(f, b).coeffs() = -track.rot(f, b).coeffs();
 
   // ---- floor: the lowest toe over the take on the model's rest toe height ----
   out.floor_shift = !mmd_source && frames > 0 && !t_toes.empty() ? t_toe_y - lowest_toe : 0;
@@ -1041,7 +1076,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     for (Vec3& g : goals) g.y() += out.floor_shift;
 
   // ---- IK bones on their targets' FK positions ----
-  if (options.ik && !ik_bones.empty()) key_ik_bones(tgt, order, eff_all, ik_bones, ik_goal, track);
+  if (options.ik && !ik_bones.empty()) key_ik_bones(tgt, order, eff_all, ik_bones, ik_goal, track, workers);
   return out;
 }
 

@@ -52,6 +52,9 @@ struct RetargetOptions {
   // lower) and the take is not put back on the floor. Off: a capture, whose floor is its lowest
   // toe over the take.
   bool source_on_mmd_ground = false;
+  // Threads the frames are posed on (0: the machine's, at most 8); the result is the same, bit
+  // for bit, whatever the count.
+  std::size_t threads = 0;
 };
 
 // A mapped bone: the model's bone and the point its direction is measured to, against the

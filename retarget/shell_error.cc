@@ -6,15 +6,6 @@
 namespace odoru::retarget {
 namespace detail {
 
-namespace {
-constexpr std::size_t kMaxWorkers = 8;
-}  // namespace
-
-std::size_t worker_count() {
-  const unsigned n = std::thread::hardware_concurrency();
-  return std::clamp<std::size_t>(n == 0 ? 1 : n, 1, kMaxWorkers);
-}
-
 struct ShellMeter::Scratch {
   explicit Scratch(const MmdSkeleton& model) : eval(model) {}
   MmdEvaluator eval;

@@ -23,6 +23,7 @@
 #include "formats/vmd.h"
 #include "retarget/mmd_eval.h"
 #include "retarget/mmd_skeleton.h"
+#include "retarget/parallel.h"
 
 namespace odoru::retarget {
 
@@ -44,28 +45,6 @@ ShellError measure_shell_error(const MmdSkeleton& model, const formats::VmdMotio
                                const formats::VmdMotion& candidate, std::size_t frames);
 
 namespace detail {
-
-// Runs fn(i, worker) for i in [0, count) on up to `workers` threads (worker = 0 .. workers - 1),
-// handing out indices one at a time.
-template <class Fn>
-void parallel_for(std::size_t count, std::size_t workers, Fn&& fn) {
-  workers = std::max<std::size_t>(1, std::min(workers, count));
-  if (workers == 1) {
-    for (std::size_t i = 0; i < count; ++i) fn(i, std::size_t{0});
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  auto run = [&](std::size_t worker) {
-    for (std::size_t i; (i = next.fetch_add(1)) < count;) fn(i, worker);
-  };
-  std::vector<std::thread> threads;
-  for (std::size_t w = 1; w < workers; ++w) threads.emplace_back(run, w);
-  run(0);
-  for (std::thread& t : threads) t.join();
-}
-
-// Threads for the reduction and the measurements: the machine's, at most 8.
-std::size_t worker_count();
 
 // The measure with the reference played once: candidates measured against it, all frames or
 // some (the key reduction re-plays only the frames whose keys changed).
