@@ -46,3 +46,8 @@ add_dependencies(preview_page_test odoru)
 # with a drum track made by the test).
 odoru_gtest(song_accept_test song_accept_test.cc)
 target_link_libraries(song_accept_test PRIVATE odoru_cli)
+
+# Issue 14: --threads 1, 2 and 3 write the same bytes (a capture and an MMD dance, styled).
+odoru_gtest(threads_test threads_test.cc)
+target_compile_definitions(threads_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+add_dependencies(threads_test odoru)
