@@ -26,3 +26,9 @@ target_compile_definitions(odoru_reduction_limits PRIVATE ODORU_SHARED_DATA="${O
 add_executable(odoru_make_long_inputs make_long_inputs.cc)
 target_link_libraries(odoru_make_long_inputs PRIVATE odoru::formats)
 target_compile_definitions(odoru_make_long_inputs PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
+
+# Each stage of the Perfume x1 conversion timed alone: read, tempo, style, retarget, reduce,
+# write (issue 14).
+add_executable(odoru_stages_bench stages_bench.cc)
+target_link_libraries(odoru_stages_bench PRIVATE odoru::expressive odoru::retarget benchmark::benchmark)
+target_compile_definitions(odoru_stages_bench PRIVATE ODORU_SHARED_DATA="${ODORU_SHARED_DATA}")
