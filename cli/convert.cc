@@ -360,7 +360,8 @@ Keys place_keys(Converted& c, const rt::MmdSkeleton& target, const ConvertOption
     for (std::size_t i = 1; i < c.style_report.segments.size(); ++i)
       ropt.forced_frames.push_back(static_cast<std::uint32_t>(c.style_report.segments[i].first));
   ropt.threads = o.threads;
-  // c.vmd is the dense conversion (to_vmd, then the bones passed by name): the reference as is.
+  // c.vmd is the dense conversion (to_vmd, then the bones passed by name): the reference as is;
+  // c.result's poses are freed once read (only its frame count and notes are used after).
   c.vmd = rt::reduce_dense_vmd(c.result, target, ropt, k.reduction, std::move(c.vmd));
   return k;
 }
@@ -499,6 +500,7 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
   fs::path blame = in;  // the file a conversion error is about
   if (f::looks_like_vmd(bytes.value())) {
     auto input = f::read_vmd(bytes.value(), warnings);
+    bytes = f::FileBytes{};  // decoded: the file's pages go back before the conversion's arrays come
     if (!input.ok()) return failed(in, input.error());
     if (auto cut = first_cut(warnings)) {
       cut->what += "; converting the rest would lose part of the dance (odoru rewrite saves what reads)";
@@ -507,7 +509,8 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
     outcome.err_text += warning_lines(in, warnings);
     converted = convert_vmd(input.value(), in, style.value(), *target, user_map.value(), o, beats, on_stage, outcome.err_text, blame);
   } else if (f::looks_like_bvh(bytes.value())) {
-    auto bvh = f::read_bvh(bytes.value(), warnings);
+    auto bvh = f::read_bvh(bytes.value(), warnings, f::BvhValues::kKeep, static_cast<unsigned>(o.threads));
+    bytes = f::FileBytes{};
     if (!bvh.ok()) return failed(in, bvh.error());
     outcome.err_text += warning_lines(in, warnings);
     converted = convert_bvh(bvh.value(), in, style.value(), *target, user_map.value(), o, beats, on_stage);

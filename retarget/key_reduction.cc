@@ -826,6 +826,11 @@ int grid_level(const BeatGrid& grid, std::uint32_t frame) {
   return -1;
 }
 
+namespace {
+
+formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model, const ReductionOptions& options,
+                          ReductionReport& report, formats::VmdMotion&& dense_vmd, MmdTrack* release);
+
 // A VMD's every section but its bone keys.
 formats::VmdMotion without_bones(const formats::VmdMotion& vmd) {
   formats::VmdMotion out;
@@ -841,6 +846,8 @@ formats::VmdMotion without_bones(const formats::VmdMotion& vmd) {
   return out;
 }
 
+}  // namespace
+
 formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& model,
                                const ReductionOptions& options, ReductionReport& report) {
   return reduce_keys(dense, model, options, report, to_vmd(dense, model));
@@ -852,12 +859,21 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
   formats::VmdMotion reference = without_bones(sections);
   reference.bones = to_vmd(dense, model).bones;
   reference.bones.insert(reference.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
-  return reduce_dense_vmd(dense, model, options, report, std::move(reference));
+  return reduce(dense, model, options, report, std::move(reference), nullptr);
 }
 
-formats::VmdMotion reduce_dense_vmd(const RetargetResult& dense, const MmdSkeleton& model,
+formats::VmdMotion reduce_dense_vmd(RetargetResult& dense, const MmdSkeleton& model,
                                     const ReductionOptions& options, ReductionReport& report,
                                     formats::VmdMotion&& dense_vmd) {
+  return reduce(dense, model, options, report, std::move(dense_vmd), &dense.track);
+}
+
+namespace {
+
+// reduce_keys with the dense VMD given; `release`: the dense track, whose poses are freed once
+// the bones' tracks hold them (a 5-minute dance's are 60 MB).
+formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model, const ReductionOptions& options,
+                          ReductionReport& report, formats::VmdMotion&& dense_vmd, MmdTrack* release) {
   report = ReductionReport{};
   const MmdTrack& dt = dense.track;
   const std::size_t frames = dt.frames;
@@ -959,6 +975,10 @@ formats::VmdMotion reduce_dense_vmd(const RetargetResult& dense, const MmdSkelet
     if (b < options.physics_off.size()) t.physics_off = options.physics_off[b];
   });
 
+  if (release) {
+    std::vector<Quat>().swap(release->rotation);
+    std::vector<Vec3>().swap(release->translation);
+  }
   // Which keyed bones move each bone.
   std::vector<std::vector<int>> movers(model.bones.size());
   for (std::size_t k = 0; k < tracks.size(); ++k)
@@ -1082,4 +1102,6 @@ formats::VmdMotion reduce_dense_vmd(const RetargetResult& dense, const MmdSkelet
   return out;
 }
 
+
+}  // namespace
 }  // namespace odoru::retarget
