@@ -62,7 +62,7 @@ GridChoice choose_grid(const rt::Skeleton& skeleton, const rt::Motion& motion, c
     return c;
   }
   if (!q.estimate) return c;
-  c.trust = ex::check_tempo(skeleton, motion);
+  c.trust = ex::check_tempo(skeleton, motion, 60, 200, q.threads);
   const ex::TempoTrust& t = *c.trust;
   if (t.trusted) {
     c.grid = ex::motion_grid(t.whole, fps);

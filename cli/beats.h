@@ -42,6 +42,7 @@ struct GridRequest {
   bool estimate = true;          // look at the motion's tempo when neither song nor bpm
   bool strength_auto = false;
   double strength = 1;           // the base of --strength auto
+  std::size_t threads = 0;       // for the motion's tempo (0: the machine's)
 };
 
 // The grid for `motion` (the 30 fps motion, on `skeleton`).

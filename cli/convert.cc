@@ -495,7 +495,7 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
     return failed(in, option_error(tr(msg::kStrengthAutoNeedsSong)));
   }
   const GridRequest beats{song ? &*song : nullptr, o.bpm, o.beat_offset, !o.dense_keys && !o.bpm, o.strength_auto,
-                          o.strength};
+                          o.strength, o.threads};
   f::Result<Converted> converted = f::Diagnostic{};
   fs::path blame = in;  // the file a conversion error is about
   if (f::looks_like_vmd(bytes.value())) {

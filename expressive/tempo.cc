@@ -1,5 +1,7 @@
 #include "expressive/tempo.h"
 
+#include "retarget/parallel.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -594,9 +596,8 @@ TempoEstimate estimate_tempo(const retarget::Skeleton& skeleton, const retarget:
 namespace odoru::expressive {
 
 TempoTrust check_tempo(const retarget::Skeleton& skeleton, const retarget::Motion& motion, double min_bpm,
-                       double max_bpm) {
+                       double max_bpm, std::size_t threads) {
   TempoTrust t;
-  t.whole = estimate_tempo(skeleton, motion, min_bpm, max_bpm);
   const std::size_t half = motion.frames / 2;
   auto part = [&](std::size_t first, std::size_t count) {
     retarget::Motion m;
@@ -609,8 +610,15 @@ TempoTrust check_tempo(const retarget::Skeleton& skeleton, const retarget::Motio
       }
     return estimate_tempo(skeleton, m, min_bpm, max_bpm);
   };
-  t.first_half = part(0, half);
-  t.second_half = part(half, motion.frames - half);
+  // Three independent estimates: the whole on one thread, the halves (half as long) on another.
+  retarget::detail::parallel_for(2, retarget::detail::worker_count(threads), [&](std::size_t i, std::size_t) {
+    if (i == 0) {
+      t.whole = estimate_tempo(skeleton, motion, min_bpm, max_bpm);
+    } else {
+      t.first_half = part(0, half);
+      t.second_half = part(half, motion.frames - half);
+    }
+  });
   // A half too short to give any estimate (bpm 0) cannot contradict the whole; one that gives
   // another tempo does. At least one half must confirm it.
   auto agrees = [&](const TempoEstimate& e) { return t.whole.bpm > 0 && std::abs(e.bpm / t.whole.bpm - 1) <= 0.02; };

@@ -97,8 +97,10 @@ struct TempoTrust {
   bool halves_agree = false;  // each half within +-2 % of the whole or without an estimate, not both without
   bool trusted = false;       // halves_agree and whole.confidence >= kTrustedConfidence
 };
+// The whole and the halves are estimated side by side on up to `threads` threads (0: the
+// machine's), the answer the same whatever the count.
 TempoTrust check_tempo(const retarget::Skeleton& skeleton, const retarget::Motion& motion,
-                       double min_bpm = 60, double max_bpm = 200);
+                       double min_bpm = 60, double max_bpm = 200, std::size_t threads = 0);
 
 // The motion estimate as a beat grid (constant; frames at 30 fps from the motion's fps).
 retarget::BeatGrid motion_grid(const TempoEstimate& t, double fps);
