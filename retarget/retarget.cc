@@ -1087,6 +1087,11 @@ formats::VmdMotion to_vmd(const RetargetResult& r, const MmdSkeleton& tgt) {
   const MmdTrack& t = r.track;
   const auto linear = formats::BoneInterpolation::make(
       {formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier, formats::kLinearBezier});
+  // One key per keyed bone and frame, the array sized once (a 5-minute dance's is 25 MB: grown
+  // by doubling it was copied over and over, and briefly held twice).
+  std::size_t keyed = 0;
+  for (std::size_t b = 0; b < t.bones; ++b) keyed += t.keyed[b] ? 1 : 0;
+  vmd.bones.reserve(keyed * t.frames);
   for (std::size_t b = 0; b < t.bones; ++b) {
     if (!t.keyed[b]) continue;
     const auto name = text::to_field<15>(tgt.bones[b].name_cp932);
