@@ -13,7 +13,7 @@
 //   ik = true
 //   model = "C:/MMD/model.pmx"   # used when no model is dropped or given
 //   lang = "ja"          # or "en"; absent: the system's language
-//   threads = 0          # files converted at once in a drop; 0: one per core
+//   threads = 0          # files converted at once in a drop, else threads in a conversion; 0: one per core
 //   preview = true       # a drop also writes <stem>_preview.html beside the outputs (odoru preview)
 //   song = "song.wav"    # the song (WAV/FLAC/Ogg) the keys go on the beats of (issue 12)
 #pragma once
