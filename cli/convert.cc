@@ -184,6 +184,7 @@ f::Result<Converted> convert_vmd(const f::VmdMotion& input, const fs::path& in, 
   c.styled = !expressive::is_identity(preset, o.strength);
   rt::RetargetOptions ro;
   ro.ik = o.ik;
+  ro.threads = o.threads;
   expressive::StyleOptions filter_options = style_options(o.strength, o.part, o.bpm, o.beat_offset);
   if (on_stage) on_stage(Stage::kRetarget);
   c.source_line = tr(msg::kSourceVmd, f::path_utf8(in), input.bones.size(), f::last_frame(input));
@@ -318,6 +319,7 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
   const std::string calibration = calibration_line(source, o);
   rt::RetargetOptions ro;
   ro.ik = o.ik;
+  ro.threads = o.threads;
   ro.plant_feet = !o.feet_follow;
   const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0, o.smooth);
   if (o.rest_frame) {
@@ -365,7 +367,10 @@ Keys place_keys(Converted& c, const rt::MmdSkeleton& target, const ConvertOption
   if (c.styled && !c.vmd_input)
     for (std::size_t i = 1; i < c.style_report.segments.size(); ++i)
       ropt.forced_frames.push_back(static_cast<std::uint32_t>(c.style_report.segments[i].first));
-  c.vmd = rt::reduce_keys(c.result, target, ropt, k.reduction, c.vmd);
+  ropt.threads = o.threads;
+  // c.vmd is the dense conversion (to_vmd, then the bones passed by name): the reference as is;
+  // c.result's poses are freed once read (only its frame count and notes are used after).
+  c.vmd = rt::reduce_dense_vmd(c.result, target, ropt, k.reduction, std::move(c.vmd));
   return k;
 }
 
@@ -498,11 +503,12 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
     return failed(in, option_error(tr(msg::kStrengthAutoNeedsSong)));
   }
   const GridRequest beats{song ? &*song : nullptr, o.bpm, o.beat_offset, !o.dense_keys && !o.bpm, o.strength_auto,
-                          o.strength};
+                          o.strength, o.threads};
   f::Result<Converted> converted = f::Diagnostic{};
   fs::path blame = in;  // the file a conversion error is about
   if (f::looks_like_vmd(bytes.value())) {
     auto input = f::read_vmd(bytes.value(), warnings);
+    bytes = f::FileBytes{};  // decoded: the file's pages go back before the conversion's arrays come
     if (!input.ok()) return failed(in, input.error());
     if (auto cut = first_cut(warnings)) {
       cut->what += "; converting the rest would lose part of the dance (odoru rewrite saves what reads)";
@@ -511,7 +517,8 @@ ConvertOutcome convert_one(const fs::path& in, const fs::path& out, const Conver
     outcome.err_text += warning_lines(in, warnings);
     converted = convert_vmd(input.value(), in, style.value(), *target, user_map.value(), o, beats, on_stage, outcome.err_text, blame);
   } else if (f::looks_like_bvh(bytes.value())) {
-    auto bvh = f::read_bvh(bytes.value(), warnings);
+    auto bvh = f::read_bvh(bytes.value(), warnings, f::BvhValues::kKeep, static_cast<unsigned>(o.threads));
+    bytes = f::FileBytes{};
     if (!bvh.ok()) return failed(in, bvh.error());
     outcome.err_text += warning_lines(in, warnings);
     converted = convert_bvh(bvh.value(), in, style.value(), *target, user_map.value(), o, beats, on_stage);

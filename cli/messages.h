@@ -273,6 +273,13 @@ inline constexpr Text kStrengthAutoNeedsSong{"--strength auto needs a song (--so
 // Issue 16 (session 6): a styled MMD dance keeps the timing where its keys switch physics off.
 inline constexpr Text kPhysicsTimingHeld{"timing kept as keyed in {} segments, where physics is off (frames {}): the physics switches stay at their frames",
                                          "物理演算 OFF の区間（フレーム {1}）を含む {0} 区間はタイミングを変えず、物理演算の切り替えは元のフレームのまま"};
+
+// Issue 14: threads.
+inline constexpr Text kHelpThreads{
+    "Threads (0: one per core): a conversion splits its frames and bones across them (the output is the same, "
+    "byte for byte, with any count); a batch (drag and drop) converts that many files at once, sharing them",
+    "スレッド数（0: コア数）。変換はフレームとボーンをこの数のスレッドに分けて処理します（出力はスレッド数によらずバイト単位で同じ）。"
+    "一括変換（ドラッグ＆ドロップ）では同時にこの数のファイルを変換し、スレッドを分け合います"};
 }  // namespace msg
 
 }  // namespace odoru::cli
