@@ -373,6 +373,264 @@ void learn_posture(const r::Skeleton& natural_skel, const r::Motion& natural, co
 }
 
 }  // namespace
+namespace {
+
+// Steps 2-4 and 6's inputs: both knees' interior angles of both takes on the Natural's frames
+// (the styled take after step 0), and the Natural's extrema.
+struct KneeCurves {
+  std::array<std::vector<double>, 2> natural, styled;  // [0] left, [1] right, degrees
+  std::array<KneeExtrema, 2> natural_extrema;
+};
+
+// What steps 2-4 leave for step 5: the used segments' amounts (frames) and peaks (fractions), and
+// the mean displacement profile's sum (x = 0..1 in 1 % steps, frames, each segment's signed by
+// its own letter).
+struct SegmentTimings {
+  std::vector<double> amounts, peaks;
+  std::vector<double> profile = std::vector<double>(101, 0.0);
+  std::size_t profile_count = 0;
+};
+
+// The Natural frames inside step 0's overlap.
+struct Overlap {
+  std::size_t first = 0, last = 0;
+  bool inside(const Segment& seg) const { return uz(seg.first) >= first && uz(seg.last) <= last; }
+};
+
+// Steps 2-4 on one segment: DTW of the styled right knee `sty_knee` against the Natural's
+// `nat_knee` (each min-max normalised over the segment, upsampled), the stall rule, the warp.
+// Fills `ls` and rep.warp over the segment; returns the upsampled warp m (styled sample -> Natural
+// sample, ends exact) and its factor, or an empty warp when the segment cannot be aligned.
+std::vector<double> align_one_segment(const std::vector<double>& nat_knee, const std::vector<double>& sty_knee,
+                                      const Overlap& overlap, double fps, const LearnOptions& o, LearnSegment& ls,
+                                      LearnReport& rep, int* factor_out) {
+  const Segment& seg = ls.segment;
+  const int len = seg.length();
+  double range_n = 0, range_s = 0;
+  const Eigen::MatrixXd n_norm = normalised_slice(nat_knee, seg, &range_n);
+  const Eigen::MatrixXd s_norm = normalised_slice(sty_knee, seg, &range_s);
+  if (len < 4 || range_n < o.min_range_deg || range_s < o.min_range_deg || !overlap.inside(seg)) {
+    ls.used = false;
+    return {};
+  }
+  int factor = std::max(1, o.upsample);
+  while (factor > 1 && len * factor + 1 > o.max_upsampled) --factor;
+  const Eigen::MatrixXd a = upsample_cubic(s_norm, factor);  // a: styled (output)
+  const Eigen::MatrixXd b = upsample_cubic(n_norm, factor);  // b: natural (input)
+  DtwOptions dopt;
+  dopt.band = o.band_seconds > 0 ? o.band_seconds * fps * factor : -1;
+  DtwResult d = dtw(a, b, dopt);
+  ls.dtw_cost = d.cost;
+  const std::vector<double> a_raw = column(upsample_cubic(raw_slice(sty_knee, seg), factor));
+  const std::vector<double> b_raw = column(upsample_cubic(raw_slice(nat_knee, seg), factor));
+  ls.stalls = apply_stall_rule(d.path, a_raw, b_raw, fps * factor, o);
+  rep.stalls += ls.stalls;
+  const int samples = len * factor + 1;
+  std::vector<double> m = measured_warp(d.path, samples);
+  m.front() = 0;  // non-decreasing already, and never past samples - 1 (the same length)
+  m.back() = samples - 1;
+  // d(t) in frames, its largest size and where it is.
+  double best = 0, best_signed = 0;
+  int best_at = 0;
+  for (int i = 0; i < samples; ++i) {
+    const double disp = (m[uz(i)] - i) / factor;
+    if (std::abs(disp) > best) {
+      best = std::abs(disp);
+      best_signed = disp;
+      best_at = i;
+    }
+  }
+  ls.amount_frames = best;
+  ls.signed_amount = best_signed;
+  ls.peak_fraction = static_cast<double>(best_at) / (samples - 1);
+  const int quarter = std::max(1, (samples - 1) / 4);
+  ls.start_slope = m[uz(quarter)] / quarter;
+  ls.letter = ls.start_slope > 1 ? 'A' : 'B';
+  for (int f = seg.first; f <= seg.last; ++f)
+    rep.warp[uz(f)] = seg.first + m[uz((f - seg.first) * factor)] / factor;  // ends exact
+  *factor_out = factor;
+  return m;
+}
+
+// Steps 2-4 over every segment on `sty_knee` (the styled right knee, possibly with the ratio
+// undone): fills rep.per_segment, rep.warp and rep.stalls afresh.
+SegmentTimings align_segments(const std::vector<double>& nat_knee, const std::vector<double>& sty_knee,
+                              const Overlap& overlap, double fps, const LearnOptions& o, LearnReport& rep) {
+  SegmentTimings st;
+  rep.per_segment.clear();
+  rep.stalls = 0;
+  rep.warp.resize(rep.frames);
+  for (std::size_t f = 0; f < rep.frames; ++f) rep.warp[f] = dbl(f);
+  for (const Segment& seg : rep.segments) {
+    LearnSegment ls;
+    ls.segment = seg;
+    int factor = 1;
+    const std::vector<double> m = align_one_segment(nat_knee, sty_knee, overlap, fps, o, ls, rep, &factor);
+    if (!m.empty()) {
+      const int samples = static_cast<int>(m.size());
+      st.amounts.push_back(ls.amount_frames);
+      st.peaks.push_back(ls.peak_fraction);
+      // The displacement as a profile over the segment (x = 0..1 in 1 % steps), signed so that
+      // the segment's own letter counts positive (A ahead, B behind), for the mean profile.
+      const double sign = ls.letter == 'A' ? 1.0 : -1.0;
+      for (std::size_t j = 0; j < st.profile.size(); ++j) {
+        const double at = dbl(j) / dbl(st.profile.size() - 1) * (samples - 1);
+        const int i0 = std::min(samples - 2, static_cast<int>(at));
+        const double u = at - i0;
+        const double d0 = m[uz(i0)] - i0, d1 = m[uz(i0 + 1)] - (i0 + 1);
+        st.profile[j] += sign * (d0 + u * (d1 - d0)) / factor;
+      }
+      ++st.profile_count;
+    }
+    rep.per_segment.push_back(ls);
+  }
+  return st;
+}
+
+// Styled time whose warp value is `t` (the warp is non-decreasing), linear between frames.
+double styled_time_of(const std::vector<double>& warp, double t) {
+  const auto it = std::lower_bound(warp.begin(), warp.end(), t);
+  if (it == warp.begin()) return 0.0;
+  if (it == warp.end()) return dbl(warp.size() - 1);
+  const std::size_t f = static_cast<std::size_t>(it - warp.begin());
+  const double w1 = warp[f], w0 = warp[f - 1];
+  return w1 > w0 ? dbl(f - 1) + (t - w0) / (w1 - w0) : dbl(f);
+}
+
+// Step 6: the knee ratio at each of the Natural's bends inside the overlap (rep.bends afresh).
+void measure_bends(const KneeCurves& k, const Overlap& overlap, const LearnOptions& o, LearnReport& rep) {
+  const std::size_t frames = rep.frames;
+  rep.bends.clear();
+  for (int side = 0; side < 2; ++side) {
+    const std::vector<double>& na = k.natural[uz(side)];
+    const std::vector<double>& sa = k.styled[uz(side)];
+    for (std::size_t mn : k.natural_extrema[uz(side)].minima) {
+      if (na[mn] > o.bend_max_deg || na[mn] <= 0 || mn < overlap.first || mn > overlap.last) continue;
+      LearnBend bend;
+      bend.side = side;
+      bend.frame = mn;
+      bend.natural_deg = na[mn];
+      bend.styled_time = styled_time_of(rep.warp, dbl(mn));
+      const std::size_t f0 = std::min(frames - 1, static_cast<std::size_t>(std::floor(bend.styled_time)));
+      const std::size_t f1 = std::min(frames - 1, f0 + 1);
+      const double u = bend.styled_time - dbl(f0);
+      bend.styled_deg = sa[f0] + (f1 > f0 ? u * (sa[f1] - sa[f0]) : 0.0);
+      bend.ratio = bend.styled_deg / bend.natural_deg;
+      rep.bends.push_back(bend);
+    }
+  }
+}
+
+// Step 2b: the styled right knee with the measured ratio undone: styled(t) / r(w(t)), r the ratio
+// profile on Natural time (each bend's own ratio at its minimum, 1 at the maxima and at minima
+// that are not bends, linear in frame count between, held beyond the first and last).
+std::vector<double> unscaled_right_knee(const KneeCurves& k, const LearnOptions& o, const LearnReport& rep) {
+  std::vector<std::pair<double, double>> keys;  // (natural frame, ratio)
+  for (const LearnBend& b : rep.bends)
+    if (b.side == 1) keys.push_back({dbl(b.frame), b.ratio});
+  for (std::size_t mx : k.natural_extrema[1].maxima) keys.push_back({dbl(mx), 1.0});
+  for (std::size_t mn : k.natural_extrema[1].minima)
+    if (k.natural[1][mn] > o.bend_max_deg) keys.push_back({dbl(mn), 1.0});
+  std::sort(keys.begin(), keys.end());
+  auto ratio_at = [&](double t) {
+    if (keys.empty()) return 1.0;
+    if (t <= keys.front().first) return keys.front().second;
+    if (t >= keys.back().first) return keys.back().second;
+    const auto it = std::upper_bound(keys.begin(), keys.end(), std::pair<double, double>(t, 1e300));
+    const auto& [t1, r1] = *it;
+    const auto& [t0, r0] = *(it - 1);
+    return t1 > t0 ? r0 + (t - t0) / (t1 - t0) * (r1 - r0) : r1;
+  };
+  std::vector<double> out = k.styled[1];
+  for (std::size_t f = 0; f < rep.frames; ++f) out[f] /= std::max(0.05, ratio_at(rep.warp[f]));
+  return out;
+}
+
+// Step 5 (see the top of learn.h): the preset's timing from the per-segment results.
+TimingParams choose_timing(const SegmentTimings& st, double fps, const LearnOptions& o, LearnReport& rep) {
+  // ---- 5. the timing parameters ----
+  std::size_t agree_a = 0, agree_b = 0;
+  for (std::size_t k = 0; k < rep.per_segment.size(); ++k) {
+    const LearnSegment& ls = rep.per_segment[k];
+    if (!ls.used) continue;
+    const char a_first = k % 2 == 0 ? 'A' : 'B';
+    (ls.letter == a_first ? agree_a : agree_b) += 1;
+  }
+  bool start_b = agree_b > agree_a;
+  if (agree_a == agree_b) {
+    for (std::size_t k = 0; k < rep.per_segment.size(); ++k)
+      if (rep.per_segment[k].used) {
+        const bool letter_b = rep.per_segment[k].letter == 'B';
+        start_b = (k % 2 == 0) == letter_b;
+        break;
+      }
+  }
+  TimingParams timing;
+  timing.start_with_b = start_b;
+  for (std::size_t k = 0; k < rep.per_segment.size(); ++k) {
+    LearnSegment& ls = rep.per_segment[k];
+    if (!ls.used) ls.letter = filter_letter(filter_for(k, timing));
+    rep.letters += ls.letter;
+  }
+  rep.median_amount_frames = quantile(st.amounts, 0.5);
+  rep.median_peak_fraction = std::clamp(quantile(st.peaks, 0.5), 0.05, 0.95);
+  {
+    // The mean profile's peak, refined by a parabola through its neighbours.
+    std::size_t j = 5;
+    for (std::size_t k = 5; k <= 95; ++k)
+      if (st.profile[k] > st.profile[j]) j = k;
+    double peak = dbl(j) / 100;
+    const double den = st.profile[j - 1] - 2 * st.profile[j] + st.profile[j + 1];
+    if (den < 0) peak += 0.01 * std::clamp(0.5 * (st.profile[j - 1] - st.profile[j + 1]) / den, -0.5, 0.5);
+    rep.profile_peak_fraction = peak;
+  }
+  rep.amount_frames = rep.median_amount_frames;
+  rep.peak_fraction = rep.median_peak_fraction;
+  if (o.timing_fit == LearnOptions::TimingFit::kProfile) {
+    rep.peak_fraction = std::clamp(rep.profile_peak_fraction, 0.05, 0.95);
+    // Checked against the measured warp: when the alternation does not explain it better than
+    // no warp at all, the least-squares fit takes over.
+    TimingParams t;
+    t.amount_seconds = rep.amount_frames / fps;
+    t.peak_fraction = rep.peak_fraction;
+    t.min_rate = timing.min_rate;
+    t.start_with_b = start_b;
+    const std::vector<double> w = timing_warp(rep.segments, fps, t);
+    double sq = 0, id = 0;
+    std::size_t n = 0;
+    for (const LearnSegment& ls : rep.per_segment)
+      if (ls.used)
+        for (int f = ls.segment.first; f <= ls.segment.last; ++f, ++n) {
+          sq += std::pow(rep.warp[uz(f)] - w[uz(f)], 2);
+          id += std::pow(rep.warp[uz(f)] - f, 2);
+        }
+    rep.timing_rms_fit = n ? std::sqrt(sq / dbl(n)) : 0;
+    rep.timing_rms_identity = n ? std::sqrt(id / dbl(n)) : 0;
+    rep.timing_fallback = rep.timing_rms_fit >= rep.timing_rms_identity;
+  }
+  if (o.timing_fit == LearnOptions::TimingFit::kLeastSquares || rep.timing_fallback) {
+    const TimingFit fit = fit_timing(rep, fps, timing.min_rate);
+    rep.amount_frames = fit.amount_frames;
+    rep.peak_fraction = fit.peak_fraction;
+    start_b = fit.start_with_b;
+    rep.timing_rms_identity = fit.rms_identity;
+    rep.timing_rms_fit = fit.rms_fit;
+  }
+  // A warp that explains less than `min_timing_explained` of the measured displacement's variance
+  // is not the style's timing (a walk's per-segment wobble): measured and reported, not applied.
+  rep.timing_explained = rep.timing_rms_identity > 0
+                             ? 1 - std::pow(rep.timing_rms_fit / rep.timing_rms_identity, 2) : 0.0;
+  if (o.timing_fit != LearnOptions::TimingFit::kMedians && rep.timing_explained < o.min_timing_explained)
+    rep.amount_frames = 0;
+  rep.start_with_b = start_b;
+  timing.start_with_b = start_b;
+  timing.amount_seconds = std::clamp(rep.amount_frames / fps, 0.0, 1.0);
+  timing.peak_fraction = rep.peak_fraction;
+  return timing;
+}
+
+}  // namespace
+
 
 formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const r::Motion& natural,
                                          const r::Skeleton& styled_skel, const r::Motion& styled,
@@ -418,255 +676,40 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
     rep.global.last = frames - 1;
   }
   const r::Motion& sty_motion = align_globally ? aligned_storage : styled;
-  const std::size_t valid_first = rep.global.first, valid_last = rep.global.last;
-  auto inside = [&](const Segment& seg) {
-    return uz(seg.first) >= valid_first && uz(seg.last) <= valid_last;
-  };
+  const Overlap overlap{rep.global.first, rep.global.last};
 
   // ---- 1. segments from the Natural's Weight Effort ----
   const std::vector<double> gamma = paper_weights(natural_skel);
   rep.weight_effort = weight_effort_euler(natural_skel, natural, gamma, o.euler_orders);
   rep.segments = find_segments(rep.weight_effort, fps, o.segments);
 
-  // ---- 2-4. per segment: DTW on the right knee, stall rule, warp ----
-  // The knee angles of both takes, and the Natural's extrema (step 6 and the ratio profile).
-  std::array<std::vector<double>, 2> nat_angle, sty_angle;
-  std::array<KneeExtrema, 2> nat_ext;
+  // ---- 2-4 and 6. per segment: DTW on the right knee, stall rule, warp; the knee ratio ----
+  KneeCurves knees;
   for (int side = 0; side < 2; ++side) {
     const Side sd = side == 0 ? Side::kLeft : Side::kRight;
-    nat_angle[uz(side)] = knee_angle(natural_skel, natural, sd);
-    sty_angle[uz(side)] = knee_angle(styled_skel, sty_motion, sd);
-    nat_ext[uz(side)] = find_extrema(nat_angle[uz(side)], o.hysteresis_deg);
+    knees.natural[uz(side)] = knee_angle(natural_skel, natural, sd);
+    knees.styled[uz(side)] = knee_angle(styled_skel, sty_motion, sd);
+    knees.natural_extrema[uz(side)] = find_extrema(knees.natural[uz(side)], o.hysteresis_deg);
   }
-  const std::vector<double>& nat_knee = nat_angle[1];
-
-  // Aligns every segment on `sty_knee` (the Styled right knee, possibly with the ratio undone):
-  // fills rep.per_segment and rep.warp. Returns the used segments' amounts and peaks.
-  std::vector<double> amounts, peaks;
-  std::vector<double> profile(101, 0.0);
-  std::size_t profile_count = 0;
-  auto align = [&](const std::vector<double>& sty_knee) {
-    std::fill(profile.begin(), profile.end(), 0.0);
-    profile_count = 0;
-    rep.per_segment.clear();
-    rep.stalls = 0;
-    amounts.clear();
-    peaks.clear();
-    rep.warp.resize(frames);
-    for (std::size_t f = 0; f < frames; ++f) rep.warp[f] = dbl(f);
-    for (const Segment& seg : rep.segments) {
-      LearnSegment ls;
-      ls.segment = seg;
-      const int len = seg.length();
-      double range_n = 0, range_s = 0;
-      const Eigen::MatrixXd n_norm = normalised_slice(nat_knee, seg, &range_n);
-      const Eigen::MatrixXd s_norm = normalised_slice(sty_knee, seg, &range_s);
-      if (len < 4 || range_n < o.min_range_deg || range_s < o.min_range_deg || !inside(seg)) {
-        ls.used = false;
-        rep.per_segment.push_back(ls);
-        continue;
-      }
-      int factor = std::max(1, o.upsample);
-      while (factor > 1 && len * factor + 1 > o.max_upsampled) --factor;
-      const Eigen::MatrixXd a = upsample_cubic(s_norm, factor);  // a: styled (output)
-      const Eigen::MatrixXd b = upsample_cubic(n_norm, factor);  // b: natural (input)
-      DtwOptions dopt;
-      dopt.band = o.band_seconds > 0 ? o.band_seconds * fps * factor : -1;
-      DtwResult d = dtw(a, b, dopt);
-      ls.dtw_cost = d.cost;
-      const std::vector<double> a_raw = column(upsample_cubic(raw_slice(sty_knee, seg), factor));
-      const std::vector<double> b_raw = column(upsample_cubic(raw_slice(nat_knee, seg), factor));
-      ls.stalls = apply_stall_rule(d.path, a_raw, b_raw, fps * factor, o);
-      rep.stalls += ls.stalls;
-      const int samples = len * factor + 1;
-      std::vector<double> m = measured_warp(d.path, samples);
-      m.front() = 0;  // non-decreasing already, and never past samples - 1 (the same length)
-      m.back() = samples - 1;
-      // d(t) in frames, its largest size and where it is.
-      double best = 0, best_signed = 0;
-      int best_at = 0;
-      for (int i = 0; i < samples; ++i) {
-        const double disp = (m[uz(i)] - i) / factor;
-        if (std::abs(disp) > best) {
-          best = std::abs(disp);
-          best_signed = disp;
-          best_at = i;
-        }
-      }
-      ls.amount_frames = best;
-      ls.signed_amount = best_signed;
-      ls.peak_fraction = static_cast<double>(best_at) / (samples - 1);
-      const int quarter = std::max(1, (samples - 1) / 4);
-      ls.start_slope = m[uz(quarter)] / quarter;
-      ls.letter = ls.start_slope > 1 ? 'A' : 'B';
-      for (int f = seg.first; f <= seg.last; ++f)
-        rep.warp[uz(f)] = seg.first + m[uz((f - seg.first) * factor)] / factor;  // ends exact
-      amounts.push_back(best);
-      peaks.push_back(ls.peak_fraction);
-      // The displacement as a profile over the segment (x = 0..1 in 1 % steps), signed so that
-      // the segment's own letter counts positive (A ahead, B behind), for the mean profile.
-      const double sign = ls.letter == 'A' ? 1.0 : -1.0;
-      for (std::size_t j = 0; j < profile.size(); ++j) {
-        const double at = dbl(j) / dbl(profile.size() - 1) * (samples - 1);
-        const int i0 = std::min(samples - 2, static_cast<int>(at));
-        const double u = at - i0;
-        const double d0 = m[uz(i0)] - i0, d1 = m[uz(i0 + 1)] - (i0 + 1);
-        profile[j] += sign * (d0 + u * (d1 - d0)) / factor;
-      }
-      ++profile_count;
-      rep.per_segment.push_back(ls);
-    }
-  };
-
-  // ---- 6 (used in the iterations too). The knee ratio at the Natural's bends ----
-  // Styled time whose warp value is `t` (the warp is non-decreasing), linear between frames.
-  auto styled_time_of = [&](double t) {
-    const auto it = std::lower_bound(rep.warp.begin(), rep.warp.end(), t);
-    if (it == rep.warp.begin()) return 0.0;
-    if (it == rep.warp.end()) return dbl(frames - 1);
-    const std::size_t f = static_cast<std::size_t>(it - rep.warp.begin());
-    const double w1 = rep.warp[f], w0 = rep.warp[f - 1];
-    return w1 > w0 ? dbl(f - 1) + (t - w0) / (w1 - w0) : dbl(f);
-  };
-  auto measure_bends = [&] {
-    rep.bends.clear();
-    for (int side = 0; side < 2; ++side) {
-      const std::vector<double>& na = nat_angle[uz(side)];
-      const std::vector<double>& sa = sty_angle[uz(side)];
-      for (std::size_t mn : nat_ext[uz(side)].minima) {
-        if (na[mn] > o.bend_max_deg || na[mn] <= 0 || mn < valid_first || mn > valid_last) continue;
-        LearnBend bend;
-        bend.side = side;
-        bend.frame = mn;
-        bend.natural_deg = na[mn];
-        bend.styled_time = styled_time_of(dbl(mn));
-        const std::size_t f0 = std::min(frames - 1, static_cast<std::size_t>(std::floor(bend.styled_time)));
-        const std::size_t f1 = std::min(frames - 1, f0 + 1);
-        const double u = bend.styled_time - dbl(f0);
-        bend.styled_deg = sa[f0] + (f1 > f0 ? u * (sa[f1] - sa[f0]) : 0.0);
-        bend.ratio = bend.styled_deg / bend.natural_deg;
-        rep.bends.push_back(bend);
-      }
-    }
-  };
-  // The Styled right knee with the measured ratio undone: styled(t) / r(w(t)), r the ratio
-  // profile on Natural time (each bend's own ratio at its minimum, 1 at the maxima and at
-  // minima that are not bends, linear in frame count between, held beyond the first and last).
-  auto unscaled_right_knee = [&] {
-    std::vector<std::pair<double, double>> keys;  // (natural frame, ratio)
-    for (const LearnBend& b : rep.bends)
-      if (b.side == 1) keys.push_back({dbl(b.frame), b.ratio});
-    for (std::size_t mx : nat_ext[1].maxima) keys.push_back({dbl(mx), 1.0});
-    for (std::size_t mn : nat_ext[1].minima)
-      if (nat_knee[mn] > o.bend_max_deg) keys.push_back({dbl(mn), 1.0});
-    std::sort(keys.begin(), keys.end());
-    auto ratio_at = [&](double t) {
-      if (keys.empty()) return 1.0;
-      if (t <= keys.front().first) return keys.front().second;
-      if (t >= keys.back().first) return keys.back().second;
-      const auto it = std::upper_bound(keys.begin(), keys.end(), std::pair<double, double>(t, 1e300));
-      const auto& [t1, r1] = *it;
-      const auto& [t0, r0] = *(it - 1);
-      return t1 > t0 ? r0 + (t - t0) / (t1 - t0) * (r1 - r0) : r1;
-    };
-    std::vector<double> out = sty_angle[1];
-    for (std::size_t f = 0; f < frames; ++f) out[f] /= std::max(0.05, ratio_at(rep.warp[f]));
-    return out;
-  };
-
-  align(sty_angle[1]);
-  if (amounts.empty())
+  const std::vector<double>& nat_knee = knees.natural[1];
+  SegmentTimings st = align_segments(nat_knee, knees.styled[1], overlap, fps, o, rep);
+  if (st.amounts.empty())
     return learn_error(fmt::format("no segment of {} could be aligned: the right knee moves less than {:g} degrees "
                                    "in each of its {} segments",
                                    o.natural_label, o.min_range_deg, rep.segments.size()));
-  measure_bends();
+  measure_bends(knees, overlap, o, rep);
   if (rep.bends.empty())
     return learn_error(fmt::format("{} has no knee bend (a minimum of the knee angle at or below {:g} degrees) to "
                                    "measure the knee ratio at",
                                    o.natural_label, o.bend_max_deg));
   for (int it = 0; it < o.undo_ratio_iterations; ++it) {
-    align(unscaled_right_knee());
-    measure_bends();
+    st = align_segments(nat_knee, unscaled_right_knee(knees, o, rep), overlap, fps, o, rep);
+    measure_bends(knees, overlap, o, rep);
   }
 
   // ---- 5. the timing parameters ----
-  std::size_t agree_a = 0, agree_b = 0;
-  for (std::size_t k = 0; k < rep.per_segment.size(); ++k) {
-    const LearnSegment& ls = rep.per_segment[k];
-    if (!ls.used) continue;
-    const char a_first = k % 2 == 0 ? 'A' : 'B';
-    (ls.letter == a_first ? agree_a : agree_b) += 1;
-  }
-  bool start_b = agree_b > agree_a;
-  if (agree_a == agree_b) {
-    for (std::size_t k = 0; k < rep.per_segment.size(); ++k)
-      if (rep.per_segment[k].used) {
-        const bool letter_b = rep.per_segment[k].letter == 'B';
-        start_b = (k % 2 == 0) == letter_b;
-        break;
-      }
-  }
-  TimingParams timing;
-  timing.start_with_b = start_b;
-  for (std::size_t k = 0; k < rep.per_segment.size(); ++k) {
-    LearnSegment& ls = rep.per_segment[k];
-    if (!ls.used) ls.letter = filter_letter(filter_for(k, timing));
-    rep.letters += ls.letter;
-  }
-  rep.median_amount_frames = quantile(amounts, 0.5);
-  rep.median_peak_fraction = std::clamp(quantile(peaks, 0.5), 0.05, 0.95);
-  {
-    // The mean profile's peak, refined by a parabola through its neighbours.
-    std::size_t j = 5;
-    for (std::size_t k = 5; k <= 95; ++k)
-      if (profile[k] > profile[j]) j = k;
-    double peak = dbl(j) / 100;
-    const double den = profile[j - 1] - 2 * profile[j] + profile[j + 1];
-    if (den < 0) peak += 0.01 * std::clamp(0.5 * (profile[j - 1] - profile[j + 1]) / den, -0.5, 0.5);
-    rep.profile_peak_fraction = peak;
-  }
-  rep.amount_frames = rep.median_amount_frames;
-  rep.peak_fraction = rep.median_peak_fraction;
-  if (o.timing_fit == LearnOptions::TimingFit::kProfile) {
-    rep.peak_fraction = std::clamp(rep.profile_peak_fraction, 0.05, 0.95);
-    // Checked against the measured warp: when the alternation does not explain it better than
-    // no warp at all, the least-squares fit takes over.
-    TimingParams t;
-    t.amount_seconds = rep.amount_frames / fps;
-    t.peak_fraction = rep.peak_fraction;
-    t.min_rate = timing.min_rate;
-    t.start_with_b = start_b;
-    const std::vector<double> w = timing_warp(rep.segments, fps, t);
-    double sq = 0, id = 0;
-    std::size_t n = 0;
-    for (const LearnSegment& ls : rep.per_segment)
-      if (ls.used)
-        for (int f = ls.segment.first; f <= ls.segment.last; ++f, ++n) {
-          sq += std::pow(rep.warp[uz(f)] - w[uz(f)], 2);
-          id += std::pow(rep.warp[uz(f)] - f, 2);
-        }
-    rep.timing_rms_fit = n ? std::sqrt(sq / dbl(n)) : 0;
-    rep.timing_rms_identity = n ? std::sqrt(id / dbl(n)) : 0;
-    rep.timing_fallback = rep.timing_rms_fit >= rep.timing_rms_identity;
-  }
-  if (o.timing_fit == LearnOptions::TimingFit::kLeastSquares || rep.timing_fallback) {
-    const TimingFit fit = fit_timing(rep, fps, timing.min_rate);
-    rep.amount_frames = fit.amount_frames;
-    rep.peak_fraction = fit.peak_fraction;
-    start_b = fit.start_with_b;
-    rep.timing_rms_identity = fit.rms_identity;
-    rep.timing_rms_fit = fit.rms_fit;
-  }
-  // A warp that explains less than `min_timing_explained` of the measured displacement's variance
-  // is not the style's timing (a walk's per-segment wobble): measured and reported, not applied.
-  rep.timing_explained = rep.timing_rms_identity > 0
-                             ? 1 - std::pow(rep.timing_rms_fit / rep.timing_rms_identity, 2) : 0.0;
-  if (o.timing_fit != LearnOptions::TimingFit::kMedians && rep.timing_explained < o.min_timing_explained)
-    rep.amount_frames = 0;
-  rep.start_with_b = start_b;
-  timing.start_with_b = start_b;
-  timing.amount_seconds = std::clamp(rep.amount_frames / fps, 0.0, 1.0);
-  timing.peak_fraction = rep.peak_fraction;
+  const TimingParams timing = choose_timing(st, fps, o, rep);
+  const bool start_b = timing.start_with_b;
 
   double sum = 0;
   for (const LearnBend& b : rep.bends) sum += b.ratio;
@@ -675,11 +718,12 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   // ---- spreads of the paper's terms ----
   std::vector<double> bend_ratios, amount_seconds;
   for (const LearnBend& b : rep.bends) bend_ratios.push_back(b.ratio);
-  for (double a : amounts) amount_seconds.push_back(a / fps);
+  for (double a : st.amounts) amount_seconds.push_back(a / fps);
   rep.spread = {{"knee", sd_of(bend_ratios)}, {"amount_seconds", sd_of(amount_seconds)}};
 
   // ---- 7. the posture terms ----
-  if (o.learn_posture) learn_posture(natural_skel, natural, styled_skel, sty_motion, rep, o, styled_time_of);
+  if (o.learn_posture) learn_posture(natural_skel, natural, styled_skel, sty_motion, rep, o,
+                  [&](double t) { return styled_time_of(rep.warp, t); });
 
   StylePreset p;
   p.name = o.name;
