@@ -83,9 +83,11 @@ f::Result<ex::StylePreset> learn_pair(const fs::path& natural, const fs::path& s
     say("{}", tr(msg::kLearnTiming, rep.segments.size(), used, rep.letters, p.timing.amount_seconds,
                        spread_of(rep, "amount_seconds"), rep.amount_frames, p.timing.peak_fraction,
                        p.timing.start_with_b ? 'B' : 'A'));
-    if (p.timing.amount_seconds == 0 && rep.median_amount_frames > 0)
+    if (p.timing.amount_seconds == 0 && rep.median_amount_frames > 0 && rep.timing_explained < lo.min_timing_explained)
       say("{}", tr(msg::kLearnTimingNotApplied, 100 * rep.timing_explained, 100 * lo.min_timing_explained,
                    rep.median_amount_frames));
+    if (!rep.timing_confirmed)
+      say("{}", tr(msg::kLearnTimingNotConfirmed, rep.pose_gap_plain, rep.pose_gap_measured));
     say("{}", tr(msg::kLearnKnee, p.knee_ratio, spread_of(rep, "knee"), rep.bends.size()));
     say("{}", tr(msg::kLearnPosture, p.posture.up_down, spread_of(rep, "up_down"), p.posture.arm,
                        spread_of(rep, "arm"), rep.arm_bends, p.posture.lean, spread_of(rep, "lean"), p.posture.head,

@@ -162,6 +162,12 @@ inline constexpr Text kLearnTimingNotApplied{"  timing not applied: the best A/B
                                              "warp (needs {:.0f} %); the segments' median amount was {:.2f} frames\n",
                                              "  タイミングは適用しません: A/B の交互の最良の当てはめでも測ったずれの {:.0f} % しか"
                                              "説明できません（{:.0f} % 必要）。区間の量の中央値は {:.2f} フレームでした\n"};
+inline constexpr Text kLearnTimingNotConfirmed{"  timing not applied: played by the knee's measured warp, the Natural's whole-body pose "
+                                               "moves from {:.4f} to {:.4f} away from the styled take (it must come closer): "
+                                               "the knee's shape differs, not the timing\n",
+                                               "  タイミングは適用しません: 膝で測ったずれで再生すると、ナチュラルの全身の姿勢とスタイル付き"
+                                               "との差が {:.4f} から {:.4f} になります（縮まる必要があります）。違うのは膝の形で、"
+                                               "タイミングではありません\n"};
 inline constexpr Text kLearnKnee{"  knee ratio {:.3f} (spread {:.3f}, {} bends)\n",
                                  "  膝の比 {:.3f}（ばらつき {:.3f}、曲げ {} 回）\n"};
 inline constexpr Text kLearnPosture{"  posture ratios: up-down {:.3f} (spread {:.3f}), arm {:.3f} (spread {:.3f}, {} elbow "

@@ -170,6 +170,18 @@ std::vector<double> smooth_time_map(const std::vector<double>& v, std::size_t fi
   return out;
 }
 
+// The roles both skeletons have a joint for, but the hips (whose heading is the walking
+// direction, which differs between takes), in Role order.
+std::vector<r::Role> common_roles(const r::Skeleton& a, const r::Skeleton& b) {
+  std::vector<r::Role> roles;
+  for (std::size_t k = 0; k < r::kRoleCount; ++k) {
+    const auto role = static_cast<r::Role>(k);
+    if (role == r::Role::kNone || role == r::Role::kHips) continue;
+    if (a.find(role) >= 0 && b.find(role) >= 0) roles.push_back(role);
+  }
+  return roles;
+}
+
 }  // namespace
 
 formats::Result<GlobalAlignment> align_takes(const r::Skeleton& natural_skel, const r::Motion& natural,
@@ -177,12 +189,7 @@ formats::Result<GlobalAlignment> align_takes(const r::Skeleton& natural_skel, co
                                              const LearnOptions& o) {
   GlobalAlignment g;
   g.done = true;
-  std::vector<r::Role> roles;
-  for (std::size_t k = 0; k < r::kRoleCount; ++k) {
-    const auto role = static_cast<r::Role>(k);
-    if (role == r::Role::kNone || role == r::Role::kHips) continue;
-    if (natural_skel.find(role) >= 0 && styled_skel.find(role) >= 0) roles.push_back(role);
-  }
+  const std::vector<r::Role> roles = common_roles(natural_skel, styled_skel);
   const int n = static_cast<int>(natural.frames), m = static_cast<int>(styled.frames);
   // DTW keeps n x m doubles: the factor drops until that is at most 3000 x 3000 (72 MB).
   int factor = std::max(1, o.global_upsample);
@@ -629,8 +636,36 @@ TimingParams choose_timing(const SegmentTimings& st, double fps, const LearnOpti
   return timing;
 }
 
-}  // namespace
+// Step 5b (see the top of learn.h): the whole body's pose gap to the styled take (mean over the
+// used segments' frames of the distance between role_pose_features rows, both on the Natural's
+// frames), for the Natural as it is, played by the measured per-segment warp, and played by the
+// preset's warp. The timing is dropped when the measured warp does not bring the body closer:
+// the knee's DTW then read a change of the knee's shape as timing.
+void confirm_timing_by_pose(const r::Skeleton& natural_skel, const r::Motion& natural, const r::Skeleton& styled_skel,
+                            const r::Motion& styled, double fps, TimingParams& timing, LearnReport& rep) {
+  const std::vector<r::Role> roles = common_roles(natural_skel, styled_skel);
+  const Eigen::MatrixXd target = role_pose_features(styled_skel, styled, roles);
+  auto gap = [&](const r::Motion& m) {
+    const Eigen::MatrixXd f = role_pose_features(natural_skel, m, roles);
+    double sum = 0;
+    std::size_t n = 0;
+    for (const LearnSegment& ls : rep.per_segment)
+      if (ls.used)
+        for (int t = ls.segment.first; t <= ls.segment.last; ++t, ++n) sum += (f.row(t) - target.row(t)).norm();
+    return n ? sum / dbl(n) : 0.0;
+  };
+  rep.pose_gap_plain = gap(natural);
+  rep.pose_gap_measured = gap(apply_time_warp(natural, rep.warp));
+  rep.pose_gap_preset = timing.amount_seconds > 0 ? gap(apply_time_warp(natural, timing_warp(rep.segments, fps, timing)))
+                                                  : rep.pose_gap_plain;
+  rep.timing_confirmed = rep.pose_gap_measured < rep.pose_gap_plain && rep.pose_gap_preset <= rep.pose_gap_plain;
+  if (!rep.timing_confirmed) {
+    timing.amount_seconds = 0;
+    rep.amount_frames = 0;
+  }
+}
 
+}  // namespace
 
 formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const r::Motion& natural,
                                          const r::Skeleton& styled_skel, const r::Motion& styled,
@@ -708,8 +743,9 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   }
 
   // ---- 5. the timing parameters ----
-  const TimingParams timing = choose_timing(st, fps, o, rep);
+  TimingParams timing = choose_timing(st, fps, o, rep);
   const bool start_b = timing.start_with_b;
+  if (o.confirm_timing_by_pose) confirm_timing_by_pose(natural_skel, natural, styled_skel, sty_motion, fps, timing, rep);
 
   double sum = 0;
   for (const LearnBend& b : rep.bends) sum += b.ratio;

@@ -54,6 +54,14 @@
 //     takes the first segment's letter. Segments whose knee hardly moves (range below
 //     `min_range_deg` in either take) cannot be aligned: their warp is the identity and they are
 //     left out of the fits (`used` false, letter by alternation).
+//  5b. (issue 15) The whole body confirms the timing: the paper reads timing off the right knee
+//     alone, and a styled knee of another shape (a bouncier walk's) reads as timing there. The
+//     Natural played by the measured per-segment warp must come closer to the (aligned) styled
+//     take in the whole body's pose (role_pose_features of every joint both have but the hips,
+//     mean row distance over the used segments' frames) than the Natural as it is, and so must
+//     the Natural played by the preset's warp; otherwise the amount is 0 (reported, not applied).
+//     Figures (learn_data_test): on Bandai's walk pair the knee's warp takes the body further
+//     away; on the ground truth it brings it closer.
 //  6. The knee ratio (section 3): after time alignment (the Styled angle read at the Styled time
 //     whose w is the Natural frame, linear between frames), the mean over both knees' Natural
 //     minima (find_extrema with `hysteresis_deg`, interior angle <= `bend_max_deg`) of
@@ -140,6 +148,8 @@ struct LearnOptions {
   // The ground truth: 0.78-0.81; the Bandai walk pair: 0.07 (its segments go B, B, B, ...,
   // which no alternation of A and B can follow).
   double min_timing_explained = 0.25;
+  // Step 5b: the timing must bring the whole body closer to the styled take, or its amount is 0.
+  bool confirm_timing_by_pose = true;
 };
 
 // Step 0's result.
@@ -204,6 +214,11 @@ struct LearnReport {
   GlobalAlignment global;                 // step 0
   PostureRatios posture;                  // step 7
   std::size_t arm_bends = 0;              // elbow minima measured (both arms)
+  // Step 5b: the whole body's mean pose distance (role_pose_features units) to the styled take
+  // over the used segments: the Natural as it is, played by the measured per-segment warp, and by
+  // the preset's warp; false when the measured warp (or the preset's) does not bring it closer.
+  double pose_gap_plain = 0, pose_gap_measured = 0, pose_gap_preset = 0;
+  bool timing_confirmed = true;
   // Spread of each term (standard deviation over segments, bends for knee and arm; amount in
   // seconds): "knee", "amount_seconds", "arm", "up_down", "lean", "head".
   std::vector<std::pair<std::string, double>> spread;

@@ -138,6 +138,10 @@ void expect_generator(const Learned& l) {
   EXPECT_NEAR(p.timing.amount_seconds * 30, 2.0, 0.2);
   EXPECT_NEAR(p.timing.peak_fraction, 1.0 / 3, 1.0 / 30);
   EXPECT_GT(l.report.timing_explained, 0.5);
+  // Step 5b: the timing read off the knee brings the whole body closer too.
+  EXPECT_TRUE(l.report.timing_confirmed);
+  EXPECT_LT(l.report.pose_gap_measured, l.report.pose_gap_plain);
+  EXPECT_LT(l.report.pose_gap_preset, l.report.pose_gap_plain);
   EXPECT_FALSE(p.timing.start_with_b);
   EXPECT_NEAR(p.posture.up_down, 1, 0.1);
   EXPECT_NEAR(p.posture.arm, 1, 0.1);
@@ -205,9 +209,12 @@ Features features(const r::Skeleton& s, const r::Motion& m) {
 }
 
 // Timing by a plain DTW (dtw.h on pose_features of every joint but the root, no upsampling):
-// the path's time map, its least-squares line removed (the overall speed, which learn does not
-// apply), RMS in frames over the frames between the first and last 10 % (the ends absorb the
-// takes' different starts). Also the DTW cost per path step (pose distance after alignment).
+// the path's time map, its least-squares line removed (the overall speed ratio, which learn
+// measures but does not apply), RMS in frames over the frames between the first and last 10 %
+// (the ends absorb the takes' different starts): what is left is the timing inside the take, the
+// part a style's warp changes. Also the DTW cost per path step (pose distance after alignment).
+// Independent of learn: another feature (every joint's rotation, the root's excepted), no
+// upsampling, no stall rule, no smoothing, no segments.
 struct Timing {
   double residual_frames = 0;
   double cost_per_step = 0;
@@ -280,6 +287,37 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
   EXPECT_LT(s.learned.report.timing_explained, 0.25);
   EXPECT_EQ(s.learned.preset.timing.amount_seconds, 0.0);
   EXPECT_NEAR(to.residual_frames, tn.residual_frames, 1e-9);
+  // Why the timing is equal, not closer. Learn reads timing off the right knee (the paper's
+  // method): 1.1 frames RMS of displacement per segment, B, B, B, ... But that is the happy
+  // knee's other shape, not the body's timing: the normal take played by learn's own measured
+  // warp (everything the knee's DTW saw, no alternation imposed) is FURTHER from happy, by
+  // learn's whole-body check (step 5b, frame by frame after the global alignment) and by this
+  // test's independent DTW (residual and cost per step both up). And the DTW is not blind to a
+  // timing change of this size: a 2-frame A/B warp (B first, the walk's majority letter) moves
+  // its residual by more than half a frame. So the happy walk's timing inside a step is the
+  // normal's (0.52 frames residual at 30 fps, under a frame), and a preset that leaves it alone
+  // is the closest any warp of the normal gets: amount 0 is the right answer, not a failure.
+  const r::Motion by_knee = apply_time_warp(s.normal.motion, s.learned.report.warp);
+  StylePreset ab = s.learned.preset;
+  ab.timing.amount_seconds = 2.0 / 30;
+  ab.timing.start_with_b = true;
+  const r::Motion by_ab = apply_style(s.normal.skeleton, s.normal.motion, ab, so, nullptr);
+  const Timing tk = timing_against(s.normal.skeleton, by_knee, s.happy.motion);
+  const Timing tab = timing_against(s.normal.skeleton, by_ab, s.happy.motion);
+  std::printf("  whole-body pose gap to aligned happy (learn's step 5b): plain %.4f, played by the knee's warp %.4f "
+              "(timing confirmed: %s)\n",
+              s.learned.report.pose_gap_plain, s.learned.report.pose_gap_measured,
+              s.learned.report.timing_confirmed ? "yes" : "no");
+  std::printf("  independent DTW vs happy: plain %.3f frames (cost %.4f); by the knee's warp %.3f (%.4f); by a 2-frame "
+              "A/B warp %.3f (%.4f)\n",
+              tn.residual_frames, tn.cost_per_step, tk.residual_frames, tk.cost_per_step, tab.residual_frames,
+              tab.cost_per_step);
+  EXPECT_FALSE(s.learned.report.timing_confirmed);
+  EXPECT_GT(s.learned.report.pose_gap_measured, s.learned.report.pose_gap_plain);
+  EXPECT_GT(tk.residual_frames, tn.residual_frames);
+  EXPECT_GT(tk.cost_per_step, tn.cost_per_step);
+  EXPECT_GT(tab.residual_frames, tn.residual_frames + 0.5);
+  EXPECT_LT(tn.residual_frames, 1.0);
   EXPECT_LT(to.cost_per_step, tn.cost_per_step);  // the pose as a whole is closer after DTW
 }
 
