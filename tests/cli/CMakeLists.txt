@@ -24,6 +24,13 @@ target_include_directories(vmd_input_accept_test PRIVATE ${PROJECT_SOURCE_DIR}/t
 target_compile_definitions(vmd_input_accept_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
 add_dependencies(vmd_input_accept_test odoru)
 
+# Issue 15: the preset learned from the Bandai walk pair, given to convert, measured on the VMD
+# it writes as odoru's MMD runtime plays it (default skeleton and a PMX 2.0 model).
+odoru_gtest(learn_vmd_accept_test learn_vmd_accept_test.cc)
+target_link_libraries(learn_vmd_accept_test PRIVATE odoru::expressive)
+target_compile_definitions(learn_vmd_accept_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
+add_dependencies(learn_vmd_accept_test odoru)
+
 # odoru preview's page in headless chromium (Debian's, WebGL through SwiftShader): the bones
 # against odoru's MMD evaluator, the screenshot's pixels, no request outside the page. Linux
 # only (chromium is a Linux program); one page load per case.
