@@ -697,16 +697,11 @@ TEST(Learn, SeveralPairsCarryTheirProvenance) {
   const fs::path dir = temp_dir("learn_pairs");
   const fs::path samples = odoru::test::source_dir() / "samples";
   const std::string natural = quote(u8(samples / "natural.bvh")), happy = quote(u8(samples / "happy.bvh"));
-#ifdef _WIN32
-  // Open bug (session 5 note, issue 15): odoru.exe under Wine writes this Japanese output name's
-  // preset "name" double-encoded ("äºçµ"); the preset file itself is named right. Until it is
-  // found, the Windows run checks the rest with an ASCII name.
-  const fs::path preset = dir / "two_pairs.json";
-  const std::string expected_name = "two_pairs";
-#else
-  const fs::path preset = dir / "二組.json";
+  // A u8 literal: a path built from a narrow string is read in the ANSI code page on Windows, which
+  // turned these UTF-8 bytes into "äºçµ" before odoru.exe ever saw them (the Wine run's "double
+  // encoding" of session 5 was this test's, not odoru's).
+  const fs::path preset = dir / u8"二組.json";
   const std::string expected_name = "二組";
-#endif
   // A Japanese output name: a UTF-8 locale, which Wine needs to pass it to odoru.exe intact.
   CliRun r = odoru("learn " + natural + " " + happy + " " + natural + " " + happy + " -o " + quote(u8(preset)),
                    {{"LC_ALL", "C.UTF-8"}});
