@@ -665,6 +665,36 @@ void confirm_timing_by_pose(const r::Skeleton& natural_skel, const r::Motion& na
   }
 }
 
+// The preset learn_style returns: the learned terms, the Natural's segmentation options, and an
+// "about" naming the takes and the figures.
+StylePreset preset_from(const LearnReport& rep, const TimingParams& timing, const LearnOptions& o) {
+  const bool start_b = timing.start_with_b;
+  StylePreset p;
+  p.name = o.name;
+  p.posture = rep.posture;
+  p.provenance.spread = rep.spread;
+  p.from_paper = false;
+  p.weight_effort = WeightEffortKind::kEuler;
+  p.part = PartChoice::kPaper;
+  p.segments = o.segments;
+  p.timing = timing;
+  p.knee_ratio = rep.knee_ratio;
+  p.fix_feet = true;
+  p.about = fmt::format(
+      "Learned by odoru learn from {} (Natural) and {} (styled): {} segments ({}), timing amount {:.4f} s "
+      "({:.2f} frames at 30 fps) peaking at {:.3f} of the segment, starting with {}; knee ratio {:.4f} "
+      "(mean over {} bends).",
+      o.natural_label, o.styled_label, rep.segments.size(), rep.letters, timing.amount_seconds, rep.amount_frames,
+      timing.peak_fraction, start_b ? 'B' : 'A', rep.knee_ratio, rep.bends.size());
+  if (rep.global.done)
+    p.about += fmt::format(" The takes were aligned first (styled / Natural duration {:.4f}, not applied).",
+                           rep.global.speed_ratio);
+  if (!p.posture.identity())
+    p.about += fmt::format(" Posture ratios: up-down {:.4f}, arm {:.4f} ({} elbow bends), lean {:.4f}, head {:.4f}.",
+                           p.posture.up_down, p.posture.arm, rep.arm_bends, p.posture.lean, p.posture.head);
+  return p;
+}
+
 }  // namespace
 
 formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const r::Motion& natural,
@@ -744,7 +774,6 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
 
   // ---- 5. the timing parameters ----
   TimingParams timing = choose_timing(st, fps, o, rep);
-  const bool start_b = timing.start_with_b;
   if (o.confirm_timing_by_pose) confirm_timing_by_pose(natural_skel, natural, styled_skel, sty_motion, fps, timing, rep);
 
   double sum = 0;
@@ -761,30 +790,7 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   if (o.learn_posture) learn_posture(natural_skel, natural, styled_skel, sty_motion, rep, o,
                   [&](double t) { return styled_time_of(rep.warp, t); });
 
-  StylePreset p;
-  p.name = o.name;
-  p.posture = rep.posture;
-  p.provenance.spread = rep.spread;
-  p.from_paper = false;
-  p.weight_effort = WeightEffortKind::kEuler;
-  p.part = PartChoice::kPaper;
-  p.segments = o.segments;
-  p.timing = timing;
-  p.knee_ratio = rep.knee_ratio;
-  p.fix_feet = true;
-  p.about = fmt::format(
-      "Learned by odoru learn from {} (Natural) and {} (styled): {} segments ({}), timing amount {:.4f} s "
-      "({:.2f} frames at 30 fps) peaking at {:.3f} of the segment, starting with {}; knee ratio {:.4f} "
-      "(mean over {} bends).",
-      o.natural_label, o.styled_label, rep.segments.size(), rep.letters, timing.amount_seconds, rep.amount_frames,
-      timing.peak_fraction, start_b ? 'B' : 'A', rep.knee_ratio, rep.bends.size());
-  if (rep.global.done)
-    p.about += fmt::format(" The takes were aligned first (styled / Natural duration {:.4f}, not applied).",
-                           rep.global.speed_ratio);
-  if (!p.posture.identity())
-    p.about += fmt::format(" Posture ratios: up-down {:.4f}, arm {:.4f} ({} elbow bends), lean {:.4f}, head {:.4f}.",
-                           p.posture.up_down, p.posture.arm, rep.arm_bends, p.posture.lean, p.posture.head);
-  return p;
+  return preset_from(rep, timing, o);
 }
 
 std::string style_to_json(const StylePreset& p) {
