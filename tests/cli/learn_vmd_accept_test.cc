@@ -24,12 +24,15 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 #include <vector>
 
 #include "child_process.h"
 #include "expressive/knee_filter.h"
+#include "expressive/learn.h"  // style_to_json
+#include "expressive/style.h"
 #include "formats/pmd.h"
 #include "formats/pmx.h"
 #include "formats/vmd.h"
@@ -251,6 +254,22 @@ TEST(LearnVmd, WalkPresetBringsThePlayedNormalTowardsHappy) {
     EXPECT_GE(tp.pairs, 10u) << model;
     EXPECT_EQ(ts.pairs, tp.pairs) << model;
     EXPECT_NEAR(ts.residual_frames, tp.residual_frames, 0.1) << model;
+    if (model.empty()) {
+      // The measure sees a timing filter: the same preset with a 2-frame A/B warp (B first, the
+      // walk's majority letter) moves the bends' timing residual by more than a tenth of a frame.
+      const std::vector<std::uint8_t> bytes = odoru::test::slurp(preset);
+      auto learned = ex::parse_style(std::string(bytes.begin(), bytes.end()));
+      ASSERT_TRUE(learned.ok());
+      ex::StylePreset warped = learned.value();
+      warped.timing.amount_seconds = 2.0 / 30;
+      const fs::path warped_path = dir / "walk_warped.json";
+      std::ofstream(warped_path, std::ios::binary) << ex::style_to_json(warped);
+      const Played w = play(run_convert(with({u8(normal), "--style", u8(warped_path)}), dir / "warped.vmd"), sk);
+      const EventTiming tw = timing_against(w, target_take, sk);
+      std::printf("    %-28s with a 2-frame A/B warp added: %.3f frames RMS (%zu bends paired)\n", "", tw.residual_frames,
+                  tw.pairs);
+      EXPECT_GT(std::abs(tw.residual_frames - tp.residual_frames), 0.1);
+    }
   }
   fs::remove_all(dir);
 }
