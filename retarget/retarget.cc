@@ -322,20 +322,30 @@ struct FootSample {
   Vec3 source_ankle;    // the source's ankle, metres
 };
 
-// Gaussian low-pass of a per-frame track (sigma in frames; the ends use the samples there are).
+// Gaussian low-pass of a per-frame track (sigma in frames) by a Gaussian-weighted local linear
+// fit: inside the take it is the plain Gaussian mean (the weights are symmetric), and near the
+// ends, where only one side's samples exist, a steady trend (a body that drifts by the same
+// amount at every step, as when the model's stride differs from the source's) is kept whole
+// instead of being pulled toward the take's interior. Short takes (a 3 s walk against a 1.5 s
+// sigma) are mostly "near the ends".
 std::vector<Vec3> low_pass(const std::vector<Vec3>& x, double sigma) {
   const int r = static_cast<int>(std::ceil(3 * sigma));
   const auto n = static_cast<std::ptrdiff_t>(x.size());
   std::vector<Vec3> out(x.size(), Vec3::Zero());
   for (std::ptrdiff_t f = 0; f < n; ++f) {
-    double total = 0;
+    double s0 = 0, s1 = 0, s2 = 0;
+    Vec3 m0 = Vec3::Zero(), m1 = Vec3::Zero();
     for (std::ptrdiff_t g = std::max<std::ptrdiff_t>(0, f - r); g <= std::min(n - 1, f + r); ++g) {
       const double k = static_cast<double>(g - f);
       const double wk = std::exp(-0.5 * k * k / (sigma * sigma));
-      out[f] += wk * x[g];
-      total += wk;
+      s0 += wk;
+      s1 += wk * k;
+      s2 += wk * k * k;
+      m0 += wk * x[g];
+      m1 += wk * k * x[g];
     }
-    out[f] /= total;
+    const double det = s0 * s2 - s1 * s1;
+    out[f] = det > 1e-9 * s0 * s0 ? Vec3((s2 * m0 - s1 * m1) / det) : Vec3(m0 / s0);
   }
   return out;
 }
@@ -389,16 +399,19 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vec
   std::vector<double> vertical(frames, 0.0);
   std::vector<std::uint8_t> down(frames, 0);
   std::vector<Vec3> drift(legs, Vec3::Zero());
+  std::vector<std::uint8_t> held(legs, 0);  // per leg at this frame: down and not sliding
   for (std::size_t f = 0; f < frames; ++f) {
     double weight = 0, lack = -std::numeric_limits<double>::max();
-    bool jump = false;
     for (std::size_t i = 0; i < legs; ++i) {
       const FootSample& x = at(f, i);
-      weight += x.contact;
       if (x.contact > 0) lack = std::max(lack, x.planted.y() - x.by_direction.y());
-      if (f > 0 && horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed) jump = true;
+      // Only a foot that is down counts: the other foot swings faster than kStepSpeed at every
+      // step of a walk, and must not unplant the one standing.
+      const bool sliding = f > 0 && horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed;
+      held[i] = f > 0 && x.contact > 0 && !sliding;
+      if (held[i]) weight += x.contact;
     }
-    if (weight > 0) {
+    if (lack > -std::numeric_limits<double>::max()) {
       vertical[f] = lack;
       down[f] = 1;
     }
@@ -406,13 +419,14 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vec
       return horizontal((at(f, i).planted - at(f - 1, i).planted) - (at(f, i).by_direction - at(f - 1, i).by_direction));
     };
     Vec3 step = Vec3::Zero();
-    if (f > 0 && weight > 0 && !jump) {
-      for (std::size_t i = 0; i < legs; ++i) step += at(f, i).contact * own_step(i);
+    if (weight > 0) {
+      for (std::size_t i = 0; i < legs; ++i)
+        if (held[i]) step += at(f, i).contact * own_step(i);
       step /= weight;
     }
     raw[f] = (f > 0 ? raw[f - 1] : Vec3::Zero()) + step;
     for (std::size_t i = 0; i < legs; ++i) {
-      if (f == 0 || jump || at(f, i).contact <= 0) drift[i] = Vec3::Zero();
+      if (!held[i]) drift[i] = Vec3::Zero();
       else drift[i] += own_step(i) - step;
       foot_goal[f * legs + i] = at(f, i).by_direction + raw[f] + drift[i];
     }
@@ -1002,13 +1016,16 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
         const LegPose lp = place_leg(leg, world_pos[leg.thigh], goal, by_direction[i]);
         mapped_rot[leg.thigh] = lp.thigh;
         mapped_rot[leg.knee] = lp.knee;
-        // And the toe where the source's toe is, so the foot does not slide as it rolls.
+        // And the toe where the source's toe is from its ankle (both scaled, the planted
+        // ankle's way), so the foot does not slide as it rolls. Relative to the ankle: the
+        // ankle's goal is not the source's scaled ankle wherever the body or the foot's drift
+        // moved it, and aiming at the source's toe there would swing the foot about.
         if (leg.foot_segment >= 0) {
           const Segment& fs = segments[leg.foot_segment];
           const Vec3& st = w.position[fs.source_end >= 0 ? fs.source_end : fs.source];
           Vec3 toe = out.scale * st;
           toe.y() = t_toe_y + out.scale * (st.y() - s_floor);
-          const Quat aimed = swing_to(mapped_rot[leg.ankle], fs.rest_dir, toe - goal);
+          const Quat aimed = swing_to(mapped_rot[leg.ankle], fs.rest_dir, toe - planted_ankle(leg, w));
           mapped_rot[leg.ankle] = mapped_rot[leg.ankle].slerp(wgt, aimed).normalized();
         }
         moved = true;

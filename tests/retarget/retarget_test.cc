@@ -93,8 +93,10 @@ using test::load_model;
 
 // `hold_calibration`: as convert does by default, an opening calibration T-pose takes the first
 // dance frame's pose.
+// `plant`: RetargetOptions::plant_feet (convert --feet plant; false: --feet follow). `with_fk`:
+// also play every frame with IK off (played_fk).
 Converted convert(const std::filesystem::path& bvh_path, const std::string& model, bool ik = true,
-                  bool hold_calibration = false) {
+                  bool hold_calibration = false, bool plant = true, bool with_fk = true) {
   Converted c;
   const auto bytes = odoru::test::slurp(bvh_path);
   f::Warnings w;
@@ -109,6 +111,7 @@ Converted convert(const std::filesystem::path& bvh_path, const std::string& mode
   c.model = load_model(model);
   RetargetOptions o;
   o.ik = ik;
+  o.plant_feet = plant;
   c.result = retarget(c.source.skeleton, at30, c.model, o);
   // Through the file format, as a user's MMD would get it.
   const std::vector<std::uint8_t> file = f::write_vmd(to_vmd(c.result, c.model));
@@ -120,12 +123,12 @@ Converted convert(const std::filesystem::path& bvh_path, const std::string& mode
   std::vector<BonePose> local;
   std::vector<std::uint8_t> ik_on;
   c.played.resize(c.result.track.frames);
-  c.played_fk.resize(c.result.track.frames);
+  if (with_fk) c.played_fk.resize(c.result.track.frames);
   const std::vector<std::uint8_t> all_off(c.model.bones.size(), 0);
   for (std::size_t fr = 0; fr < c.result.track.frames; ++fr) {
     player.sample(static_cast<double>(fr), local, ik_on);
     eval.evaluate(local, ik_on, c.played[fr]);
-    eval.evaluate(local, all_off, c.played_fk[fr]);
+    if (with_fk) eval.evaluate(local, all_off, c.played_fk[fr]);
   }
   return c;
 }
@@ -413,6 +416,143 @@ std::vector<double> cumulative_fractions(const std::vector<double>& lengths) {
   return f;
 }
 
+// ---- legs (issue 11 item 5) -----------------------------------------------------------------
+//
+// MMD's knee is a hinge that cannot straighten past the model's rest kink (the angle between
+// its thigh and shin at rest) less 0.5 degrees, so a straight source leg is out of reach by
+// about that much, shared between thigh and shin. Bounds, per leg, p99 of the thigh and shin
+// directions against the source's over the frames measured:
+//  - follow (--feet follow, every leg bone on the source's direction): (kink + 0.5) / 2 + 1;
+//  - plant (the default, feet kept where the source keeps its feet): (kink + 0.5) / 2 + 3;
+// and in plant mode the toes slide no more than the source's while its toe is down (the mean
+// horizontal toe speed in leg lengths per second over 0.1 s windows in which the source's toe is
+// within 2 cm of its floor, its lowest toe over the take: <= 1.05x the source's), and no toe or
+// ankle goes below the floor (the model's rest toe height, where the lowest toe is put).
+
+// The rest kink of the model's leg whose thigh is `thigh` (knee, ankle below), degrees.
+double rest_kink(const MmdSkeleton& m, int thigh, int knee, int ankle) {
+  return angle_between(m.bones[knee].position - m.bones[thigh].position,
+                       m.bones[ankle].position - m.bones[knee].position);
+}
+
+struct LegBones {
+  const BonePair* thigh = nullptr;
+  const BonePair* shin = nullptr;
+  std::string side;
+};
+
+std::vector<LegBones> leg_pairs(const Converted& c) {
+  std::vector<LegBones> legs;
+  for (const char* side : {"左", "右"}) {
+    LegBones l;
+    l.side = side;
+    for (const BonePair& p : c.result.pairs) {
+      if (p.label.rfind(std::string(side) + "足 <-", 0) == 0) l.thigh = &p;
+      if (p.label.rfind(std::string(side) + "ひざ <-", 0) == 0) l.shin = &p;
+    }
+    if (l.thigh && l.shin) legs.push_back(l);
+  }
+  return legs;
+}
+
+// Per leg, the angles (degrees) between the model's thigh and shin as played and the source's
+// at the measured frames (model frame, source frame).
+std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vector<LegBones>& legs,
+                                            const std::vector<std::pair<std::size_t, std::size_t>>& frames) {
+  std::vector<std::vector<double>> out(legs.size());
+  for (auto [fr, sf] : frames) {
+    const BvhWorld w = bvh_fk(c.bvh, sf);
+    const WorldPose& m = c.played[fr];
+    for (std::size_t i = 0; i < legs.size(); ++i)
+      for (const BonePair* p : {legs[i].thigh, legs[i].shin}) {
+        const Eigen::Vector3d ds = to_model_axes(w.pos[p->source_end] - w.pos[p->source]);
+        const Eigen::Vector3d dt = m.position[p->target_end] - m.position[p->target];
+        out[i].push_back(angle_between(ds, dt));
+      }
+  }
+  return out;
+}
+
+void check_legs(const Converted& plant, const Converted& follow,
+                const std::vector<std::pair<std::size_t, std::size_t>>& frames) {
+  const std::vector<LegBones> legs = leg_pairs(plant);
+  ASSERT_EQ(legs.size(), 2u);
+  const auto a_plant = leg_angles(plant, legs, frames), a_follow = leg_angles(follow, legs, frames);
+  const MmdSkeleton& m = plant.model;
+  for (std::size_t i = 0; i < legs.size(); ++i) {
+    const double kink = rest_kink(m, legs[i].thigh->target, legs[i].thigh->target_end, legs[i].shin->target_end);
+    const double p_plant = percentile(a_plant[i], 0.99), p_follow = percentile(a_follow[i], 0.99);
+    const double b_plant = (kink + 0.5) / 2 + 3, b_follow = (kink + 0.5) / 2 + 1;
+    std::printf("  %s leg: rest kink %.3f deg; thigh+shin p99 plant %.3f (bound %.3f, max %.3f), follow %.3f "
+                "(bound %.3f, max %.3f) deg\n", legs[i].side.c_str(), kink, p_plant, b_plant,
+                *std::max_element(a_plant[i].begin(), a_plant[i].end()), p_follow, b_follow,
+                *std::max_element(a_follow[i].begin(), a_follow[i].end()));
+    EXPECT_LE(p_plant, b_plant) << legs[i].side << " leg, plant";
+    EXPECT_LE(p_follow, b_follow) << legs[i].side << " leg, follow";
+  }
+
+  // Floor: the model's rest toe height; every toe and ankle of the take stays on or above it.
+  const Skeleton& sk = plant.source.skeleton;
+  std::vector<int> t_toes, t_ankles;
+  for (const char* t : {"左つま先", "右つま先"}) t_toes.push_back(m.find(t));
+  for (const char* a : {"左足首", "右足首"}) t_ankles.push_back(m.find(a));
+  ASSERT_GE(std::min(t_toes[0], t_toes[1]), 0);
+  const double floor = std::min(m.bones[t_toes[0]].position.y(), m.bones[t_toes[1]].position.y());
+  double lowest = 1e9;
+  for (const WorldPose& w : plant.played)
+    for (int b : {t_toes[0], t_toes[1], t_ankles[0], t_ankles[1]}) lowest = std::min(lowest, w.position[b].y());
+  const double cm = 1.0 / 8.0;  // MMD units per centimetre
+  std::printf("  plant: lowest toe/ankle %.4f cm from the floor\n", (lowest - floor) / cm);
+  EXPECT_GE(lowest, floor - 0.01 * cm);  // a tenth of a millimetre: the VMD's float32
+
+  // Toe slide while the source's toe is down, both in leg lengths (thigh + shin at rest) per second.
+  const int s_toe[2] = {sk.find(Role::kLeftToes), sk.find(Role::kRightToes)};
+  ASSERT_GE(std::min(s_toe[0], s_toe[1]), 0);
+  auto offset_length = [&](int j) {
+    const auto& o = plant.bvh.joints[j].offset;
+    return Eigen::Vector3d(o[0], o[1], o[2]).norm();
+  };
+  const double s_leg = offset_length(legs[0].thigh->source_end) + offset_length(legs[0].shin->source_end);
+  const double t_leg = (m.bones[legs[0].thigh->target_end].position - m.bones[legs[0].thigh->target].position).norm() +
+                       (m.bones[legs[0].shin->target_end].position - m.bones[legs[0].shin->target].position).norm();
+  std::map<std::size_t, BvhWorld> sw;
+  for (auto [fr, sf] : frames) sw.emplace(sf, bvh_fk(plant.bvh, sf));
+  double s_floor = 1e9;
+  for (const auto& [sf, w] : sw) s_floor = std::min({s_floor, w.pos[s_toe[0]].y(), w.pos[s_toe[1]].y()});
+  const double s_cm = plant.source.metres_per_unit * 100;  // cm per file unit
+  std::map<std::size_t, std::size_t> source_of(frames.begin(), frames.end());
+  double s_sum = 0, t_sum = 0;
+  int windows = 0;
+  for (auto [fr, sf] : frames) {
+    const auto next = source_of.find(fr + 3);  // 0.1 s later
+    if (next == source_of.end()) continue;
+    const double dt = static_cast<double>(next->second - sf) * plant.bvh.frame_time;
+    for (int side = 0; side < 2; ++side) {
+      const Eigen::Vector3d& a0 = sw.at(sf).pos[s_toe[side]];
+      const Eigen::Vector3d& a1 = sw.at(next->second).pos[s_toe[side]];
+      if ((a0.y() - s_floor) * s_cm > 2.0 || (a1.y() - s_floor) * s_cm > 2.0) continue;
+      const Eigen::Vector3d& b0 = plant.played[fr].position[t_toes[side]];
+      const Eigen::Vector3d& b1 = plant.played[fr + 3].position[t_toes[side]];
+      if (std::getenv("ODORU_DEBUG_ANKLE")) {
+        const int sa = side == 0 ? legs[0].shin->source_end : legs[1].shin->source_end;
+        const int ta = side == 0 ? legs[0].shin->target_end : legs[1].shin->target_end;
+        const Eigen::Vector3d c0 = sw.at(sf).pos[sa], c1 = sw.at(next->second).pos[sa];
+        const Eigen::Vector3d d0 = plant.played[fr].position[ta], d1 = plant.played[fr + 3].position[ta];
+        std::printf("    fr %zu side %d toe s %.4f t %.4f  ankle s %.4f t %.4f\n", fr, side,
+                    std::hypot(a1.x() - a0.x(), a1.z() - a0.z()) / s_leg / dt, std::hypot(b1.x() - b0.x(), b1.z() - b0.z()) / t_leg / 0.1,
+                    std::hypot(c1.x() - c0.x(), c1.z() - c0.z()) / s_leg / dt, std::hypot(d1.x() - d0.x(), d1.z() - d0.z()) / t_leg / 0.1);
+      }
+      s_sum += std::hypot(a1.x() - a0.x(), a1.z() - a0.z()) / s_leg / dt;
+      t_sum += std::hypot(b1.x() - b0.x(), b1.z() - b0.z()) / t_leg / 0.1;
+      ++windows;
+    }
+  }
+  ASSERT_GT(windows, 10);
+  std::printf("  plant: toe speed while the source's toe is down (%d windows): source %.4f, model %.4f leg "
+              "lengths/s (ratio %.3f)\n", windows, s_sum / windows, t_sum / windows, t_sum / s_sum);
+  EXPECT_LE(t_sum, 1.05 * s_sum);
+}
+
 TEST_P(FamilyOnModel, FacesAndFollowsTheSource) {
   const FamilyCase fc = GetParam();
   ODORU_REAL_FILE(path, std::string("bvh/") + fc.bvh);
@@ -483,6 +623,7 @@ TEST_P(FamilyOnModel, FacesAndFollowsTheSource) {
   std::vector<double> facing, upper;
   std::map<std::string, double> worst_by;
   std::size_t checked = 0, excluded = 0;
+  std::vector<std::pair<std::size_t, std::size_t>> measured;  // model frame, source frame
   for (std::size_t fr = 0; fr < c.played.size(); ++fr) {
     // Frame Time is written rounded (0.0083333 s): within 0.02 of a source frame counts.
     const double s = static_cast<double>(fr) * src_fps / 30.0;
@@ -499,6 +640,7 @@ TEST_P(FamilyOnModel, FacesAndFollowsTheSource) {
       ++excluded;
       continue;
     }
+    measured.emplace_back(fr, sf);
     const WorldPose& m = c.played[fr];
     const Eigen::Vector3d s_left = to_model_axes(w.pos[s_l] - w.pos[s_r]);
     const Eigen::Vector3d t_left = m.position[t_l] - m.position[t_r];
@@ -539,6 +681,10 @@ TEST_P(FamilyOnModel, FacesAndFollowsTheSource) {
   EXPECT_LE(percentile(upper, 0.99), 1.0);
   EXPECT_LE(upper_max, 3.0);
   EXPECT_GE(upper.size(), 8 * facing.size());  // shoulders, upper arms, forearms, neck, spine
+
+  // The same take with --feet follow, played with IK on, for the legs' two bounds.
+  const Converted follow = convert(path, fc.model, true, true, false, false);
+  check_legs(c, follow, measured);
 }
 
 constexpr const char* kFamilies[] = {"perfume_A_test.bvh", "cmu_94_01_stefang.bvh", "bn1_walk_normal_001.bvh",
