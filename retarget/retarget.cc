@@ -399,19 +399,16 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vec
   std::vector<double> vertical(frames, 0.0);
   std::vector<std::uint8_t> down(frames, 0);
   std::vector<Vec3> drift(legs, Vec3::Zero());
-  std::vector<std::uint8_t> held(legs, 0);  // per leg at this frame: down and not sliding
   for (std::size_t f = 0; f < frames; ++f) {
     double weight = 0, lack = -std::numeric_limits<double>::max();
+    bool jump = false;
     for (std::size_t i = 0; i < legs; ++i) {
       const FootSample& x = at(f, i);
+      weight += x.contact;
       if (x.contact > 0) lack = std::max(lack, x.planted.y() - x.by_direction.y());
-      // Only a foot that is down counts: the other foot swings faster than kStepSpeed at every
-      // step of a walk, and must not unplant the one standing.
-      const bool sliding = f > 0 && horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed;
-      held[i] = f > 0 && x.contact > 0 && !sliding;
-      if (held[i]) weight += x.contact;
+      if (f > 0 && horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed) jump = true;
     }
-    if (lack > -std::numeric_limits<double>::max()) {
+    if (weight > 0) {
       vertical[f] = lack;
       down[f] = 1;
     }
@@ -419,14 +416,13 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vec
       return horizontal((at(f, i).planted - at(f - 1, i).planted) - (at(f, i).by_direction - at(f - 1, i).by_direction));
     };
     Vec3 step = Vec3::Zero();
-    if (weight > 0) {
-      for (std::size_t i = 0; i < legs; ++i)
-        if (held[i]) step += at(f, i).contact * own_step(i);
+    if (f > 0 && weight > 0 && !jump) {
+      for (std::size_t i = 0; i < legs; ++i) step += at(f, i).contact * own_step(i);
       step /= weight;
     }
     raw[f] = (f > 0 ? raw[f - 1] : Vec3::Zero()) + step;
     for (std::size_t i = 0; i < legs; ++i) {
-      if (!held[i]) drift[i] = Vec3::Zero();
+      if (f == 0 || jump || at(f, i).contact <= 0) drift[i] = Vec3::Zero();
       else drift[i] += own_step(i) - step;
       foot_goal[f * legs + i] = at(f, i).by_direction + raw[f] + drift[i];
     }
