@@ -80,6 +80,9 @@ struct Leg {
   double thigh_length = 0, shin_length = 0;     // target, MMD units
   double model_ankle_height = 0;   // rest ankle over the rest toe, MMD units
   int foot_segment = -1;           // index into the segments of the ankle -> toe bone
+  // Planting aims the foot at the source's toe only where the two feet's rest pitches are within
+  // 45 degrees: a broken source foot (a toe far below its ankle) would stand the model on tiptoe.
+  bool aim_toe = false;
   double source_ankle_height = 0;  // rest ankle over the source's floor, metres
   Quat align_thigh = Quat::Identity();
 };
@@ -840,6 +843,13 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   for (Leg& leg : legs) {
     for (std::size_t k = 0; k < segments.size(); ++k)
       if (segments[k].target == leg.ankle && segments[k].source_end >= 0) leg.foot_segment = static_cast<int>(k);
+    if (leg.foot_segment >= 0) {
+      const Segment& fs = segments[leg.foot_segment];
+      const Vec3 s_foot = end_point(src, sw.rest, fs.source, fs.source_end) - sw.rest.position[fs.source];
+      auto pitch = [](const Vec3& d) { return std::asin(std::clamp(d.y() / d.norm(), -1.0, 1.0)); };
+      leg.aim_toe = !degenerate(s_foot) && !degenerate(fs.rest_dir) &&
+                    std::abs(pitch(s_foot) - pitch(fs.rest_dir)) < 45 * kPi / 180;
+    }
     leg.model_ankle_height = tgt.bones[leg.ankle].position.y() - t_toe_y;
     leg.source_ankle_height = sw.rest.position[leg.s_ankle].y() - s_toe_y;
   }
@@ -1016,7 +1026,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
         // ankle's way), so the foot does not slide as it rolls. Relative to the ankle: the
         // ankle's goal is not the source's scaled ankle wherever the body or the foot's drift
         // moved it, and aiming at the source's toe there would swing the foot about.
-        if (leg.foot_segment >= 0) {
+        if (leg.foot_segment >= 0 && leg.aim_toe) {
           const Segment& fs = segments[leg.foot_segment];
           const Vec3& st = w.position[fs.source_end >= 0 ? fs.source_end : fs.source];
           Vec3 toe = out.scale * st;

@@ -1,6 +1,6 @@
 # The executable as a user runs it (ODORU_BIN is set by odoru_gtest).
 odoru_gtest(cli_test cli_test.cc)
-target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json odoru::retarget)
 target_compile_definitions(cli_test PRIVATE ODORU_BIN="$<TARGET_FILE:odoru>")
 add_dependencies(cli_test odoru)
 

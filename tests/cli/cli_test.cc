@@ -17,6 +17,8 @@
 
 #include "formats/text.h"
 #include "formats/vmd.h"
+#include "retarget/mmd_eval.h"
+#include "retarget/mmd_skeleton.h"
 #include "child_process.h"
 #include "test_data.h"
 
@@ -819,8 +821,10 @@ CliRun convert_text(const std::string& name, const std::string& bvh, const odoru
 // is fixed when Wine starts).
 const odoru::test::Environment kJa{{"LC_ALL", "ja_JP.UTF-8"}, {"ODORU_LANG", "ja"}};
 
-// Parents come first; the legs' shins are `shin` cm (the thighs 40).
-std::vector<std::tuple<std::string, int, double, double, double>> body(bool legs, double shin = 40) {
+// Parents come first; the legs' shins are `shin` cm (the thighs 40), the toes `toe_drop` cm
+// below the ankles.
+std::vector<std::tuple<std::string, int, double, double, double>> body(bool legs, double shin = 40,
+                                                                       double toe_drop = 5) {
   std::vector<std::tuple<std::string, int, double, double, double>> j = {
       {"Hips", -1, 0, 0, 0},         {"Spine", 0, 0, 10, 0},          {"Chest", 1, 0, 20, 0},
       {"Neck", 2, 0, 20, 0},         {"Head", 3, 0, 10, 0},           {"LeftShoulder", 2, 5, 18, 0},
@@ -832,11 +836,11 @@ std::vector<std::tuple<std::string, int, double, double, double>> body(bool legs
     j.push_back({"LeftUpLeg", 0, 10, -5, 0});
     j.push_back({"LeftLeg", base, 0, -40, 0});
     j.push_back({"LeftFoot", base + 1, 0, -shin, 0});
-    j.push_back({"LeftToeBase", base + 2, 0, -5, 12});
+    j.push_back({"LeftToeBase", base + 2, 0, -toe_drop, 12});
     j.push_back({"RightUpLeg", 0, -10, -5, 0});
     j.push_back({"RightLeg", base + 4, 0, -40, 0});
     j.push_back({"RightFoot", base + 5, 0, -shin, 0});
-    j.push_back({"RightToeBase", base + 6, 0, -5, 12});
+    j.push_back({"RightToeBase", base + 6, 0, -toe_drop, 12});
   }
   return j;
 }
@@ -887,6 +891,54 @@ TEST(ConvertNotADancer, BrokenProportionsAreWarnedAboutByJointName) {
   EXPECT_NE(r.output.find("warning: RightFoot looks broken"), std::string::npos) << r.output;
   r = convert_text("broken-ja", tiny_bvh(body(true, 200), 5), kJa);
   EXPECT_NE(r.output.find("警告: LeftFoot の長さがおかしいようです: すね "), std::string::npos) << r.output;
+}
+
+// Issue 11 item 6: broken proportions (shins 5x the thighs, toes 1 m below the ankles) are
+// warned about, and the figure, standing still (every rotation zero), still stands on the floor:
+// the written VMD played on the default skeleton with IK on (odoru's MMD evaluator) has both
+// toes on the model's rest toe height and both ankles at their rest height (a flat foot on the
+// floor, neither floating nor sunk), at every frame.
+TEST(ConvertNotADancer, BrokenProportionsKeepTheFeetOnTheFloor) {
+  const fs::path dir = temp_dir("broken-feet");
+  {
+    std::ofstream out(dir / "in.bvh", std::ios::binary);
+    out << tiny_bvh(body(true, 200, 100), 5);
+  }
+  CliRun r = odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense",
+                   {{"LC_ALL", "C"}});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  // The 100 cm toe drop is 0.42 m once the 3.9 m figure is scaled to 1.65 m: under the 0.5 m
+  // the toe warning asks for, so only the shins are warned about here.
+  EXPECT_NE(r.output.find("warning: LeftFoot looks broken: shin "), std::string::npos) << r.output;
+  odoru::formats::Warnings w;
+  auto vmd = odoru::formats::read_vmd(odoru::test::slurp(dir / "out.vmd"), w);
+  ASSERT_TRUE(vmd.ok());
+  const odoru::retarget::MmdSkeleton model = odoru::retarget::default_skeleton();
+  const odoru::retarget::VmdPlayer player(vmd.value(), model);
+  const odoru::retarget::MmdEvaluator eval(model);
+  std::vector<odoru::retarget::BonePose> local;
+  std::vector<std::uint8_t> ik;
+  odoru::retarget::WorldPose pose;
+  const double cm = 1.0 / 8.0;  // MMD units per centimetre
+  double worst_toe = 0, worst_ankle = 0;
+  for (std::uint32_t fr = 0; fr <= player.last_frame(); ++fr) {
+    player.sample(fr, local, ik);
+    eval.evaluate(local, ik, pose);
+    for (const char* b : {"左つま先", "右つま先"}) {
+      const int i = model.find(b);
+      ASSERT_GE(i, 0);
+      worst_toe = std::max(worst_toe, std::abs(pose.position[i].y() - model.bones[i].position.y()) / cm);
+    }
+    for (const char* b : {"左足首", "右足首"}) {
+      const int i = model.find(b);
+      ASSERT_GE(i, 0);
+      worst_ankle = std::max(worst_ankle, std::abs(pose.position[i].y() - model.bones[i].position.y()) / cm);
+    }
+  }
+  std::printf("  %u frames: toes at most %.4f cm, ankles at most %.4f cm from their rest heights\n",
+              player.last_frame() + 1, worst_toe, worst_ankle);
+  EXPECT_LE(worst_toe, 0.01);
+  EXPECT_LE(worst_ankle, 0.5);
 }
 
 // Perfume A opens with a one-frame calibration T-pose (MANIFEST.tsv): said and held by default,
