@@ -58,6 +58,32 @@ f::Result<expressive::StylePreset> load_style(const std::string& style) {
 
 namespace {
 
+// A retarget note in the user's language (retarget::NoteCode lists the arguments).
+std::string render_note(const rt::Note& n) {
+  auto arg = [&](std::size_t i) { return i < n.args.size() ? n.args[i] : std::string(); };
+  switch (n.code) {
+    case rt::NoteCode::kText: return arg(0);
+    case rt::NoteCode::kKeysKeptOut: return tr(msg::kNoteKeysKeptOut, arg(0));
+    case rt::NoteCode::kReferenceFrame: {
+      const std::string& why = arg(0);
+      const std::string reason = why == "leg"     ? tr(msg::kWhyLeg)
+                                 : why == "spine" ? tr(msg::kWhySpine)
+                                 : why == "arm"   ? tr(msg::kWhyArm)
+                                 : why == "hips"  ? tr(msg::kWhyHips)
+                                                  : why;
+      return tr(msg::kNoteReferenceFrame, reason, arg(1));
+    }
+    case rt::NoteCode::kRoleNotMapped:
+      return tr(arg(1) == "model" ? msg::kNoteRoleNotMappedModel : msg::kNoteRoleNotMappedSource, arg(0));
+    case rt::NoteCode::kLegNotMapped: return tr(msg::kNoteLegNotMapped, arg(0));
+    case rt::NoteCode::kHipsNotMapped: return tr(msg::kNoteHipsNotMapped);
+    case rt::NoteCode::kSpineNotMapped: return tr(msg::kNoteSpineNotMapped);
+    case rt::NoteCode::kNoLegsToScale: return tr(msg::kNoteNoLegsToScale);
+    case rt::NoteCode::kNoCenter: return tr(msg::kNoteNoCenter);
+  }
+  return rt::english(n);
+}
+
 // A failure: the file it concerns and what went wrong.
 struct Failure {
   fs::path file;
@@ -374,7 +400,7 @@ std::string summary(const Converted& c, const Keys& k, const fs::path& out, cons
     s += tr(msg::kIgnored, ignored);
   }
   for (const auto& p : c.map.problems) s += tr(msg::kNote, p);
-  for (const auto& n : c.result.notes) s += tr(msg::kNote, n);
+  for (const auto& n : c.result.notes) s += tr(msg::kNote, render_note(n));
   s += tr(msg::kWritten, f::path_utf8(out), c.vmd.bones.size(), c.result.track.frames,
           o.model.empty() ? tr(msg::kDefaultSkeleton) : f::path_utf8(o.model), target.model_name, c.result.scale,
           tr(o.ik ? msg::kOn : msg::kOff));

@@ -269,6 +269,31 @@ inline constexpr Text kStrengthAuto{"  strength auto: {:.2f} to {:.2f} by the so
                                     "  強さ auto: 小節ごとの曲の音量で {:.2f} から {:.2f}\n"};
 inline constexpr Text kStrengthAutoNeedsSong{"--strength auto needs a song (--song FILE)",
                                              "--strength auto には曲（--song FILE）が必要です"};
+// Issue 11: the retarget's notes (retarget::NoteCode), rendered by render_note() in convert.cc.
+inline constexpr Text kNoteKeysKeptOut{"keys for \"{}\" kept out: the model has no such bone",
+                                       "「{}」のキーは使いません: モデルにそのボーンがありません"};
+inline constexpr Text kNoteReferenceFrame{
+    "the source's zero-rotation pose is not a standing pose ({}): bones aligned on frame {} (30 fps), the one closest "
+    "to standing",
+    "元の回転ゼロの姿勢が立ち姿勢ではありません（{}）: 立ち姿勢に最も近いフレーム {}（30 fps）でボーンを合わせました"};
+inline constexpr Text kWhyLeg{"a leg does not point down", "脚が下を向いていません"};
+inline constexpr Text kWhySpine{"the spine is not upright", "背骨が立っていません"};
+inline constexpr Text kWhyArm{"an arm is raised", "腕が上がっています"};
+inline constexpr Text kWhyHips{"the hips' left-right line is not horizontal", "腰の左右の線が水平ではありません"};
+inline constexpr Text kNoteRoleNotMappedModel{"{} not mapped: the model has no such bone",
+                                              "{} は対応付けていません: モデルにそのボーンがありません"};
+inline constexpr Text kNoteRoleNotMappedSource{"{} not mapped: the source has no such bone",
+                                               "{} は対応付けていません: 元のモーションにその関節がありません"};
+inline constexpr Text kNoteLegNotMapped{"{} leg not mapped (missing bones)",
+                                        "{} の脚は対応付けていません（ボーンが足りません）"};
+inline constexpr Text kNoteHipsNotMapped{"hips not mapped: no 下半身 on the model or no hips in the source",
+                                         "腰は対応付けていません: モデルに下半身がないか、元に腰がありません"};
+inline constexpr Text kNoteSpineNotMapped{"spine not mapped: 首 or the source's neck is missing",
+                                          "背骨は対応付けていません: 首か元の首の関節がありません"};
+inline constexpr Text kNoteNoLegsToScale{"no legs to measure: scale is 1:1 in metres",
+                                         "測る脚がありません: 縮尺はメートルで 1:1 です"};
+inline constexpr Text kNoteNoCenter{"no センター on the model: the root translation goes on 下半身",
+                                    "モデルにセンターがありません: 全体の移動は下半身に付けます"};
 }  // namespace msg
 
 }  // namespace odoru::cli

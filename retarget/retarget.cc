@@ -273,7 +273,7 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
   MmdTrack& track = out.track;
   track.resize(frames, nb);
   for (const std::string& name : player.unmatched_bone_names())
-    out.notes.push_back(fmt::format("keys for \"{}\" kept out: the model has no such bone", name));
+    out.notes.push_back({NoteCode::kKeysKeptOut, {name}});
 
   std::vector<int> ik_bones;
   std::vector<std::uint8_t> is_link(nb, 0);
@@ -482,7 +482,8 @@ StandingBones standing_bones(const Skeleton& src, const WorldFrame& w) {
   return b;
 }
 
-// Why the pose `w` is no pose to align on, or empty when it is one. Thresholds: legs within 37
+// Why the pose `w` is no pose to align on (a key of NoteCode::kReferenceFrame: leg, spine, arm,
+// hips), or empty when it is one. Thresholds: legs within 37
 // degrees of straight down, the spine within 37 degrees of straight up, upper arms below 45
 // degrees above horizontal, the thighs' left-right line within 30 degrees of horizontal. Real
 // rest poses (T, A, arms hanging) pass with room to spare; Bandai Namco's zero pose (every bone
@@ -490,14 +491,14 @@ StandingBones standing_bones(const Skeleton& src, const WorldFrame& w) {
 std::string pose_problem(const Skeleton& src, const WorldFrame& w) {
   const StandingBones b = standing_bones(src, w);
   for (const Vec3& d : b.down)
-    if (d.y() > -0.8) return "a leg does not point down";
+    if (d.y() > -0.8) return "leg";
   for (const Vec3& d : b.up)
-    if (d.y() < 0.8) return "the spine is not upright";
+    if (d.y() < 0.8) return "spine";
   for (const Vec3& d : b.arms)
-    if (d.y() > 0.7071) return "an arm is raised";
+    if (d.y() > 0.7071) return "arm";
   if (!degenerate(b.hips_line)) {
     const Vec3 flat(b.hips_line.x(), 0, b.hips_line.z());
-    if (flat.norm() < 0.866 * b.hips_line.norm()) return "the hips' left-right line is not horizontal";
+    if (flat.norm() < 0.866 * b.hips_line.norm()) return "hips";
   }
   return {};
 }
@@ -535,7 +536,7 @@ struct SourceWorld {
 // Every frame's FK in MMD axes with the dancer's own world facing (BVH +Z front -> MMD front:
 // no turn), and the reference pose the bones are aligned on (retarget.h).
 SourceWorld source_world(const Skeleton& src, const Motion& motion, const RetargetOptions& options,
-                         std::vector<std::string>& notes) {
+                         std::vector<Note>& notes) {
   const std::size_t nj = src.joints.size();
   SourceWorld sw;
   sw.frames.resize(motion.frames);
@@ -573,9 +574,7 @@ SourceWorld source_world(const Skeleton& src, const Motion& motion, const Retarg
       }
     }
     sw.reference_frame = best;
-    notes.push_back(fmt::format("the source's zero-rotation pose is not a standing pose ({}): bones aligned on "
-                                "frame {} (30 fps), the one closest to standing",
-                                problem, best));
+    notes.push_back({NoteCode::kReferenceFrame, {problem, std::to_string(best)}});
   }
   if (sw.reference_frame) {
     sw.rest = sw.frames[*sw.reference_frame];
@@ -625,8 +624,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     const int t = tbone(role), s = src.find(role);
     if (t < 0 || s < 0) {
       if (t >= 0 || s >= 0)
-        out.notes.push_back(fmt::format("{} not mapped: the {} has no such bone", role_name(role),
-                                        t < 0 ? "model" : "source"));
+        out.notes.push_back({NoteCode::kRoleNotMapped, {std::string(role_name(role)), t < 0 ? "model" : "source"}});
       return;
     }
     Segment seg;
@@ -685,7 +683,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     leg.s_toe = src.find(th == Role::kLeftUpperLeg ? Role::kLeftToes : Role::kRightToes);
     if (leg.thigh < 0 || leg.knee < 0 || leg.ankle < 0 || leg.s_thigh < 0 || leg.s_knee < 0 ||
         leg.s_ankle < 0 || tgt.bones[leg.knee].parent != leg.thigh) {
-      out.notes.push_back(fmt::format("{} leg not mapped (missing bones)", role_name(th)));
+      out.notes.push_back({NoteCode::kLegNotMapped, {std::string(role_name(th))}});
       continue;
     }
     leg.thigh_length = (tgt.bones[leg.knee].position - tgt.bones[leg.thigh].position).norm();
@@ -719,7 +717,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
       s_hips_r = sr;
     }
   } else {
-    out.notes.push_back("hips not mapped: no 下半身 on the model or no hips in the source");
+    out.notes.push_back({NoteCode::kHipsNotMapped});
   }
 
   // Spine: the model's bones from 首's parent down to (not including) the bones above 下半身.
@@ -768,7 +766,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
         spine.push_back(sb);
       }
     } else {
-      out.notes.push_back("spine not mapped: 首 or the source's neck is missing");
+      out.notes.push_back({NoteCode::kSpineNotMapped});
     }
   }
 
@@ -819,7 +817,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     out.scale = hs > kEps ? hip_height(t_hip_y, t_toe_y) / hs : 1 / kMetresPerMmdUnit;
   } else {
     out.scale = 1 / kMetresPerMmdUnit;
-    out.notes.push_back("no legs to measure: scale is 1:1 in metres");
+    out.notes.push_back({NoteCode::kNoLegsToScale});
     if (t_toe_y == std::numeric_limits<double>::max()) t_toe_y = 0;
   }
   // The source's floor: a capture's is wherever its feet were, its lowest toe over the take. An
@@ -857,7 +855,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   int groove = tgt.find("グルーブ");
   if (groove >= 0 && (t_hips < 0 || !is_ancestor(tgt, groove, t_hips))) groove = -1;
   const int root_mover = center >= 0 ? center : (t_hips >= 0 ? t_hips : -1);
-  if (center < 0) out.notes.push_back("no センター on the model: the root translation goes on 下半身");
+  if (center < 0) out.notes.push_back({NoteCode::kNoCenter});
 
   // ---- per frame: rotations, root, FK ----
   MmdTrack& track = out.track;
@@ -1066,6 +1064,32 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   // ---- IK bones on their targets' FK positions ----
   if (options.ik && !ik_bones.empty()) key_ik_bones(tgt, order, eff_all, ik_bones, ik_goal, track);
   return out;
+}
+
+std::string english(const Note& n) {
+  auto arg = [&](std::size_t i) { return i < n.args.size() ? n.args[i] : std::string(); };
+  auto why = [](const std::string& key) -> std::string {
+    if (key == "leg") return "a leg does not point down";
+    if (key == "spine") return "the spine is not upright";
+    if (key == "arm") return "an arm is raised";
+    if (key == "hips") return "the hips' left-right line is not horizontal";
+    return key;
+  };
+  switch (n.code) {
+    case NoteCode::kText: return arg(0);
+    case NoteCode::kKeysKeptOut: return fmt::format("keys for \"{}\" kept out: the model has no such bone", arg(0));
+    case NoteCode::kReferenceFrame:
+      return fmt::format("the source's zero-rotation pose is not a standing pose ({}): bones aligned on frame {} (30 "
+                         "fps), the one closest to standing",
+                         why(arg(0)), arg(1));
+    case NoteCode::kRoleNotMapped: return fmt::format("{} not mapped: the {} has no such bone", arg(0), arg(1));
+    case NoteCode::kLegNotMapped: return fmt::format("{} leg not mapped (missing bones)", arg(0));
+    case NoteCode::kHipsNotMapped: return "hips not mapped: no 下半身 on the model or no hips in the source";
+    case NoteCode::kSpineNotMapped: return "spine not mapped: 首 or the source's neck is missing";
+    case NoteCode::kNoLegsToScale: return "no legs to measure: scale is 1:1 in metres";
+    case NoteCode::kNoCenter: return "no センター on the model: the root translation goes on 下半身";
+  }
+  return arg(0);
 }
 
 formats::VmdMotion to_vmd(const RetargetResult& r, const MmdSkeleton& tgt) {

@@ -78,13 +78,36 @@ struct MmdTrack {
   const Vec3& pos(std::size_t f, std::size_t b) const { return translation[f * bones + b]; }
 };
 
+// What the retarget could not map, and why, as a code and its arguments, so the CLI says it in
+// the user's language (cli/messages.h, render_note); english() gives the English text (logs,
+// tests). The arguments are the names and numbers the message shows, in order.
+enum class NoteCode {
+  kText,            // {text}: already in the user's language (the CLI's own notes)
+  kKeysKeptOut,     // {bone name}: a VMD's keys for a bone the model lacks
+  kReferenceFrame,  // {why: leg|spine|arm|hips, 30 fps frame}: the zero pose is no standing pose
+  kRoleNotMapped,   // {role, side: model|source}: the side that has no such bone
+  kLegNotMapped,    // {role of the thigh}
+  kHipsNotMapped,   // {}
+  kSpineNotMapped,  // {}
+  kNoLegsToScale,   // {}: scale 1:1 in metres
+  kNoCenter,        // {}: the root translation goes on 下半身
+};
+struct Note {
+  NoteCode code = NoteCode::kText;
+  std::vector<std::string> args;
+  Note() = default;
+  Note(NoteCode c, std::vector<std::string> a = {}) : code(c), args(std::move(a)) {}
+  Note(std::string text) : args{std::move(text)} {}  // NOLINT: a ready text is a note as it is
+};
+std::string english(const Note& note);
+
 struct RetargetResult {
   MmdTrack track;             // 30 fps
   std::vector<BonePair> pairs;
   double scale = 0;           // MMD units per source metre (hip-height ratio)
   double floor_shift = 0;     // MMD units added to the height so the lowest toe is on the floor
   bool ik = true;
-  std::vector<std::string> notes;  // what could not be mapped, and why
+  std::vector<Note> notes;    // what could not be mapped, and why
   // The 30 fps frame the bones were aligned on; unset: the source's zero-rotation pose.
   std::optional<std::size_t> reference_frame;
 };

@@ -941,6 +941,31 @@ TEST(ConvertNotADancer, BrokenProportionsKeepTheFeetOnTheFloor) {
   EXPECT_LE(worst_ankle, 0.5);
 }
 
+// The retarget's notes come through the message catalogue (issue 11): a figure whose zero pose
+// has both arms straight up is aligned on its frame closest to standing, and says so, in English
+// and in Japanese.
+TEST(ConvertNotADancer, RetargetNotesAreSaidInTheUsersLanguage) {
+  auto joints = body(true);
+  for (auto& [name, parent, x, y, z] : joints)
+    if (name == "LeftForeArm" || name == "LeftHand" || name == "RightForeArm" || name == "RightHand") {
+      x = 0;
+      y = 25;
+    }
+  const std::string bvh = tiny_bvh(joints, 5);
+  CliRun r = convert_text("arms-up", bvh, {{"LC_ALL", "C"}});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("note: the source's zero-rotation pose is not a standing pose (an arm is raised): bones "
+                          "aligned on frame 0 (30 fps), the one closest to standing"),
+            std::string::npos)
+      << r.output;
+  r = convert_text("arms-up-ja", bvh, kJa);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("注: 元の回転ゼロの姿勢が立ち姿勢ではありません（腕が上がっています）: 立ち姿勢に最も近いフレーム 0"
+                          "（30 fps）でボーンを合わせました"),
+            std::string::npos)
+      << r.output;
+}
+
 // Perfume A opens with a one-frame calibration T-pose (MANIFEST.tsv): said and held by default,
 // kept with --keep-calibration-frame; frame 0's arms then differ between the two VMDs.
 TEST(ConvertCalibration, PerfumesTPoseFrameIsReportedAndHeldUnlessKept) {
