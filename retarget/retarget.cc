@@ -595,30 +595,22 @@ SourceWorld source_world(const Skeleton& src, const Motion& motion, const Retarg
   return sw;
 }
 
-}  // namespace
+// The model bone of a role (-1: none).
+int role_bone(const MmdSkeleton& tgt, Role r) { return tgt.find(mmd_name(r)); }
 
-RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
-                        const RetargetOptions& options) {
-  RetargetResult out;
-  out.ik = options.ik;
-  const std::size_t frames = motion.frames;
+// ---- Stage 2: the plan of segments (which model bone follows which source joints) ----
+// Generic bones (arms, neck, head; feet and hands follow rotations): each a Segment, and a
+// BonePair for every bone matched by direction.
+std::vector<Segment> plan_segments(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw,
+                                   RetargetResult& out) {
   const std::size_t nb = tgt.bones.size();
-  const std::size_t nj = src.joints.size();
-
-  // ---- source: world poses (the dancer's own facing) and the reference pose ----
-  const SourceWorld sw = source_world(src, motion, options, out.notes);
-  out.reference_frame = sw.reference_frame;
-  auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
-
-  auto tbone = [&](Role r) { return tgt.find(mmd_name(r)); };
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
   auto tail_dir = [&](int b) {
     Vec3 d = tgt.tail_position(b) - tgt.bones[b].position;
     if (degenerate(d) && tgt.bones[b].parent >= 0)
       d = tgt.bones[b].position - tgt.bones[tgt.bones[b].parent].position;
     return d;
   };
-
-  // ---- plan: which model bone follows which source joints ----
   std::vector<Segment> segments;
   auto add_segment = [&](Role role, std::optional<Role> end_role, bool rest_delta = false) {
     const int t = tbone(role), s = src.find(role);
@@ -674,8 +666,12 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   add_segment(Role::kLeftHand, std::nullopt);
   add_segment(Role::kRightHand, std::nullopt);
   add_segment(Role::kHead, std::nullopt);
+  return segments;
+}
 
-  // Legs: hinge knees.
+// Legs: hinge knees (solve_leg), the thigh's twist alignment, and two BonePairs each.
+std::vector<Leg> plan_legs(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw, RetargetResult& out) {
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
   std::vector<Leg> legs;
   for (auto [th, kn, an] : {std::tuple{Role::kLeftUpperLeg, Role::kLeftLowerLeg, Role::kLeftFoot},
                             std::tuple{Role::kRightUpperLeg, Role::kRightLowerLeg, Role::kRightFoot}}) {
@@ -698,33 +694,54 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     out.pairs.push_back({leg.knee, leg.ankle, leg.s_knee, leg.s_ankle,
                          fmt::format("{} <- {}", tgt.bones[leg.knee].name, src.joints[leg.s_knee].name)});
   }
+  return legs;
+}
 
-  // Hips: the pelvis frame (left thigh - right thigh, up) of the model onto the source's.
-  const int t_hips = tbone(Role::kHips), s_hips = src.find(Role::kHips);
+// The hips: 下半身 onto the source's pelvis frame, and the thigh lines that correct it.
+struct HipsPlan {
+  int t_hips = -1, s_hips = -1;
   Quat hips_align = Quat::Identity();
-  bool hips_lines = false;        // both thighs mapped on both sides
+  bool hips_lines = false;          // both thighs mapped on both sides
   Vec3 t_hips_line = Vec3::Zero();  // model: left thigh - right thigh at rest
   int s_hips_l = -1, s_hips_r = -1;
+};
+HipsPlan plan_hips(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw, RetargetResult& out) {
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
+  HipsPlan h;
+  const int t_hips = h.t_hips = tbone(Role::kHips), s_hips = h.s_hips = src.find(Role::kHips);
   if (t_hips >= 0 && s_hips >= 0) {
     const int tl = tbone(Role::kLeftUpperLeg), tr = tbone(Role::kRightUpperLeg);
     const int sl = src.find(Role::kLeftUpperLeg), sr = src.find(Role::kRightUpperLeg);
     if (tl >= 0 && tr >= 0 && sl >= 0 && sr >= 0) {
-      t_hips_line = tgt.bones[tl].position - tgt.bones[tr].position;
-      hips_align = frame_align(t_hips_line, Vec3::UnitY(), Vec3(sw.rest.position[sl] - sw.rest.position[sr]),
+      h.t_hips_line = tgt.bones[tl].position - tgt.bones[tr].position;
+      h.hips_align = frame_align(h.t_hips_line, Vec3::UnitY(), Vec3(sw.rest.position[sl] - sw.rest.position[sr]),
                                Vec3::UnitY());
-      hips_lines = !degenerate(t_hips_line);
-      s_hips_l = sl;
-      s_hips_r = sr;
+      h.hips_lines = !degenerate(h.t_hips_line);
+      h.s_hips_l = sl;
+      h.s_hips_r = sr;
     }
   } else {
     out.notes.push_back({NoteCode::kHipsNotMapped});
   }
+  return h;
+}
 
-  // Spine: the model's bones from 首's parent down to (not including) the bones above 下半身.
+// The spine: each model bone from 首's parent down follows the chord of the source's spine
+// polyline between the same fractions of rest length.
+struct SpinePlan {
   std::vector<SpineBone> spine;
-  std::vector<int> s_chain;          // source joints from the first spine joint up to the neck
+  std::vector<int> s_chain;  // source joints from the first spine joint up to the neck
   std::vector<Vec3> s_rest_points;
   std::vector<double> s_fractions;
+};
+SpinePlan plan_spine(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw, int t_hips, int s_hips,
+                     RetargetResult& out) {
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
+  SpinePlan sp;
+  std::vector<SpineBone>& spine = sp.spine;
+  std::vector<int>& s_chain = sp.s_chain;
+  std::vector<Vec3>& s_rest_points = sp.s_rest_points;
+  std::vector<double>& s_fractions = sp.s_fractions;
   {
     const int t_neck = tbone(Role::kNeck), s_neck = src.find(Role::kNeck);
     if (t_neck >= 0 && s_neck >= 0 && t_hips >= 0 && s_hips >= 0) {
@@ -769,6 +786,39 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
       out.notes.push_back({NoteCode::kSpineNotMapped});
     }
   }
+  return sp;
+}
+
+}  // namespace
+
+RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
+                        const RetargetOptions& options) {
+  RetargetResult out;
+  out.ik = options.ik;
+  const std::size_t frames = motion.frames;
+  const std::size_t nb = tgt.bones.size();
+  const std::size_t nj = src.joints.size();
+
+  // ---- source: world poses (the dancer's own facing) and the reference pose ----
+  const SourceWorld sw = source_world(src, motion, options, out.notes);
+  out.reference_frame = sw.reference_frame;
+  auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
+
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
+
+  // ---- plan: which model bone follows which source joints (stage 2) ----
+  std::vector<Segment> segments = plan_segments(src, tgt, sw, out);
+  std::vector<Leg> legs = plan_legs(src, tgt, sw, out);
+  const HipsPlan hp = plan_hips(src, tgt, sw, out);
+  const int t_hips = hp.t_hips, s_hips = hp.s_hips;
+  const Quat hips_align = hp.hips_align;
+  const bool hips_lines = hp.hips_lines;
+  const Vec3 t_hips_line = hp.t_hips_line;
+  const int s_hips_l = hp.s_hips_l, s_hips_r = hp.s_hips_r;
+  const SpinePlan spine_plan = plan_spine(src, tgt, sw, t_hips, s_hips, out);
+  const std::vector<SpineBone>& spine = spine_plan.spine;
+  const std::vector<int>& s_chain = spine_plan.s_chain;
+  const std::vector<double>& s_fractions = spine_plan.s_fractions;
 
   // ---- scale, root bones ----
   auto hip_height = [](double hip_y, double toe_y) { return hip_y - toe_y; };
