@@ -789,40 +789,25 @@ SpinePlan plan_spine(const Skeleton& src, const MmdSkeleton& tgt, const SourceWo
   return sp;
 }
 
-}  // namespace
-
-RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
-                        const RetargetOptions& options) {
-  RetargetResult out;
-  out.ik = options.ik;
-  const std::size_t frames = motion.frames;
-  const std::size_t nb = tgt.bones.size();
+// ---- Stage 3: scale, floor and root bones ----
+// The scale (MMD units per source metre: the hip-height ratio), both floors, each leg's ankle
+// heights and foot, and the bones the root translation goes on.
+struct Ground {
+  double t_toe_y = 0;      // the model's rest toe height (its floor), MMD units
+  std::vector<int> t_toes; // the model bones measured for the floor (toes, else ankles)
+  double s_floor = 0;      // the source's floor, metres
+  int groove = -1;         // グルーブ under 下半身's chain: takes the height
+  int root_mover = -1;     // センター, else 下半身: takes the root translation
+};
+Ground measure_ground(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw, const RetargetOptions& options,
+                      int t_hips, const std::vector<Segment>& segments, std::vector<Leg>& legs, RetargetResult& out) {
   const std::size_t nj = src.joints.size();
-
-  // ---- source: world poses (the dancer's own facing) and the reference pose ----
-  const SourceWorld sw = source_world(src, motion, options, out.notes);
-  out.reference_frame = sw.reference_frame;
-  auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
-
   auto tbone = [&](Role r) { return role_bone(tgt, r); };
-
-  // ---- plan: which model bone follows which source joints (stage 2) ----
-  std::vector<Segment> segments = plan_segments(src, tgt, sw, out);
-  std::vector<Leg> legs = plan_legs(src, tgt, sw, out);
-  const HipsPlan hp = plan_hips(src, tgt, sw, out);
-  const int t_hips = hp.t_hips, s_hips = hp.s_hips;
-  const Quat hips_align = hp.hips_align;
-  const bool hips_lines = hp.hips_lines;
-  const Vec3 t_hips_line = hp.t_hips_line;
-  const int s_hips_l = hp.s_hips_l, s_hips_r = hp.s_hips_r;
-  const SpinePlan spine_plan = plan_spine(src, tgt, sw, t_hips, s_hips, out);
-  const std::vector<SpineBone>& spine = spine_plan.spine;
-  const std::vector<int>& s_chain = spine_plan.s_chain;
-  const std::vector<double>& s_fractions = spine_plan.s_fractions;
-
-  // ---- scale, root bones ----
+  Ground g;
   auto hip_height = [](double hip_y, double toe_y) { return hip_y - toe_y; };
-  double t_hip_y = 0, t_toe_y = std::numeric_limits<double>::max();
+  double t_hip_y = 0;
+  double& t_toe_y = g.t_toe_y;
+  t_toe_y = std::numeric_limits<double>::max();
   double s_hip_y = 0, s_toe_y = std::numeric_limits<double>::max();
   int legs_seen = 0;
   for (const Leg& leg : legs) {
@@ -830,7 +815,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     s_hip_y += sw.rest.position[leg.s_thigh].y();
     ++legs_seen;
   }
-  std::vector<int> t_toes;
+  std::vector<int>& t_toes = g.t_toes;
   for (Role r : {Role::kLeftToes, Role::kRightToes}) {
     const int t = tbone(r);
     if (t >= 0) {
@@ -874,7 +859,8 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   // MMD dance already stands on MMD's ground: heights are measured from its model's rest toe
   // height, as the model's own are, and the take is not lifted or lowered (a VMD put back on its
   // own model plays as it did, toes that dip below the ground included).
-  double s_floor = std::numeric_limits<double>::max();
+  double& s_floor = g.s_floor;
+  s_floor = std::numeric_limits<double>::max();
   if (mmd_source) {
     s_floor = s_toe_y;
   } else {
@@ -902,10 +888,47 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     leg.source_ankle_height = sw.rest.position[leg.s_ankle].y() - s_toe_y;
   }
   const int center = tgt.find("センター");
-  int groove = tgt.find("グルーブ");
-  if (groove >= 0 && (t_hips < 0 || !is_ancestor(tgt, groove, t_hips))) groove = -1;
-  const int root_mover = center >= 0 ? center : (t_hips >= 0 ? t_hips : -1);
+  g.groove = tgt.find("グルーブ");
+  if (g.groove >= 0 && (t_hips < 0 || !is_ancestor(tgt, g.groove, t_hips))) g.groove = -1;
+  g.root_mover = center >= 0 ? center : (t_hips >= 0 ? t_hips : -1);
   if (center < 0) out.notes.push_back({NoteCode::kNoCenter});
+  return g;
+}
+
+}  // namespace
+
+RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
+                        const RetargetOptions& options) {
+  RetargetResult out;
+  out.ik = options.ik;
+  const std::size_t frames = motion.frames;
+  const std::size_t nb = tgt.bones.size();
+
+  // ---- source: world poses (the dancer's own facing) and the reference pose (stage 1) ----
+  const SourceWorld sw = source_world(src, motion, options, out.notes);
+  out.reference_frame = sw.reference_frame;
+  auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
+
+  // ---- plan: which model bone follows which source joints (stage 2) ----
+  std::vector<Segment> segments = plan_segments(src, tgt, sw, out);
+  std::vector<Leg> legs = plan_legs(src, tgt, sw, out);
+  const HipsPlan hp = plan_hips(src, tgt, sw, out);
+  const int t_hips = hp.t_hips, s_hips = hp.s_hips;
+  const Quat hips_align = hp.hips_align;
+  const bool hips_lines = hp.hips_lines;
+  const Vec3 t_hips_line = hp.t_hips_line;
+  const int s_hips_l = hp.s_hips_l, s_hips_r = hp.s_hips_r;
+  const SpinePlan spine_plan = plan_spine(src, tgt, sw, t_hips, s_hips, out);
+  const std::vector<SpineBone>& spine = spine_plan.spine;
+  const std::vector<int>& s_chain = spine_plan.s_chain;
+  const std::vector<double>& s_fractions = spine_plan.s_fractions;
+
+  // ---- scale, floor, root bones (stage 3) ----
+  const Ground ground = measure_ground(src, tgt, sw, options, t_hips, segments, legs, out);
+  const double t_toe_y = ground.t_toe_y, s_floor = ground.s_floor;
+  const std::vector<int>& t_toes = ground.t_toes;
+  const int groove = ground.groove, root_mover = ground.root_mover;
+  const bool mmd_source = options.source_on_mmd_ground;
 
   // ---- per frame: rotations, root, FK ----
   MmdTrack& track = out.track;
