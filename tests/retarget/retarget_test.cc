@@ -427,7 +427,7 @@ std::vector<double> cumulative_fractions(const std::vector<double>& lengths) {
 //  - plant (the default, feet kept where the source keeps its feet): (kink + 0.5) / 2 + 3;
 // and in plant mode the toes slide no more than the source's while its toe is down (the mean
 // horizontal toe speed in leg lengths per second over 0.1 s windows in which the source's toe is
-// within 2 cm of its floor, its lowest toe over the take: <= 1.05x the source's), and no toe or
+// within 2 cm of its floor, its lowest toe over the measured frames: <= 1.05x the source's), and no toe or
 // ankle goes below the floor (the model's rest toe height, where the lowest toe is put).
 
 // The rest kink of the model's leg whose thigh is `thigh` (knee, ankle below), degrees.
