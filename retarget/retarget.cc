@@ -82,6 +82,9 @@ struct Leg {
   double thigh_length = 0, shin_length = 0;     // target, MMD units
   double model_ankle_height = 0;   // rest ankle over the rest toe, MMD units
   int foot_segment = -1;           // index into the segments of the ankle -> toe bone
+  // Planting aims the foot at the source's toe only where the two feet's rest pitches are within
+  // 45 degrees: a broken source foot (a toe far below its ankle) would stand the model on tiptoe.
+  bool aim_toe = false;
   double source_ankle_height = 0;  // rest ankle over the source's floor, metres
   Quat align_thigh = Quat::Identity();
 };
@@ -274,7 +277,7 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
   MmdTrack& track = out.track;
   track.resize(frames, nb);
   for (const std::string& name : player.unmatched_bone_names())
-    out.notes.push_back(fmt::format("keys for \"{}\" kept out: the model has no such bone", name));
+    out.notes.push_back({NoteCode::kKeysKeptOut, {name}});
 
   std::vector<int> ik_bones;
   std::vector<std::uint8_t> is_link(nb, 0);
@@ -327,20 +330,30 @@ struct FootSample {
   Vec3 source_ankle;    // the source's ankle, metres
 };
 
-// Gaussian low-pass of a per-frame track (sigma in frames; the ends use the samples there are).
+// Gaussian low-pass of a per-frame track (sigma in frames) by a Gaussian-weighted local linear
+// fit: inside the take it is the plain Gaussian mean (the weights are symmetric), and near the
+// ends, where only one side's samples exist, a steady trend (a body that drifts by the same
+// amount at every step, as when the model's stride differs from the source's) is kept whole
+// instead of being pulled toward the take's interior. Short takes (a 3 s walk against a 1.5 s
+// sigma) are mostly "near the ends".
 std::vector<Vec3> low_pass(const std::vector<Vec3>& x, double sigma) {
   const int r = static_cast<int>(std::ceil(3 * sigma));
   const auto n = static_cast<std::ptrdiff_t>(x.size());
   std::vector<Vec3> out(x.size(), Vec3::Zero());
   for (std::ptrdiff_t f = 0; f < n; ++f) {
-    double total = 0;
+    double s0 = 0, s1 = 0, s2 = 0;
+    Vec3 m0 = Vec3::Zero(), m1 = Vec3::Zero();
     for (std::ptrdiff_t g = std::max<std::ptrdiff_t>(0, f - r); g <= std::min(n - 1, f + r); ++g) {
       const double k = static_cast<double>(g - f);
       const double wk = std::exp(-0.5 * k * k / (sigma * sigma));
-      out[f] += wk * x[g];
-      total += wk;
+      s0 += wk;
+      s1 += wk * k;
+      s2 += wk * k * k;
+      m0 += wk * x[g];
+      m1 += wk * k * x[g];
     }
-    out[f] /= total;
+    const double det = s0 * s2 - s1 * s1;
+    out[f] = det > 1e-9 * s0 * s0 ? Vec3((s2 * m0 - s1 * m1) / det) : Vec3(m0 / s0);
   }
   return out;
 }
@@ -474,7 +487,8 @@ StandingBones standing_bones(const Skeleton& src, const WorldFrame& w) {
   return b;
 }
 
-// Why the pose `w` is no pose to align on, or empty when it is one. Thresholds: legs within 37
+// Why the pose `w` is no pose to align on (a key of NoteCode::kReferenceFrame: leg, spine, arm,
+// hips), or empty when it is one. Thresholds: legs within 37
 // degrees of straight down, the spine within 37 degrees of straight up, upper arms below 45
 // degrees above horizontal, the thighs' left-right line within 30 degrees of horizontal. Real
 // rest poses (T, A, arms hanging) pass with room to spare; Bandai Namco's zero pose (every bone
@@ -482,14 +496,14 @@ StandingBones standing_bones(const Skeleton& src, const WorldFrame& w) {
 std::string pose_problem(const Skeleton& src, const WorldFrame& w) {
   const StandingBones b = standing_bones(src, w);
   for (const Vec3& d : b.down)
-    if (d.y() > -0.8) return "a leg does not point down";
+    if (d.y() > -0.8) return "leg";
   for (const Vec3& d : b.up)
-    if (d.y() < 0.8) return "the spine is not upright";
+    if (d.y() < 0.8) return "spine";
   for (const Vec3& d : b.arms)
-    if (d.y() > 0.7071) return "an arm is raised";
+    if (d.y() > 0.7071) return "arm";
   if (!degenerate(b.hips_line)) {
     const Vec3 flat(b.hips_line.x(), 0, b.hips_line.z());
-    if (flat.norm() < 0.866 * b.hips_line.norm()) return "the hips' left-right line is not horizontal";
+    if (flat.norm() < 0.866 * b.hips_line.norm()) return "hips";
   }
   return {};
 }
@@ -527,7 +541,7 @@ struct SourceWorld {
 // Every frame's FK in MMD axes with the dancer's own world facing (BVH +Z front -> MMD front:
 // no turn), and the reference pose the bones are aligned on (retarget.h).
 SourceWorld source_world(const Skeleton& src, const Motion& motion, const RetargetOptions& options,
-                         std::vector<std::string>& notes) {
+                         std::vector<Note>& notes) {
   const std::size_t nj = src.joints.size();
   SourceWorld sw;
   sw.frames.resize(motion.frames);
@@ -568,9 +582,7 @@ SourceWorld source_world(const Skeleton& src, const Motion& motion, const Retarg
       }
     }
     sw.reference_frame = best;
-    notes.push_back(fmt::format("the source's zero-rotation pose is not a standing pose ({}): bones aligned on "
-                                "frame {} (30 fps), the one closest to standing",
-                                problem, best));
+    notes.push_back({NoteCode::kReferenceFrame, {problem, std::to_string(best)}});
   }
   if (sw.reference_frame) {
     sw.rest = sw.frames[*sw.reference_frame];
@@ -591,37 +603,28 @@ SourceWorld source_world(const Skeleton& src, const Motion& motion, const Retarg
   return sw;
 }
 
-}  // namespace
+// The model bone of a role (-1: none).
+int role_bone(const MmdSkeleton& tgt, Role r) { return tgt.find(mmd_name(r)); }
 
-RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
-                        const RetargetOptions& options) {
-  RetargetResult out;
-  out.ik = options.ik;
-  const std::size_t frames = motion.frames;
+// ---- Stage 2: the plan of segments (which model bone follows which source joints) ----
+// Generic bones (arms, neck, head; feet and hands follow rotations): each a Segment, and a
+// BonePair for every bone matched by direction.
+std::vector<Segment> plan_segments(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw,
+                                   RetargetResult& out) {
   const std::size_t nb = tgt.bones.size();
-  const std::size_t nj = src.joints.size();
-
-  // ---- source: world poses (the dancer's own facing) and the reference pose ----
-  const SourceWorld sw = source_world(src, motion, options, out.notes);
-  out.reference_frame = sw.reference_frame;
-  auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
-
-  auto tbone = [&](Role r) { return tgt.find(mmd_name(r)); };
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
   auto tail_dir = [&](int b) {
     Vec3 d = tgt.tail_position(b) - tgt.bones[b].position;
     if (degenerate(d) && tgt.bones[b].parent >= 0)
       d = tgt.bones[b].position - tgt.bones[tgt.bones[b].parent].position;
     return d;
   };
-
-  // ---- plan: which model bone follows which source joints ----
   std::vector<Segment> segments;
   auto add_segment = [&](Role role, std::optional<Role> end_role, bool rest_delta = false) {
     const int t = tbone(role), s = src.find(role);
     if (t < 0 || s < 0) {
       if (t >= 0 || s >= 0)
-        out.notes.push_back(fmt::format("{} not mapped: the {} has no such bone", role_name(role),
-                                        t < 0 ? "model" : "source"));
+        out.notes.push_back({NoteCode::kRoleNotMapped, {std::string(role_name(role)), t < 0 ? "model" : "source"}});
       return;
     }
     Segment seg;
@@ -671,8 +674,12 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   add_segment(Role::kLeftHand, std::nullopt);
   add_segment(Role::kRightHand, std::nullopt);
   add_segment(Role::kHead, std::nullopt);
+  return segments;
+}
 
-  // Legs: hinge knees.
+// Legs: hinge knees (solve_leg), the thigh's twist alignment, and two BonePairs each.
+std::vector<Leg> plan_legs(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw, RetargetResult& out) {
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
   std::vector<Leg> legs;
   for (auto [th, kn, an] : {std::tuple{Role::kLeftUpperLeg, Role::kLeftLowerLeg, Role::kLeftFoot},
                             std::tuple{Role::kRightUpperLeg, Role::kRightLowerLeg, Role::kRightFoot}}) {
@@ -680,7 +687,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     leg.s_toe = src.find(th == Role::kLeftUpperLeg ? Role::kLeftToes : Role::kRightToes);
     if (leg.thigh < 0 || leg.knee < 0 || leg.ankle < 0 || leg.s_thigh < 0 || leg.s_knee < 0 ||
         leg.s_ankle < 0 || tgt.bones[leg.knee].parent != leg.thigh) {
-      out.notes.push_back(fmt::format("{} leg not mapped (missing bones)", role_name(th)));
+      out.notes.push_back({NoteCode::kLegNotMapped, {std::string(role_name(th))}});
       continue;
     }
     leg.thigh_length = (tgt.bones[leg.knee].position - tgt.bones[leg.thigh].position).norm();
@@ -695,33 +702,54 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     out.pairs.push_back({leg.knee, leg.ankle, leg.s_knee, leg.s_ankle,
                          fmt::format("{} <- {}", tgt.bones[leg.knee].name, src.joints[leg.s_knee].name)});
   }
+  return legs;
+}
 
-  // Hips: the pelvis frame (left thigh - right thigh, up) of the model onto the source's.
-  const int t_hips = tbone(Role::kHips), s_hips = src.find(Role::kHips);
+// The hips: 下半身 onto the source's pelvis frame, and the thigh lines that correct it.
+struct HipsPlan {
+  int t_hips = -1, s_hips = -1;
   Quat hips_align = Quat::Identity();
-  bool hips_lines = false;        // both thighs mapped on both sides
+  bool hips_lines = false;          // both thighs mapped on both sides
   Vec3 t_hips_line = Vec3::Zero();  // model: left thigh - right thigh at rest
   int s_hips_l = -1, s_hips_r = -1;
+};
+HipsPlan plan_hips(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw, RetargetResult& out) {
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
+  HipsPlan h;
+  const int t_hips = h.t_hips = tbone(Role::kHips), s_hips = h.s_hips = src.find(Role::kHips);
   if (t_hips >= 0 && s_hips >= 0) {
     const int tl = tbone(Role::kLeftUpperLeg), tr = tbone(Role::kRightUpperLeg);
     const int sl = src.find(Role::kLeftUpperLeg), sr = src.find(Role::kRightUpperLeg);
     if (tl >= 0 && tr >= 0 && sl >= 0 && sr >= 0) {
-      t_hips_line = tgt.bones[tl].position - tgt.bones[tr].position;
-      hips_align = frame_align(t_hips_line, Vec3::UnitY(), Vec3(sw.rest.position[sl] - sw.rest.position[sr]),
+      h.t_hips_line = tgt.bones[tl].position - tgt.bones[tr].position;
+      h.hips_align = frame_align(h.t_hips_line, Vec3::UnitY(), Vec3(sw.rest.position[sl] - sw.rest.position[sr]),
                                Vec3::UnitY());
-      hips_lines = !degenerate(t_hips_line);
-      s_hips_l = sl;
-      s_hips_r = sr;
+      h.hips_lines = !degenerate(h.t_hips_line);
+      h.s_hips_l = sl;
+      h.s_hips_r = sr;
     }
   } else {
-    out.notes.push_back("hips not mapped: no 下半身 on the model or no hips in the source");
+    out.notes.push_back({NoteCode::kHipsNotMapped});
   }
+  return h;
+}
 
-  // Spine: the model's bones from 首's parent down to (not including) the bones above 下半身.
+// The spine: each model bone from 首's parent down follows the chord of the source's spine
+// polyline between the same fractions of rest length.
+struct SpinePlan {
   std::vector<SpineBone> spine;
-  std::vector<int> s_chain;          // source joints from the first spine joint up to the neck
+  std::vector<int> s_chain;  // source joints from the first spine joint up to the neck
   std::vector<Vec3> s_rest_points;
   std::vector<double> s_fractions;
+};
+SpinePlan plan_spine(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw, int t_hips, int s_hips,
+                     RetargetResult& out) {
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
+  SpinePlan sp;
+  std::vector<SpineBone>& spine = sp.spine;
+  std::vector<int>& s_chain = sp.s_chain;
+  std::vector<Vec3>& s_rest_points = sp.s_rest_points;
+  std::vector<double>& s_fractions = sp.s_fractions;
   {
     const int t_neck = tbone(Role::kNeck), s_neck = src.find(Role::kNeck);
     if (t_neck >= 0 && s_neck >= 0 && t_hips >= 0 && s_hips >= 0) {
@@ -763,13 +791,31 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
         spine.push_back(sb);
       }
     } else {
-      out.notes.push_back("spine not mapped: 首 or the source's neck is missing");
+      out.notes.push_back({NoteCode::kSpineNotMapped});
     }
   }
+  return sp;
+}
 
-  // ---- scale, root bones ----
+// ---- Stage 3: scale, floor and root bones ----
+// The scale (MMD units per source metre: the hip-height ratio), both floors, each leg's ankle
+// heights and foot, and the bones the root translation goes on.
+struct Ground {
+  double t_toe_y = 0;      // the model's rest toe height (its floor), MMD units
+  std::vector<int> t_toes; // the model bones measured for the floor (toes, else ankles)
+  double s_floor = 0;      // the source's floor, metres
+  int groove = -1;         // グルーブ under 下半身's chain: takes the height
+  int root_mover = -1;     // センター, else 下半身: takes the root translation
+};
+Ground measure_ground(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw, const RetargetOptions& options,
+                      int t_hips, const std::vector<Segment>& segments, std::vector<Leg>& legs, RetargetResult& out) {
+  const std::size_t nj = src.joints.size();
+  auto tbone = [&](Role r) { return role_bone(tgt, r); };
+  Ground g;
   auto hip_height = [](double hip_y, double toe_y) { return hip_y - toe_y; };
-  double t_hip_y = 0, t_toe_y = std::numeric_limits<double>::max();
+  double t_hip_y = 0;
+  double& t_toe_y = g.t_toe_y;
+  t_toe_y = std::numeric_limits<double>::max();
   double s_hip_y = 0, s_toe_y = std::numeric_limits<double>::max();
   int legs_seen = 0;
   for (const Leg& leg : legs) {
@@ -777,7 +823,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     s_hip_y += sw.rest.position[leg.s_thigh].y();
     ++legs_seen;
   }
-  std::vector<int> t_toes;
+  std::vector<int>& t_toes = g.t_toes;
   for (Role r : {Role::kLeftToes, Role::kRightToes}) {
     const int t = tbone(r);
     if (t >= 0) {
@@ -814,14 +860,15 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
     out.scale = hs > kEps ? hip_height(t_hip_y, t_toe_y) / hs : 1 / kMetresPerMmdUnit;
   } else {
     out.scale = 1 / kMetresPerMmdUnit;
-    out.notes.push_back("no legs to measure: scale is 1:1 in metres");
+    out.notes.push_back({NoteCode::kNoLegsToScale});
     if (t_toe_y == std::numeric_limits<double>::max()) t_toe_y = 0;
   }
   // The source's floor: a capture's is wherever its feet were, its lowest toe over the take. An
   // MMD dance already stands on MMD's ground: heights are measured from its model's rest toe
   // height, as the model's own are, and the take is not lifted or lowered (a VMD put back on its
   // own model plays as it did, toes that dip below the ground included).
-  double s_floor = std::numeric_limits<double>::max();
+  double& s_floor = g.s_floor;
+  s_floor = std::numeric_limits<double>::max();
   if (mmd_source) {
     s_floor = s_toe_y;
   } else {
@@ -838,14 +885,58 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   for (Leg& leg : legs) {
     for (std::size_t k = 0; k < segments.size(); ++k)
       if (segments[k].target == leg.ankle && segments[k].source_end >= 0) leg.foot_segment = static_cast<int>(k);
+    if (leg.foot_segment >= 0) {
+      const Segment& fs = segments[leg.foot_segment];
+      const Vec3 s_foot = end_point(src, sw.rest, fs.source, fs.source_end) - sw.rest.position[fs.source];
+      auto pitch = [](const Vec3& d) { return std::asin(std::clamp(d.y() / d.norm(), -1.0, 1.0)); };
+      leg.aim_toe = !degenerate(s_foot) && !degenerate(fs.rest_dir) &&
+                    std::abs(pitch(s_foot) - pitch(fs.rest_dir)) < 45 * kPi / 180;
+    }
     leg.model_ankle_height = tgt.bones[leg.ankle].position.y() - t_toe_y;
     leg.source_ankle_height = sw.rest.position[leg.s_ankle].y() - s_toe_y;
   }
   const int center = tgt.find("センター");
-  int groove = tgt.find("グルーブ");
-  if (groove >= 0 && (t_hips < 0 || !is_ancestor(tgt, groove, t_hips))) groove = -1;
-  const int root_mover = center >= 0 ? center : (t_hips >= 0 ? t_hips : -1);
-  if (center < 0) out.notes.push_back("no センター on the model: the root translation goes on 下半身");
+  g.groove = tgt.find("グルーブ");
+  if (g.groove >= 0 && (t_hips < 0 || !is_ancestor(tgt, g.groove, t_hips))) g.groove = -1;
+  g.root_mover = center >= 0 ? center : (t_hips >= 0 ? t_hips : -1);
+  if (center < 0) out.notes.push_back({NoteCode::kNoCenter});
+  return g;
+}
+
+}  // namespace
+
+RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkeleton& tgt,
+                        const RetargetOptions& options) {
+  RetargetResult out;
+  out.ik = options.ik;
+  const std::size_t frames = motion.frames;
+  const std::size_t nb = tgt.bones.size();
+
+  // ---- source: world poses (the dancer's own facing) and the reference pose (stage 1) ----
+  const SourceWorld sw = source_world(src, motion, options, out.notes);
+  out.reference_frame = sw.reference_frame;
+  auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
+
+  // ---- plan: which model bone follows which source joints (stage 2) ----
+  std::vector<Segment> segments = plan_segments(src, tgt, sw, out);
+  std::vector<Leg> legs = plan_legs(src, tgt, sw, out);
+  const HipsPlan hp = plan_hips(src, tgt, sw, out);
+  const int t_hips = hp.t_hips, s_hips = hp.s_hips;
+  const Quat hips_align = hp.hips_align;
+  const bool hips_lines = hp.hips_lines;
+  const Vec3 t_hips_line = hp.t_hips_line;
+  const int s_hips_l = hp.s_hips_l, s_hips_r = hp.s_hips_r;
+  const SpinePlan spine_plan = plan_spine(src, tgt, sw, t_hips, s_hips, out);
+  const std::vector<SpineBone>& spine = spine_plan.spine;
+  const std::vector<int>& s_chain = spine_plan.s_chain;
+  const std::vector<double>& s_fractions = spine_plan.s_fractions;
+
+  // ---- scale, floor, root bones (stage 3) ----
+  const Ground ground = measure_ground(src, tgt, sw, options, t_hips, segments, legs, out);
+  const double t_toe_y = ground.t_toe_y, s_floor = ground.s_floor;
+  const std::vector<int>& t_toes = ground.t_toes;
+  const int groove = ground.groove, root_mover = ground.root_mover;
+  const bool mmd_source = options.source_on_mmd_ground;
 
   // ---- per frame: rotations, root, FK ----
   MmdTrack& track = out.track;
@@ -1020,13 +1111,16 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
         const LegPose lp = place_leg(leg, world_pos[leg.thigh], goal, by_direction[i]);
         mapped_rot[leg.thigh] = lp.thigh;
         mapped_rot[leg.knee] = lp.knee;
-        // And the toe where the source's toe is, so the foot does not slide as it rolls.
-        if (leg.foot_segment >= 0) {
+        // And the toe where the source's toe is from its ankle (both scaled, the planted
+        // ankle's way), so the foot does not slide as it rolls. Relative to the ankle: the
+        // ankle's goal is not the source's scaled ankle wherever the body or the foot's drift
+        // moved it, and aiming at the source's toe there would swing the foot about.
+        if (leg.foot_segment >= 0 && leg.aim_toe) {
           const Segment& fs = segments[leg.foot_segment];
           const Vec3& st = w.position[fs.source_end >= 0 ? fs.source_end : fs.source];
           Vec3 toe = out.scale * st;
           toe.y() = t_toe_y + out.scale * (st.y() - s_floor);
-          const Quat aimed = swing_to(mapped_rot[leg.ankle], fs.rest_dir, toe - goal);
+          const Quat aimed = swing_to(mapped_rot[leg.ankle], fs.rest_dir, toe - planted_ankle(leg, w));
           mapped_rot[leg.ankle] = mapped_rot[leg.ankle].slerp(wgt, aimed).normalized();
         }
         moved = true;
@@ -1078,6 +1172,32 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   // ---- IK bones on their targets' FK positions ----
   if (options.ik && !ik_bones.empty()) key_ik_bones(tgt, order, eff_all, ik_bones, ik_goal, track, workers);
   return out;
+}
+
+std::string english(const Note& n) {
+  auto arg = [&](std::size_t i) { return i < n.args.size() ? n.args[i] : std::string(); };
+  auto why = [](const std::string& key) -> std::string {
+    if (key == "leg") return "a leg does not point down";
+    if (key == "spine") return "the spine is not upright";
+    if (key == "arm") return "an arm is raised";
+    if (key == "hips") return "the hips' left-right line is not horizontal";
+    return key;
+  };
+  switch (n.code) {
+    case NoteCode::kText: return arg(0);
+    case NoteCode::kKeysKeptOut: return fmt::format("keys for \"{}\" kept out: the model has no such bone", arg(0));
+    case NoteCode::kReferenceFrame:
+      return fmt::format("the source's zero-rotation pose is not a standing pose ({}): bones aligned on frame {} (30 "
+                         "fps), the one closest to standing",
+                         why(arg(0)), arg(1));
+    case NoteCode::kRoleNotMapped: return fmt::format("{} not mapped: the {} has no such bone", arg(0), arg(1));
+    case NoteCode::kLegNotMapped: return fmt::format("{} leg not mapped (missing bones)", arg(0));
+    case NoteCode::kHipsNotMapped: return "hips not mapped: no 下半身 on the model or no hips in the source";
+    case NoteCode::kSpineNotMapped: return "spine not mapped: 首 or the source's neck is missing";
+    case NoteCode::kNoLegsToScale: return "no legs to measure: scale is 1:1 in metres";
+    case NoteCode::kNoCenter: return "no センター on the model: the root translation goes on 下半身";
+  }
+  return arg(0);
 }
 
 formats::VmdMotion to_vmd(const RetargetResult& r, const MmdSkeleton& tgt) {
