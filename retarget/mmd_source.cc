@@ -178,12 +178,23 @@ std::uint32_t warp_frame(const std::vector<double>& warp, std::uint32_t frame) {
   return static_cast<std::uint32_t>(t);
 }
 
+namespace {
+
+// One bone's keys (their indices in vmd.bones) as (frame, physics off), in frame order.
+std::vector<std::pair<std::uint32_t, bool>> frames_and_physics(const formats::VmdMotion& vmd,
+                                                               const std::vector<std::size_t>& indices) {
+  std::vector<std::pair<std::uint32_t, bool>> frames;
+  for (std::size_t i : indices) frames.emplace_back(vmd.bones[i].frame, vmd.bones[i].interpolation.physics_off());
+  std::sort(frames.begin(), frames.end());
+  return frames;
+}
+
+}  // namespace
+
 std::vector<std::pair<int, int>> physics_off_spans(const formats::VmdMotion& vmd, std::uint32_t last_frame) {
   std::vector<std::pair<int, int>> spans;
   for (const auto& [name, indices] : keys_by_name(vmd)) {
-    std::vector<std::pair<std::uint32_t, bool>> frames;  // frame, physics off
-    for (std::size_t i : indices) frames.emplace_back(vmd.bones[i].frame, vmd.bones[i].interpolation.physics_off());
-    std::sort(frames.begin(), frames.end());
+    const auto frames = frames_and_physics(vmd, indices);
     for (std::size_t i = 0; i < frames.size(); ++i) {
       if (!frames[i].second) continue;
       const std::uint32_t to = i + 1 < frames.size() ? frames[i + 1].first : std::max(last_frame, frames[i].first);
@@ -255,9 +266,7 @@ void seed_reduction(const formats::VmdMotion& vmd, const MmdSkeleton& target, co
     if (!t.keyed[b]) continue;
     const auto it = keys.find(vmd_name(target.bones[b]));
     if (it == keys.end()) continue;
-    std::vector<std::pair<std::uint32_t, bool>> frames;  // input frame, physics off
-    for (std::size_t i : it->second) frames.emplace_back(vmd.bones[i].frame, vmd.bones[i].interpolation.physics_off());
-    std::sort(frames.begin(), frames.end());
+    const auto frames = frames_and_physics(vmd, it->second);  // input frame, physics off
     std::vector<std::uint32_t>& seeds = options.seed_frames[b];
     for (std::size_t i = 0; i < frames.size(); ++i) {
       const std::uint32_t at = warp_frame(warp, frames[i].first);

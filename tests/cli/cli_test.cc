@@ -20,6 +20,7 @@
 #include "retarget/mmd_eval.h"
 #include "retarget/mmd_skeleton.h"
 #include "child_process.h"
+#include "odoru_bin.h"
 #include "test_data.h"
 
 namespace {
@@ -47,10 +48,7 @@ std::string quote(const std::string& s) {
   return q + "'";
 }
 
-fs::path odoru_bin() {
-  const char* env = std::getenv("ODORU_BIN");  // lets the suite test another build
-  return odoru::test::u8path(env ? env : ODORU_BIN);
-}
+using odoru::test::odoru_bin;
 
 // odoru with `args` split as a shell would ("inspect " + quote(path)), no shell involved.
 CliRun odoru(const std::string& args, const odoru::test::Environment& env = {{"LC_ALL", "C"}}) {

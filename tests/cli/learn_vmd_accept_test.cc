@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "child_process.h"
+#include "odoru_bin.h"
 #include "expressive/knee_filter.h"
 #include "expressive/learn.h"  // style_to_json
 #include "expressive/style.h"
@@ -51,10 +52,7 @@ using odoru::test::u8;
 constexpr double kCmPerUnit = 8.0;  // MMD: 1 unit = 8 cm
 constexpr double kDeg = 180.0 / 3.14159265358979323846;
 
-fs::path odoru_bin() {
-  const char* env = std::getenv("ODORU_BIN");
-  return odoru::test::u8path(env ? env : ODORU_BIN);
-}
+using odoru::test::odoru_bin;
 
 rt::MmdSkeleton load(const std::string& file) {
   if (file.empty()) return rt::default_skeleton();

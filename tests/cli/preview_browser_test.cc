@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "child_process.h"
+#include "odoru_bin.h"
 #include "page_data.h"
 #include "formats/pmd.h"
 #include "formats/pmx.h"
@@ -41,10 +42,7 @@ namespace f = odoru::formats;
 namespace rt = odoru::retarget;
 using json = nlohmann::json;
 
-fs::path odoru_bin() {
-  const char* env = std::getenv("ODORU_BIN");
-  return odoru::test::u8path(env ? env : ODORU_BIN);
-}
+using odoru::test::odoru_bin;
 
 fs::path chromium() {
   for (const char* p : {"/usr/bin/chromium", "/usr/bin/chromium-browser"})

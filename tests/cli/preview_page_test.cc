@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "child_process.h"
+#include "odoru_bin.h"
 #include "page_data.h"
 #include "formats/pmx.h"
 #include "formats/vmd.h"
@@ -30,10 +31,7 @@ using json = nlohmann::json;
 using odoru::test::u8;
 using odoru::test::u8path;
 
-fs::path odoru_bin() {
-  const char* env = std::getenv("ODORU_BIN");
-  return u8path(env ? env : ODORU_BIN);
-}
+using odoru::test::odoru_bin;
 
 const odoru::test::Environment kEnglish = {{"LC_ALL", "C.UTF-8"}, {"ODORU_LANG", "en"}};
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "child_process.h"
+#include "odoru_bin.h"
 #include "formats/text.h"
 #include "formats/vmd.h"
 #include "test_data.h"
@@ -22,10 +23,7 @@ namespace fs = std::filesystem;
 namespace f = odoru::formats;
 using odoru::test::u8;
 
-fs::path odoru_bin() {
-  const char* env = std::getenv("ODORU_BIN");
-  return odoru::test::u8path(env ? env : ODORU_BIN);
-}
+using odoru::test::odoru_bin;
 
 fs::path scratch() {
   const fs::path dir = fs::temp_directory_path() / ("odoru-threads-" + std::to_string(odoru::test::process_id()));

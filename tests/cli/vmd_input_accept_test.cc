@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "child_process.h"
+#include "odoru_bin.h"
 #include "formats/pmd.h"
 #include "formats/pmx.h"
 #include "formats/text.h"
@@ -48,10 +49,7 @@ constexpr double kTolerance = rt::kDefaultTolerance;
 // key_reduction_accept).
 constexpr double kThreeMaxMargin = 1.03;
 
-fs::path odoru_bin() {
-  const char* env = std::getenv("ODORU_BIN");
-  return odoru::test::u8path(env ? env : ODORU_BIN);
-}
+using odoru::test::odoru_bin;
 fs::path mmd(const std::string& file) { return odoru::test::shared_data() / "mmd" / file; }
 
 // The known contents (MANIFEST.tsv) of the VMDs with bone keys.

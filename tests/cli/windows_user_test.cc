@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "child_process.h"
+#include "odoru_bin.h"
 #include "formats/file_io.h"
 #include "formats/vmd.h"
 #include "test_data.h"
@@ -30,10 +31,7 @@ namespace fs = std::filesystem;
 using odoru::test::u8;
 using odoru::test::u8path;
 
-fs::path odoru_bin() {
-  const char* env = std::getenv("ODORU_BIN");
-  return u8path(env ? env : ODORU_BIN);
-}
+using odoru::test::odoru_bin;
 
 #ifdef _WIN32
 // Wine fixes a process's UI language when Wine starts; the Windows build's tests choose it per
