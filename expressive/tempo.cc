@@ -24,6 +24,7 @@ constexpr int kMaxTeeth = 4;  // comb teeth: lags up to 4 beats (fewer on a shor
 constexpr std::array<double, 6> kHarmonics = {0.5, 1.0, 1.5, 2.0, 2.5, 3.0};
 // Harmonics of the folded beat profile the beat offset is read from.
 constexpr std::array<double, 3> kProfileHarmonics = {1.0, 2.0, 3.0};
+constexpr int kSteps = 360;  // the beat's phase resolution: 1 degree
 
 // Weight of a joint by its role: legs and hips mark the beat (the paper weights only the right
 // leg for a stepping dance), the trunk and arms carry most choreographies, the extremities are
@@ -389,6 +390,110 @@ void decimate(Signals& s, long k) {
   s.fps /= static_cast<double>(k);
 }
 
+// The refinement: a harmonic periodogram of the three signals, each weighted by its `say` in the
+// pick, scanned over +-kRefine around `bpm0` (11 points) and then searched by golden section
+// around the best. Returns the refined tempo; `share` is the periodogram's share of the signals'
+// energy at it (0..1), the confidence's first factor.
+double refine_bpm(Group& effort, Group& pose, Group& bob, const std::array<double, 3>& say, long n, double fps,
+                  double bpm0, double& share) {
+  // Within +-0.75 %: the comb's pick is good to about 0.2 % on a steady dance; the whole take's
+  // periodogram is sharper but, on a take whose rhythm wanders, noisy: the window keeps it near.
+  constexpr double kRefine = 0.0075;
+  Eigen::MatrixXd basis;
+  auto energy_at = [&](double bpm) {
+    fourier_basis(n, 60 * fps / bpm, kHarmonics, basis);
+    return say[0] * share_on(effort, basis) + say[1] * share_on(pose, basis) +
+           say[2] * share_on(bob, basis);
+  };
+  {
+    // Coarse scan (11 points) then golden section around the best.
+    double lo = bpm0 * (1 - kRefine), hi = bpm0 * (1 + kRefine);
+    double best_b = bpm0, best_e = -1;
+    for (int i = 0; i <= 10; ++i) {
+      const double bb = lo + (hi - lo) * i / 10.0;
+      const double e = energy_at(bb);
+      if (e > best_e) {
+        best_e = e;
+        best_b = bb;
+      }
+    }
+    const double cell = (hi - lo) / 10.0;
+    lo = best_b - cell;
+    hi = best_b + cell;
+    const double gr = (std::sqrt(5.0) - 1) / 2;
+    double x1 = hi - gr * (hi - lo), x2 = lo + gr * (hi - lo);
+    double e1 = energy_at(x1), e2 = energy_at(x2);
+    for (int it = 0; it < 20; ++it) {
+      if (e1 > e2) {
+        hi = x2; x2 = x1; e2 = e1; x1 = hi - gr * (hi - lo); e1 = energy_at(x1);
+      } else {
+        lo = x1; x1 = x2; e1 = e2; x2 = lo + gr * (hi - lo); e2 = energy_at(x2);
+      }
+    }
+    bpm0 = 0.5 * (lo + hi);
+  }
+  share = std::clamp(energy_at(bpm0), 0.0, 1.0);
+  return bpm0;
+}
+
+// The beat's phase, in 1/kSteps of a period from frame 0: the signals folded over the beat
+// (their first three harmonics over one period), the deepest Weight Effort minimum (the legs', the
+// paper's choice, unless they hardly keep the beat), and among minima nearly as deep the one
+// where the hips are lowest.
+int beat_phase(const Signals& sig, long n, double period) {
+  Eigen::MatrixXd basis;
+  // Signals folded over the beat: their first three harmonics, evaluated over one period.
+  fourier_basis(n, period, kProfileHarmonics, basis);
+  auto fold = [&](const std::vector<double>& signal) {
+    const Eigen::Map<const Eigen::VectorXd> v(signal.data(), n);
+    const Eigen::VectorXd amp = basis.transpose() * v * (2.0 / static_cast<double>(n));
+    return [amp, period](double frame) {
+      double s = 0;
+      for (std::size_t h = 0; h < kProfileHarmonics.size(); ++h) {
+        const double a = 2 * kPi * kProfileHarmonics[h] * frame / period;
+        s += amp[static_cast<long>(2 * h)] * std::cos(a) + amp[static_cast<long>(2 * h + 1)] * std::sin(a);
+      }
+      return s;
+    };
+  };
+  auto sample = [&](const auto& profile) {
+    std::vector<double> v(kSteps);
+    for (int i = 0; i < kSteps; ++i) v[static_cast<std::size_t>(i)] = profile(period * i / kSteps);
+    return v;
+  };
+  auto range_of = [](const std::vector<double>& v) {
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    return *hi - *lo;
+  };
+  const std::vector<double> w_legs = sample(fold(sig.effort_legs));
+  const std::vector<double> w_all = sample(fold(sig.effort_all));
+  const std::vector<double> h_prof = sample(fold(sig.height));
+  // The legs' Weight Effort (the paper's choice), unless the legs hardly keep the beat.
+  const std::vector<double>& w_prof = range_of(w_legs) >= 0.25 * range_of(w_all) ? w_legs : w_all;
+  const double w_lo = *std::min_element(w_prof.begin(), w_prof.end());
+  const double w_range = range_of(w_prof);
+  // Minima nearly as deep as the lowest (a bounce stops at its bottom and at its top): the one
+  // where the hips are lowest, when the hips move on the beat at all (> 0.2 % of a leg).
+  const bool hips_move = range_of(h_prof) > 0.002;
+  int pick = -1;
+  for (int i = 0; i < kSteps; ++i) {
+    const double v = w_prof[static_cast<std::size_t>(i)];
+    const double before = w_prof[static_cast<std::size_t>((i + kSteps - 1) % kSteps)];
+    const double after = w_prof[static_cast<std::size_t>((i + 1) % kSteps)];
+    if (!(v <= before && v < after) || v - w_lo > 0.25 * w_range) continue;
+    if (pick < 0) {
+      pick = i;
+      continue;
+    }
+    const double better = hips_move ? h_prof[static_cast<std::size_t>(pick)] - h_prof[static_cast<std::size_t>(i)]
+                                    : w_prof[static_cast<std::size_t>(pick)] - v;
+    if (better > 0) pick = i;
+  }
+  if (pick < 0) pick = static_cast<int>(std::min_element(w_prof.begin(), w_prof.end()) - w_prof.begin());
+
+  return pick;
+}
+
 }  // namespace
 
 TempoEstimate estimate_tempo(const retarget::Skeleton& skeleton, const retarget::Motion& motion,
@@ -485,102 +590,17 @@ TempoEstimate estimate_tempo(const retarget::Skeleton& skeleton, const retarget:
       rival = std::max(rival, near_max(other) * prior(other) / prior(bpm0));
   const double margin = winner > 0 ? std::clamp(1 - rival / winner, 0.0, 1.0) : 0.0;
 
-  // ---- refinement: harmonic periodogram, golden-section search within +-0.75 % ------------
-  // The comb's pick is good to about 0.2 % on a steady dance; the whole take's periodogram is
-  // sharper but, on a take whose rhythm wanders, noisy: the window keeps it near the pick.
-  constexpr double kRefine = 0.0075;
+  // ---- refinement (refine_bpm) and beat offset (beat_phase) --------------------------------
   // Each signal counts as much as it voted for the pick: one that does not keep this beat (the
   // hips of a dancer who does not bounce) neither steers the refinement nor lowers the confidence.
   std::array<double, 3> say = {salience(effort, bpm0), kPoseVote * salience(pose, bpm0),
                                salience(bob, bpm0)};
   const double said = say[0] + say[1] + say[2];
   for (double& v : say) v = said > 0 ? v / said : 1.0 / 3;
-  Eigen::MatrixXd basis;
-  auto energy_at = [&](double bpm) {
-    fourier_basis(n, 60 * fps / bpm, kHarmonics, basis);
-    return say[0] * share_on(effort, basis) + say[1] * share_on(pose, basis) +
-           say[2] * share_on(bob, basis);
-  };
-  {
-    // Coarse scan (11 points) then golden section around the best.
-    double lo = bpm0 * (1 - kRefine), hi = bpm0 * (1 + kRefine);
-    double best_b = bpm0, best_e = -1;
-    for (int i = 0; i <= 10; ++i) {
-      const double bb = lo + (hi - lo) * i / 10.0;
-      const double e = energy_at(bb);
-      if (e > best_e) {
-        best_e = e;
-        best_b = bb;
-      }
-    }
-    const double cell = (hi - lo) / 10.0;
-    lo = best_b - cell;
-    hi = best_b + cell;
-    const double gr = (std::sqrt(5.0) - 1) / 2;
-    double x1 = hi - gr * (hi - lo), x2 = lo + gr * (hi - lo);
-    double e1 = energy_at(x1), e2 = energy_at(x2);
-    for (int it = 0; it < 20; ++it) {
-      if (e1 > e2) {
-        hi = x2; x2 = x1; e2 = e1; x1 = hi - gr * (hi - lo); e1 = energy_at(x1);
-      } else {
-        lo = x1; x1 = x2; e1 = e2; x2 = lo + gr * (hi - lo); e2 = energy_at(x2);
-      }
-    }
-    bpm0 = 0.5 * (lo + hi);
-  }
+  double share = 0;
+  bpm0 = refine_bpm(effort, pose, bob, say, n, fps, bpm0, share);
   const double period = 60 * fps / bpm0;
-  const double share = std::clamp(energy_at(bpm0), 0.0, 1.0);
-
-  // ---- beat offset -------------------------------------------------------------------------
-  // Signals folded over the beat: their first three harmonics, evaluated over one period.
-  fourier_basis(n, period, kProfileHarmonics, basis);
-  auto fold = [&](const std::vector<double>& signal) {
-    const Eigen::Map<const Eigen::VectorXd> v(signal.data(), n);
-    const Eigen::VectorXd amp = basis.transpose() * v * (2.0 / static_cast<double>(n));
-    return [amp, period](double frame) {
-      double s = 0;
-      for (std::size_t h = 0; h < kProfileHarmonics.size(); ++h) {
-        const double a = 2 * kPi * kProfileHarmonics[h] * frame / period;
-        s += amp[static_cast<long>(2 * h)] * std::cos(a) + amp[static_cast<long>(2 * h + 1)] * std::sin(a);
-      }
-      return s;
-    };
-  };
-  constexpr int kSteps = 360;
-  auto sample = [&](const auto& profile) {
-    std::vector<double> v(kSteps);
-    for (int i = 0; i < kSteps; ++i) v[static_cast<std::size_t>(i)] = profile(period * i / kSteps);
-    return v;
-  };
-  auto range_of = [](const std::vector<double>& v) {
-    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
-    return *hi - *lo;
-  };
-  const std::vector<double> w_legs = sample(fold(sig.effort_legs));
-  const std::vector<double> w_all = sample(fold(sig.effort_all));
-  const std::vector<double> h_prof = sample(fold(height));
-  // The legs' Weight Effort (the paper's choice), unless the legs hardly keep the beat.
-  const std::vector<double>& w_prof = range_of(w_legs) >= 0.25 * range_of(w_all) ? w_legs : w_all;
-  const double w_lo = *std::min_element(w_prof.begin(), w_prof.end());
-  const double w_range = range_of(w_prof);
-  // Minima nearly as deep as the lowest (a bounce stops at its bottom and at its top): the one
-  // where the hips are lowest, when the hips move on the beat at all (> 0.2 % of a leg).
-  const bool hips_move = range_of(h_prof) > 0.002;
-  int pick = -1;
-  for (int i = 0; i < kSteps; ++i) {
-    const double v = w_prof[static_cast<std::size_t>(i)];
-    const double before = w_prof[static_cast<std::size_t>((i + kSteps - 1) % kSteps)];
-    const double after = w_prof[static_cast<std::size_t>((i + 1) % kSteps)];
-    if (!(v <= before && v < after) || v - w_lo > 0.25 * w_range) continue;
-    if (pick < 0) {
-      pick = i;
-      continue;
-    }
-    const double better = hips_move ? h_prof[static_cast<std::size_t>(pick)] - h_prof[static_cast<std::size_t>(i)]
-                                    : w_prof[static_cast<std::size_t>(pick)] - v;
-    if (better > 0) pick = i;
-  }
-  if (pick < 0) pick = static_cast<int>(std::min_element(w_prof.begin(), w_prof.end()) - w_prof.begin());
+  const int pick = beat_phase(sig, n, period);
 
   out.bpm = bpm0;
   out.confidence = std::clamp(share * margin, 0.0, 1.0);
