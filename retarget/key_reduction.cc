@@ -49,15 +49,15 @@ constexpr double kMinorShare = 0.1;
 // Spans with more interior frames than this are fitted on a resampling to this many.
 constexpr std::size_t kMaxFitSamples = 48;
 // A bone that moves a bone over tolerance has its budget cut only when its own bookkeeping
-// error there is at least this fraction of the largest such contribution.
-constexpr double kBlameShare = 0.5;
+// error there is at least this fraction of the largest such contribution among the bones that
+// can still change there (not a held key): 1 blames the largest alone (ties all). Blaming every
+// bone within half of it (0.5, before compensation) cut budgets that were not the cause: on
+// Perfume A onto sample_model at 128 BPM, `odoru convert --bpm 128`: 8081 keys against 7536.
+constexpr double kBlameShare = 1.0;
 // Channels whose change over a span is below this (units, or radians for the arc) count as still.
 constexpr double kStill = 1e-9;
 
-bool valid_grid(const std::optional<BeatGrid>& g) {
-  return g && g->valid();
-}
-
+bool valid_grid(const std::optional<BeatGrid>& g) { return g && g->valid(); }
 
 // ---- influence: which bones a bone moves -------------------------------------------------------
 
@@ -182,6 +182,24 @@ class Reducer {
     while (a > 0 && (a == k || !t.is_key[a])) --a;
     while (b + 1 < static_cast<int>(t.frames) && (b == k || !t.is_key[b])) ++b;
     optimize(t, a, b);
+  }
+
+  // The targets changed on frames [r0, r1] (compensation: the parent's keys changed there): the
+  // held keys there (mandatory, pinned) take the new target values, and the key values from the
+  // key before r0 to the key after r1 are fitted again. The keys stay where they are: laying
+  // them again costs 5 times as much (Perfume x9 onto hatsune_miku: 1.6 s against 0.27 s of
+  // CPU) for 2.4 % fewer keys, and the measurement finds a span the change put over budget.
+  // Returns that stretch, [a, b].
+  std::pair<int, int> refit_range(Track& t, int r0, int r1) {
+    const int n = static_cast<int>(t.frames);
+    int a = r0 > 0 ? r0 - 1 : 0;
+    while (a > 0 && !t.is_key[a]) --a;
+    int b = r1 + 1 < n ? r1 + 1 : n - 1;
+    while (b < n - 1 && !t.is_key[b]) ++b;
+    for (int f = r0; f <= r1; ++f)
+      if (t.is_key[f] && (t.mandatory[f] || t.pinned[f])) t.krot[f] = t.rot[f];
+    optimize(t, a, b);
+    return {a, b};
   }
 
   // Re-reduces the span ending at key b (its budget changed): keys stay where they are outside;
@@ -773,6 +791,134 @@ void choose_points(const MmdSkeleton& model, const std::vector<int>& moved, int 
   t.points = static_cast<int>(t.chosen.size());
 }
 
+// ---- compensation: a child follows its parent as played -----------------------------------------
+//
+// See key_reduction.h (step 2b) for what and why. Per track: the track its target follows
+// (-1: the dense rotations), the tracks by depth (parents before children), and while reducing,
+// each parent's error rotation E = played^-1 target per frame and each child's dense rotations.
+struct Compensation {
+  std::vector<int> parent;                       // per track
+  std::vector<std::vector<std::size_t>> depths;  // track indices per depth
+  std::vector<std::vector<Quat>> error;          // per parent track, per frame
+  std::vector<std::vector<Quat>> dense;          // per child track, per frame
+};
+
+// Which keyed bone follows which. `keyed`: the tracks' bones; `solved`: per bone, an IK link
+// the solve sets (IK on). `enabled` false: no bone follows (one depth).
+Compensation plan_compensation(const MmdSkeleton& model, const std::vector<int>& keyed,
+                               const std::vector<std::uint8_t>& solved, bool enabled) {
+  const std::size_t n = model.bones.size();
+  std::vector<int> track(n, -1);
+  for (std::size_t k = 0; k < keyed.size(); ++k) track[keyed[k]] = static_cast<int>(k);
+  std::vector<std::uint8_t> inherited(n, 0);  // another bone inherits (付与) from it
+  for (const MmdBone& bone : model.bones)
+    if (bone.inherit_parent >= 0 && bone.inherit_parent < static_cast<int>(n))
+      inherited[bone.inherit_parent] = 1;
+  const auto inherits = [&](int b) {
+    const MmdBone& m = model.bones[b];
+    return m.inherit_rotation && m.inherit_parent >= 0 && m.inherit_parent < static_cast<int>(n);
+  };
+  // An unkeyed bone that plays the identity: not solved, inheriting nothing that moves.
+  const auto still = [&](int j) {
+    if (solved[j]) return false;
+    if (!inherits(j)) return true;
+    const int from = model.bones[j].inherit_parent;
+    return track[from] < 0 && !solved[from] && !inherits(from);
+  };
+  // A keyed bone whose world rotation is its parent's times its own keys.
+  const auto plain = [&](int b) { return !solved[b] && !model.bones[b].ik && !inherits(b); };
+  Compensation c;
+  c.parent.assign(keyed.size(), -1);
+  for (std::size_t k = 0; enabled && k < keyed.size(); ++k) {
+    const int b = keyed[k];
+    if (!plain(b) || inherited[b] || model.bones[b].fixed_axis) continue;
+    int p = model.bones[b].parent;
+    bool ok = true;
+    while (ok && p >= 0 && p < static_cast<int>(n) && track[p] < 0) {
+      ok = still(p);
+      p = model.bones[p].parent;
+    }
+    if (ok && p >= 0 && p < static_cast<int>(n) && plain(p)) c.parent[k] = track[p];
+  }
+  for (std::size_t k = 0; k < keyed.size(); ++k) {
+    std::size_t d = 0;
+    for (int q = c.parent[k]; q >= 0 && d <= keyed.size(); q = c.parent[q]) ++d;
+    if (c.depths.size() <= d) c.depths.resize(d + 1);
+    c.depths[d].push_back(k);
+  }
+  c.error.resize(keyed.size());
+  c.dense.resize(keyed.size());
+  return c;
+}
+
+// What track k's rotation error displaces: what its bone moves (`moved`), but of a following
+// child only the child itself (the child's keys undo the rest; its shell stands for its origin).
+std::vector<int> displaced(const Compensation& c, const std::vector<int>& keyed, std::size_t k,
+                           const std::vector<std::vector<int>>& moved, std::size_t bones) {
+  std::vector<std::uint8_t> drop(bones, 0);
+  for (std::size_t j = 0; j < keyed.size(); ++j)
+    if (c.parent[j] == static_cast<int>(k))
+      for (int m : moved[keyed[j]])
+        if (m != keyed[j]) drop[m] = 1;
+  std::vector<int> out;
+  for (int m : moved[keyed[k]])
+    if (!drop[m]) out.push_back(m);
+  return out;
+}
+
+// The track's rotation as its keys play (the span's R curve along the short arc), per frame.
+std::vector<Quat> played_rotation(const Track& t) {
+  std::vector<Quat> out(t.frames, Quat::Identity());
+  std::vector<double> s, w;
+  int a = -1;
+  for (int f = 0; f < static_cast<int>(t.frames); ++f) {
+    if (!t.is_key[f]) continue;
+    out[f] = t.krot[f];
+    if (a >= 0 && f - a > 1) {
+      const int n = f - a - 1;
+      s.resize(n);
+      w.resize(n);
+      for (int i = 0; i < n; ++i) s[i] = static_cast<double>(i + 1) / (f - a);
+      curve_weights(t.curve[f][3], s, w);
+      Quat rel = t.krot[a].conjugate() * t.krot[f];
+      if (rel.w() < 0) rel.coeffs() = -rel.coeffs();
+      const double vn = rel.vec().norm();
+      const double arc = 2 * std::atan2(vn, rel.w());
+      const Vec3 axis = vn > 0 ? Vec3(rel.vec() / vn) : Vec3::UnitX();
+      for (int i = 0; i < n; ++i) {
+        const double h = 0.5 * w[i] * arc;
+        out[a + 1 + i] = t.krot[a] * Quat(std::cos(h), std::sin(h) * axis.x(),
+                                          std::sin(h) * axis.y(), std::sin(h) * axis.z());
+      }
+    }
+    a = f;
+  }
+  return out;
+}
+
+// Track k's error rotations, once its keys are laid (only tracks others follow).
+void store_error(Compensation& c, const std::vector<Track>& tracks, std::size_t k) {
+  if (std::find(c.parent.begin(), c.parent.end(), static_cast<int>(k)) == c.parent.end()) return;
+  std::vector<Quat> e = played_rotation(tracks[k]);
+  for (std::size_t f = 0; f < e.size(); ++f) e[f] = e[f].conjugate() * tracks[k].rot[f];
+  c.error[k] = std::move(e);
+}
+
+// Track k's target on the frames where `frame_changed` (all when null): E_parent * dense, the
+// signs made continuous again.
+void follow(Compensation& c, Track& t, std::size_t k,
+            const std::vector<std::uint8_t>* frame_changed) {
+  const std::vector<Quat>& e = c.error[c.parent[k]];
+  if (c.dense[k].empty()) c.dense[k] = t.rot;
+  for (std::size_t f = 0; f < t.frames; ++f)
+    if (!frame_changed || (*frame_changed)[f]) t.rot[f] = (e[f] * c.dense[k][f]).normalized();
+  for (std::size_t f = 1; f < t.frames; ++f)
+    if (t.rot[f].dot(t.rot[f - 1]) < 0) t.rot[f].coeffs() = -t.rot[f].coeffs();
+  t.moves[3] = false;
+  for (std::size_t f = 1; f < t.frames; ++f)
+    if (std::abs(std::abs(t.rot[f].dot(t.rot[0])) - 1) > 1e-15) t.moves[3] = true;
+}
+
 // ---- writing ------------------------------------------------------------------------------------
 
 void write_track(const Track& t, const MmdSkeleton& model, std::vector<formats::BoneKey>& out) {
@@ -828,8 +974,9 @@ int grid_level(const BeatGrid& grid, std::uint32_t frame) {
 
 namespace {
 
-formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model, const ReductionOptions& options,
-                          ReductionReport& report, formats::VmdMotion&& dense_vmd, MmdTrack* release);
+formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
+                          const ReductionOptions& options, ReductionReport& report,
+                          formats::VmdMotion&& dense_vmd, MmdTrack* release);
 
 // A VMD's every section but its bone keys.
 formats::VmdMotion without_bones(const formats::VmdMotion& vmd) {
@@ -858,7 +1005,8 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
                                const formats::VmdMotion& sections) {
   formats::VmdMotion reference = without_bones(sections);
   reference.bones = to_vmd(dense, model).bones;
-  reference.bones.insert(reference.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
+  reference.bones.insert(reference.bones.end(), options.fixed_keys.begin(),
+                         options.fixed_keys.end());
   return reduce(dense, model, options, report, std::move(reference), nullptr);
 }
 
@@ -872,8 +1020,9 @@ namespace {
 
 // reduce_keys with the dense VMD given; `release`: the dense track, whose poses are freed once
 // the bones' tracks hold them (a 5-minute dance's are 60 MB).
-formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model, const ReductionOptions& options,
-                          ReductionReport& report, formats::VmdMotion&& dense_vmd, MmdTrack* release) {
+formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
+                          const ReductionOptions& options, ReductionReport& report,
+                          formats::VmdMotion&& dense_vmd, MmdTrack* release) {
   report = ReductionReport{};
   const MmdTrack& dt = dense.track;
   const std::size_t frames = dt.frames;
@@ -915,6 +1064,14 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   std::vector<int> keyed;
   for (std::size_t b = 0; b < nb; ++b)
     if (b < dt.keyed.size() && dt.keyed[b]) keyed.push_back(static_cast<int>(b));
+  // Compensation (step 2b): not for VMD inputs passed through (fixed keys, seeds: their bones'
+  // keys stay as the animator set them) nor for the bound's single-bone runs.
+  std::vector<std::uint8_t> solved(model.bones.size(), 0);
+  for (std::size_t b = 0; b < model.bones.size(); ++b) solved[b] = dense.ik && is_link[b];
+  Compensation comp =
+      plan_compensation(model, keyed, solved,
+                        reduce && options.fixed_keys.empty() && options.seed_frames.empty() &&
+                            options.dense_bones.empty());
   std::vector<Track> tracks(keyed.size());
   parallel_for(keyed.size(), workers, [&](std::size_t k, std::size_t) {
     const std::size_t b = static_cast<std::size_t>(keyed[k]);
@@ -942,7 +1099,8 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
     for (std::size_t f = 1; f < frames; ++f)
       if (std::abs(std::abs(t.rot[f].dot(t.rot[0])) - 1) > 1e-15) t.moves[3] = true;
     t.shell = dist[b];
-    choose_points(model, moved[b], static_cast<int>(b), dist, t);
+    choose_points(model, displaced(comp, keyed, k, moved, model.bones.size()), static_cast<int>(b),
+                  dist, t);
     t.reps.resize(frames * t.points);
     const int parent = model.bones[b].parent;
     for (std::size_t f = 0; f < frames; ++f) {
@@ -987,8 +1145,15 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   std::vector<std::unique_ptr<Reducer>> reducers;
   for (std::size_t w = 0; w < workers; ++w)
     reducers.push_back(std::make_unique<Reducer>(levels, reduce ? tolerance : 1.0));
-  parallel_for(tracks.size(), workers,
-               [&](std::size_t k, std::size_t w) { reducers[w]->reduce(tracks[k]); });
+  // Parents before the children that follow them; the tracks of a depth in parallel.
+  for (const std::vector<std::size_t>& depth : comp.depths) {
+    parallel_for(depth.size(), workers, [&](std::size_t i, std::size_t w) {
+      const std::size_t k = depth[i];
+      if (comp.parent[k] >= 0) follow(comp, tracks[k], k, nullptr);
+      reducers[w]->reduce(tracks[k]);
+      store_error(comp, tracks, k);
+    });
+  }
 
   std::vector<float> errors;
   ShellError measured;
@@ -1016,8 +1181,14 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
       for (std::size_t j = 0; j < bones; ++j) {
         const double e = errors[f * bones + j];
         if (e <= tolerance) continue;
+        // The largest contribution among the bones that can still change there (a held key
+        // cannot).
         double top = 0;
-        for (int k : movers[j]) top = std::max(top, static_cast<double>(tracks[k].error[f]));
+        for (int k : movers[j]) {
+          const Track& t = tracks[k];
+          if (t.is_key[f] && (t.pinned[f] || t.mandatory[f])) continue;
+          top = std::max(top, static_cast<double>(t.error[f]));
+        }
         if (top <= 0) continue;
         const double factor = std::clamp(0.9 * tolerance / e, 0.3, 0.8);
         for (int k : movers[j]) {
@@ -1079,6 +1250,31 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
     bool blamed = false;
     for (std::size_t k = 0; k < tracks.size(); ++k)
       blamed = blamed || !pins[k].empty() || !cut[k].empty();
+    // The children follow their parents' new keys (step 2b), depth by depth.
+    for (std::size_t d = 0; d < comp.depths.size(); ++d) {
+      const std::vector<std::size_t>& depth = comp.depths[d];
+      parallel_for(depth.size(), workers, [&](std::size_t i, std::size_t w) {
+        const std::size_t k = depth[i];
+        const int p = comp.parent[k];
+        if (p < 0 || changed[p].empty()) return;
+        Track& t = tracks[k];
+        follow(comp, t, k, &changed[p]);
+        if (changed[k].empty()) changed[k].assign(frames, 0);
+        for (std::size_t f = 0; f < frames;) {
+          if (!changed[p][f]) {
+            ++f;
+            continue;
+          }
+          std::size_t g = f;
+          while (g + 1 < frames && changed[p][g + 1]) ++g;
+          const auto [a, b] = reducers[w]->refit_range(t, static_cast<int>(f), static_cast<int>(g));
+          for (int j = a; j <= b; ++j) changed[k][j] = 1;
+          f = g + 1;
+        }
+      });
+      for (std::size_t k : depth)
+        if (!changed[k].empty()) store_error(comp, tracks, k);
+    }
     if (!blamed) break;
     std::fill(remeasure.begin(), remeasure.end(), 0);
     for (const auto& c : changed)
@@ -1101,7 +1297,6 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   }
   return out;
 }
-
 
 }  // namespace
 }  // namespace odoru::retarget

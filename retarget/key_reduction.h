@@ -19,12 +19,32 @@
 //     budget when its four channels — X, Y, Z translation and R rotation (a slerp along the
 //     short arc, as MMD plays it), each with its own fitted curve (bezier_fit.h) — stay within
 //     it at every interior frame. Quaternion signs are made continuous first.
+// 2b. Compensation: a child follows its parent as played. A keyed rotation is relative to the
+//     parent, so bones reduced each against its own dense rotations err independently and the
+//     errors add up along a chain (センター .. 手首 and the fingers: up to eight bones), which
+//     forces every bone of the chain below its share. Instead the bones are reduced parents
+//     first, and a keyed bone whose nearest keyed ancestor is plain FK takes as its target the
+//     rotation that gives its dense world rotation under that ancestor *as played* (the
+//     ancestor's keys and curves): target = E dense, E = played^-1 target of the ancestor, per
+//     frame. Its keys then undo the ancestor's rotation error for all it moves, and that error
+//     reaches the child's subtree only as the displacement of the child's origin: the
+//     ancestor's bookkeeping (step 3) counts the child's own shell, not its subtree. When a
+//     later round (step 5) changes an ancestor's keys, the child's target follows on those
+//     frames and its key values there are fitted again (the keys stay). Perfume A onto
+//     sample_model, `odoru convert --bpm 128`: 8552 -> 7536 keys at the same tolerance (with
+//     the blame rule of step 5); the 5-minute dance onto hatsune_miku, happy: 79490 -> 70781 keys, at
+//     about 18 % more CPU (reduction_limits and the benchmark table). Not compensated (dense
+//     targets): IK links under IK and IK bones (the solve sets them), bones that inherit (付与)
+//     a rotation or that others inherit from, fixed-axis bones, bones with an unkeyed bone
+//     between them and their keyed ancestor that rotates (an IK link, an inheritance from a
+//     moving bone); and no bone at all for VMD inputs sized or styled (fixed_keys, seed_frames:
+//     their keys stay the animator's) and for dense_bones runs (the bound below).
 //  3. The bookkeeping error of a frame (cheap, per bone, in units): |translation error| + the
 //     largest displacement its rotation error gives the shell points (below) of everything the
 //     bone moves — its descendants, through an IK bone the chain it pulls, through inherit (付与)
-//     the bones that inherit from it — taken at up to 16 representative points of that set at
-//     the dense pose of the frame (the others lie within 0.3 units of one; that margin is
-//     added). Budget: 0.8 x tolerance per bone (chains add up); IK links under IK start at 10x
+//     the bones that inherit from it, but of a child that follows it (2b) only that child —
+//     taken at up to 16 representative points of that set at the dense pose of the frame (the
+//     others lie within 0.3 units of one; that margin is added). Budget: 0.8 x tolerance per bone (chains add up); IK links under IK start at 10x
 //     (the solve overrides most of their keyed rotation); bones whose key values are fitted
 //     (step 4) are judged against twice their budget.
 //  4. Key values: the keys strictly between mandatory ones get least-squares values (curves
@@ -33,11 +53,12 @@
 //     keep the dense values (they are where the IK starts from).
 //  5. The honest check: the reduced VMD and the dense one are played (VmdPlayer + MmdEvaluator,
 //     IK on, show/IK keys honoured) and compared on the shell (measure_shell_error). Where a
-//     (bone, frame) exceeds the tolerance, the keyed bones that move it and contributed at least
-//     half of the largest bookkeeping error there are blamed: on a key, the key goes back to the
-//     dense values; between keys, the budget of the span holding the frame is cut (by the factor
-//     the error is over, in the first 3 rounds; then also below the bone's own error there, so
-//     the span must split) and the span is reduced again. Only the frames whose keys changed are
+//     (bone, frame) exceeds the tolerance, the keyed bone that moves it with the largest
+//     bookkeeping error there among those that can still change there (not a held key; ties
+//     all) is blamed: on a key, the key goes back to the dense values; between keys, the
+//     budget of the span holding the frame is cut (by the factor the error is over, in the
+//     first 3 rounds; then also below the bone's own error there, so the span must split) and
+//     the span is reduced again. Only the frames whose keys changed are
 //     played again. At most 12 rounds; the report's figures are the last measurement, which
 //     covers every frame of the VMD returned (it may, in a pathological case, still exceed the
 //     tolerance: the report says so rather than hiding it).
