@@ -52,8 +52,13 @@ constexpr std::size_t kMaxFitSamples = 48;
 // error there is at least this fraction of the largest such contribution among the bones that
 // can still change there (not a held key): 1 blames the largest alone (ties all). Blaming every
 // bone within half of it (0.5, before compensation) cut budgets that were not the cause: on
-// Perfume A onto sample_model at 128 BPM, `odoru convert --bpm 128`: 8081 keys against 7536.
+// Perfume A onto sample_model at 128 BPM, `odoru convert --bpm 128`: 8081 keys against 7539.
 constexpr double kBlameShare = 1.0;
+// From this round on the blame widens to every bone within kLateBlameShare of the largest, so
+// the last rounds converge (blaming one bone at a time took more than the 12 rounds at
+// tolerance 0.03: max 0.0306 after round 12, against 0.0300 after round 10 with the switch).
+constexpr int kTopBlamePasses = 7;
+constexpr double kLateBlameShare = 0.5;
 // Channels whose change over a span is below this (units, or radians for the arc) count as still.
 constexpr double kStill = 1e-9;
 
@@ -1194,7 +1199,7 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
         for (int k : movers[j]) {
           Track& t = tracks[k];
           const double own = t.error[f];
-          if (own < kBlameShare * top) continue;
+          if (own < (pass <= kTopBlamePasses ? kBlameShare : kLateBlameShare) * top) continue;
           if (t.is_key[f]) {
             if (!t.pinned[f] && !t.mandatory[f]) pins[k].push_back(static_cast<int>(f));
             continue;

@@ -31,8 +31,8 @@
 //     ancestor's bookkeeping (step 3) counts the child's own shell, not its subtree. When a
 //     later round (step 5) changes an ancestor's keys, the child's target follows on those
 //     frames and its key values there are fitted again (the keys stay). Perfume A onto
-//     sample_model, `odoru convert --bpm 128`: 8552 -> 7536 keys at the same tolerance (with
-//     the blame rule of step 5); the 5-minute dance onto hatsune_miku, happy: 79490 -> 70781 keys, at
+//     sample_model, `odoru convert --bpm 128`: 8552 -> 7539 keys at the same tolerance (with
+//     the blame rule of step 5); the 5-minute dance onto hatsune_miku, happy: 79490 -> 70955 keys, at
 //     about 18 % more CPU (reduction_limits and the benchmark table). Not compensated (dense
 //     targets): IK links under IK and IK bones (the solve sets them), bones that inherit (付与)
 //     a rotation or that others inherit from, fixed-axis bones, bones with an unkeyed bone
@@ -55,7 +55,8 @@
 //     IK on, show/IK keys honoured) and compared on the shell (measure_shell_error). Where a
 //     (bone, frame) exceeds the tolerance, the keyed bone that moves it with the largest
 //     bookkeeping error there among those that can still change there (not a held key; ties
-//     all) is blamed: on a key, the key goes back to the dense values; between keys, the
+//     all) is blamed (from round 8 on, every such bone within half of the largest, so the last
+//     rounds converge): on a key, the key goes back to the dense values; between keys, the
 //     budget of the span holding the frame is cut (by the factor the error is over, in the
 //     first 3 rounds; then also below the bone's own error there, so the span must split) and
 //     the span is reduced again. Only the frames whose keys changed are
