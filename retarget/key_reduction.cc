@@ -30,8 +30,8 @@ constexpr double kLinkRelax = 10.0;
 // Rounds whose budget cuts are by the factor alone; later ones cut below the bone's own error
 // there, so its span must split (the rounds then end quickly).
 constexpr int kSoftPasses = 3;
-// Reduce-then-measure rounds at most.
-constexpr int kMaxPasses = 12;
+// Reduce-then-measure rounds at most (the later ones play only the frames that changed).
+constexpr int kMaxPasses = 16;
 // A coarse fit this many times over budget is not refined (it would not get under).
 constexpr double kRefineRatio = 1.15;
 // A channel whose straight line errs by less than this (units, 0.08 mm) keeps it in the final
@@ -52,12 +52,13 @@ constexpr std::size_t kMaxFitSamples = 48;
 // error there is at least this fraction of the largest such contribution among the bones that
 // can still change there (not a held key): 1 blames the largest alone (ties all). Blaming every
 // bone within half of it (0.5, before compensation) cut budgets that were not the cause: on
-// Perfume A onto sample_model at 128 BPM, `odoru convert --bpm 128`: 8081 keys against 7539.
+// Perfume A onto sample_model at 128 BPM, `odoru convert --bpm 128`: 8081 keys against 7593.
 constexpr double kBlameShare = 1.0;
-// From this round on the blame widens to every bone within kLateBlameShare of the largest, so
-// the last rounds converge (blaming one bone at a time took more than the 12 rounds at
-// tolerance 0.03: max 0.0306 after round 12, against 0.0300 after round 10 with the switch).
-constexpr int kTopBlamePasses = 7;
+// After this many rounds the blame widens to every bone within kLateBlameShare of the largest,
+// so the last rounds converge: blaming one bone at a time through round 7 left Perfume A onto
+// sample_model over the tolerance after 12 rounds at 0.03 (max 0.0306) and at 0.15 (0.2517,
+// odoru_reduction_limits); widening after round 5 meets every tolerance of the sweep.
+constexpr int kTopBlamePasses = 5;
 constexpr double kLateBlameShare = 0.5;
 // Channels whose change over a span is below this (units, or radians for the arc) count as still.
 constexpr double kStill = 1e-9;

@@ -31,10 +31,10 @@
 //     ancestor's bookkeeping (step 3) counts the child's own shell, not its subtree. When a
 //     later round (step 5) changes an ancestor's keys, the child's target follows on those
 //     frames and its key values there are fitted again (the keys stay). Perfume A onto
-//     sample_model, `odoru convert --bpm 128`: 8552 -> 7539 keys at the same tolerance (with
-//     the blame rule of step 5); the 5-minute dance onto hatsune_miku, happy: 79490 -> 70955 keys, at
-//     about 18 % more CPU (reduction_limits and the benchmark table). Not compensated (dense
-//     targets): IK links under IK and IK bones (the solve sets them), bones that inherit (付与)
+//     sample_model, `odoru convert --bpm 128`: 8552 -> 7593 keys at the same tolerance (with
+//     the blame rule of step 5); the 5-minute dance onto hatsune_miku, happy: 79490 -> 71619
+//     keys, at about 18 % more CPU (reduction_limits and the benchmark table).
+//     Not compensated (dense targets): IK links under IK and IK bones (the solve sets them), bones that inherit (付与)
 //     a rotation or that others inherit from, fixed-axis bones, bones with an unkeyed bone
 //     between them and their keyed ancestor that rotates (an IK link, an inheritance from a
 //     moving bone); and no bone at all for VMD inputs sized or styled (fixed_keys, seed_frames:
@@ -55,12 +55,12 @@
 //     IK on, show/IK keys honoured) and compared on the shell (measure_shell_error). Where a
 //     (bone, frame) exceeds the tolerance, the keyed bone that moves it with the largest
 //     bookkeeping error there among those that can still change there (not a held key; ties
-//     all) is blamed (from round 8 on, every such bone within half of the largest, so the last
+//     all) is blamed (from round 6 on, every such bone within half of the largest, so the last
 //     rounds converge): on a key, the key goes back to the dense values; between keys, the
 //     budget of the span holding the frame is cut (by the factor the error is over, in the
 //     first 3 rounds; then also below the bone's own error there, so the span must split) and
 //     the span is reduced again. Only the frames whose keys changed are
-//     played again. At most 12 rounds; the report's figures are the last measurement, which
+//     played again. At most 16 rounds; the report's figures are the last measurement, which
 //     covers every frame of the VMD returned (it may, in a pathological case, still exceed the
 //     tolerance: the report says so rather than hiding it).
 // Which rules apply to which input:
