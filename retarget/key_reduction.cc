@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numbers>
@@ -30,6 +31,10 @@ constexpr double kLinkRelax = 10.0;
 // Rounds whose budget cuts are by the factor alone; later ones cut below the bone's own error
 // there, so its span must split (the rounds then end quickly).
 constexpr int kSoftPasses = 3;
+// The 99th percentile of the errors is held within this share of the tolerance: 0.03 units at
+// the default 0.035, what the key-reduction issue asks (a few errors may reach the tolerance,
+// most must stay clearly under it).
+constexpr double kP99Share = 0.03 / 0.035;
 // Reduce-then-measure rounds at most (the later ones play only the frames that changed).
 constexpr int kMaxPasses = 16;
 // A coarse fit this many times over budget is not refined (it would not get under).
@@ -1175,7 +1180,26 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
     meter.measure(out, pass == 1 ? nullptr : &remeasure, errors);
     measured = meter.summarize(errors);
     report.passes = pass;
-    if (!reduce || measured.max_error <= tolerance || pass >= kMaxPasses) break;
+    // Two limits: every error within the tolerance, and 99 % of them within kP99Share of it;
+    // once the first holds and while the second does not, the errors above it are blamed.
+    double p99_limit = kP99Share * tolerance;
+    const bool p99_over = measured.max_error <= tolerance && measured.p99_error > p99_limit;
+    if (p99_over) {
+      // Only as many as bring the share above the limit under 1 % (a quarter more, since not
+      // every cut gets its error under): the largest of them.
+      std::vector<float> above;
+      for (float e : errors)
+        if (e > p99_limit) above.push_back(e);
+      const std::size_t allowed = errors.size() / 100;
+      const std::size_t excess = above.size() > allowed ? above.size() - allowed : 0;
+      const std::size_t fix = std::min(above.size(), excess * 5 / 4 + 1);
+      if (fix > 0) {
+        std::nth_element(above.begin(), above.begin() + static_cast<std::ptrdiff_t>(fix - 1),
+                         above.end(), std::greater<float>());
+        p99_limit = std::nextafter(static_cast<double>(above[fix - 1]), 0.0);
+      }
+    }
+    if (!reduce || (measured.max_error <= tolerance && !p99_over) || pass >= kMaxPasses) break;
     // The bones to blame for a (bone, frame) over tolerance: those that move it and whose own
     // bookkeeping error there is at least kBlameShare of the largest such. On a frame between
     // keys the span's budget is cut (by the factor the error is over, in the first rounds; then
@@ -1186,7 +1210,8 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
     for (std::size_t f = 0; f < frames; ++f) {
       for (std::size_t j = 0; j < bones; ++j) {
         const double e = errors[f * bones + j];
-        if (e <= tolerance) continue;
+        const double limit = e > tolerance ? tolerance : p99_limit;
+        if (e <= tolerance && !(p99_over && e > p99_limit)) continue;
         // The largest contribution among the bones that can still change there (a held key
         // cannot).
         double top = 0;
@@ -1196,7 +1221,7 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
           top = std::max(top, static_cast<double>(t.error[f]));
         }
         if (top <= 0) continue;
-        const double factor = std::clamp(0.9 * tolerance / e, 0.3, 0.8);
+        const double factor = std::clamp(0.9 * limit / e, 0.3, 0.8);
         for (int k : movers[j]) {
           Track& t = tracks[k];
           const double own = t.error[f];

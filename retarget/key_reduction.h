@@ -60,7 +60,10 @@
 //     budget of the span holding the frame is cut (by the factor the error is over, in the
 //     first 3 rounds; then also below the bone's own error there, so the span must split) and
 //     the span is reduced again. Only the frames whose keys changed are
-//     played again. At most 16 rounds; the report's figures are the last measurement, which
+//     played again. Once every error is within the tolerance, the 99th percentile is held too:
+//     while it exceeds 0.03 / 0.035 of the tolerance (0.03 units at the default), the largest
+//     errors above that, as many as bring their share under 1 % (and a quarter more), are
+//     blamed the same way. At most 16 rounds; the report's figures are the last measurement, which
 //     covers every frame of the VMD returned (it may, in a pathological case, still exceed the
 //     tolerance: the report says so rather than hiding it).
 // Which rules apply to which input:
