@@ -322,135 +322,6 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
 
 namespace {
 
-// One foot at one frame, as the body-offset planner sees it (MMD units unless said).
-struct FootSample {
-  double contact = 0;   // 0..1: how firmly the source's foot stands
-  Vec3 planted;         // where the source puts the model's ankle (its ankle scaled)
-  Vec3 by_direction;    // where the model's ankle is with every leg bone on the source's direction
-  Vec3 source_ankle;    // the source's ankle, metres
-};
-
-// Gaussian low-pass of a per-frame track (sigma in frames) by a Gaussian-weighted local linear
-// fit: inside the take it is the plain Gaussian mean (the weights are symmetric), and near the
-// ends, where only one side's samples exist, a steady trend (a body that drifts by the same
-// amount at every step, as when the model's stride differs from the source's) is kept whole
-// instead of being pulled toward the take's interior. Short takes (a 3 s walk against a 1.5 s
-// sigma) are mostly "near the ends".
-std::vector<Vec3> low_pass(const std::vector<Vec3>& x, double sigma) {
-  const int r = static_cast<int>(std::ceil(3 * sigma));
-  const auto n = static_cast<std::ptrdiff_t>(x.size());
-  std::vector<Vec3> out(x.size(), Vec3::Zero());
-  for (std::ptrdiff_t f = 0; f < n; ++f) {
-    double s0 = 0, s1 = 0, s2 = 0;
-    Vec3 m0 = Vec3::Zero(), m1 = Vec3::Zero();
-    for (std::ptrdiff_t g = std::max<std::ptrdiff_t>(0, f - r); g <= std::min(n - 1, f + r); ++g) {
-      const double k = static_cast<double>(g - f);
-      const double wk = std::exp(-0.5 * k * k / (sigma * sigma));
-      s0 += wk;
-      s1 += wk * k;
-      s2 += wk * k * k;
-      m0 += wk * x[g];
-      m1 += wk * k * x[g];
-    }
-    const double det = s0 * s2 - s1 * s1;
-    out[f] = det > 1e-9 * s0 * s0 ? Vec3((s2 * m0 - s1 * m1) / det) : Vec3(m0 / s0);
-  }
-  return out;
-}
-
-// Fills gaps (frames where `known` is false) linearly between the known frames on either side,
-// holding the first / last known value at the ends.
-void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known) {
-  const auto n = static_cast<std::ptrdiff_t>(v.size());
-  std::ptrdiff_t last = -1;
-  for (std::ptrdiff_t f = 0; f <= n; ++f) {
-    if (f < n && !known[f]) continue;
-    if (last < 0 && f == n) return;  // nothing known: leave as is
-    for (std::ptrdiff_t g = last + 1; g < f; ++g) {
-      if (last < 0) v[g] = v[f];
-      else if (f == n) v[g] = v[last];
-      else v[g] = v[last] + (v[f] - v[last]) * static_cast<double>(g - last) / static_cast<double>(f - last);
-    }
-    last = f;
-  }
-}
-
-// Where the body goes (an offset added to the root, per frame) and where each planted ankle
-// goes, for legs whose proportions differ from the dancer's. With every leg bone on the
-// source's direction, a foot the source keeps still moves on the model (other thigh/shin
-// ratio, hip width, ankle height); pulling it back by bending the leg costs degrees of
-// direction, moving the whole body costs none. So:
-// - horizontally, while feet are down, the body moves so that they move as the source's feet
-//   do: velocities, not places (where a foot lands is the model's own, so two feet down at
-//   different bends need nothing until they start to drift apart); each frame the offset
-//   changes by the contact-weighted mean of (source step - model step), and what that leaves
-//   of each foot's own step is carried as that foot's drift, which its leg takes up;
-// - vertically, the body goes down (or up) by what the lowest-reaching foot on the floor lacks,
-//   so no foot sinks; the others may stand up to kHover above the floor before their leg bends;
-// - the body offset is low-passed (sigma kBodySigma): the body's own sway stays the source's
-//   and only slow drift goes into it; the legs take the quick rest.
-// A source foot that moves faster than kStepSpeed while down (a take's T-pose frame before the
-// dance, a slide) neither moves the body nor is held where it was.
-template <class Sample>
-void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vector<Vec3>& body_offset,
-                      std::vector<Vec3>& foot_goal, Sample&& sample) {
-  constexpr double kStepSpeed = 0.5;   // metres per second
-  constexpr double kBodySigma = 1.5;   // seconds
-  constexpr double kHover = 0.125;     // MMD units (1 cm)
-  auto horizontal = [](Vec3 v) { v.y() = 0; return v; };
-  std::vector<FootSample> s(frames * legs);
-  for (std::size_t f = 0; f < frames; ++f)
-    for (std::size_t i = 0; i < legs; ++i) s[f * legs + i] = sample(f, i);
-  auto at = [&](std::size_t f, std::size_t i) -> const FootSample& { return s[f * legs + i]; };
-
-  std::vector<Vec3> raw(frames, Vec3::Zero());
-  std::vector<double> vertical(frames, 0.0);
-  std::vector<std::uint8_t> down(frames, 0);
-  std::vector<Vec3> drift(legs, Vec3::Zero());
-  for (std::size_t f = 0; f < frames; ++f) {
-    double weight = 0, lack = -std::numeric_limits<double>::max();
-    bool jump = false;
-    for (std::size_t i = 0; i < legs; ++i) {
-      const FootSample& x = at(f, i);
-      weight += x.contact;
-      if (x.contact > 0) lack = std::max(lack, x.planted.y() - x.by_direction.y());
-      if (f > 0 && horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed) jump = true;
-    }
-    if (weight > 0) {
-      vertical[f] = lack;
-      down[f] = 1;
-    }
-    auto own_step = [&](std::size_t i) {
-      return horizontal((at(f, i).planted - at(f - 1, i).planted) - (at(f, i).by_direction - at(f - 1, i).by_direction));
-    };
-    Vec3 step = Vec3::Zero();
-    if (f > 0 && weight > 0 && !jump) {
-      for (std::size_t i = 0; i < legs; ++i) step += at(f, i).contact * own_step(i);
-      step /= weight;
-    }
-    raw[f] = (f > 0 ? raw[f - 1] : Vec3::Zero()) + step;
-    for (std::size_t i = 0; i < legs; ++i) {
-      if (f == 0 || jump || at(f, i).contact <= 0) drift[i] = Vec3::Zero();
-      else drift[i] += own_step(i) - step;
-      foot_goal[f * legs + i] = at(f, i).by_direction + raw[f] + drift[i];
-    }
-  }
-  fill_between(vertical, down);
-  for (std::size_t f = 0; f < frames; ++f) raw[f].y() = vertical[f];
-  body_offset = low_pass(raw, kBodySigma * fps);
-  for (std::size_t f = 0; f < frames; ++f) {
-    for (std::size_t i = 0; i < legs; ++i) {
-      const FootSample& x = at(f, i);
-      const double floor = x.planted.y();
-      foot_goal[f * legs + i].y() = std::clamp(x.by_direction.y() + body_offset[f].y(), floor, floor + kHover);
-    }
-  }
-}
-
-}  // namespace
-
-namespace {
-
 // ---- Stage 1: source world poses and facing (see retarget.h "Facing and the reference pose") ----
 
 // A direction between two roles' joints in `w`, zero when either is missing.
@@ -902,6 +773,134 @@ Ground measure_ground(const Skeleton& src, const MmdSkeleton& tgt, const SourceW
   if (center < 0) out.notes.push_back({NoteCode::kNoCenter});
   return g;
 }
+
+// ---- Stage 5: planting, the body offset (plan_body_offset and its helpers) ----
+
+// One foot at one frame, as the body-offset planner sees it (MMD units unless said).
+struct FootSample {
+  double contact = 0;   // 0..1: how firmly the source's foot stands
+  Vec3 planted;         // where the source puts the model's ankle (its ankle scaled)
+  Vec3 by_direction;    // where the model's ankle is with every leg bone on the source's direction
+  Vec3 source_ankle;    // the source's ankle, metres
+};
+
+// Gaussian low-pass of a per-frame track (sigma in frames) by a Gaussian-weighted local linear
+// fit: inside the take it is the plain Gaussian mean (the weights are symmetric), and near the
+// ends, where only one side's samples exist, a steady trend (a body that drifts by the same
+// amount at every step, as when the model's stride differs from the source's) is kept whole
+// instead of being pulled toward the take's interior. Short takes (a 3 s walk against a 1.5 s
+// sigma) are mostly "near the ends".
+std::vector<Vec3> low_pass(const std::vector<Vec3>& x, double sigma) {
+  const int r = static_cast<int>(std::ceil(3 * sigma));
+  const auto n = static_cast<std::ptrdiff_t>(x.size());
+  std::vector<Vec3> out(x.size(), Vec3::Zero());
+  for (std::ptrdiff_t f = 0; f < n; ++f) {
+    double s0 = 0, s1 = 0, s2 = 0;
+    Vec3 m0 = Vec3::Zero(), m1 = Vec3::Zero();
+    for (std::ptrdiff_t g = std::max<std::ptrdiff_t>(0, f - r); g <= std::min(n - 1, f + r); ++g) {
+      const double k = static_cast<double>(g - f);
+      const double wk = std::exp(-0.5 * k * k / (sigma * sigma));
+      s0 += wk;
+      s1 += wk * k;
+      s2 += wk * k * k;
+      m0 += wk * x[g];
+      m1 += wk * k * x[g];
+    }
+    const double det = s0 * s2 - s1 * s1;
+    out[f] = det > 1e-9 * s0 * s0 ? Vec3((s2 * m0 - s1 * m1) / det) : Vec3(m0 / s0);
+  }
+  return out;
+}
+
+// Fills gaps (frames where `known` is false) linearly between the known frames on either side,
+// holding the first / last known value at the ends.
+void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known) {
+  const auto n = static_cast<std::ptrdiff_t>(v.size());
+  std::ptrdiff_t last = -1;
+  for (std::ptrdiff_t f = 0; f <= n; ++f) {
+    if (f < n && !known[f]) continue;
+    if (last < 0 && f == n) return;  // nothing known: leave as is
+    for (std::ptrdiff_t g = last + 1; g < f; ++g) {
+      if (last < 0) v[g] = v[f];
+      else if (f == n) v[g] = v[last];
+      else v[g] = v[last] + (v[f] - v[last]) * static_cast<double>(g - last) / static_cast<double>(f - last);
+    }
+    last = f;
+  }
+}
+
+// Where the body goes (an offset added to the root, per frame) and where each planted ankle
+// goes, for legs whose proportions differ from the dancer's. With every leg bone on the
+// source's direction, a foot the source keeps still moves on the model (other thigh/shin
+// ratio, hip width, ankle height); pulling it back by bending the leg costs degrees of
+// direction, moving the whole body costs none. So:
+// - horizontally, while feet are down, the body moves so that they move as the source's feet
+//   do: velocities, not places (where a foot lands is the model's own, so two feet down at
+//   different bends need nothing until they start to drift apart); each frame the offset
+//   changes by the contact-weighted mean of (source step - model step), and what that leaves
+//   of each foot's own step is carried as that foot's drift, which its leg takes up;
+// - vertically, the body goes down (or up) by what the lowest-reaching foot on the floor lacks,
+//   so no foot sinks; the others may stand up to kHover above the floor before their leg bends;
+// - the body offset is low-passed (sigma kBodySigma): the body's own sway stays the source's
+//   and only slow drift goes into it; the legs take the quick rest.
+// A source foot that moves faster than kStepSpeed while down (a take's T-pose frame before the
+// dance, a slide) neither moves the body nor is held where it was.
+template <class Sample>
+void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vector<Vec3>& body_offset,
+                      std::vector<Vec3>& foot_goal, Sample&& sample) {
+  constexpr double kStepSpeed = 0.5;   // metres per second
+  constexpr double kBodySigma = 1.5;   // seconds
+  constexpr double kHover = 0.125;     // MMD units (1 cm)
+  auto horizontal = [](Vec3 v) { v.y() = 0; return v; };
+  std::vector<FootSample> s(frames * legs);
+  for (std::size_t f = 0; f < frames; ++f)
+    for (std::size_t i = 0; i < legs; ++i) s[f * legs + i] = sample(f, i);
+  auto at = [&](std::size_t f, std::size_t i) -> const FootSample& { return s[f * legs + i]; };
+
+  std::vector<Vec3> raw(frames, Vec3::Zero());
+  std::vector<double> vertical(frames, 0.0);
+  std::vector<std::uint8_t> down(frames, 0);
+  std::vector<Vec3> drift(legs, Vec3::Zero());
+  for (std::size_t f = 0; f < frames; ++f) {
+    double weight = 0, lack = -std::numeric_limits<double>::max();
+    bool jump = false;
+    for (std::size_t i = 0; i < legs; ++i) {
+      const FootSample& x = at(f, i);
+      weight += x.contact;
+      if (x.contact > 0) lack = std::max(lack, x.planted.y() - x.by_direction.y());
+      if (f > 0 && horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed) jump = true;
+    }
+    if (weight > 0) {
+      vertical[f] = lack;
+      down[f] = 1;
+    }
+    auto own_step = [&](std::size_t i) {
+      return horizontal((at(f, i).planted - at(f - 1, i).planted) - (at(f, i).by_direction - at(f - 1, i).by_direction));
+    };
+    Vec3 step = Vec3::Zero();
+    if (f > 0 && weight > 0 && !jump) {
+      for (std::size_t i = 0; i < legs; ++i) step += at(f, i).contact * own_step(i);
+      step /= weight;
+    }
+    raw[f] = (f > 0 ? raw[f - 1] : Vec3::Zero()) + step;
+    for (std::size_t i = 0; i < legs; ++i) {
+      if (f == 0 || jump || at(f, i).contact <= 0) drift[i] = Vec3::Zero();
+      else drift[i] += own_step(i) - step;
+      foot_goal[f * legs + i] = at(f, i).by_direction + raw[f] + drift[i];
+    }
+  }
+  fill_between(vertical, down);
+  for (std::size_t f = 0; f < frames; ++f) raw[f].y() = vertical[f];
+  body_offset = low_pass(raw, kBodySigma * fps);
+  for (std::size_t f = 0; f < frames; ++f) {
+    for (std::size_t i = 0; i < legs; ++i) {
+      const FootSample& x = at(f, i);
+      const double floor = x.planted.y();
+      foot_goal[f * legs + i].y() = std::clamp(x.by_direction.y() + body_offset[f].y(), floor, floor + kHover);
+    }
+  }
+}
+
 
 }  // namespace
 
