@@ -901,6 +901,328 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vec
   }
 }
 
+// Everything stages 2 and 3 decided, read-only from here on: which model bone follows which
+// source joints, the scale (MMD units per source metre), both floors and the root bones.
+struct Plan {
+  std::vector<Segment> segments;
+  std::vector<Leg> legs;
+  HipsPlan hips;
+  SpinePlan spine;
+  Ground ground;
+  double scale = 1;                     // MMD units per source metre
+  std::vector<std::uint8_t> is_mapped;  // per model bone: its world rotation is solved
+  std::vector<int> order;               // model bones, parents first
+  std::vector<int> ik_bones;            // model bones with an IK chain (keyed on their targets)
+};
+
+// The model bones the solve writes: the mapped ones, the root mover and グルーブ.
+std::vector<std::uint8_t> mapped_bones(const Plan& p, std::size_t nb) {
+  std::vector<std::uint8_t> is_mapped(nb, 0);
+  for (const Segment& s : p.segments) is_mapped[s.target] = 1;
+  for (const SpineBone& s : p.spine.spine) is_mapped[s.target] = 1;
+  for (const Leg& l : p.legs) is_mapped[l.thigh] = is_mapped[l.knee] = 1;
+  if (p.hips.t_hips >= 0 && p.hips.s_hips >= 0) is_mapped[p.hips.t_hips] = 1;
+  return is_mapped;
+}
+
+// ---- Stage 5 (used by stage 4): contact and where a planted ankle goes ----
+// Contact: how firmly each source foot stands, per frame (1 with the ankle within 2 cm of its
+// standing height, 0 from 8 cm up), and where the model's ankle goes then: the source's ankle
+// scaled, its height above the floor scaled from the model's standing ankle height.
+// A foot on tiptoe (heel up, toes down) stands too: full weight with the toes within 2 cm of
+// the floor, none from 4 cm.
+struct ContactRule {
+  double s_floor = 0;  // the source's floor, metres
+  double t_toe_y = 0;  // the model's floor (rest toe height), MMD units
+  double scale = 1;    // MMD units per source metre
+  double weight(const Leg& leg, const WorldFrame& w) const {
+    const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
+    double c = std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
+    if (leg.s_toe >= 0) c = std::max(c, std::clamp((0.04 - (w.position[leg.s_toe].y() - s_floor)) / 0.02, 0.0, 1.0));
+    return c;
+  }
+  Vec3 planted_ankle(const Leg& leg, const WorldFrame& w) const {
+    const Vec3& sa = w.position[leg.s_ankle];
+    const double lift = sa.y() - s_floor - leg.source_ankle_height;
+    Vec3 placed = scale * sa;
+    placed.y() = t_toe_y + leg.model_ankle_height + scale * lift;
+    return placed;
+  }
+};
+
+// The planting's plan (stage 5), read by the per-frame solve. Body offset (MMD units, world)
+// added to the root per frame. Legs of other proportions than the dancer's put a planted foot
+// elsewhere than the source's foot, frame by frame; moving the whole body by that difference
+// keeps the foot planted and every bone direction exact, where bending the leg onto the foot
+// would cost degrees. With both feet down, the body takes their contact-weighted mean and each
+// leg bends only for what is left; off the floor, the offset runs linearly between the
+// contacts on either side.
+struct Planting {
+  Planting(std::size_t frames, std::size_t legs)
+      : body_offset(frames, Vec3::Zero()), ankle_by_direction(frames * legs), foot_goal(frames * legs) {}
+  std::vector<Vec3> body_offset;         // per frame, MMD units
+  std::vector<Vec3> ankle_by_direction;  // per frame x leg: the ankle with the legs on direction
+  std::vector<Vec3> foot_goal;           // per frame x leg: where a planted ankle goes
+  bool measuring = false;  // the first pass: record ankle_by_direction, plant nothing
+};
+
+// ---- Stage 4: the per-frame solve ----
+// One frame's working pose: each thread has its own (a frame reads none of another's).
+struct FramePose {
+  explicit FramePose(std::size_t bones)
+      : world_rot(bones), world_pos(bones), mapped_rot(bones), effective(bones, Quat::Identity()) {}
+  std::vector<Quat> world_rot;
+  std::vector<Vec3> world_pos;   // MMD units
+  std::vector<Quat> mapped_rot;  // world rotations of the mapped bones
+  std::vector<Quat> effective;   // local rotation after inherit
+  double lowest_toe = std::numeric_limits<double>::max();  // MMD units, over this pose's frames
+};
+
+// Poses one frame of the model from the source's frame: every mapped bone's world rotation
+// (stage 2's segments, spine and hips), the root on the source's hips (scaled, plus the
+// planting's body offset), the legs along the source's directions, then, in plant mode, the
+// standing feet put where the source's are. Writes the frame's keys (rotations, root
+// translation), its effective local rotations and its IK targets' positions. Frames are
+// independent: any thread may solve any frame.
+class FrameSolver {
+ public:
+  FrameSolver(const Skeleton& src, const SourceWorld& sw, const MmdSkeleton& tgt, const Plan& plan,
+              const RetargetOptions& options, Planting& planting, MmdTrack& track, std::vector<Quat>& eff_all,
+              std::vector<std::vector<Vec3>>& ik_goal)
+      : src_(src), sw_(sw), tgt_(tgt), p_(plan), options_(options), planting_(planting), track_(track),
+        eff_all_(eff_all), ik_goal_(ik_goal),
+        contact_{plan.ground.s_floor, plan.ground.t_toe_y, plan.scale} {}
+
+  void solve(std::size_t f, FramePose& fp) const {
+    const WorldFrame& w = sw_.frames[f];
+    rotate_mapped(f, w, fp);
+    place_root(f, w, fp);
+    // Legs, first along the source's directions; then, while the source's foot is on its
+    // floor, with the ankle put where the source's ankle is (scaled): a planted source foot
+    // stays planted on the model whatever the two legs' proportions. The blend goes from full
+    // placement with the ankle within 2 cm of its standing height to none 8 cm higher.
+    std::vector<LegPose> by_direction(p_.legs.size());
+    for (std::size_t i = 0; i < p_.legs.size(); ++i) {
+      const Leg& leg = p_.legs[i];
+      by_direction[i] = solve_leg(leg, (w.position[leg.s_knee] - w.position[leg.s_thigh]).normalized(),
+                                  (w.position[leg.s_ankle] - w.position[leg.s_knee]).normalized(),
+                                  (delta(f, leg.s_thigh) * leg.align_thigh).normalized());
+      fp.mapped_rot[leg.thigh] = by_direction[i].thigh;
+      fp.mapped_rot[leg.knee] = by_direction[i].knee;
+    }
+    pose_pass(f, fp);
+    if (planting_.measuring) {
+      for (std::size_t i = 0; i < p_.legs.size(); ++i)
+        planting_.ankle_by_direction[f * p_.legs.size() + i] = fp.world_pos[p_.legs[i].ankle];
+      return;
+    }
+    if (options_.plant_feet && !p_.legs.empty() && plant_feet(f, w, by_direction, fp)) pose_pass(f, fp);
+    for (int t : p_.ground.t_toes) fp.lowest_toe = std::min(fp.lowest_toe, fp.world_pos[t].y());
+    for (std::size_t k = 0; k < p_.ik_bones.size(); ++k)
+      ik_goal_[k][f] = fp.world_pos[tgt_.bones[p_.ik_bones[k]].ik->target];
+  }
+
+ private:
+  Quat delta(std::size_t f, int j) const { return sw_.frames[f].rotation[j] * sw_.rest_inverse[j]; }
+
+  // World rotations of the mapped bones but the legs (independent of the model hierarchy).
+  void rotate_mapped(std::size_t f, const WorldFrame& w, FramePose& fp) const {
+    std::vector<Quat>& mapped_rot = fp.mapped_rot;
+    for (const Segment& s : p_.segments) {
+      const Quat r0 = (delta(f, s.source) * s.align).normalized();
+      if (s.rest_delta) {
+        mapped_rot[s.target] = r0;
+        continue;
+      }
+      const Vec3 want = end_point(src_, w, s.source, s.source_end) - w.position[s.source];
+      mapped_rot[s.target] = swing_to(r0, s.rest_dir, want);
+    }
+    const SpinePlan& sp = p_.spine;
+    if (!sp.spine.empty()) {
+      std::vector<Vec3> pts;
+      pts.reserve(sp.s_chain.size());
+      for (int j : sp.s_chain) pts.push_back(w.position[j]);
+      for (const SpineBone& sb : sp.spine) {
+        const Quat r0 = (delta(f, sb.twist_joint) * sb.align).normalized();
+        const Vec3 want = polyline_point(pts, sp.s_fractions, sb.to) - polyline_point(pts, sp.s_fractions, sb.from);
+        mapped_rot[sb.target] = swing_to(r0, sb.rest_dir, want);
+      }
+    }
+    const HipsPlan& h = p_.hips;
+    if (h.t_hips >= 0 && h.s_hips >= 0) {
+      // The hips' rotation, then swung so the model's thigh line lies along the source's: in
+      // CMU-style files a hip joint (LHipJoint) between the hips and the thigh moves the
+      // thighs, so the hips joint's rotation alone misses their line by degrees (3.4 on Xia).
+      mapped_rot[h.t_hips] = (delta(f, h.s_hips) * h.hips_align).normalized();
+      if (h.hips_lines)
+        mapped_rot[h.t_hips] =
+            swing_to(mapped_rot[h.t_hips], h.t_hips_line, w.position[h.s_hips_l] - w.position[h.s_hips_r]);
+    }
+  }
+
+  // Locals through the hierarchy. A mapped bone's effective local rotation is whatever puts
+  // it at its world rotation; an unmapped bone's is identity, or what its inherit (付与)
+  // gives it (足D follows 足). The key of a mapped bone that also inherits (上半身3 taking 0.4
+  // of 上半身2) is its effective rotation with the inherited part taken out, because MMD
+  // multiplies it back in: effective = key * power(inherit parent's effective, ratio).
+  void pose_pass(std::size_t f, FramePose& fp) const {
+    const std::size_t nb = tgt_.bones.size();
+    for (int b : p_.order) {
+      const MmdBone& bone = tgt_.bones[b];
+      const int p = bone.parent;
+      const Quat parent_rot = p >= 0 ? fp.world_rot[p] : Quat::Identity();
+      const bool inherits = bone.inherit_rotation && bone.inherit_parent >= 0;
+      const Quat inherited = inherits ? inherit_power(fp.effective[bone.inherit_parent], bone.inherit_ratio)
+                                      : Quat::Identity();
+      Quat key = Quat::Identity();
+      if (p_.is_mapped[b]) {
+        fp.effective[b] = (parent_rot.conjugate() * fp.mapped_rot[b]).normalized();
+        key = (fp.effective[b] * inherited.conjugate()).normalized();
+      } else {
+        fp.effective[b] = inherited;
+      }
+      fp.world_rot[b] = (parent_rot * fp.effective[b]).normalized();
+      eff_all_[f * nb + b] = fp.effective[b];
+      track_.rot(f, b) = key;  // its sign made continuous once every frame is posed
+      const Vec3 rel = bone.position - (p >= 0 ? tgt_.bones[p].position : Vec3::Zero()) + track_.pos(f, b);
+      fp.world_pos[b] = p >= 0 ? Vec3(fp.world_pos[p] + fp.world_rot[p] * rel) : rel;
+    }
+  }
+
+  // Root: the model's 下半身 follows the source hips, scaled, heights measured from the
+  // source's floor (its lowest toe over the take) up from the model's rest toe height.
+  // Anchored between the thighs, where the legs hang from, so the model's legs reach as far
+  // as the source's whatever the height of 下半身 above them.
+  void place_root(std::size_t f, const WorldFrame& w, FramePose& fp) const {
+    const int t_hips = p_.hips.t_hips, s_hips = p_.hips.s_hips;
+    const int root_mover = p_.ground.root_mover, groove = p_.ground.groove;
+    if (root_mover < 0 || s_hips < 0 || t_hips < 0) return;
+    const std::vector<Leg>& legs = p_.legs;
+    Vec3 s_anchor = w.position[s_hips];
+    Vec3 t_offset = Vec3::Zero();  // model anchor from 下半身, at this frame's pelvis rotation
+    if (legs.size() == 2) {
+      s_anchor = 0.5 * (w.position[legs[0].s_thigh] + w.position[legs[1].s_thigh]);
+      const Vec3 mid = 0.5 * (tgt_.bones[legs[0].thigh].position + tgt_.bones[legs[1].thigh].position);
+      t_offset = fp.mapped_rot[t_hips] * (mid - tgt_.bones[t_hips].position);
+    }
+    Vec3 want = p_.scale * s_anchor;
+    want.y() = p_.ground.t_toe_y + p_.scale * (s_anchor.y() - p_.ground.s_floor);
+    const Vec3 move = want - t_offset - tgt_.bones[t_hips].position;
+    const Vec3 moved = move + planting_.body_offset[f];
+    if (groove >= 0) {
+      track_.pos(f, root_mover) = Vec3(moved.x(), 0, moved.z());
+      track_.pos(f, groove) = Vec3(0, moved.y(), 0);
+    } else {
+      track_.pos(f, root_mover) = moved;
+    }
+  }
+
+  // Plant mode: each standing leg's ankle onto its goal (the planting's, or the source's ankle
+  // scaled when no root moves), blended by contact weight from the ankle the directions gave;
+  // and the toe where the source's toe is from its ankle (both scaled, the planted ankle's
+  // way), so the foot does not slide as it rolls. Relative to the ankle: the ankle's goal is
+  // not the source's scaled ankle wherever the body or the foot's drift moved it, and aiming at
+  // the source's toe there would swing the foot about. True when a leg moved (pose again).
+  bool plant_feet(std::size_t f, const WorldFrame& w, const std::vector<LegPose>& by_direction,
+                  FramePose& fp) const {
+    bool moved = false;
+    const std::vector<Leg>& legs = p_.legs;
+    for (std::size_t i = 0; i < legs.size(); ++i) {
+      const Leg& leg = legs[i];
+      const double wgt = contact_.weight(leg, w);
+      if (wgt <= 0) continue;
+      const Vec3 placed =
+          p_.ground.root_mover >= 0 ? planting_.foot_goal[f * legs.size() + i] : contact_.planted_ankle(leg, w);
+      const Vec3 goal = (1 - wgt) * fp.world_pos[leg.ankle] + wgt * placed;
+      const LegPose lp = place_leg(leg, fp.world_pos[leg.thigh], goal, by_direction[i]);
+      fp.mapped_rot[leg.thigh] = lp.thigh;
+      fp.mapped_rot[leg.knee] = lp.knee;
+      if (leg.foot_segment >= 0 && leg.aim_toe) {
+        const Segment& fs = p_.segments[leg.foot_segment];
+        const Vec3& st = w.position[fs.source_end >= 0 ? fs.source_end : fs.source];
+        Vec3 toe = p_.scale * st;
+        toe.y() = p_.ground.t_toe_y + p_.scale * (st.y() - p_.ground.s_floor);
+        const Quat aimed = swing_to(fp.mapped_rot[leg.ankle], fs.rest_dir, toe - contact_.planted_ankle(leg, w));
+        fp.mapped_rot[leg.ankle] = fp.mapped_rot[leg.ankle].slerp(wgt, aimed).normalized();
+      }
+      moved = true;
+    }
+    return moved;
+  }
+
+  const Skeleton& src_;
+  const SourceWorld& sw_;
+  const MmdSkeleton& tgt_;
+  const Plan& p_;
+  const RetargetOptions& options_;
+  Planting& planting_;  // read, and written by the measuring pass
+  MmdTrack& track_;
+  std::vector<Quat>& eff_all_;
+  std::vector<std::vector<Vec3>>& ik_goal_;
+  ContactRule contact_;
+};
+
+// Every frame solved, in contiguous blocks on the threads; returns the lowest toe (MMD units),
+// the least of the blocks' (a minimum does not depend on the order it is taken in).
+double solve_frames(const FrameSolver& solver, std::size_t frames, std::size_t bones, std::size_t workers) {
+  std::vector<double> block_lowest;
+  std::mutex lowest_mutex;
+  detail::parallel_blocks(frames, workers, 64, [&](std::size_t first, std::size_t last, std::size_t) {
+    FramePose fp(bones);
+    for (std::size_t f = first; f < last; ++f) solver.solve(f, fp);
+    const std::lock_guard<std::mutex> lock(lowest_mutex);
+    block_lowest.push_back(fp.lowest_toe);
+  });
+  double lowest_toe = std::numeric_limits<double>::max();
+  for (double low : block_lowest) lowest_toe = std::min(lowest_toe, low);
+  return lowest_toe;
+}
+
+// ---- Stage 5: planting (plant mode with a root bone) ----
+// A first pass of the solve with every leg bone on the source's direction records where each
+// model ankle then is; plan_body_offset turns that and the source's contacts into the body
+// offset and the planted ankles' goals, which the second (real) pass uses.
+void plan_planting(const FrameSolver& solver, const SourceWorld& sw, const Plan& p, const Motion& motion,
+                   std::size_t nb, std::size_t workers, Planting& planting) {
+  const std::size_t frames = motion.frames;
+  const ContactRule contact{p.ground.s_floor, p.ground.t_toe_y, p.scale};
+  planting.measuring = true;
+  solve_frames(solver, frames, nb, workers);
+  planting.measuring = false;
+  plan_body_offset(p.legs.size(), frames, motion.fps, planting.body_offset, planting.foot_goal,
+                   [&](std::size_t f, std::size_t i) {
+                     const WorldFrame& w = sw.frames[f];
+                     return FootSample{contact.weight(p.legs[i], w), contact.planted_ankle(p.legs[i], w),
+                                       planting.ankle_by_direction[f * p.legs.size() + i],
+                                       w.position[p.legs[i].s_ankle]};
+                   });
+}
+
+// ---- Stage 6: the keys finished: signs, floor, IK bones ----
+// Keys' signs continuous (each key on the same side as the one before it, as MMD interpolates);
+// a capture's take put on the model's floor (its lowest toe, MMD units, on the model's rest toe
+// height; an MMD source already stands on MMD's ground); every IK bone keyed on its chain
+// target's FK position, so the written VMD plays with IK on as the solve posed it.
+void finish_keys(const MmdSkeleton& tgt, const Plan& p, const RetargetOptions& options, double lowest_toe,
+                 const std::vector<Quat>& eff_all, std::vector<std::vector<Vec3>>& ik_goal, std::size_t workers,
+                 RetargetResult& out) {
+  MmdTrack& track = out.track;
+  const std::size_t frames = track.frames, nb = track.bones;
+  for (std::size_t f = 1; f < frames; ++f)
+    for (std::size_t b = 0; b < nb; ++b)
+      if (track.rot(f, b).dot(track.rot(f - 1, b)) < 0) track.rot(f, b).coeffs() = -track.rot(f, b).coeffs();
+
+  const bool mmd_source = options.source_on_mmd_ground;
+  out.floor_shift = !mmd_source && frames > 0 && !p.ground.t_toes.empty() ? p.ground.t_toe_y - lowest_toe : 0;
+  const int height_bone = p.ground.groove >= 0 ? p.ground.groove : p.ground.root_mover;
+  if (height_bone >= 0) {
+    for (std::size_t f = 0; f < frames; ++f) track.pos(f, height_bone).y() += out.floor_shift;
+  }
+  for (auto& goals : ik_goal)
+    for (Vec3& g : goals) g.y() += out.floor_shift;
+
+  if (options.ik && !p.ik_bones.empty()) key_ik_bones(tgt, p.order, eff_all, p.ik_bones, ik_goal, track, workers);
+}
 
 }  // namespace
 
@@ -910,266 +1232,43 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   out.ik = options.ik;
   const std::size_t frames = motion.frames;
   const std::size_t nb = tgt.bones.size();
+  const std::size_t workers = detail::worker_count(options.threads);
 
-  // ---- source: world poses (the dancer's own facing) and the reference pose (stage 1) ----
+  // Stage 1: the source's world poses (the dancer's own facing) and the reference pose.
   const SourceWorld sw = source_world(src, motion, options, out.notes);
   out.reference_frame = sw.reference_frame;
-  auto delta = [&](std::size_t f, int j) { return sw.frames[f].rotation[j] * sw.rest_inverse[j]; };
 
-  // ---- plan: which model bone follows which source joints (stage 2) ----
-  std::vector<Segment> segments = plan_segments(src, tgt, sw, out);
-  std::vector<Leg> legs = plan_legs(src, tgt, sw, out);
-  const HipsPlan hp = plan_hips(src, tgt, sw, out);
-  const int t_hips = hp.t_hips, s_hips = hp.s_hips;
-  const Quat hips_align = hp.hips_align;
-  const bool hips_lines = hp.hips_lines;
-  const Vec3 t_hips_line = hp.t_hips_line;
-  const int s_hips_l = hp.s_hips_l, s_hips_r = hp.s_hips_r;
-  const SpinePlan spine_plan = plan_spine(src, tgt, sw, t_hips, s_hips, out);
-  const std::vector<SpineBone>& spine = spine_plan.spine;
-  const std::vector<int>& s_chain = spine_plan.s_chain;
-  const std::vector<double>& s_fractions = spine_plan.s_fractions;
+  // Stage 2: which model bone follows which source joints; stage 3: scale, floors, root bones.
+  Plan p;
+  p.segments = plan_segments(src, tgt, sw, out);
+  p.legs = plan_legs(src, tgt, sw, out);
+  p.hips = plan_hips(src, tgt, sw, out);
+  p.spine = plan_spine(src, tgt, sw, p.hips.t_hips, p.hips.s_hips, out);
+  p.ground = measure_ground(src, tgt, sw, options, p.hips.t_hips, p.segments, p.legs, out);
+  p.scale = out.scale;
+  p.is_mapped = mapped_bones(p, nb);
+  p.order = parent_first_order(tgt);
+  for (std::size_t b = 0; b < nb; ++b)
+    if (tgt.bones[b].ik && tgt.bones[b].ik->target >= 0) p.ik_bones.push_back(static_cast<int>(b));
 
-  // ---- scale, floor, root bones (stage 3) ----
-  const Ground ground = measure_ground(src, tgt, sw, options, t_hips, segments, legs, out);
-  const double t_toe_y = ground.t_toe_y, s_floor = ground.s_floor;
-  const std::vector<int>& t_toes = ground.t_toes;
-  const int groove = ground.groove, root_mover = ground.root_mover;
-  const bool mmd_source = options.source_on_mmd_ground;
-
-  // ---- per frame: rotations, root, FK ----
   MmdTrack& track = out.track;
   track.resize(frames, nb);
-  std::vector<std::uint8_t> is_mapped(nb, 0);
-  for (const Segment& s : segments) is_mapped[s.target] = 1;
-  for (const SpineBone& s : spine) is_mapped[s.target] = 1;
-  for (const Leg& l : legs) is_mapped[l.thigh] = is_mapped[l.knee] = 1;
-  if (t_hips >= 0 && s_hips >= 0) is_mapped[t_hips] = 1;
-  for (std::size_t b = 0; b < nb; ++b) track.keyed[b] = static_cast<std::uint8_t>(is_mapped[b]);
-  if (root_mover >= 0) track.keyed[root_mover] = 1;
-  if (groove >= 0) track.keyed[groove] = 1;
+  for (std::size_t b = 0; b < nb; ++b) track.keyed[b] = static_cast<std::uint8_t>(p.is_mapped[b]);
+  if (p.ground.root_mover >= 0) track.keyed[p.ground.root_mover] = 1;
+  if (p.ground.groove >= 0) track.keyed[p.ground.groove] = 1;
 
-  const std::vector<int> order = parent_first_order(tgt);
-  // One frame's working pose: each thread has its own (a frame reads none of another's).
-  struct FramePose {
-    explicit FramePose(std::size_t bones)
-        : world_rot(bones), world_pos(bones), mapped_rot(bones), effective(bones, Quat::Identity()) {}
-    std::vector<Quat> world_rot;
-    std::vector<Vec3> world_pos;
-    std::vector<Quat> mapped_rot;
-    std::vector<Quat> effective;  // local rotation after inherit
-    double lowest_toe = std::numeric_limits<double>::max();
-  };
-  const std::size_t workers = detail::worker_count(options.threads);
+  // Stages 4 and 5: every frame solved, in plant mode after a first pass that plans the body's
+  // offset and the planted ankles.
   std::vector<Quat> eff_all(frames * nb);  // the local rotations after inherit, every frame
-  std::vector<std::vector<Vec3>> ik_goal;  // per IK bone: world position of its chain target
-  std::vector<int> ik_bones;
-  for (std::size_t b = 0; b < nb; ++b)
-    if (tgt.bones[b].ik && tgt.bones[b].ik->target >= 0) ik_bones.push_back(static_cast<int>(b));
-  ik_goal.assign(ik_bones.size(), std::vector<Vec3>(frames));
-  double lowest_toe = std::numeric_limits<double>::max();
+  std::vector<std::vector<Vec3>> ik_goal(p.ik_bones.size(), std::vector<Vec3>(frames));
+  Planting planting(frames, p.legs.size());
+  const FrameSolver solver(src, sw, tgt, p, options, planting, track, eff_all, ik_goal);
+  if (options.plant_feet && !p.legs.empty() && p.ground.root_mover >= 0)
+    plan_planting(solver, sw, p, motion, nb, workers, planting);
+  const double lowest_toe = solve_frames(solver, frames, nb, workers);
 
-  // Contact: how firmly each source foot stands, per frame (1 with the ankle within 2 cm of its
-  // standing height, 0 from 8 cm up), and where the model's ankle goes then: the source's ankle
-  // scaled, its height above the floor scaled from the model's standing ankle height.
-  // A foot on tiptoe (heel up, toes down) stands too: full weight with the toes within 2 cm of
-  // the floor, none from 4 cm.
-  auto contact_weight = [&](const Leg& leg, const WorldFrame& w) {
-    const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
-    double c = std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
-    if (leg.s_toe >= 0) c = std::max(c, std::clamp((0.04 - (w.position[leg.s_toe].y() - s_floor)) / 0.02, 0.0, 1.0));
-    return c;
-  };
-  auto planted_ankle = [&](const Leg& leg, const WorldFrame& w) {
-    const Vec3& sa = w.position[leg.s_ankle];
-    const double lift = sa.y() - s_floor - leg.source_ankle_height;
-    Vec3 placed = out.scale * sa;
-    placed.y() = t_toe_y + leg.model_ankle_height + out.scale * lift;
-    return placed;
-  };
-  // Body offset (MMD units, world) added to the root per frame. Legs of other proportions than
-  // the dancer's put a planted foot elsewhere than the source's foot, frame by frame; moving the
-  // whole body by that difference keeps the foot planted and every bone direction exact, where
-  // bending the leg onto the foot would cost degrees. With both feet down, the body takes their
-  // contact-weighted mean and each leg bends only for what is left; off the floor, the offset
-  // runs linearly between the contacts on either side.
-  std::vector<Vec3> body_offset(frames, Vec3::Zero());
-  std::vector<Vec3> ankle_by_direction(frames * legs.size());
-  std::vector<Vec3> foot_goal(frames * legs.size());  // where a planted ankle goes
-  bool measuring = false;
-
-  auto pose_frame = [&](std::size_t f, FramePose& fp) {
-    std::vector<Quat>& world_rot = fp.world_rot;
-    std::vector<Vec3>& world_pos = fp.world_pos;
-    std::vector<Quat>& mapped_rot = fp.mapped_rot;
-    std::vector<Quat>& effective = fp.effective;
-    const WorldFrame& w = sw.frames[f];
-    // World rotations of the mapped bones (independent of the model hierarchy).
-    for (const Segment& s : segments) {
-      const Quat r0 = (delta(f, s.source) * s.align).normalized();
-      if (s.rest_delta) {
-        mapped_rot[s.target] = r0;
-        continue;
-      }
-      const Vec3 want = end_point(src, w, s.source, s.source_end) - w.position[s.source];
-      mapped_rot[s.target] = swing_to(r0, s.rest_dir, want);
-    }
-    if (!spine.empty()) {
-      std::vector<Vec3> pts;
-      pts.reserve(s_chain.size());
-      for (int j : s_chain) pts.push_back(w.position[j]);
-      for (const SpineBone& sb : spine) {
-        const Quat r0 = (delta(f, sb.twist_joint) * sb.align).normalized();
-        const Vec3 want = polyline_point(pts, s_fractions, sb.to) - polyline_point(pts, s_fractions, sb.from);
-        mapped_rot[sb.target] = swing_to(r0, sb.rest_dir, want);
-      }
-    }
-    if (t_hips >= 0 && s_hips >= 0) {
-      // The hips' rotation, then swung so the model's thigh line lies along the source's: in
-      // CMU-style files a hip joint (LHipJoint) between the hips and the thigh moves the
-      // thighs, so the hips joint's rotation alone misses their line by degrees (3.4 on Xia).
-      mapped_rot[t_hips] = (delta(f, s_hips) * hips_align).normalized();
-      if (hips_lines) mapped_rot[t_hips] = swing_to(mapped_rot[t_hips], t_hips_line, w.position[s_hips_l] - w.position[s_hips_r]);
-    }
-    // Locals through the hierarchy. A mapped bone's effective local rotation is whatever puts
-    // it at its world rotation; an unmapped bone's is identity, or what its inherit (付与)
-    // gives it (足D follows 足). The key of a mapped bone that also inherits (上半身3 taking 0.4
-    // of 上半身2) is its effective rotation with the inherited part taken out, because MMD
-    // multiplies it back in: effective = key * power(inherit parent's effective, ratio).
-    auto pose_pass = [&] {
-      for (int b : order) {
-        const MmdBone& bone = tgt.bones[b];
-        const int p = bone.parent;
-        const Quat parent_rot = p >= 0 ? world_rot[p] : Quat::Identity();
-        const bool inherits = bone.inherit_rotation && bone.inherit_parent >= 0;
-        const Quat inherited = inherits ? inherit_power(effective[bone.inherit_parent], bone.inherit_ratio)
-                                        : Quat::Identity();
-        Quat key = Quat::Identity();
-        if (is_mapped[b]) {
-          effective[b] = (parent_rot.conjugate() * mapped_rot[b]).normalized();
-          key = (effective[b] * inherited.conjugate()).normalized();
-        } else {
-          effective[b] = inherited;
-        }
-        world_rot[b] = (parent_rot * effective[b]).normalized();
-        eff_all[f * nb + b] = effective[b];
-        track.rot(f, b) = key;  // its sign made continuous once every frame is posed
-        const Vec3 rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero()) + track.pos(f, b);
-        world_pos[b] = p >= 0 ? Vec3(world_pos[p] + world_rot[p] * rel) : rel;
-      }
-    };
-    // Root: the model's 下半身 follows the source hips, scaled, heights measured from the
-    // source's floor (its lowest toe over the take) up from the model's rest toe height.
-    if (root_mover >= 0 && s_hips >= 0 && t_hips >= 0) {
-      // Anchored between the thighs, where the legs hang from, so the model's legs reach as far
-      // as the source's whatever the height of 下半身 above them.
-      Vec3 s_anchor = w.position[s_hips];
-      Vec3 t_offset = Vec3::Zero();  // model anchor from 下半身, at this frame's pelvis rotation
-      if (legs.size() == 2) {
-        s_anchor = 0.5 * (w.position[legs[0].s_thigh] + w.position[legs[1].s_thigh]);
-        const Vec3 mid = 0.5 * (tgt.bones[legs[0].thigh].position + tgt.bones[legs[1].thigh].position);
-        t_offset = mapped_rot[t_hips] * (mid - tgt.bones[t_hips].position);
-      }
-      Vec3 want = out.scale * s_anchor;
-      want.y() = t_toe_y + out.scale * (s_anchor.y() - s_floor);
-      const Vec3 move = want - t_offset - tgt.bones[t_hips].position;
-      const Vec3 moved = move + body_offset[f];
-      if (groove >= 0) {
-        track.pos(f, root_mover) = Vec3(moved.x(), 0, moved.z());
-        track.pos(f, groove) = Vec3(0, moved.y(), 0);
-      } else {
-        track.pos(f, root_mover) = moved;
-      }
-    }
-    // Legs, first along the source's directions; then, while the source's foot is on its
-    // floor, with the ankle put where the source's ankle is (scaled): a planted source foot
-    // stays planted on the model whatever the two legs' proportions. The blend goes from full
-    // placement with the ankle within 2 cm of its standing height to none 8 cm higher.
-    std::vector<LegPose> by_direction(legs.size());
-    for (std::size_t i = 0; i < legs.size(); ++i) {
-      const Leg& leg = legs[i];
-      by_direction[i] = solve_leg(leg, (w.position[leg.s_knee] - w.position[leg.s_thigh]).normalized(),
-                                  (w.position[leg.s_ankle] - w.position[leg.s_knee]).normalized(),
-                                  (delta(f, leg.s_thigh) * leg.align_thigh).normalized());
-      mapped_rot[leg.thigh] = by_direction[i].thigh;
-      mapped_rot[leg.knee] = by_direction[i].knee;
-    }
-    pose_pass();
-    if (measuring) {
-      for (std::size_t i = 0; i < legs.size(); ++i) ankle_by_direction[f * legs.size() + i] = world_pos[legs[i].ankle];
-      return;
-    }
-    if (options.plant_feet && !legs.empty()) {
-      bool moved = false;
-      for (std::size_t i = 0; i < legs.size(); ++i) {
-        const Leg& leg = legs[i];
-        const double wgt = contact_weight(leg, w);
-        if (wgt <= 0) continue;
-        const Vec3 placed = root_mover >= 0 ? foot_goal[f * legs.size() + i] : planted_ankle(leg, w);
-        const Vec3 goal = (1 - wgt) * world_pos[leg.ankle] + wgt * placed;
-        const LegPose lp = place_leg(leg, world_pos[leg.thigh], goal, by_direction[i]);
-        mapped_rot[leg.thigh] = lp.thigh;
-        mapped_rot[leg.knee] = lp.knee;
-        // And the toe where the source's toe is from its ankle (both scaled, the planted
-        // ankle's way), so the foot does not slide as it rolls. Relative to the ankle: the
-        // ankle's goal is not the source's scaled ankle wherever the body or the foot's drift
-        // moved it, and aiming at the source's toe there would swing the foot about.
-        if (leg.foot_segment >= 0 && leg.aim_toe) {
-          const Segment& fs = segments[leg.foot_segment];
-          const Vec3& st = w.position[fs.source_end >= 0 ? fs.source_end : fs.source];
-          Vec3 toe = out.scale * st;
-          toe.y() = t_toe_y + out.scale * (st.y() - s_floor);
-          const Quat aimed = swing_to(mapped_rot[leg.ankle], fs.rest_dir, toe - planted_ankle(leg, w));
-          mapped_rot[leg.ankle] = mapped_rot[leg.ankle].slerp(wgt, aimed).normalized();
-        }
-        moved = true;
-      }
-      if (moved) pose_pass();
-    }
-    for (int t : t_toes) fp.lowest_toe = std::min(fp.lowest_toe, world_pos[t].y());
-    for (std::size_t k = 0; k < ik_bones.size(); ++k) ik_goal[k][f] = world_pos[tgt.bones[ik_bones[k]].ik->target];
-  };
-
-  // Every frame posed, in contiguous blocks on the threads; the lowest toe is the least of the
-  // blocks' (a minimum does not depend on the order it is taken in).
-  auto pose_frames = [&] {
-    std::vector<double> block_lowest;
-    std::mutex lowest_mutex;
-    detail::parallel_blocks(frames, workers, 64, [&](std::size_t first, std::size_t last, std::size_t) {
-      FramePose fp(nb);
-      for (std::size_t f = first; f < last; ++f) pose_frame(f, fp);
-      const std::lock_guard<std::mutex> lock(lowest_mutex);
-      block_lowest.push_back(fp.lowest_toe);
-    });
-    for (double low : block_lowest) lowest_toe = std::min(lowest_toe, low);
-  };
-  if (options.plant_feet && !legs.empty() && root_mover >= 0) {
-    measuring = true;
-    pose_frames();
-    measuring = false;
-    plan_body_offset(legs.size(), frames, motion.fps, body_offset, foot_goal, [&](std::size_t f, std::size_t i) {
-      const WorldFrame& w = sw.frames[f];
-      return FootSample{contact_weight(legs[i], w), planted_ankle(legs[i], w),
-                        ankle_by_direction[f * legs.size() + i], w.position[legs[i].s_ankle]};
-    });
-  }
-  pose_frames();
-  // Keys' signs continuous: each key on the same side as the one before it (as MMD interpolates).
-  for (std::size_t f = 1; f < frames; ++f)
-    for (std::size_t b = 0; b < nb; ++b)
-      if (track.rot(f, b).dot(track.rot(f - 1, b)) < 0) track.rot(f, b).coeffs() = -track.rot(f, b).coeffs();
-
-  // ---- floor: the lowest toe over the take on the model's rest toe height ----
-  out.floor_shift = !mmd_source && frames > 0 && !t_toes.empty() ? t_toe_y - lowest_toe : 0;
-  const int height_bone = groove >= 0 ? groove : root_mover;
-  if (height_bone >= 0) {
-    for (std::size_t f = 0; f < frames; ++f) track.pos(f, height_bone).y() += out.floor_shift;
-  }
-  for (auto& goals : ik_goal)
-    for (Vec3& g : goals) g.y() += out.floor_shift;
-
-  // ---- IK bones on their targets' FK positions ----
-  if (options.ik && !ik_bones.empty()) key_ik_bones(tgt, order, eff_all, ik_bones, ik_goal, track, workers);
+  // Stage 6: signs, floor, IK keys.
+  finish_keys(tgt, p, options, lowest_toe, eff_all, ik_goal, workers, out);
   return out;
 }
 

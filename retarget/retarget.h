@@ -24,6 +24,12 @@
 //  - IK on (default): every IK bone gets a translation key placing it on its chain's target's
 //    FK position (足ＩＫ on 足首, つま先ＩＫ on つま先), so the motion plays with IK on. IK off:
 //    FK legs and a show/IK key at frame 0 switching every IK off.
+//  - The stages, in retarget.cc in this order, each under a "---- Stage N" comment:
+//    1 source_world (the source's world poses and facing), 2 plan_segments, plan_legs,
+//    plan_hips, plan_spine (the plan: which model bone follows which source joints),
+//    3 measure_ground (scale, floors, root bones), 4 FrameSolver (the per-frame solve),
+//    5 plan_planting with plan_body_offset (plant mode's body offset and ankle goals),
+//    6 finish_keys (key signs, the floor, IK keys). retarget() calls them in that order.
 #pragma once
 
 #include <cstddef>
