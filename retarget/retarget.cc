@@ -843,8 +843,15 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
 //   so no foot sinks; the others may stand up to kHover above the floor before their leg bends;
 // - the body offset is low-passed (sigma kBodySigma): the body's own sway stays the source's
 //   and only slow drift goes into it; the legs take the quick rest.
-// A source foot that moves faster than kStepSpeed while down (a take's T-pose frame before the
-// dance, a slide) neither moves the body nor is held where it was.
+// A source foot that moves faster than kStepSpeed while down (contact above 0: a take's T-pose
+// frame before the dance, a slide) neither moves the body nor is held where it was, nor are the
+// other feet that frame. A foot in the air (contact 0) moving fast is a step, not a slide: it
+// does not count, or the standing foot would be let go at every step of a walk (Xia's toes slid
+// 4-6.5 times the source's on every model for it). Only the feet down count, but all of them
+// let go together: letting go of the fast foot alone, and holding the others through every
+// lift-off and landing, halves the slides again but bends the standing legs past the plant
+// bound on Xia (4.4-6.5 degrees p99) and walk.vmd's on the model it is put on (1.13-1.62 degrees
+// against VmdOntoAnotherModel's 1.0), because the body, low-passed, does not follow.
 template <class Sample>
 void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vector<Vec3>& body_offset,
                       std::vector<Vec3>& foot_goal, Sample&& sample) {
@@ -868,7 +875,9 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vec
       const FootSample& x = at(f, i);
       weight += x.contact;
       if (x.contact > 0) lack = std::max(lack, x.planted.y() - x.by_direction.y());
-      if (f > 0 && horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed) jump = true;
+      if (f > 0 && x.contact > 0 &&
+          horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed)
+        jump = true;
     }
     if (weight > 0) {
       vertical[f] = lack;
