@@ -85,7 +85,7 @@ struct Leg {
   // Planting aims the foot at the source's toe only where the two feet's rest pitches are within
   // 45 degrees: a broken source foot (a toe far below its ankle) would stand the model on tiptoe.
   bool aim_toe = false;
-  double source_ankle_height = 0;  // rest ankle over the source's floor, metres
+  double source_ankle_height = 0;  // standing ankle over the source's floor, metres (measure_ground)
   Quat align_thigh = Quat::Identity();
 };
 
@@ -764,7 +764,18 @@ Ground measure_ground(const Skeleton& src, const MmdSkeleton& tgt, const SourceW
                     std::abs(pitch(s_foot) - pitch(fs.rest_dir)) < 45 * kPi / 180;
     }
     leg.model_ankle_height = tgt.bones[leg.ankle].position.y() - t_toe_y;
+    // The source's standing ankle height: the reference pose's where it is the zero pose (a
+    // standing pose, the feet flat). A reference taken from the motion (Bandai Namco, Vicon) may
+    // have a foot anywhere in its step: Bandai happy's frame 157 has both ankles 17 cm up
+    // against 7.7 cm standing, and every step then counted as standing, the feet let go at every
+    // frame (toes sliding 2-2.5 times the source's, legs 7-8 degrees off). There the ankle's
+    // lowest height over the take is taken, the foot flat on the floor.
     leg.source_ankle_height = sw.rest.position[leg.s_ankle].y() - s_toe_y;
+    if (sw.reference_frame && !mmd_source) {
+      double lowest = std::numeric_limits<double>::max();
+      for (const WorldFrame& w : sw.frames) lowest = std::min(lowest, w.position[leg.s_ankle].y());
+      leg.source_ankle_height = lowest - s_floor;
+    }
   }
   const int center = tgt.find("センター");
   g.groove = tgt.find("グルーブ");
