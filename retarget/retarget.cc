@@ -12,6 +12,7 @@
 #include "retarget/bone_map.h"
 #include "retarget/mmd_eval.h"
 #include "retarget/parallel.h"
+#include "retarget/planting.h"
 
 namespace odoru::retarget {
 namespace {
@@ -785,22 +786,12 @@ Ground measure_ground(const Skeleton& src, const MmdSkeleton& tgt, const SourceW
   return g;
 }
 
+}  // namespace
+
 // ---- Stage 5: planting, the body offset (plan_body_offset and its helpers) ----
+// Declared, with what each does, its units and why, in retarget/planting.h (tested alone there).
+namespace detail {
 
-// One foot at one frame, as the body-offset planner sees it (MMD units unless said).
-struct FootSample {
-  double contact = 0;   // 0..1: how firmly the source's foot stands
-  Vec3 planted;         // where the source puts the model's ankle (its ankle scaled)
-  Vec3 by_direction;    // where the model's ankle is with every leg bone on the source's direction
-  Vec3 source_ankle;    // the source's ankle, metres
-};
-
-// Gaussian low-pass of a per-frame track (sigma in frames) by a Gaussian-weighted local linear
-// fit: inside the take it is the plain Gaussian mean (the weights are symmetric), and near the
-// ends, where only one side's samples exist, a steady trend (a body that drifts by the same
-// amount at every step, as when the model's stride differs from the source's) is kept whole
-// instead of being pulled toward the take's interior. Short takes (a 3 s walk against a 1.5 s
-// sigma) are mostly "near the ends".
 std::vector<Vec3> low_pass(const std::vector<Vec3>& x, double sigma) {
   const int r = static_cast<int>(std::ceil(3 * sigma));
   const auto n = static_cast<std::ptrdiff_t>(x.size());
@@ -823,8 +814,6 @@ std::vector<Vec3> low_pass(const std::vector<Vec3>& x, double sigma) {
   return out;
 }
 
-// Fills gaps (frames where `known` is false) linearly between the known frames on either side,
-// holding the first / last known value at the ends.
 void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known) {
   const auto n = static_cast<std::ptrdiff_t>(v.size());
   std::ptrdiff_t last = -1;
@@ -840,39 +829,12 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
   }
 }
 
-// Where the body goes (an offset added to the root, per frame) and where each planted ankle
-// goes, for legs whose proportions differ from the dancer's. With every leg bone on the
-// source's direction, a foot the source keeps still moves on the model (other thigh/shin
-// ratio, hip width, ankle height); pulling it back by bending the leg costs degrees of
-// direction, moving the whole body costs none. So:
-// - horizontally, while feet are down, the body moves so that they move as the source's feet
-//   do: velocities, not places (where a foot lands is the model's own, so two feet down at
-//   different bends need nothing until they start to drift apart); each frame the offset
-//   changes by the contact-weighted mean of (source step - model step), and what that leaves
-//   of each foot's own step is carried as that foot's drift, which its leg takes up;
-// - vertically, the body goes down (or up) by what the lowest-reaching foot on the floor lacks,
-//   so no foot sinks; the others may stand up to kHover above the floor before their leg bends;
-// - the body offset is low-passed (sigma kBodySigma): the body's own sway stays the source's
-//   and only slow drift goes into it; the legs take the quick rest.
-// A source foot that moves faster than kStepSpeed while down (contact above 0: a take's T-pose
-// frame before the dance, a slide) neither moves the body nor is held where it was, nor are the
-// other feet that frame. A foot in the air (contact 0) moving fast is a step, not a slide: it
-// does not count, or the standing foot would be let go at every step of a walk (Xia's toes slid
-// 4-6.5 times the source's on every model for it). Only the feet down count, but all of them
-// let go together: letting go of the fast foot alone, and holding the others through every
-// lift-off and landing, halves the slides again but bends the standing legs past the plant
-// bound on Xia (4.4-6.5 degrees p99) and walk.vmd's on the model it is put on (1.13-1.62 degrees
-// against VmdOntoAnotherModel's 1.0), because the body, low-passed, does not follow.
-template <class Sample>
-void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vector<Vec3>& body_offset,
-                      std::vector<Vec3>& foot_goal, Sample&& sample) {
+void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const std::vector<FootSample>& s,
+                      std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal) {
   constexpr double kStepSpeed = 0.5;   // metres per second
   constexpr double kBodySigma = 1.5;   // seconds
   constexpr double kHover = 0.125;     // MMD units (1 cm)
   auto horizontal = [](Vec3 v) { v.y() = 0; return v; };
-  std::vector<FootSample> s(frames * legs);
-  for (std::size_t f = 0; f < frames; ++f)
-    for (std::size_t i = 0; i < legs; ++i) s[f * legs + i] = sample(f, i);
   auto at = [&](std::size_t f, std::size_t i) -> const FootSample& { return s[f * legs + i]; };
 
   std::vector<Vec3> raw(frames, Vec3::Zero());
@@ -920,6 +882,12 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, std::vec
     }
   }
 }
+
+}  // namespace detail
+
+namespace {
+
+using detail::FootSample;
 
 // Everything stages 2 and 3 decided, read-only from here on: which model bone follows which
 // source joints, the scale (MMD units per source metre), both floors and the root bones.
@@ -1209,13 +1177,15 @@ void plan_planting(const FrameSolver& solver, const SourceWorld& sw, const Plan&
   planting.measuring = true;
   solve_frames(solver, frames, nb, workers);
   planting.measuring = false;
-  plan_body_offset(p.legs.size(), frames, motion.fps, planting.body_offset, planting.foot_goal,
-                   [&](std::size_t f, std::size_t i) {
-                     const WorldFrame& w = sw.frames[f];
-                     return FootSample{contact.weight(p.legs[i], w), contact.planted_ankle(p.legs[i], w),
-                                       planting.ankle_by_direction[f * p.legs.size() + i],
-                                       w.position[p.legs[i].s_ankle]};
-                   });
+  const std::size_t legs = p.legs.size();
+  std::vector<FootSample> samples(frames * legs);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const WorldFrame& w = sw.frames[f];
+    for (std::size_t i = 0; i < legs; ++i)
+      samples[f * legs + i] = FootSample{contact.weight(p.legs[i], w), contact.planted_ankle(p.legs[i], w),
+                                         planting.ankle_by_direction[f * legs + i], w.position[p.legs[i].s_ankle]};
+  }
+  detail::plan_body_offset(legs, frames, motion.fps, samples, planting.body_offset, planting.foot_goal);
 }
 
 // ---- Stage 6: the keys finished: signs, floor, IK bones ----

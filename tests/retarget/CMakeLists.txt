@@ -1,4 +1,4 @@
-odoru_gtest(retarget_test mmd_eval_test.cc)
+odoru_gtest(retarget_test mmd_eval_test.cc planting_test.cc)
 target_link_libraries(retarget_test PRIVATE odoru::retarget)
 
 # Retargeting acceptance on the real files (direction fidelity, feet, scale).

@@ -1,0 +1,98 @@
+// Stage 5 of the retarget alone (retarget/planting.h): the body offset's low-pass, the gaps'
+// filling, and the planner's rules for a standing, a swinging and a sliding foot, on small
+// hand-made tracks whose expected values follow from the rules' statements, not from the code.
+#include "retarget/planting.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+namespace odoru::retarget::detail {
+namespace {
+
+// A local linear fit reproduces a straight line exactly, the ends included (a Gaussian mean
+// would pull the first and last frames toward the interior by about a sigma's worth of slope).
+TEST(Planting, LowPassKeepsALinearTrendWholeAtTheEnds) {
+  std::vector<Vec3> x;
+  for (int f = 0; f < 40; ++f) x.emplace_back(0.3 * f, 1 - 0.1 * f, 2);
+  const std::vector<Vec3> y = low_pass(x, 6);
+  ASSERT_EQ(y.size(), x.size());
+  for (std::size_t f = 0; f < x.size(); ++f) EXPECT_NEAR((y[f] - x[f]).norm(), 0, 1e-9) << "frame " << f;
+}
+
+// Inside the take (the window whole on both sides) it is the plain Gaussian mean: an impulse of 1
+// at frame 20 comes out at frame 20 + k as exp(-k^2 / (2 sigma^2)) / sum_j exp(-j^2 / (2 sigma^2)),
+// j over the window of 3 sigma each side.
+TEST(Planting, LowPassIsTheGaussianMeanInside) {
+  std::vector<Vec3> x(41, Vec3::Zero());
+  x[20] = Vec3(1, 0, 0);
+  const double sigma = 2;
+  double sum = 0;
+  for (int j = -6; j <= 6; ++j) sum += std::exp(-j * j / 8.0);
+  const std::vector<Vec3> y = low_pass(x, sigma);
+  EXPECT_NEAR(y[20].x(), 1 / sum, 1e-12);
+  EXPECT_NEAR(y[23].x(), std::exp(-9 / 8.0) / sum, 1e-12);
+  EXPECT_NEAR(y[10].x(), 0, 1e-12);  // 10 frames away: outside the window
+}
+
+TEST(Planting, FillBetweenRunsLinearlyAndHoldsTheEnds) {
+  std::vector<double> v = {0, 2, 0, 0, 8, 0};
+  fill_between(v, {0, 1, 0, 0, 1, 0});
+  EXPECT_EQ(v, (std::vector<double>{2, 2, 4, 6, 8, 8}));
+}
+
+// One foot down at every frame, the source's ankle still at (1, 0.5, 0), while the model's ankle
+// with its legs on the source's directions creeps 0.01 units per frame along +X (other
+// proportions). The body takes the creep (-0.01 per frame: the low-pass keeps a ramp whole) and
+// the foot's goal stays where the foot stood.
+TEST(Planting, AStandingFootStaysWhereItStood) {
+  const std::size_t frames = 30;
+  std::vector<FootSample> s(frames);
+  for (std::size_t f = 0; f < frames; ++f)
+    s[f] = {1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * static_cast<double>(f), 0.5, 0), Vec3(0.1, 0.05, 0)};
+  std::vector<Vec3> body, goal(frames);
+  plan_body_offset(1, frames, 30, s, body, goal);
+  ASSERT_EQ(body.size(), frames);
+  for (std::size_t f = 0; f < frames; ++f) {
+    EXPECT_NEAR(goal[f].x(), 1, 1e-9) << "frame " << f;
+    EXPECT_NEAR(goal[f].y(), 0.5, 1e-9) << "frame " << f;
+    EXPECT_NEAR(body[f].x(), -0.01 * static_cast<double>(f), 1e-9) << "frame " << f;
+  }
+}
+
+// The same standing foot while the other swings in the air (contact 0) at 2 m/s: a step, not a
+// slide, so the standing foot is still held (issue 11: before, any foot faster than 0.5 m/s let
+// every foot go, and the standing foot slid with the model's ankle, 0.01 units a frame here).
+TEST(Planting, ASwingingFootDoesNotLetTheStandingFootGo) {
+  const std::size_t frames = 30;
+  std::vector<FootSample> s(frames * 2);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const double t = static_cast<double>(f);
+    s[f * 2] = {1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * t, 0.5, 0), Vec3(0.1, 0.05, 0)};
+    s[f * 2 + 1] = {0.0, Vec3(0.5 * t, 2, 1), Vec3(0.5 * t, 2, 1), Vec3(2.0 / 30 * t, 0.3, 0.2)};
+  }
+  std::vector<Vec3> body, goal(frames * 2);
+  plan_body_offset(2, frames, 30, s, body, goal);
+  for (std::size_t f = 0; f < frames; ++f) EXPECT_NEAR(goal[f * 2].x(), 1, 1e-9) << "frame " << f;
+}
+
+// A foot that moves at 1 m/s while down (a slide, or a take's T-pose frame) is not held, and
+// moves no body: its goal is where its leg on the source's directions puts it.
+TEST(Planting, AFootSlidingWhileDownIsNotHeld) {
+  const std::size_t frames = 30;
+  std::vector<FootSample> s(frames);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const double t = static_cast<double>(f);
+    s[f] = {1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * t, 0.5, 0), Vec3(0.1 + 1.0 / 30 * t, 0.05, 0)};
+  }
+  std::vector<Vec3> body, goal(frames);
+  plan_body_offset(1, frames, 30, s, body, goal);
+  for (std::size_t f = 0; f < frames; ++f) {
+    EXPECT_NEAR(goal[f].x(), 1 + 0.01 * static_cast<double>(f), 1e-9) << "frame " << f;
+    EXPECT_NEAR(body[f].norm(), 0, 1e-12) << "frame " << f;
+  }
+}
+
+}  // namespace
+}  // namespace odoru::retarget::detail
