@@ -1,6 +1,7 @@
 // Stage 5 of the retarget alone (retarget/planting.h): the body offset's low-pass, the gaps'
 // filling, and the planner's rules for a standing, a swinging and a sliding foot, on small
 // hand-made tracks whose expected values follow from the rules' statements, not from the code.
+// Two TESTs of several checks each: every ctest case costs about 4 s of Wine start-up.
 #include "retarget/planting.h"
 
 #include <gtest/gtest.h>
@@ -13,7 +14,7 @@ namespace {
 
 // A local linear fit reproduces a straight line exactly, the ends included (a Gaussian mean
 // would pull the first and last frames toward the interior by about a sigma's worth of slope).
-TEST(Planting, LowPassKeepsALinearTrendWholeAtTheEnds) {
+void low_pass_keeps_a_linear_trend_whole_at_the_ends() {
   std::vector<Vec3> x;
   for (int f = 0; f < 40; ++f) x.emplace_back(0.3 * f, 1 - 0.1 * f, 2);
   const std::vector<Vec3> y = low_pass(x, 6);
@@ -24,7 +25,7 @@ TEST(Planting, LowPassKeepsALinearTrendWholeAtTheEnds) {
 // Inside the take (the window whole on both sides) it is the plain Gaussian mean: an impulse of 1
 // at frame 20 comes out at frame 20 + k as exp(-k^2 / (2 sigma^2)) / sum_j exp(-j^2 / (2 sigma^2)),
 // j over the window of 3 sigma each side.
-TEST(Planting, LowPassIsTheGaussianMeanInside) {
+void low_pass_is_the_gaussian_mean_inside() {
   std::vector<Vec3> x(41, Vec3::Zero());
   x[20] = Vec3(1, 0, 0);
   const double sigma = 2;
@@ -36,7 +37,7 @@ TEST(Planting, LowPassIsTheGaussianMeanInside) {
   EXPECT_NEAR(y[10].x(), 0, 1e-12);  // 10 frames away: outside the window
 }
 
-TEST(Planting, FillBetweenRunsLinearlyAndHoldsTheEnds) {
+void fill_between_runs_linearly_and_holds_the_ends() {
   std::vector<double> v = {0, 2, 0, 0, 8, 0};
   fill_between(v, {0, 1, 0, 0, 1, 0});
   EXPECT_EQ(v, (std::vector<double>{2, 2, 4, 6, 8, 8}));
@@ -46,7 +47,7 @@ TEST(Planting, FillBetweenRunsLinearlyAndHoldsTheEnds) {
 // with its legs on the source's directions creeps 0.01 units per frame along +X (other
 // proportions). The body takes the creep (-0.01 per frame: the low-pass keeps a ramp whole) and
 // the foot's goal stays where the foot stood.
-TEST(Planting, AStandingFootStaysWhereItStood) {
+void a_standing_foot_stays_where_it_stood() {
   const std::size_t frames = 30;
   std::vector<FootSample> s(frames);
   for (std::size_t f = 0; f < frames; ++f)
@@ -64,7 +65,7 @@ TEST(Planting, AStandingFootStaysWhereItStood) {
 // The same standing foot while the other swings in the air (contact 0) at 2 m/s: a step, not a
 // slide, so the standing foot is still held (issue 11: before, any foot faster than 0.5 m/s let
 // every foot go, and the standing foot slid with the model's ankle, 0.01 units a frame here).
-TEST(Planting, ASwingingFootDoesNotLetTheStandingFootGo) {
+void a_swinging_foot_does_not_let_the_standing_foot_go() {
   const std::size_t frames = 30;
   std::vector<FootSample> s(frames * 2);
   for (std::size_t f = 0; f < frames; ++f) {
@@ -79,7 +80,7 @@ TEST(Planting, ASwingingFootDoesNotLetTheStandingFootGo) {
 
 // A foot that moves at 1 m/s while down (a slide, or a take's T-pose frame) is not held, and
 // moves no body: its goal is where its leg on the source's directions puts it.
-TEST(Planting, AFootSlidingWhileDownIsNotHeld) {
+void a_foot_sliding_while_down_is_not_held() {
   const std::size_t frames = 30;
   std::vector<FootSample> s(frames);
   for (std::size_t f = 0; f < frames; ++f) {
@@ -91,6 +92,36 @@ TEST(Planting, AFootSlidingWhileDownIsNotHeld) {
   for (std::size_t f = 0; f < frames; ++f) {
     EXPECT_NEAR(goal[f].x(), 1 + 0.01 * static_cast<double>(f), 1e-9) << "frame " << f;
     EXPECT_NEAR(body[f].norm(), 0, 1e-12) << "frame " << f;
+  }
+}
+
+TEST(Planting, LowPassAndGapFilling) {
+  {
+    SCOPED_TRACE("a line kept whole");
+    low_pass_keeps_a_linear_trend_whole_at_the_ends();
+  }
+  {
+    SCOPED_TRACE("the Gaussian mean inside");
+    low_pass_is_the_gaussian_mean_inside();
+  }
+  {
+    SCOPED_TRACE("gaps filled");
+    fill_between_runs_linearly_and_holds_the_ends();
+  }
+}
+
+TEST(Planting, StandingSwingingAndSlidingFeet) {
+  {
+    SCOPED_TRACE("a standing foot");
+    a_standing_foot_stays_where_it_stood();
+  }
+  {
+    SCOPED_TRACE("a swinging foot beside it");
+    a_swinging_foot_does_not_let_the_standing_foot_go();
+  }
+  {
+    SCOPED_TRACE("a foot sliding while down");
+    a_foot_sliding_while_down_is_not_held();
   }
 }
 
