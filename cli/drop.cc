@@ -155,11 +155,12 @@ std::string summary_table(const std::vector<Job>& jobs) {
 // them (a fresh name if taken), the styled VMD just written reused as the page's "after".
 void write_drop_previews(const std::vector<fs::path>& motions, const std::vector<Job>& jobs, const ConvertOptions& base) {
   for (const fs::path& in : motions) {
-    fs::path before, after, folder;
+    fs::path before, after, folder, song;
     bool ok = true, any = false;
     for (const Job& j : jobs) {
       if (j.in != in) continue;
       any = true;
+      if (!j.options.song.empty()) song = j.options.song;  // the page plays and draws it too
       ok = ok && j.outcome.status == 0;
       folder = j.out.parent_path();
       if (j.options.style != "none") after = j.out;
@@ -175,6 +176,7 @@ void write_drop_previews(const std::vector<fs::path>& motions, const std::vector
     o.filter.bpm = base.bpm;
     o.filter.beat_offset = base.beat_offset;
     o.ik = base.ik;
+    o.song = song;
     const fs::path page_path = fresh_name(folder / f::path_from_utf8(f::path_utf8(in.stem()) + "_preview.html"));
     auto page = build_preview(in, page_path, o, before, after);
     if (!page.ok()) {

@@ -245,6 +245,9 @@ inline constexpr Text kPageDefaultModel{"odoru's default skeleton (bones drawn a
 inline constexpr Text kPageStyle{"style", "スタイル"};
 inline constexpr Text kPageTempo{"tempo", "テンポ"};
 inline constexpr Text kPageTempoEstimated{"estimated from the motion", "動きから推定"};
+// Issue 12: the preview's tempo from the song's beats.
+inline constexpr Text kPageTempoFromSong{"from the song's beats", "曲のビートから"};
+inline constexpr Text kPageSongWave{"song: waveform, energy", "曲: 波形・音量"};
 inline constexpr Text kPageTempoNone{"none found", "見つかりません"};
 inline constexpr Text kPageFrames{"frames (30 fps)", "フレーム数（30 fps）"};
 inline constexpr Text kPageSong{"song", "曲"};

@@ -10,6 +10,7 @@
 #include <span>
 #include <string>
 
+#include "cli/beats.h"
 #include "cli/common.h"
 #include "cli/console.h"
 #include "cli/convert.h"
@@ -239,18 +240,51 @@ nlohmann::json page_text() {
           {"song", tr(msg::kPageSong)},         {"ik", tr(msg::kPageIk)},
           {"physics", tr(msg::kPagePhysics)},   {"segments", tr(msg::kPageSegments)},
           {"effort", tr(msg::kPageEffort)},     {"missing", tr(msg::kPageMissing)},
-          {"loading", tr(msg::kPageLoading)},   {"drag", tr(msg::kPageDrag)}};
+          {"loading", tr(msg::kPageLoading)},   {"drag", tr(msg::kPageDrag)},
+          {"song_wave", tr(msg::kPageSongWave)}};
 }
 
-// HOOK for issue 12 (the song's beat grid, expressive/, --song): the beats drawn on the strip,
-// in 30 fps frames. Until the song's own grid is there: the tempo's grid (given or estimated
-// from the motion), bpm 0 = none.
-std::vector<double> page_beat_frames(double bpm, double first_beat, std::size_t frames) {
-  std::vector<double> beats;
-  if (bpm <= 0) return beats;
-  const double step = 30.0 * 60.0 / bpm;
-  for (double b = std::fmod(first_beat, step); b < static_cast<double>(frames); b += step) beats.push_back(b);
-  return beats;
+// The strip's beats (30 fps frames inside the motion) and its bar lines, from the grid the
+// conversion uses (cli/beats.h: the song's beats, --bpm's, or the motion's trusted tempo).
+struct StripBeats {
+  std::vector<double> beats, bars;
+};
+StripBeats strip_beats(const rt::BeatGrid& grid, std::size_t frames) {
+  StripBeats out;
+  if (!grid.valid() || frames == 0) return out;
+  const double last = static_cast<double>(frames - 1);
+  const double k0 = std::ceil(grid.position(0)), k1 = std::floor(grid.position(last));
+  for (double k = k0; k <= k1 && out.beats.size() < 100000; ++k) {
+    const double f = grid.frame_at(k);
+    if (f < 0 || f > last) continue;
+    out.beats.push_back(std::round(f * 100) / 100);
+    if (std::fmod(std::abs(k), grid.beats_per_bar) == 0) out.bars.push_back(out.beats.back());
+  }
+  return out;
+}
+
+// The song under the W curve, one value per 30 fps frame of the motion: the waveform's peak
+// (0..1) and the energy (dBFS) of the hops that frame covers; empty without a song.
+nlohmann::json strip_song(const SongView& v, std::size_t frames) {
+  if (v.peak.empty() || v.rate <= 0) return nullptr;
+  std::vector<double> peak(frames, 0.0), energy(frames, -120.0);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const double t = static_cast<double>(f) / 30.0;
+    const long h0 = static_cast<long>(std::floor((t - v.start_seconds) * v.rate));
+    const long h1 = std::max(h0 + 1, static_cast<long>(std::floor((t + 1.0 / 30 - v.start_seconds) * v.rate)));
+    double p = 0, e = 0;
+    int n = 0;
+    for (long h = std::max(0L, h0); h < h1 && h < static_cast<long>(v.peak.size()); ++h) {
+      p = std::max(p, static_cast<double>(v.peak[static_cast<std::size_t>(h)]));
+      if (static_cast<std::size_t>(h) < v.energy_db.size()) {
+        e += v.energy_db[static_cast<std::size_t>(h)];
+        ++n;
+      }
+    }
+    peak[f] = std::round(p * 1000) / 1000;
+    if (n > 0) energy[f] = std::round(e / n * 10) / 10;
+  }
+  return {{"peak", peak}, {"energy_db", energy}};
 }
 
 // The model's bytes and its textures as the page's data (`missing` gets the names not found).
@@ -317,17 +351,24 @@ f::Result<PreviewPage> build_preview(const fs::path& in, const fs::path& out, co
   if (!take.ok()) return take.error();
   const Take& t = take.value();
 
-  // What the filter sees (segments, letters, Weight Effort) and the tempo, for the strip.
+  // What the filter sees (segments, letters, Weight Effort) and the beats, for the strip: the
+  // grid the conversion uses (the song's beats with --song), as analyze draws it.
   ex::StyleOptions so = style_options(o.filter.strength, o.filter.part, o.filter.bpm, o.filter.beat_offset);
   so.euler_orders = t.orders;
-  const bool bpm_given = o.filter.bpm.has_value();
-  double bpm = bpm_given ? *o.filter.bpm : 0, first_beat = o.filter.beat_offset.value_or(0);
-  if (!bpm_given) {
-    const ex::TempoEstimate e = ex::estimate_tempo(t.skeleton, t.motion);
-    bpm = e.bpm;
-    first_beat = e.beat_offset * 30.0 / t.motion.fps;
-    so.estimated_bpm = e.bpm;
+  std::optional<ex::SongAnalysis> song;
+  if (!o.song.empty()) {
+    auto s = load_song(o.song);
+    if (!s.ok()) return s.error();
+    song = std::move(s.value());
   }
+  const GridChoice beats =
+      choose_grid(t.skeleton, t.motion, {song ? &*song : nullptr, o.filter.bpm, o.filter.beat_offset, true});
+  so.grid = beats.grid;
+  if (beats.trust) so.estimated_bpm = beats.trust->whole.bpm;
+  const SongView view = song_view(beats, song ? &*song : nullptr);
+  const StripBeats strip = strip_beats(view.grid, t.motion.frames);
+  const bool bpm_given = beats.source == "given";
+  const double bpm = view.grid.valid() ? view.grid.bpm : 0;
   ex::StyleReport report;
   (void)ex::apply_style(t.skeleton, t.motion, style.value(), so, &report);
 
@@ -361,12 +402,14 @@ f::Result<PreviewPage> build_preview(const fs::path& in, const fs::path& out, co
       {"strength", o.filter.strength},
       {"bpm", bpm},
       {"bpm_given", bpm_given},
-      {"bpm_source", tr(msg::kPageTempoEstimated)},
+      {"bpm_source", tr(beats.source == "song" ? msg::kPageTempoFromSong : msg::kPageTempoEstimated)},
       {"frames", t.motion.frames},
       {"segments", segs},
       {"letters", report.letters},
       {"effort", report.weight_effort},
-      {"beats", page_beat_frames(bpm, first_beat, t.motion.frames)},
+      {"beats", strip.beats},
+      {"bars", strip.bars},
+      {"song_wave", strip_song(view, t.motion.frames)},
       {"song", o.song.empty() ? std::string() : relative_url(o.song, out.parent_path())}};
   page.html = fill_page(data, tr(msg::kPageTitle) + ": " + f::path_utf8(in.filename()));
   page.frames = t.motion.frames;
@@ -382,7 +425,8 @@ int preview_file(const fs::path& in, const fs::path& out, const PreviewOptions& 
   if (!o.song.empty() && !fs::is_regular_file(o.song, ec))
     return fail(o.song, {tr(msg::kPreviewSongMissing, f::path_utf8(o.song)), "song", 0, 0, f::Problem::kOption});
   auto page = build_preview(in, out, o);
-  if (!page.ok()) return fail(in, page.error());
+  // The song's errors (read and analysed in build_preview) name the song.
+  if (!page.ok()) return fail(!o.song.empty() && page.error().section == "audio" ? o.song : in, page.error());
   for (const std::string& w : page.value().warnings) write_text(Stream::kErr, tr(msg::kWarning, w));
   const std::string& html = page.value().html;
   auto done = f::write_file_atomic(out, std::span(reinterpret_cast<const std::uint8_t*>(html.data()), html.size()),

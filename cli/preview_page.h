@@ -9,7 +9,8 @@
 // draws both views into one canvas with one camera (OrbitControls): side by side when the canvas
 // is wider than tall, one above the other on a phone held upright. Under the views: play/pause,
 // the frame slider, the IK switch and a strip with the segment letters, the beats and the Weight
-// Effort curve; with a song, the audio's clock drives the frame.
+// Effort curve (with a song: its beats, bar lines, waveform envelope and energy under the curve);
+// with a song, the audio's clock drives the frame.
 //
 // Test hook: a URL hash "#test=frames:0,100,500;shot:100" stops the playback, hides the floor
 // grid, poses both models at each listed frame and writes, into <pre id="odoru-test">, JSON with
@@ -175,6 +176,25 @@ function drawStrip(frame) {
   for (const b of D.beats) { g.moveTo(X(b) + 0.5, 15); g.lineTo(X(b) + 0.5, 21); }
   g.stroke();
   const top = 23, hh = h - top - 2;
+  // The song under the W curve (issue 12): its waveform envelope (grey, +-peak about the
+  // middle), its energy (orange, 0 dBFS at the top, -60 at the bottom) and the bars (green).
+  if (D.song_wave) {
+    const mid = top + hh / 2;
+    g.fillStyle = '#e4e4e4'; g.beginPath(); g.moveTo(0, mid);
+    D.song_wave.peak.forEach((v, f) => g.lineTo(X(f), mid - v * hh / 2));
+    for (let f = D.song_wave.peak.length - 1; f >= 0; --f) g.lineTo(X(f), mid + D.song_wave.peak[f] * hh / 2);
+    g.closePath(); g.fill();
+    g.strokeStyle = '#d07000'; g.beginPath();
+    D.song_wave.energy_db.forEach((v, f) => {
+      const y = top + hh * Math.min(1, Math.max(0, -v / 60));
+      if (f) g.lineTo(X(f), y); else g.moveTo(X(f), y);
+    });
+    g.stroke();
+    g.fillStyle = '#a05000'; g.fillText(T.song_wave, w - g.measureText(T.song_wave).width - 4, top);
+  }
+  g.strokeStyle = '#2a2'; g.beginPath();
+  for (const b of D.bars || []) { g.moveTo(X(b) + 0.5, 14); g.lineTo(X(b) + 0.5, h); }
+  g.stroke();
   let max = 1e-9;
   for (const v of D.effort) max = Math.max(max, v);
   g.strokeStyle = '#1f5fbf'; g.beginPath();

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -20,6 +21,7 @@
 #include "odoru_bin.h"
 #include "page_data.h"
 #include "formats/pmx.h"
+#include "formats/song.h"
 #include "formats/vmd.h"
 #include "retarget/mmd_skeleton.h"
 #include "test_data.h"
@@ -152,19 +154,65 @@ TEST(PreviewPage, DefaultSkeletonGetsAMeshOfItsBones) {
 
 // --song: linked from the page by a relative, percent-encoded UTF-8 path (the audio is not
 // copied into the page); a missing song is refused before anything is written.
-TEST(PreviewPage, SongIsLinkedByRelativePath) {
-  ODORU_REAL_FILE(bvh, "bvh/xia_neutral_01_000.bvh");
+// A click track at 120 BPM (a click every 0.5 s for 9 s, 22.05 kHz): its beats 15 frames apart.
+std::vector<std::uint8_t> click_track_120() {
+  constexpr int kRate = 22050;
+  std::vector<float> s(static_cast<std::size_t>(9 * kRate), 0.0f);
+  for (int k = 0; k < 18; ++k)
+    for (int i = 0; i < kRate / 8; ++i) {
+      const double u = static_cast<double>(i) / kRate;
+      s[static_cast<std::size_t>(k * kRate / 2 + i)] +=
+          static_cast<float>(0.5 * std::exp(-u / 0.04) * (std::sin(2 * 3.14159265358979 * 60 * u) + (i % 7 < 3 ? 0.3 : -0.3) * (u < 0.005)));
+    }
+  return f::write_wav16(s, kRate);
+}
+
+// The song is linked (not inlined), by a path relative to the page, and drawn under the W curve:
+// the strip's beats are the song's (120 BPM: 15 frames apart), with its waveform and energy one
+// value per frame; a song that is not audio is an error naming the song, and nothing is written.
+TEST(PreviewPage, SongIsLinkedByRelativePathAndItsBeatsAreDrawn) {
+  const fs::path bvh = odoru::test::source_dir() / "samples" / "natural.bvh";
   const fs::path dir = temp_dir("song");
   fs::create_directories(dir / u8path("曲 1"));
-  const std::string audio(200000, 'x');  // stands for an audio file: the page must not hold it
-  std::ofstream(dir / u8path("曲 1") / "a.ogg", std::ios::binary) << audio;
+  const std::vector<std::uint8_t> audio = click_track_120();
+  std::ofstream(dir / u8path("曲 1") / "a.wav", std::ios::binary)
+      .write(reinterpret_cast<const char*>(audio.data()), static_cast<std::streamsize>(audio.size()));
   fs::create_directories(dir / "pages");
   const auto r = odoru::test::run_program(
-      odoru_bin(), {"preview", u8(bvh), "-o", u8(dir / "pages" / "p.html"), "--song", u8(dir / u8path("曲 1") / "a.ogg")}, kEnglish);
+      odoru_bin(), {"preview", u8(bvh), "-o", u8(dir / "pages" / "p.html"), "--song", u8(dir / u8path("曲 1") / "a.wav")}, kEnglish);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string page = text_of(dir / "pages" / "p.html");
-  EXPECT_EQ(page_data(page)["song"], "../%E6%9B%B2%201/a.ogg");  // 曲 = E6 9B B2 in UTF-8, space = %20
-  EXPECT_EQ(page.find(audio.substr(0, 1000)), std::string::npos);
+  const json d = page_data(page);
+  EXPECT_EQ(d["song"], "../%E6%9B%B2%201/a.wav");  // 曲 = E6 9B B2 in UTF-8, space = %20
+  // The audio's bytes are not in the page (its 1000 bytes from the middle of the file).
+  EXPECT_EQ(page.find(std::string(audio.begin() + 100000, audio.begin() + 101000)), std::string::npos);
+  EXPECT_EQ(d["bpm_source"], "from the song's beats");
+  EXPECT_NEAR(d["bpm"].get<double>(), 120, 0.5);
+  const auto beats = d["beats"].get<std::vector<double>>();
+  ASSERT_GE(beats.size(), 10u);
+  for (std::size_t k = 1; k < beats.size(); ++k) EXPECT_NEAR(beats[k] - beats[k - 1], 15, 1) << k;
+  const auto bars = d["bars"].get<std::vector<double>>();
+  ASSERT_GE(bars.size(), 3u);
+  EXPECT_NEAR(bars[1] - bars[0], 60, 2);  // 4 beats a bar
+  const auto frames = d["frames"].get<std::size_t>();
+  const auto peak = d["song_wave"]["peak"].get<std::vector<double>>();
+  const auto energy = d["song_wave"]["energy_db"].get<std::vector<double>>();
+  ASSERT_EQ(peak.size(), frames);
+  ASSERT_EQ(energy.size(), frames);
+  // The clicks peak near full scale (0.5 x (1 + 0.3) in the file) and the song is loud somewhere.
+  EXPECT_GT(*std::max_element(peak.begin(), peak.end()), 0.4);
+  EXPECT_GT(*std::max_element(energy.begin(), energy.end()), -30);
+  std::printf("  preview --song: %.2f BPM from the song, %zu beats (first %.2f, %.2f), %zu bars, peak max %.3f\n",
+              d["bpm"].get<double>(), beats.size(), beats[0], beats[1], bars.size(),
+              *std::max_element(peak.begin(), peak.end()));
+
+  const std::string fake(200000, 'x');  // stands for a song that is not audio
+  std::ofstream(dir / "fake.ogg", std::ios::binary) << fake;
+  const auto bad = odoru::test::run_program(
+      odoru_bin(), {"preview", u8(bvh), "-o", u8(dir / "b.html"), "--song", u8(dir / "fake.ogg")}, kEnglish);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.output.find("fake.ogg: audio"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(dir / "b.html"));
   const auto missing = odoru::test::run_program(
       odoru_bin(), {"preview", u8(bvh), "-o", u8(dir / "q.html"), "--song", u8(dir / "none.ogg")}, kEnglish);
   EXPECT_EQ(missing.exit_code, 1);
