@@ -14,9 +14,12 @@
 // One fixture computes each learned result once; the tests measure it many ways.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -319,6 +322,232 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
   EXPECT_GT(tab.residual_frames, tn.residual_frames + 0.5);
   EXPECT_LT(tn.residual_frames, 1.0);
   EXPECT_LT(to.cost_per_step, tn.cost_per_step);  // the pose as a whole is closer after DTW
+}
+
+// Issue 15, the timing point on its own: can ANY preset warp bring the normal walk's timing
+// closer to the happy walk's? A second DTW, apart from learn's and from the one above: its own
+// code here (the symmetric step pattern with the diagonal step weighted 2), on another feature
+// (every joint's world position relative to the root, turned into the root's heading, metres,
+// from forward kinematics; plus the root's height), both takes upsampled x4 by linear
+// interpolation (quarter-frame resolution), a Sakoe-Chiba band about the straight line between
+// the takes' corners. From its path: the time map of the normal's frames onto happy's, and
+//  * residual: RMS of the map about its least-squares line over the middle 80 % (what is left
+//    when the overall speed and start are taken out), frames;
+//  * in-step residual: the same after also removing a centred 1 s moving mean of it (the slow
+//    drift a per-segment warp cannot follow), frames: the timing inside the steps.
+struct PoseDtw {
+  double residual = 0, in_step = 0, cost = 0;
+};
+
+Eigen::MatrixXd heading_positions(const r::Skeleton& s, const r::Motion& m, int factor) {
+  int root = 0;
+  for (std::size_t j = 0; j < s.joints.size(); ++j)
+    if (s.joints[j].parent < 0) { root = static_cast<int>(j); break; }
+  const Eigen::Index cols = static_cast<Eigen::Index>(3 * (s.joints.size() - 1) + 1);
+  Eigen::MatrixXd rows(static_cast<Eigen::Index>(m.frames), cols);
+  r::WorldFrame w;
+  for (std::size_t f = 0; f < m.frames; ++f) {
+    r::forward_kinematics(s, m, f, w);
+    const r::Vec3 fwd = w.rotation[root] * r::Vec3::UnitZ();
+    const double yaw = std::atan2(fwd.x(), fwd.z());
+    const Eigen::Matrix3d unturn = Eigen::AngleAxisd(-yaw, r::Vec3::UnitY()).toRotationMatrix();
+    Eigen::Index c = 0;
+    for (std::size_t j = 0; j < s.joints.size(); ++j) {
+      if (static_cast<int>(j) == root) continue;
+      rows.block<1, 3>(static_cast<Eigen::Index>(f), c) = (unturn * (w.position[j] - w.position[root])).transpose();
+      c += 3;
+    }
+    rows(static_cast<Eigen::Index>(f), c) = w.position[root].y();
+  }
+  Eigen::MatrixXd up((rows.rows() - 1) * factor + 1, cols);
+  for (Eigen::Index i = 0; i < up.rows(); ++i) {
+    const Eigen::Index lo = std::min<Eigen::Index>(i / factor, rows.rows() - 2);
+    const double t = static_cast<double>(i - lo * factor) / factor;
+    up.row(i) = (1 - t) * rows.row(lo) + t * rows.row(lo + 1);
+  }
+  return up;
+}
+
+PoseDtw pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor, double band_frames, bool slope_limit) {
+  const Eigen::Index n = a.rows(), m = b.rows();
+  const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1), band = band_frames * factor;
+  const double inf = std::numeric_limits<double>::infinity();
+  auto d = [&](Eigen::Index i, Eigen::Index j) { return (a.row(i) - b.row(j)).norm(); };
+  auto inside = [&](Eigen::Index i, Eigen::Index j) {
+    return std::abs(static_cast<double>(j) - static_cast<double>(i) * slope) <= band;
+  };
+  // Sakoe and Chiba's symmetric pattern, each cell weighted so that every path's weights sum to
+  // n + m. slope_limit (their P = 1): from (i-1, j-1), or from (i-1, j-2) through (i, j-1), or from
+  // (i-2, j-1) through (i-1, j); the slope stays within 1/2..2, so a still passage (where every
+  // pairing costs about the same) cannot be crossed by a long run on one frame. Else (P = 0):
+  // from (i-1, j-1) weighted 2, (i-1, j) or (i, j-1) weighted 1.
+  Eigen::MatrixXd acc = Eigen::MatrixXd::Constant(n, m, inf);
+  acc(0, 0) = 2 * d(0, 0);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < m; ++j) {
+      if ((i == 0 && j == 0) || !inside(i, j)) continue;
+      const double c = d(i, j);
+      double best = i >= 1 && j >= 1 ? acc(i - 1, j - 1) + 2 * c : inf;
+      if (slope_limit) {
+        if (i >= 1 && j >= 2 && acc(i - 1, j - 2) < inf) best = std::min(best, acc(i - 1, j - 2) + 2 * d(i, j - 1) + c);
+        if (i >= 2 && j >= 1 && acc(i - 2, j - 1) < inf) best = std::min(best, acc(i - 2, j - 1) + 2 * d(i - 1, j) + c);
+      } else {
+        if (i >= 1) best = std::min(best, acc(i - 1, j) + c);
+        if (j >= 1) best = std::min(best, acc(i, j - 1) + c);
+      }
+      acc(i, j) = best;
+    }
+  // Back from the far corner; per row of a, the mean of the b rows paired with it.
+  std::vector<double> sum(static_cast<std::size_t>(n), 0), count(static_cast<std::size_t>(n), 0);
+  auto visit = [&](Eigen::Index i, Eigen::Index j) {
+    sum[static_cast<std::size_t>(i)] += static_cast<double>(j), count[static_cast<std::size_t>(i)] += 1;
+  };
+  Eigen::Index i = n - 1, j = m - 1;
+  visit(i, j);
+  while (i > 0 || j > 0) {
+    const double c = d(i, j), here = acc(i, j);
+    if (i >= 1 && j >= 1 && here == acc(i - 1, j - 1) + 2 * c) {
+      --i, --j;
+    } else if (!slope_limit) {
+      if (i >= 1 && here == acc(i - 1, j) + c) --i;
+      else --j;
+    } else if (j >= 2 && i >= 1 && here == acc(i - 1, j - 2) + 2 * d(i, j - 1) + c) {
+      visit(i, j - 1);
+      --i, j -= 2;
+    } else {
+      visit(i - 1, j);
+      i -= 2, --j;
+    }
+    visit(i, j);
+  }
+  PoseDtw out;
+  out.cost = acc(n - 1, m - 1) / static_cast<double>(n + m);  // metres per unit weight
+  // The map at a's own frames (every factor-th row), in frames of b.
+  std::vector<double> map;
+  for (Eigen::Index r0 = 0; r0 < n; r0 += factor)
+    map.push_back(sum[static_cast<std::size_t>(r0)] / count[static_cast<std::size_t>(r0)] / factor);
+  const std::size_t frames = map.size(), lo = frames / 10, hi = frames - frames / 10;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, k = 0;
+  for (std::size_t f = lo; f < hi; ++f) {
+    const double x = static_cast<double>(f);
+    sx += x, sy += map[f], sxx += x * x, sxy += x * map[f], k += 1;
+  }
+  const double s1 = (k * sxy - sx * sy) / (k * sxx - sx * sx), s0 = (sy - s1 * sx) / k;
+  std::vector<double> dev(frames);
+  for (std::size_t f = 0; f < frames; ++f) dev[f] = map[f] - (s0 + s1 * static_cast<double>(f));
+  double sq = 0, sq_step = 0;
+  for (std::size_t f = lo; f < hi; ++f) {
+    double mean = 0, c = 0;
+    for (std::size_t g = f >= 15 ? f - 15 : 0; g <= std::min(frames - 1, f + 15); ++g) mean += dev[g], c += 1;
+    sq += dev[f] * dev[f];
+    sq_step += std::pow(dev[f] - mean / c, 2);
+  }
+  out.residual = std::sqrt(sq / k);
+  out.in_step = std::sqrt(sq_step / k);
+  return out;
+}
+
+// The measure sees "closer" where there is a timing to find: on the synthetic pair (happy made
+// from natural by A, B, A, ... of 2 frames peaking at a third of each beat, knee 0.88), the
+// preset learned from it brings natural's residual down, against the same preset with amount 0.
+TEST(LearnData, PoseDtwSeesTheSyntheticPairsTiming) {
+  const Synthetic& s = synthetic();
+  ASSERT_TRUE(s.same.ok) << s.same.error;
+  constexpr int kUp = 4;
+  const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
+  StylePreset untimed = s.same.preset;
+  untimed.timing.amount_seconds = 0;
+  auto measure = [&](const StylePreset& p, bool slope_limit) {
+    const r::Motion m = apply_style(s.natural.skeleton, s.natural.motion, p, StyleOptions{}, nullptr);
+    return pose_dtw(heading_positions(s.natural.skeleton, m, kUp), happy, kUp, 30, slope_limit);
+  };
+  for (bool slope_limit : {false, true}) {
+    const PoseDtw with = measure(s.same.preset, slope_limit), without = measure(untimed, slope_limit);
+    std::printf("  synthetic natural -> happy, pose DTW P = %d (band 30): residual %.3f frames without the learned "
+                "timing, %.3f with it (%.2f frames, %s first); in-step %.3f -> %.3f\n",
+                slope_limit ? 1 : 0, without.residual, with.residual, s.same.preset.timing.amount_seconds * 30,
+                s.same.preset.timing.start_with_b ? "B" : "A", without.in_step, with.in_step);
+    if (slope_limit) {
+      // P = 0 wanders in the synthetic dance's still beats (runs of 7 frames on one frame) and
+      // sees little; P = 1 sees the generator's timing.
+      EXPECT_LT(with.residual, 0.75 * without.residual);
+      EXPECT_LT(with.in_step, 0.75 * without.in_step);
+    }
+  }
+}
+
+TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
+  const Bandai& s = bandai();
+  if (!s.present) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
+  ASSERT_TRUE(s.learned.ok) << s.learned.error;
+  constexpr int kUp = 4;
+  // Columns: P = 0 and P = 1, a band of 40 frames about the corners' line, which does not hold
+  // the path (checked: band 30 gives the same). The measure is P = 1 (column 1).
+  struct Column {
+    bool slope_limit;
+    double band;
+  };
+  const Column columns[] = {{false, 40}, {true, 40}};
+  const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
+  StyleOptions so;
+  so.euler_orders = bvh_euler_orders(s.normal.bvh);
+  auto measure = [&](const r::Motion& m) {
+    const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, m, kUp);
+    std::vector<PoseDtw> out;
+    for (const Column& c : columns) out.push_back(pose_dtw(a, happy, kUp, c.band, c.slope_limit));
+    return out;
+  };
+  auto print = [&](const std::string& what, const std::vector<PoseDtw>& d) {
+    std::printf("  %-34s", what.c_str());
+    for (const PoseDtw& x : d) std::printf("  %6.3f %6.3f %6.4f", x.residual, x.in_step, x.cost);
+    std::printf("\n");
+  };
+  std::printf("  pose DTW vs happy, columns P=0 | P=1 (band 40): residual, in-step residual (frames), cost per unit "
+              "weight (m)\n");
+  const std::vector<PoseDtw> plain = measure(s.normal.motion);
+  print("plain normal", plain);
+  const std::vector<PoseDtw> learned =
+      measure(apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, nullptr));
+  print("learned preset (amount 0)", learned);
+  const std::vector<PoseDtw> by_knee = measure(apply_time_warp(s.normal.motion, s.learned.report.warp));
+  print("learn's measured knee warp", by_knee);
+  {
+    const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, s.normal.motion, kUp);
+    for (const Column& c : columns) {
+      const PoseDtw narrower = pose_dtw(a, happy, kUp, 30, c.slope_limit);
+      EXPECT_EQ(narrower.residual, plain[c.slope_limit ? 1 : 0].residual);  // the band does not hold the path
+    }
+  }
+  EXPECT_GT(by_knee[1].residual, learned[1].residual);
+  // Every A/B warp the preset can hold: amounts 0.5 to 3 frames, either letter first, the peak
+  // early, at a third or mid-segment; posture and knee as learned. None comes closer than amount
+  // 0 by the in-step residual, and none by more than 0.1 frame by the residual (the synthetic
+  // pair's own timing takes 0.4 frame off it, PoseDtwSeesTheSyntheticPairsTiming).
+  double least_residual = 1e300, least_in_step = 1e300;
+  std::string least_residual_at, least_in_step_at;
+  for (double peak : {0.2, 1.0 / 3, 0.5})
+    for (bool b_first : {false, true})
+      for (double amount : {0.5, 1.0, 1.5, 2.0, 2.5, 3.0}) {
+        StylePreset p = s.learned.preset;
+        p.timing.amount_seconds = amount / 30;
+        p.timing.start_with_b = b_first;
+        p.timing.peak_fraction = peak;
+        const r::Motion out = apply_style(s.normal.skeleton, s.normal.motion, p, so, nullptr);
+        ASSERT_EQ(out.frames, s.normal.motion.frames);
+        const std::vector<PoseDtw> d = measure(out);
+        char what[80];
+        std::snprintf(what, sizeof what, "%.1f frames, %s first, peak %.2f", amount, b_first ? "B" : "A", peak);
+        print(what, d);
+        EXPECT_GT(d[1].in_step, learned[1].in_step) << what;
+        EXPECT_GT(d[1].residual, learned[1].residual - 0.1) << what;
+        EXPECT_GT(d[0].residual, learned[0].residual) << what;  // P = 0: none closer at all
+        if (d[1].residual < least_residual) least_residual = d[1].residual, least_residual_at = what;
+        if (d[1].in_step < least_in_step) least_in_step = d[1].in_step, least_in_step_at = what;
+      }
+  std::printf("  P = 1: amount 0 gives residual %.3f, in-step %.3f frames; the least of any warp: residual "
+              "%.3f (%s), in-step %.3f (%s)\n",
+              learned[1].residual, learned[1].in_step, least_residual, least_residual_at.c_str(), least_in_step,
+              least_in_step_at.c_str());
 }
 
 // Applied to a different dance: frame count and every boundary exactly (the warp shows each
