@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -368,14 +369,13 @@ Eigen::MatrixXd heading_positions(const r::Skeleton& s, const r::Motion& m, int 
   return up;
 }
 
-PoseDtw pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor, double band_frames, bool slope_limit) {
-  const Eigen::Index n = a.rows(), m = b.rows();
-  const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1), band = band_frames * factor;
+// The path's time map and its residuals (below), from the local costs `cost` (n x m, infinite
+// outside the band) for one step pattern.
+PoseDtw pose_dtw_path(const Eigen::MatrixXd& cost, int factor, bool slope_limit) {
+  const Eigen::Index n = cost.rows(), m = cost.cols();
   const double inf = std::numeric_limits<double>::infinity();
-  auto d = [&](Eigen::Index i, Eigen::Index j) { return (a.row(i) - b.row(j)).norm(); };
-  auto inside = [&](Eigen::Index i, Eigen::Index j) {
-    return std::abs(static_cast<double>(j) - static_cast<double>(i) * slope) <= band;
-  };
+  auto d = [&](Eigen::Index i, Eigen::Index j) { return cost(i, j); };
+  auto inside = [&](Eigen::Index i, Eigen::Index j) { return cost(i, j) < inf; };
   // Sakoe and Chiba's symmetric pattern, each cell weighted so that every path's weights sum to
   // n + m. slope_limit (their P = 1): from (i-1, j-1), or from (i-1, j-2) through (i, j-1), or from
   // (i-2, j-1) through (i-1, j); the slope stays within 1/2..2, so a still passage (where every
@@ -447,6 +447,18 @@ PoseDtw pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor,
   return out;
 }
 
+// Both step patterns (P = 0, P = 1) on the rows of a against b, in a Sakoe-Chiba band of
+// `band_frames` frames of b about the straight line between the corners.
+std::array<PoseDtw, 2> pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor, double band_frames) {
+  const Eigen::Index n = a.rows(), m = b.rows();
+  const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1), band = band_frames * factor;
+  Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(n, m, std::numeric_limits<double>::infinity());
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < m; ++j)
+      if (std::abs(static_cast<double>(j) - static_cast<double>(i) * slope) <= band) cost(i, j) = (a.row(i) - b.row(j)).norm();
+  return {pose_dtw_path(cost, factor, false), pose_dtw_path(cost, factor, true)};
+}
+
 // The measure sees "closer" where there is a timing to find: on the synthetic pair (happy made
 // from natural by A, B, A, ... of 2 frames peaking at a third of each beat, knee 0.88), the
 // preset learned from it brings natural's residual down, against the same preset with amount 0.
@@ -457,12 +469,13 @@ TEST(LearnData, PoseDtwSeesTheSyntheticPairsTiming) {
   const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
   StylePreset untimed = s.same.preset;
   untimed.timing.amount_seconds = 0;
-  auto measure = [&](const StylePreset& p, bool slope_limit) {
+  auto measure = [&](const StylePreset& p) {
     const r::Motion m = apply_style(s.natural.skeleton, s.natural.motion, p, StyleOptions{}, nullptr);
-    return pose_dtw(heading_positions(s.natural.skeleton, m, kUp), happy, kUp, 30, slope_limit);
+    return pose_dtw(heading_positions(s.natural.skeleton, m, kUp), happy, kUp, 30);
   };
+  const std::array<PoseDtw, 2> timed = measure(s.same.preset), untimed_d = measure(untimed);
   for (bool slope_limit : {false, true}) {
-    const PoseDtw with = measure(s.same.preset, slope_limit), without = measure(untimed, slope_limit);
+    const PoseDtw &with = timed[slope_limit], &without = untimed_d[slope_limit];
     std::printf("  synthetic natural -> happy, pose DTW P = %d (band 30): residual %.3f frames without the learned "
                 "timing, %.3f with it (%.2f frames, %s first); in-step %.3f -> %.3f\n",
                 slope_limit ? 1 : 0, without.residual, with.residual, s.same.preset.timing.amount_seconds * 30,
@@ -483,19 +496,13 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   constexpr int kUp = 4;
   // Columns: P = 0 and P = 1, a band of 40 frames about the corners' line, which does not hold
   // the path (checked: band 30 gives the same). The measure is P = 1 (column 1).
-  struct Column {
-    bool slope_limit;
-    double band;
-  };
-  const Column columns[] = {{false, 40}, {true, 40}};
   const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
   StyleOptions so;
   so.euler_orders = bvh_euler_orders(s.normal.bvh);
   auto measure = [&](const r::Motion& m) {
     const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, m, kUp);
-    std::vector<PoseDtw> out;
-    for (const Column& c : columns) out.push_back(pose_dtw(a, happy, kUp, c.band, c.slope_limit));
-    return out;
+    const std::array<PoseDtw, 2> d = pose_dtw(a, happy, kUp, 40);
+    return std::vector<PoseDtw>(d.begin(), d.end());
   };
   auto print = [&](const std::string& what, const std::vector<PoseDtw>& d) {
     std::printf("  %-34s", what.c_str());
@@ -513,10 +520,8 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   print("learn's measured knee warp", by_knee);
   {
     const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, s.normal.motion, kUp);
-    for (const Column& c : columns) {
-      const PoseDtw narrower = pose_dtw(a, happy, kUp, 30, c.slope_limit);
-      EXPECT_EQ(narrower.residual, plain[c.slope_limit ? 1 : 0].residual);  // the band does not hold the path
-    }
+    const std::array<PoseDtw, 2> narrower = pose_dtw(a, happy, kUp, 30);
+    for (int k : {0, 1}) EXPECT_EQ(narrower[k].residual, plain[k].residual);  // the band does not hold the path
   }
   EXPECT_GT(by_knee[1].residual, learned[1].residual);
   // Every A/B warp the preset can hold: amounts 0.5 to 3 frames, either letter first, the peak
