@@ -8,6 +8,10 @@
 //    the takes themselves (knee angle at the bends, up-down range, elbow angle at the bends, lean,
 //    head height) and the timing by a plain DTW (dtw.h, no upsampling, no smoothing: a second
 //    method beside learn's);
+//  * the timing point on its own: a third DTW, written here (world positions, x4 upsampled, the
+//    slope-constrained step pattern), over every A/B warp a preset can hold (0.5 to 3 frames,
+//    either letter first, three peak positions): none brings the walk's timing closer to happy,
+//    while the same measure sees the synthetic pair's timing;
 //  * a preset learned from one pair applied to every other capture family keeps the frame count
 //    and every segment boundary frame exactly;
 //  * several pairs averaged, with their consistency.
