@@ -557,6 +557,44 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
               "%.3f (%s), in-step %.3f (%s)\n",
               learned[1].residual, learned[1].in_step, least_residual, least_residual_at.c_str(), least_in_step,
               least_in_step_at.c_str());
+  // Beyond what a preset can hold: one letter on every segment (learn's knee read mostly B), made
+  // from the two alternations (each segment's piece taken from the one that gives it that letter;
+  // the boundaries stay in place, the slope jumps there). Timing alone, against the plain take.
+  // All A comes closer (by both step patterns, the in-step residual and the pose cost too); all
+  // B, what the knee asked for, goes further. TimingParams holds only alternations, so no preset
+  // can say "all A", and learn's knee read the other letter: it could not have found this.
+  StyleReport rep;
+  apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, &rep);
+  double least_one_letter = 1e300;
+  std::string least_one_letter_at;
+  for (char letter : {'A', 'B'})
+    for (double peak : {0.2, 1.0 / 3, 0.5})
+      for (double amount : {1.0, 2.0, 3.0}) {
+        TimingParams first, second;
+        first.amount_seconds = second.amount_seconds = amount / 30;
+        first.peak_fraction = second.peak_fraction = peak;
+        first.start_with_b = letter == 'B';   // the even segments' letter
+        second.start_with_b = letter == 'A';  // the odd segments': the other alternation's
+        const std::vector<double> even = timing_warp(rep.segments, s.normal.motion.fps, first);
+        const std::vector<double> odd = timing_warp(rep.segments, s.normal.motion.fps, second);
+        std::vector<double> t(s.normal.motion.frames);
+        for (std::size_t f = 0; f < t.size(); ++f) t[f] = static_cast<double>(f);
+        for (std::size_t k = 0; k < rep.segments.size(); ++k)
+          for (int f = rep.segments[k].first; f <= rep.segments[k].last; ++f)
+            t[static_cast<std::size_t>(f)] = (k % 2 == 0 ? even : odd)[static_cast<std::size_t>(f)];
+        const std::vector<PoseDtw> d = measure(apply_time_warp(s.normal.motion, t));
+        char what[80];
+        std::snprintf(what, sizeof what, "all %c, %.1f frames, peak %.2f", letter, amount, peak);
+        print(what, d);
+        if (letter == 'B') EXPECT_GT(d[1].residual, plain[1].residual) << what;
+        if (letter == 'A' && amount == 2.0) {
+          for (int k : {0, 1}) EXPECT_LT(d[k].residual, plain[k].residual) << what;
+          EXPECT_LT(d[1].in_step, plain[1].in_step) << what;
+        }
+        if (d[1].residual < least_one_letter) least_one_letter = d[1].residual, least_one_letter_at = what;
+      }
+  std::printf("  P = 1, one letter on every segment (not a preset): plain %.3f, the least %.3f (%s)\n",
+              plain[1].residual, least_one_letter, least_one_letter_at.c_str());
 }
 
 // Applied to a different dance: frame count and every boundary exactly (the warp shows each
