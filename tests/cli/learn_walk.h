@@ -9,24 +9,22 @@
 //    - up-down range: RMS of 下半身's height about its centred 1 s moving mean, cm;
 //    - arm extension: interior angle 腕-ひじ-手首 at its minima <= 175 deg, both arms;
 //    - spine lean: tilt of 上半身 -> 首 from vertical, mean, degrees;
-//    - timing of the steps: the frames of the knee bends (both legs), each paired with the
-//      other take's nearest once the overall speed ratio is taken out, the least-squares line
-//      through the pairs removed (the overall speed and start, which a style never changes), RMS
-//      in frames. Not a DTW of the played poses: a walk repeats every step, and DTW on the played
-//      bones slipped by a step or half of one depending on its band (residuals of 0.6 to 8 frames
-//      for bands of 12 to 30 frames, plain and learned alike), which measures the band, not the
-//      style.
+//    - timing of the steps: the frames of the knee bends (both legs) against the other take's
+//      (tests/step_events.h), RMS in frames. Not a DTW of the played poses: a walk repeats every
+//      step, and DTW on the played bones slipped by a step or half of one depending on its band
+//      (residuals of 0.6 to 8 frames for bands of 12 to 30 frames, plain and learned alike),
+//      which measures the band, not the style.
 #pragma once
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "child_process.h"
@@ -37,6 +35,7 @@
 #include "odoru_bin.h"
 #include "retarget/mmd_eval.h"
 #include "retarget/mmd_skeleton.h"
+#include "step_events.h"
 #include "test_data.h"
 
 namespace odoru::test::learn_walk {
@@ -183,49 +182,15 @@ inline void expect_closer(const char* runtime, const Features& plain, const Feat
   }
 }
 
-// The frames of the knee bends of side `lr` (minimum of 足-ひざ-足首 at or below 175 deg, refined by a
-// parabola through its neighbours); the take's first and last frames are no bends.
-inline std::vector<double> bend_times(const Positions& p, const retarget::MmdSkeleton& m, const char* lr) {
-  const std::vector<double> angle = chain_angle(p, m, lr, "足", "ひざ", "足首");
-  std::vector<double> out;
-  for (std::size_t fr : expressive::find_extrema(angle, 5.0).minima) {
-    if (angle[fr] > 175 || fr == 0 || fr + 1 == angle.size()) continue;
-    double t = static_cast<double>(fr);
-    const double den = angle[fr - 1] - 2 * angle[fr] + angle[fr + 1];
-    if (den > 0) t += std::clamp(0.5 * (angle[fr - 1] - angle[fr + 1]) / den, -0.5, 0.5);
-    out.push_back(t);
-  }
-  return out;
-}
+using step_events::EventTiming;
 
-struct EventTiming {
-  double residual_frames = 0;
-  std::size_t pairs = 0;
-};
-// The step timing of `a` against `b` (see the header comment): pairs within 5 frames (a third of
-// a step) of each other once the durations' ratio is taken out.
+// The step timing of `a` against `b` (step_events.h) from the played knees 足-ひざ-足首.
 inline EventTiming timing_against(const Positions& a, const Positions& b, const retarget::MmdSkeleton& m) {
-  const double ratio = static_cast<double>(b.size() - 1) / static_cast<double>(a.size() - 1);
-  std::vector<std::pair<double, double>> pairs;
-  for (const char* lr : {"左", "右"}) {
-    const std::vector<double> ta = bend_times(a, m, lr), tb = bend_times(b, m, lr);
-    for (double t : ta) {
-      double best = 1e300, at = 0;
-      for (double u : tb)
-        if (std::abs(u - t * ratio) < best) best = std::abs(u - t * ratio), at = u;
-      if (best < 5) pairs.push_back({t, at});
-    }
-  }
-  EventTiming out;
-  out.pairs = pairs.size();
-  if (pairs.size() < 3) return out;
-  double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0;
-  for (const auto& [x, y] : pairs) sx += x, sy += y, sxx += x * x, sxy += x * y, n += 1;
-  const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx), icpt = (sy - slope * sx) / n;
-  double sq = 0;
-  for (const auto& [x, y] : pairs) sq += std::pow(y - (icpt + slope * x), 2);
-  out.residual_frames = std::sqrt(sq / n);
-  return out;
+  auto knees = [&](const Positions& p) {
+    return std::array<std::vector<double>, 2>{chain_angle(p, m, "左", "足", "ひざ", "足首"),
+                                              chain_angle(p, m, "右", "足", "ひざ", "足首")};
+  };
+  return step_events::timing_against(knees(a), knees(b));
 }
 
 }  // namespace odoru::test::learn_walk

@@ -36,6 +36,7 @@
 #include "expressive/posture.h"
 #include "expressive/style.h"
 #include "expressive/time_warp.h"
+#include "step_events.h"
 #include "takes.h"
 #include "test_data.h"
 
@@ -503,25 +504,28 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
   StyleOptions so;
   so.euler_orders = bvh_euler_orders(s.normal.bvh);
-  auto measure = [&](const r::Motion& m) {
+  // Each row: the two DTWs, and the knee bends' timing (step_events.h, on the takes' knee angles)
+  // as a third view; printed, the DTWs handed back.
+  auto knees = [](const r::Skeleton& sk, const r::Motion& m) {
+    return std::array<std::vector<double>, 2>{knee_angle(sk, m, Side::kLeft), knee_angle(sk, m, Side::kRight)};
+  };
+  const std::array<std::vector<double>, 2> happy_knees = knees(s.happy.skeleton, s.happy.motion);
+  auto measure = [&](const std::string& what, const r::Motion& m) {
     const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, m, kUp);
     const std::array<PoseDtw, 2> d = pose_dtw(a, happy, kUp, 40);
-    return std::vector<PoseDtw>(d.begin(), d.end());
-  };
-  auto print = [&](const std::string& what, const std::vector<PoseDtw>& d) {
+    const test::step_events::EventTiming ev = test::step_events::timing_against(knees(s.normal.skeleton, m), happy_knees);
     std::printf("  %-34s", what.c_str());
     for (const PoseDtw& x : d) std::printf("  %6.3f %6.3f %6.4f", x.residual, x.in_step, x.cost);
-    std::printf("\n");
+    std::printf("   %6.3f (%zu)\n", ev.residual_frames, ev.pairs);
+    return std::vector<PoseDtw>(d.begin(), d.end());
   };
   std::printf("  pose DTW vs happy, columns P=0 | P=1 (band 40): residual, in-step residual (frames), cost per unit "
-              "weight (m)\n");
-  const std::vector<PoseDtw> plain = measure(s.normal.motion);
-  print("plain normal", plain);
-  const std::vector<PoseDtw> learned =
-      measure(apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, nullptr));
-  print("learned preset (amount 0)", learned);
-  const std::vector<PoseDtw> by_knee = measure(apply_time_warp(s.normal.motion, s.learned.report.warp));
-  print("learn's measured knee warp", by_knee);
+              "weight (m); knee bends' timing (frames RMS, bends paired)\n");
+  const std::vector<PoseDtw> plain = measure("plain normal", s.normal.motion);
+  const std::vector<PoseDtw> learned = measure(
+      "learned preset (amount 0)", apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, nullptr));
+  const std::vector<PoseDtw> by_knee =
+      measure("learn's measured knee warp", apply_time_warp(s.normal.motion, s.learned.report.warp));
   {
     const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, s.normal.motion, kUp);
     const std::array<PoseDtw, 2> narrower = pose_dtw(a, happy, kUp, 30);
@@ -543,10 +547,9 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
         p.timing.peak_fraction = peak;
         const r::Motion out = apply_style(s.normal.skeleton, s.normal.motion, p, so, nullptr);
         ASSERT_EQ(out.frames, s.normal.motion.frames);
-        const std::vector<PoseDtw> d = measure(out);
         char what[80];
         std::snprintf(what, sizeof what, "%.1f frames, %s first, peak %.2f", amount, b_first ? "B" : "A", peak);
-        print(what, d);
+        const std::vector<PoseDtw> d = measure(what, out);
         EXPECT_GT(d[1].in_step, learned[1].in_step) << what;
         EXPECT_GT(d[1].residual, learned[1].residual - 0.1) << what;
         EXPECT_GT(d[0].residual, learned[0].residual) << what;  // P = 0: none closer at all
@@ -582,10 +585,9 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
         for (std::size_t k = 0; k < rep.segments.size(); ++k)
           for (int f = rep.segments[k].first; f <= rep.segments[k].last; ++f)
             t[static_cast<std::size_t>(f)] = (k % 2 == 0 ? even : odd)[static_cast<std::size_t>(f)];
-        const std::vector<PoseDtw> d = measure(apply_time_warp(s.normal.motion, t));
         char what[80];
         std::snprintf(what, sizeof what, "all %c, %.1f frames, peak %.2f", letter, amount, peak);
-        print(what, d);
+        const std::vector<PoseDtw> d = measure(what, apply_time_warp(s.normal.motion, t));
         if (letter == 'B') EXPECT_GT(d[1].residual, plain[1].residual) << what;
         if (letter == 'A' && amount == 2.0) {
           for (int k : {0, 1}) EXPECT_LT(d[k].residual, plain[k].residual) << what;
