@@ -158,12 +158,171 @@ void expect_generator(const Learned& l) {
   EXPECT_NEAR(p.posture.head, 1, 0.1);
 }
 
+// Issue 15, the timing point on its own: can ANY preset warp bring the normal walk's timing
+// closer to the happy walk's? A second DTW, apart from learn's and from the one above: its own
+// code here (the symmetric step pattern with the diagonal step weighted 2), on another feature
+// (every joint's world position relative to the root, turned into the root's heading, metres,
+// from forward kinematics; plus the root's height), both takes upsampled x4 by linear
+// interpolation (quarter-frame resolution), a Sakoe-Chiba band about the straight line between
+// the takes' corners. From its path: the time map of the normal's frames onto happy's, and
+//  * residual: RMS of the map about its least-squares line over the middle 80 % (what is left
+//    when the overall speed and start are taken out), frames;
+//  * in-step residual: the same after also removing a centred 1 s moving mean of it (the slow
+//    drift a per-segment warp cannot follow), frames: the timing inside the steps.
+struct PoseDtw {
+  double residual = 0, in_step = 0, cost = 0;
+};
+
+Eigen::MatrixXd heading_positions(const r::Skeleton& s, const r::Motion& m, int factor) {
+  int root = 0;
+  for (std::size_t j = 0; j < s.joints.size(); ++j)
+    if (s.joints[j].parent < 0) { root = static_cast<int>(j); break; }
+  const Eigen::Index cols = static_cast<Eigen::Index>(3 * (s.joints.size() - 1) + 1);
+  Eigen::MatrixXd rows(static_cast<Eigen::Index>(m.frames), cols);
+  r::WorldFrame w;
+  for (std::size_t f = 0; f < m.frames; ++f) {
+    r::forward_kinematics(s, m, f, w);
+    const r::Vec3 fwd = w.rotation[root] * r::Vec3::UnitZ();
+    const double yaw = std::atan2(fwd.x(), fwd.z());
+    const Eigen::Matrix3d unturn = Eigen::AngleAxisd(-yaw, r::Vec3::UnitY()).toRotationMatrix();
+    Eigen::Index c = 0;
+    for (std::size_t j = 0; j < s.joints.size(); ++j) {
+      if (static_cast<int>(j) == root) continue;
+      rows.block<1, 3>(static_cast<Eigen::Index>(f), c) = (unturn * (w.position[j] - w.position[root])).transpose();
+      c += 3;
+    }
+    rows(static_cast<Eigen::Index>(f), c) = w.position[root].y();
+  }
+  Eigen::MatrixXd up((rows.rows() - 1) * factor + 1, cols);
+  for (Eigen::Index i = 0; i < up.rows(); ++i) {
+    const Eigen::Index lo = std::min<Eigen::Index>(i / factor, rows.rows() - 2);
+    const double t = static_cast<double>(i - lo * factor) / factor;
+    up.row(i) = (1 - t) * rows.row(lo) + t * rows.row(lo + 1);
+  }
+  return up;
+}
+
+// The path's time map and its residuals (below), from the local costs `cost` (n x m, infinite
+// outside the band) for one step pattern.
+PoseDtw pose_dtw_path(const Eigen::MatrixXd& cost, int factor, bool slope_limit) {
+  const Eigen::Index n = cost.rows(), m = cost.cols();
+  const double inf = std::numeric_limits<double>::infinity();
+  auto d = [&](Eigen::Index i, Eigen::Index j) { return cost(i, j); };
+  auto inside = [&](Eigen::Index i, Eigen::Index j) { return cost(i, j) < inf; };
+  // Sakoe and Chiba's symmetric pattern, each cell weighted so that every path's weights sum to
+  // n + m. slope_limit (their P = 1): from (i-1, j-1), or from (i-1, j-2) through (i, j-1), or from
+  // (i-2, j-1) through (i-1, j); the slope stays within 1/2..2, so a still passage (where every
+  // pairing costs about the same) cannot be crossed by a long run on one frame. Else (P = 0):
+  // from (i-1, j-1) weighted 2, (i-1, j) or (i, j-1) weighted 1.
+  Eigen::MatrixXd acc = Eigen::MatrixXd::Constant(n, m, inf);
+  acc(0, 0) = 2 * d(0, 0);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < m; ++j) {
+      if ((i == 0 && j == 0) || !inside(i, j)) continue;
+      const double c = d(i, j);
+      double best = i >= 1 && j >= 1 ? acc(i - 1, j - 1) + 2 * c : inf;
+      if (slope_limit) {
+        if (i >= 1 && j >= 2 && acc(i - 1, j - 2) < inf) best = std::min(best, acc(i - 1, j - 2) + 2 * d(i, j - 1) + c);
+        if (i >= 2 && j >= 1 && acc(i - 2, j - 1) < inf) best = std::min(best, acc(i - 2, j - 1) + 2 * d(i - 1, j) + c);
+      } else {
+        if (i >= 1) best = std::min(best, acc(i - 1, j) + c);
+        if (j >= 1) best = std::min(best, acc(i, j - 1) + c);
+      }
+      acc(i, j) = best;
+    }
+  // Back from the far corner; per row of a, the mean of the b rows paired with it.
+  std::vector<double> sum(static_cast<std::size_t>(n), 0), count(static_cast<std::size_t>(n), 0);
+  auto visit = [&](Eigen::Index i, Eigen::Index j) {
+    sum[static_cast<std::size_t>(i)] += static_cast<double>(j), count[static_cast<std::size_t>(i)] += 1;
+  };
+  Eigen::Index i = n - 1, j = m - 1;
+  visit(i, j);
+  while (i > 0 || j > 0) {
+    const double c = d(i, j), here = acc(i, j);
+    if (i >= 1 && j >= 1 && here == acc(i - 1, j - 1) + 2 * c) {
+      --i, --j;
+    } else if (!slope_limit) {
+      if (i >= 1 && here == acc(i - 1, j) + c) --i;
+      else --j;
+    } else if (j >= 2 && i >= 1 && here == acc(i - 1, j - 2) + 2 * d(i, j - 1) + c) {
+      visit(i, j - 1);
+      --i, j -= 2;
+    } else {
+      visit(i - 1, j);
+      i -= 2, --j;
+    }
+    visit(i, j);
+  }
+  PoseDtw out;
+  out.cost = acc(n - 1, m - 1) / static_cast<double>(n + m);  // metres per unit weight
+  // The map at a's own frames (every factor-th row), in frames of b.
+  std::vector<double> map;
+  for (Eigen::Index r0 = 0; r0 < n; r0 += factor)
+    map.push_back(sum[static_cast<std::size_t>(r0)] / count[static_cast<std::size_t>(r0)] / factor);
+  const std::size_t frames = map.size(), lo = frames / 10, hi = frames - frames / 10;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, k = 0;
+  for (std::size_t f = lo; f < hi; ++f) {
+    const double x = static_cast<double>(f);
+    sx += x, sy += map[f], sxx += x * x, sxy += x * map[f], k += 1;
+  }
+  const double s1 = (k * sxy - sx * sy) / (k * sxx - sx * sx), s0 = (sy - s1 * sx) / k;
+  std::vector<double> dev(frames);
+  for (std::size_t f = 0; f < frames; ++f) dev[f] = map[f] - (s0 + s1 * static_cast<double>(f));
+  double sq = 0, sq_step = 0;
+  for (std::size_t f = lo; f < hi; ++f) {
+    double mean = 0, c = 0;
+    for (std::size_t g = f >= 15 ? f - 15 : 0; g <= std::min(frames - 1, f + 15); ++g) mean += dev[g], c += 1;
+    sq += dev[f] * dev[f];
+    sq_step += std::pow(dev[f] - mean / c, 2);
+  }
+  out.residual = std::sqrt(sq / k);
+  out.in_step = std::sqrt(sq_step / k);
+  return out;
+}
+
+// Both step patterns (P = 0, P = 1) on the rows of a against b, in a Sakoe-Chiba band of
+// `band_frames` frames of b about the straight line between the corners.
+std::array<PoseDtw, 2> pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor, double band_frames) {
+  const Eigen::Index n = a.rows(), m = b.rows();
+  const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1), band = band_frames * factor;
+  Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(n, m, std::numeric_limits<double>::infinity());
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < m; ++j)
+      if (std::abs(static_cast<double>(j) - static_cast<double>(i) * slope) <= band) cost(i, j) = (a.row(i) - b.row(j)).norm();
+  return {pose_dtw_path(cost, factor, false), pose_dtw_path(cost, factor, true)};
+}
+
 TEST(LearnData, SyntheticPairGivesTheGeneratorsParameters) {
   const Synthetic& s = synthetic();
   ASSERT_TRUE(s.natural.ok && s.happy.ok);
   print_learned("natural -> happy", s.same);
   expect_generator(s.same);
   EXPECT_FALSE(s.same.report.global.done);  // same length: the paper's setting, not aligned
+  // The pose DTW above (pose_dtw) sees "closer" where there is a timing to find: the preset
+  // learned here brings natural's residual against happy down, against the same preset with
+  // amount 0.
+  constexpr int kUp = 4;
+  const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
+  StylePreset untimed = s.same.preset;
+  untimed.timing.amount_seconds = 0;
+  auto measure = [&](const StylePreset& p) {
+    const r::Motion m = apply_style(s.natural.skeleton, s.natural.motion, p, StyleOptions{}, nullptr);
+    return pose_dtw(heading_positions(s.natural.skeleton, m, kUp), happy, kUp, 30);
+  };
+  const std::array<PoseDtw, 2> timed = measure(s.same.preset), untimed_d = measure(untimed);
+  for (bool slope_limit : {false, true}) {
+    const PoseDtw &with = timed[slope_limit], &without = untimed_d[slope_limit];
+    std::printf("  synthetic natural -> happy, pose DTW P = %d (band 30): residual %.3f frames without the learned "
+                "timing, %.3f with it (%.2f frames, %s first); in-step %.3f -> %.3f\n",
+                slope_limit ? 1 : 0, without.residual, with.residual, s.same.preset.timing.amount_seconds * 30,
+                s.same.preset.timing.start_with_b ? "B" : "A", without.in_step, with.in_step);
+    if (slope_limit) {
+      // P = 0 wanders in the synthetic dance's still beats (runs of 7 frames on one frame) and
+      // sees little; P = 1 sees the generator's timing.
+      EXPECT_LT(with.residual, 0.75 * without.residual);
+      EXPECT_LT(with.in_step, 0.75 * without.in_step);
+    }
+  }
 }
 
 TEST(LearnData, StretchedCopyGivesTheSameParameters) {
@@ -330,170 +489,6 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
   EXPECT_LT(to.cost_per_step, tn.cost_per_step);  // the pose as a whole is closer after DTW
 }
 
-// Issue 15, the timing point on its own: can ANY preset warp bring the normal walk's timing
-// closer to the happy walk's? A second DTW, apart from learn's and from the one above: its own
-// code here (the symmetric step pattern with the diagonal step weighted 2), on another feature
-// (every joint's world position relative to the root, turned into the root's heading, metres,
-// from forward kinematics; plus the root's height), both takes upsampled x4 by linear
-// interpolation (quarter-frame resolution), a Sakoe-Chiba band about the straight line between
-// the takes' corners. From its path: the time map of the normal's frames onto happy's, and
-//  * residual: RMS of the map about its least-squares line over the middle 80 % (what is left
-//    when the overall speed and start are taken out), frames;
-//  * in-step residual: the same after also removing a centred 1 s moving mean of it (the slow
-//    drift a per-segment warp cannot follow), frames: the timing inside the steps.
-struct PoseDtw {
-  double residual = 0, in_step = 0, cost = 0;
-};
-
-Eigen::MatrixXd heading_positions(const r::Skeleton& s, const r::Motion& m, int factor) {
-  int root = 0;
-  for (std::size_t j = 0; j < s.joints.size(); ++j)
-    if (s.joints[j].parent < 0) { root = static_cast<int>(j); break; }
-  const Eigen::Index cols = static_cast<Eigen::Index>(3 * (s.joints.size() - 1) + 1);
-  Eigen::MatrixXd rows(static_cast<Eigen::Index>(m.frames), cols);
-  r::WorldFrame w;
-  for (std::size_t f = 0; f < m.frames; ++f) {
-    r::forward_kinematics(s, m, f, w);
-    const r::Vec3 fwd = w.rotation[root] * r::Vec3::UnitZ();
-    const double yaw = std::atan2(fwd.x(), fwd.z());
-    const Eigen::Matrix3d unturn = Eigen::AngleAxisd(-yaw, r::Vec3::UnitY()).toRotationMatrix();
-    Eigen::Index c = 0;
-    for (std::size_t j = 0; j < s.joints.size(); ++j) {
-      if (static_cast<int>(j) == root) continue;
-      rows.block<1, 3>(static_cast<Eigen::Index>(f), c) = (unturn * (w.position[j] - w.position[root])).transpose();
-      c += 3;
-    }
-    rows(static_cast<Eigen::Index>(f), c) = w.position[root].y();
-  }
-  Eigen::MatrixXd up((rows.rows() - 1) * factor + 1, cols);
-  for (Eigen::Index i = 0; i < up.rows(); ++i) {
-    const Eigen::Index lo = std::min<Eigen::Index>(i / factor, rows.rows() - 2);
-    const double t = static_cast<double>(i - lo * factor) / factor;
-    up.row(i) = (1 - t) * rows.row(lo) + t * rows.row(lo + 1);
-  }
-  return up;
-}
-
-// The path's time map and its residuals (below), from the local costs `cost` (n x m, infinite
-// outside the band) for one step pattern.
-PoseDtw pose_dtw_path(const Eigen::MatrixXd& cost, int factor, bool slope_limit) {
-  const Eigen::Index n = cost.rows(), m = cost.cols();
-  const double inf = std::numeric_limits<double>::infinity();
-  auto d = [&](Eigen::Index i, Eigen::Index j) { return cost(i, j); };
-  auto inside = [&](Eigen::Index i, Eigen::Index j) { return cost(i, j) < inf; };
-  // Sakoe and Chiba's symmetric pattern, each cell weighted so that every path's weights sum to
-  // n + m. slope_limit (their P = 1): from (i-1, j-1), or from (i-1, j-2) through (i, j-1), or from
-  // (i-2, j-1) through (i-1, j); the slope stays within 1/2..2, so a still passage (where every
-  // pairing costs about the same) cannot be crossed by a long run on one frame. Else (P = 0):
-  // from (i-1, j-1) weighted 2, (i-1, j) or (i, j-1) weighted 1.
-  Eigen::MatrixXd acc = Eigen::MatrixXd::Constant(n, m, inf);
-  acc(0, 0) = 2 * d(0, 0);
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = 0; j < m; ++j) {
-      if ((i == 0 && j == 0) || !inside(i, j)) continue;
-      const double c = d(i, j);
-      double best = i >= 1 && j >= 1 ? acc(i - 1, j - 1) + 2 * c : inf;
-      if (slope_limit) {
-        if (i >= 1 && j >= 2 && acc(i - 1, j - 2) < inf) best = std::min(best, acc(i - 1, j - 2) + 2 * d(i, j - 1) + c);
-        if (i >= 2 && j >= 1 && acc(i - 2, j - 1) < inf) best = std::min(best, acc(i - 2, j - 1) + 2 * d(i - 1, j) + c);
-      } else {
-        if (i >= 1) best = std::min(best, acc(i - 1, j) + c);
-        if (j >= 1) best = std::min(best, acc(i, j - 1) + c);
-      }
-      acc(i, j) = best;
-    }
-  // Back from the far corner; per row of a, the mean of the b rows paired with it.
-  std::vector<double> sum(static_cast<std::size_t>(n), 0), count(static_cast<std::size_t>(n), 0);
-  auto visit = [&](Eigen::Index i, Eigen::Index j) {
-    sum[static_cast<std::size_t>(i)] += static_cast<double>(j), count[static_cast<std::size_t>(i)] += 1;
-  };
-  Eigen::Index i = n - 1, j = m - 1;
-  visit(i, j);
-  while (i > 0 || j > 0) {
-    const double c = d(i, j), here = acc(i, j);
-    if (i >= 1 && j >= 1 && here == acc(i - 1, j - 1) + 2 * c) {
-      --i, --j;
-    } else if (!slope_limit) {
-      if (i >= 1 && here == acc(i - 1, j) + c) --i;
-      else --j;
-    } else if (j >= 2 && i >= 1 && here == acc(i - 1, j - 2) + 2 * d(i, j - 1) + c) {
-      visit(i, j - 1);
-      --i, j -= 2;
-    } else {
-      visit(i - 1, j);
-      i -= 2, --j;
-    }
-    visit(i, j);
-  }
-  PoseDtw out;
-  out.cost = acc(n - 1, m - 1) / static_cast<double>(n + m);  // metres per unit weight
-  // The map at a's own frames (every factor-th row), in frames of b.
-  std::vector<double> map;
-  for (Eigen::Index r0 = 0; r0 < n; r0 += factor)
-    map.push_back(sum[static_cast<std::size_t>(r0)] / count[static_cast<std::size_t>(r0)] / factor);
-  const std::size_t frames = map.size(), lo = frames / 10, hi = frames - frames / 10;
-  double sx = 0, sy = 0, sxx = 0, sxy = 0, k = 0;
-  for (std::size_t f = lo; f < hi; ++f) {
-    const double x = static_cast<double>(f);
-    sx += x, sy += map[f], sxx += x * x, sxy += x * map[f], k += 1;
-  }
-  const double s1 = (k * sxy - sx * sy) / (k * sxx - sx * sx), s0 = (sy - s1 * sx) / k;
-  std::vector<double> dev(frames);
-  for (std::size_t f = 0; f < frames; ++f) dev[f] = map[f] - (s0 + s1 * static_cast<double>(f));
-  double sq = 0, sq_step = 0;
-  for (std::size_t f = lo; f < hi; ++f) {
-    double mean = 0, c = 0;
-    for (std::size_t g = f >= 15 ? f - 15 : 0; g <= std::min(frames - 1, f + 15); ++g) mean += dev[g], c += 1;
-    sq += dev[f] * dev[f];
-    sq_step += std::pow(dev[f] - mean / c, 2);
-  }
-  out.residual = std::sqrt(sq / k);
-  out.in_step = std::sqrt(sq_step / k);
-  return out;
-}
-
-// Both step patterns (P = 0, P = 1) on the rows of a against b, in a Sakoe-Chiba band of
-// `band_frames` frames of b about the straight line between the corners.
-std::array<PoseDtw, 2> pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor, double band_frames) {
-  const Eigen::Index n = a.rows(), m = b.rows();
-  const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1), band = band_frames * factor;
-  Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(n, m, std::numeric_limits<double>::infinity());
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = 0; j < m; ++j)
-      if (std::abs(static_cast<double>(j) - static_cast<double>(i) * slope) <= band) cost(i, j) = (a.row(i) - b.row(j)).norm();
-  return {pose_dtw_path(cost, factor, false), pose_dtw_path(cost, factor, true)};
-}
-
-// The measure sees "closer" where there is a timing to find: on the synthetic pair (happy made
-// from natural by A, B, A, ... of 2 frames peaking at a third of each beat, knee 0.88), the
-// preset learned from it brings natural's residual down, against the same preset with amount 0.
-TEST(LearnData, PoseDtwSeesTheSyntheticPairsTiming) {
-  const Synthetic& s = synthetic();
-  ASSERT_TRUE(s.same.ok) << s.same.error;
-  constexpr int kUp = 4;
-  const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
-  StylePreset untimed = s.same.preset;
-  untimed.timing.amount_seconds = 0;
-  auto measure = [&](const StylePreset& p) {
-    const r::Motion m = apply_style(s.natural.skeleton, s.natural.motion, p, StyleOptions{}, nullptr);
-    return pose_dtw(heading_positions(s.natural.skeleton, m, kUp), happy, kUp, 30);
-  };
-  const std::array<PoseDtw, 2> timed = measure(s.same.preset), untimed_d = measure(untimed);
-  for (bool slope_limit : {false, true}) {
-    const PoseDtw &with = timed[slope_limit], &without = untimed_d[slope_limit];
-    std::printf("  synthetic natural -> happy, pose DTW P = %d (band 30): residual %.3f frames without the learned "
-                "timing, %.3f with it (%.2f frames, %s first); in-step %.3f -> %.3f\n",
-                slope_limit ? 1 : 0, without.residual, with.residual, s.same.preset.timing.amount_seconds * 30,
-                s.same.preset.timing.start_with_b ? "B" : "A", without.in_step, with.in_step);
-    if (slope_limit) {
-      // P = 0 wanders in the synthetic dance's still beats (runs of 7 frames on one frame) and
-      // sees little; P = 1 sees the generator's timing.
-      EXPECT_LT(with.residual, 0.75 * without.residual);
-      EXPECT_LT(with.in_step, 0.75 * without.in_step);
-    }
-  }
-}
-
 TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   const Bandai& s = bandai();
   if (!s.present) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
@@ -588,7 +583,9 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
         char what[80];
         std::snprintf(what, sizeof what, "all %c, %.1f frames, peak %.2f", letter, amount, peak);
         const std::vector<PoseDtw> d = measure(what, apply_time_warp(s.normal.motion, t));
-        if (letter == 'B') EXPECT_GT(d[1].residual, plain[1].residual) << what;
+        if (letter == 'B') {
+          EXPECT_GT(d[1].residual, plain[1].residual) << what;
+        }
         if (letter == 'A' && amount == 2.0) {
           for (int k : {0, 1}) EXPECT_LT(d[k].residual, plain[k].residual) << what;
           EXPECT_LT(d[1].in_step, plain[1].in_step) << what;
