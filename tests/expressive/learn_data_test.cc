@@ -202,23 +202,31 @@ Eigen::MatrixXd heading_positions(const r::Skeleton& s, const r::Motion& m, int 
   return up;
 }
 
-// The path's time map and its residuals (below), from the local costs `cost` (n x m, infinite
-// outside the band) for one step pattern.
-PoseDtw pose_dtw_path(const Eigen::MatrixXd& cost, int factor, bool slope_limit) {
-  const Eigen::Index n = cost.rows(), m = cost.cols();
+// Local costs in a band: row i of a against the b rows lo[i]..hi[i]; infinite outside (a P = 1
+// step may pass through a cell beside the band).
+struct BandCost {
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> cost;
+  std::vector<Eigen::Index> lo, hi;
+};
+
+// The path's time map and its residuals (below), from the local costs in a band, for one step
+// pattern.
+PoseDtw pose_dtw_path(const BandCost& band, int factor, bool slope_limit) {
+  const Eigen::Index n = band.cost.rows(), m = band.cost.cols();
   const double inf = std::numeric_limits<double>::infinity();
-  auto d = [&](Eigen::Index i, Eigen::Index j) { return cost(i, j); };
-  auto inside = [&](Eigen::Index i, Eigen::Index j) { return cost(i, j) < inf; };
+  const double* cost = band.cost.data();  // row-major: (i, j) at i m + j
+  auto d = [&](Eigen::Index i, Eigen::Index j) { return cost[i * m + j]; };
   // Sakoe and Chiba's symmetric pattern, each cell weighted so that every path's weights sum to
   // n + m. slope_limit (their P = 1): from (i-1, j-1), or from (i-1, j-2) through (i, j-1), or from
   // (i-2, j-1) through (i-1, j); the slope stays within 1/2..2, so a still passage (where every
   // pairing costs about the same) cannot be crossed by a long run on one frame. Else (P = 0):
-  // from (i-1, j-1) weighted 2, (i-1, j) or (i, j-1) weighted 1.
-  Eigen::MatrixXd acc = Eigen::MatrixXd::Constant(n, m, inf);
+  // from (i-1, j-1) weighted 2, (i-1, j) or (i, j-1) weighted 1. Cells outside the band: inf.
+  std::vector<double> acc_cells(static_cast<std::size_t>(n * m), inf);
+  auto acc = [&](Eigen::Index i, Eigen::Index j) -> double& { return acc_cells[static_cast<std::size_t>(i * m + j)]; };
   acc(0, 0) = 2 * d(0, 0);
   for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = 0; j < m; ++j) {
-      if ((i == 0 && j == 0) || !inside(i, j)) continue;
+    for (Eigen::Index j = band.lo[static_cast<std::size_t>(i)]; j <= band.hi[static_cast<std::size_t>(i)]; ++j) {
+      if (i == 0 && j == 0) continue;
       const double c = d(i, j);
       double best = i >= 1 && j >= 1 ? acc(i - 1, j - 1) + 2 * c : inf;
       if (slope_limit) {
@@ -285,11 +293,25 @@ PoseDtw pose_dtw_path(const Eigen::MatrixXd& cost, int factor, bool slope_limit)
 std::array<PoseDtw, 2> pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor, double band_frames) {
   const Eigen::Index n = a.rows(), m = b.rows();
   const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1), band = band_frames * factor;
-  Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(n, m, std::numeric_limits<double>::infinity());
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = 0; j < m; ++j)
-      if (std::abs(static_cast<double>(j) - static_cast<double>(i) * slope) <= band) cost(i, j) = (a.row(i) - b.row(j)).norm();
-  return {pose_dtw_path(cost, factor, false), pose_dtw_path(cost, factor, true)};
+  BandCost c;
+  c.cost.setConstant(n, m, std::numeric_limits<double>::infinity());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double mid = static_cast<double>(i) * slope;
+    c.lo.push_back(std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil(mid - band))));
+    c.hi.push_back(std::min<Eigen::Index>(m - 1, static_cast<Eigen::Index>(std::floor(mid + band))));
+  }
+  // |a_i - b_j|^2 = |a_i|^2 + |b_j|^2 - 2 a_i . b_j, by matrix products over blocks of 64 rows of a
+  // and the b rows their band spans.
+  const Eigen::VectorXd aa = a.rowwise().squaredNorm(), bb = b.rowwise().squaredNorm();
+  for (Eigen::Index i0 = 0; i0 < n; i0 += 64) {
+    const Eigen::Index rows = std::min<Eigen::Index>(64, n - i0);
+    const Eigen::Index j0 = c.lo[static_cast<std::size_t>(i0)], j1 = c.hi[static_cast<std::size_t>(i0 + rows - 1)];
+    const Eigen::MatrixXd dot = a.middleRows(i0, rows) * b.middleRows(j0, j1 - j0 + 1).transpose();
+    for (Eigen::Index i = i0; i < i0 + rows; ++i)
+      for (Eigen::Index j = c.lo[static_cast<std::size_t>(i)]; j <= c.hi[static_cast<std::size_t>(i)]; ++j)
+        c.cost(i, j) = std::sqrt(std::max(0.0, aa(i) + bb(j) - 2 * dot(i - i0, j - j0)));
+  }
+  return {pose_dtw_path(c, factor, false), pose_dtw_path(c, factor, true)};
 }
 
 TEST(LearnData, SyntheticPairGivesTheGeneratorsParameters) {
@@ -528,32 +550,44 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   }
   EXPECT_GT(by_knee[1].residual, learned[1].residual);
   // Every A/B warp the preset can hold: amounts 0.5 to 3 frames, either letter first, the peak
-  // early, at a third or mid-segment; posture and knee as learned. None comes closer than amount
-  // 0 by the in-step residual, and none by more than 0.1 frame by the residual (the synthetic
-  // pair's own timing takes 0.4 frame off it, PoseDtwSeesTheSyntheticPairsTiming).
+  // early, at a third or mid-segment. Timing alone: the normal take played by the warp apply_style
+  // makes (the learned preset's segments, TimingParams; checked below against apply_style's own
+  // warp for one of them), against the plain take. None comes closer than the plain take by the
+  // in-step residual or by P = 0, and none by more than 0.1 frame by P = 1's residual (the
+  // synthetic pair's own timing takes 0.4 frame off it, SyntheticPairGivesTheGeneratorsParameters).
+  StyleReport rep;
+  apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, &rep);
+  {
+    StylePreset p = s.learned.preset;
+    p.timing.amount_seconds = 2.0 / 30;
+    p.timing.start_with_b = true;
+    StyleReport warped;
+    apply_style(s.normal.skeleton, s.normal.motion, p, so, &warped);
+    EXPECT_EQ(warped.segments, rep.segments);
+    EXPECT_EQ(warped.warp, timing_warp(rep.segments, s.normal.motion.fps, p.timing));
+  }
   double least_residual = 1e300, least_in_step = 1e300;
   std::string least_residual_at, least_in_step_at;
   for (double peak : {0.2, 1.0 / 3, 0.5})
     for (bool b_first : {false, true})
       for (double amount : {0.5, 1.0, 1.5, 2.0, 2.5, 3.0}) {
-        StylePreset p = s.learned.preset;
-        p.timing.amount_seconds = amount / 30;
-        p.timing.start_with_b = b_first;
-        p.timing.peak_fraction = peak;
-        const r::Motion out = apply_style(s.normal.skeleton, s.normal.motion, p, so, nullptr);
-        ASSERT_EQ(out.frames, s.normal.motion.frames);
+        TimingParams t = s.learned.preset.timing;
+        t.amount_seconds = amount / 30;
+        t.start_with_b = b_first;
+        t.peak_fraction = peak;
         char what[80];
         std::snprintf(what, sizeof what, "%.1f frames, %s first, peak %.2f", amount, b_first ? "B" : "A", peak);
-        const std::vector<PoseDtw> d = measure(what, out);
-        EXPECT_GT(d[1].in_step, learned[1].in_step) << what;
-        EXPECT_GT(d[1].residual, learned[1].residual - 0.1) << what;
-        EXPECT_GT(d[0].residual, learned[0].residual) << what;  // P = 0: none closer at all
+        const std::vector<PoseDtw> d =
+            measure(what, apply_time_warp(s.normal.motion, timing_warp(rep.segments, s.normal.motion.fps, t)));
+        EXPECT_GT(d[1].in_step, plain[1].in_step) << what;
+        EXPECT_GT(d[1].residual, plain[1].residual - 0.1) << what;
+        EXPECT_GT(d[0].residual, plain[0].residual) << what;  // P = 0: none closer at all
         if (d[1].residual < least_residual) least_residual = d[1].residual, least_residual_at = what;
         if (d[1].in_step < least_in_step) least_in_step = d[1].in_step, least_in_step_at = what;
       }
-  std::printf("  P = 1: amount 0 gives residual %.3f, in-step %.3f frames; the least of any warp: residual "
-              "%.3f (%s), in-step %.3f (%s)\n",
-              learned[1].residual, learned[1].in_step, least_residual, least_residual_at.c_str(), least_in_step,
+  std::printf("  P = 1: the plain take gives residual %.3f, in-step %.3f frames; the least of any preset warp: "
+              "residual %.3f (%s), in-step %.3f (%s)\n",
+              plain[1].residual, plain[1].in_step, least_residual, least_residual_at.c_str(), least_in_step,
               least_in_step_at.c_str());
   // Beyond what a preset can hold: one letter on every segment (learn's knee read mostly B), made
   // from the two alternations (each segment's piece taken from the one that gives it that letter;
@@ -561,8 +595,6 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   // All A comes closer (by both step patterns, the in-step residual and the pose cost too); all
   // B, what the knee asked for, goes further. TimingParams holds only alternations, so no preset
   // can say "all A", and learn's knee read the other letter: it could not have found this.
-  StyleReport rep;
-  apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, &rep);
   double least_one_letter = 1e300;
   std::string least_one_letter_at;
   for (char letter : {'A', 'B'})
