@@ -516,8 +516,8 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   if (!s.present) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
   ASSERT_TRUE(s.learned.ok) << s.learned.error;
   constexpr int kUp = 4;
-  // Columns: P = 0 and P = 1, a band of 40 frames about the corners' line, which does not hold
-  // the path (checked: band 30 gives the same). The measure is P = 1 (column 1).
+  // Columns: P = 0 and P = 1, a band of 30 frames about the corners' line, which does not hold
+  // the path (checked: band 40 gives the same). The measure is P = 1 (column 1).
   const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
   StyleOptions so;
   so.euler_orders = bvh_euler_orders(s.normal.bvh);
@@ -529,14 +529,14 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   const std::array<std::vector<double>, 2> happy_knees = knees(s.happy.skeleton, s.happy.motion);
   auto measure = [&](const std::string& what, const r::Motion& m) {
     const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, m, kUp);
-    const std::array<PoseDtw, 2> d = pose_dtw(a, happy, kUp, 40);
+    const std::array<PoseDtw, 2> d = pose_dtw(a, happy, kUp, 30);
     const test::step_events::EventTiming ev = test::step_events::timing_against(knees(s.normal.skeleton, m), happy_knees);
     std::printf("  %-34s", what.c_str());
     for (const PoseDtw& x : d) std::printf("  %6.3f %6.3f %6.4f", x.residual, x.in_step, x.cost);
     std::printf("   %6.3f (%zu)\n", ev.residual_frames, ev.pairs);
     return std::vector<PoseDtw>(d.begin(), d.end());
   };
-  std::printf("  pose DTW vs happy, columns P=0 | P=1 (band 40): residual, in-step residual (frames), cost per unit "
+  std::printf("  pose DTW vs happy, columns P=0 | P=1 (band 30): residual, in-step residual (frames), cost per unit "
               "weight (m); knee bends' timing (frames RMS, bends paired)\n");
   const std::vector<PoseDtw> plain = measure("plain normal", s.normal.motion);
   const std::vector<PoseDtw> learned = measure(
@@ -545,8 +545,8 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
       measure("learn's measured knee warp", apply_time_warp(s.normal.motion, s.learned.report.warp));
   {
     const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, s.normal.motion, kUp);
-    const std::array<PoseDtw, 2> narrower = pose_dtw(a, happy, kUp, 30);
-    for (int k : {0, 1}) EXPECT_EQ(narrower[k].residual, plain[k].residual);  // the band does not hold the path
+    const std::array<PoseDtw, 2> wider = pose_dtw(a, happy, kUp, 40);
+    for (int k : {0, 1}) EXPECT_EQ(wider[k].residual, plain[k].residual);  // the band does not hold the path
   }
   EXPECT_GT(by_knee[1].residual, learned[1].residual);
   // Every A/B warp the preset can hold: amounts 0.5 to 3 frames, either letter first, the peak
