@@ -159,8 +159,8 @@ void expect_generator(const Learned& l) {
 }
 
 // Issue 15, the timing point on its own: can ANY preset warp bring the normal walk's timing
-// closer to the happy walk's? A second DTW, apart from learn's and from the one above: its own
-// code here (the symmetric step pattern with the diagonal step weighted 2), on another feature
+// closer to the happy walk's? A DTW apart from learn's (dtw.h) and from timing_against's below:
+// its own code here (Sakoe and Chiba's symmetric step patterns, P = 0 and P = 1), on another feature
 // (every joint's world position relative to the root, turned into the root's heading, metres,
 // from forward kinematics; plus the root's height), both takes upsampled x4 by linear
 // interpolation (quarter-frame resolution), a Sakoe-Chiba band about the straight line between
