@@ -38,7 +38,8 @@ struct EventTiming {
 
 // Both knees' angle curves of take a against take b's: pairs within 5 frames (a third of a step)
 // of each other once the durations' ratio is taken out.
-inline EventTiming timing_against(const std::array<std::vector<double>, 2>& a, const std::array<std::vector<double>, 2>& b) {
+inline EventTiming timing_against(const std::array<std::vector<double>, 2>& a,
+                                  const std::array<std::vector<double>, 2>& b) {
   const double ratio = static_cast<double>(b[0].size() - 1) / static_cast<double>(a[0].size() - 1);
   std::vector<std::pair<double, double>> pairs;
   for (std::size_t side = 0; side < 2; ++side) {

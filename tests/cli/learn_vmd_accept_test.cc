@@ -56,7 +56,8 @@ TEST(LearnVmd, WalkPresetBringsThePlayedNormalTowardsHappy) {
     std::printf("  on %s (%zu / %zu frames played):\n", model.empty() ? "the default skeleton" : model.c_str(),
                 plain.size(), target_take.size());
     lw::expect_closer("odoru", lw::features(plain, sk), lw::features(styled, sk), lw::features(target_take, sk));
-    const lw::EventTiming tp = lw::timing_against(plain, target_take, sk), ts = lw::timing_against(styled, target_take, sk);
+    const lw::EventTiming tp = lw::timing_against(plain, target_take, sk);
+    const lw::EventTiming ts = lw::timing_against(styled, target_take, sk);
     std::printf("    %-34s plain %8.3f  learned %8.3f frames RMS (%zu / %zu knee bends paired with happy's; the "
                 "preset has no timing)\n",
                 "timing of the knee bends", tp.residual_frames, ts.residual_frames, tp.pairs, ts.pairs);

@@ -45,7 +45,7 @@ namespace fs = std::filesystem;
 inline constexpr const char* kNormal = "bvh/bn1_walk_normal_001.bvh";
 inline constexpr const char* kHappy = "bvh/bn1_walk_happy_001.bvh";
 inline constexpr const char* kMiku = "MMD-Blender__blender_mmd_tools__hatsune_miku.pmx";  // PMX 2.0
-inline constexpr double kCmPerUnit = 8.0;  // MMD: 1 unit = 8 cm
+inline constexpr double kCmPerUnit = 8.0;                                                 // MMD: 1 unit = 8 cm
 inline constexpr double kDeg = 180.0 / 3.14159265358979323846;
 
 // Bone world positions of a played VMD: [frame][model bone], MMD units.
@@ -69,7 +69,8 @@ inline fs::path work_dir(const std::string& tag) {
 
 // `odoru learn normal happy -o preset`; the process's result (exit code and output).
 inline ProcessResult learn(const fs::path& normal, const fs::path& happy, const fs::path& preset) {
-  return run_program(odoru_bin(), {"learn", u8(normal), u8(happy), "-o", u8(preset), "--force"}, {{"LC_ALL", "C.UTF-8"}});
+  return run_program(odoru_bin(), {"learn", u8(normal), u8(happy), "-o", u8(preset), "--force"},
+                     {{"LC_ALL", "C.UTF-8"}});
 }
 
 // `odoru convert args... -o out`, the VMD it wrote read back (empty on failure, which it flags).

@@ -160,8 +160,8 @@ void expect_generator(const Learned& l) {
 
 // Issue 15, the timing point on its own: can ANY preset warp bring the normal walk's timing
 // closer to the happy walk's? A DTW apart from learn's (dtw.h) and from timing_against's below:
-// its own code here (Sakoe and Chiba's symmetric step patterns, P = 0 and P = 1), on another feature
-// (every joint's world position relative to the root, turned into the root's heading, metres,
+// its own code here (Sakoe and Chiba's symmetric step patterns, P = 0 and P = 1), on another
+// feature (every joint's world position relative to the root, turned into the root's heading, metres,
 // from forward kinematics; plus the root's height), both takes upsampled x4 by linear
 // interpolation (quarter-frame resolution), a Sakoe-Chiba band about the straight line between
 // the takes' corners. From its path: the time map of the normal's frames onto happy's, and
@@ -530,7 +530,8 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
   auto measure = [&](const std::string& what, const r::Motion& m) {
     const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, m, kUp);
     const std::array<PoseDtw, 2> d = pose_dtw(a, happy, kUp, 30);
-    const test::step_events::EventTiming ev = test::step_events::timing_against(knees(s.normal.skeleton, m), happy_knees);
+    const test::step_events::EventTiming ev =
+        test::step_events::timing_against(knees(s.normal.skeleton, m), happy_knees);
     std::printf("  %-34s", what.c_str());
     for (const PoseDtw& x : d) std::printf("  %6.3f %6.3f %6.4f", x.residual, x.in_step, x.cost);
     std::printf("   %6.3f (%zu)\n", ev.residual_frames, ev.pairs);

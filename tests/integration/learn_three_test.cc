@@ -36,9 +36,11 @@ lw::Positions play_in_three(const fs::path& model_path, const odoru::retarget::M
     for (const char* b : {"足", "ひざ", "足首", "腕", "ひじ", "手首"}) bones += std::string(",") + lr + b;
   three::Play p;
   EXPECT_TRUE(three::play(model_path, vmd, frames, p, "--bones " + bones)) << "node play.mjs on " << u8(vmd);
-  lw::Positions out(p.position.size(), std::vector<odoru::retarget::Vec3>(model.bones.size(), odoru::retarget::Vec3::Zero()));
+  lw::Positions out(p.position.size(),
+                    std::vector<odoru::retarget::Vec3>(model.bones.size(), odoru::retarget::Vec3::Zero()));
   for (std::size_t fr = 0; fr < p.position.size(); ++fr)
-    for (std::size_t c = 0; c < p.indices.size(); ++c) out[fr][static_cast<std::size_t>(p.indices[c])] = p.position[fr][c];
+    for (std::size_t c = 0; c < p.indices.size(); ++c)
+      out[fr][static_cast<std::size_t>(p.indices[c])] = p.position[fr][c];
   return out;
 }
 
@@ -86,10 +88,11 @@ TEST(LearnThree, WalkPresetBringsTheNormalTowardsHappyAsThreePlaysIt) {
                         tlo = lw::timing_against(learned.odoru, target.odoru, sk);
   const lw::EventTiming tpt = lw::timing_against(plain.three, target.three, sk),
                         tlt = lw::timing_against(learned.three, target.three, sk);
-  std::printf("    timing of the knee bends (frames RMS against happy's): odoru plain %.3f learned %.3f (%zu / %zu "
-              "paired); three plain %.3f learned %.3f (%zu / %zu)\n",
-              tpo.residual_frames, tlo.residual_frames, tpo.pairs, tlo.pairs, tpt.residual_frames, tlt.residual_frames,
-              tpt.pairs, tlt.pairs);
+  std::printf(
+      "    timing of the knee bends (frames RMS against happy's): odoru plain %.3f learned %.3f (%zu / %zu "
+      "paired); three plain %.3f learned %.3f (%zu / %zu)\n",
+      tpo.residual_frames, tlo.residual_frames, tpo.pairs, tlo.pairs, tpt.residual_frames, tlt.residual_frames,
+      tpt.pairs, tlt.pairs);
   EXPECT_GE(tpt.pairs, 10u);
   EXPECT_EQ(tlt.pairs, tpt.pairs);
   EXPECT_NEAR(tlt.residual_frames, tpt.residual_frames, 0.1);
