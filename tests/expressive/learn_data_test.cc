@@ -221,7 +221,10 @@ PoseDtw pose_dtw_path(const BandCost& band, int factor, bool slope_limit) {
   // (i-2, j-1) through (i-1, j); the slope stays within 1/2..2, so a still passage (where every
   // pairing costs about the same) cannot be crossed by a long run on one frame. Else (P = 0):
   // from (i-1, j-1) weighted 2, (i-1, j) or (i, j-1) weighted 1. Cells outside the band: inf.
-  std::vector<double> acc_cells(static_cast<std::size_t>(n * m), inf);
+  // One buffer for every call (5 MB for the walk pair): fresh pages each time cost more than the
+  // path itself under the sanitizers.
+  static thread_local std::vector<double> acc_cells;
+  acc_cells.assign(static_cast<std::size_t>(n * m), inf);
   auto acc = [&](Eigen::Index i, Eigen::Index j) -> double& { return acc_cells[static_cast<std::size_t>(i * m + j)]; };
   acc(0, 0) = 2 * d(0, 0);
   for (Eigen::Index i = 0; i < n; ++i)
@@ -293,8 +296,9 @@ PoseDtw pose_dtw_path(const BandCost& band, int factor, bool slope_limit) {
 std::array<PoseDtw, 2> pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor, double band_frames) {
   const Eigen::Index n = a.rows(), m = b.rows();
   const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1), band = band_frames * factor;
-  BandCost c;
+  static thread_local BandCost c;  // reused, as pose_dtw_path's buffer is
   c.cost.setConstant(n, m, std::numeric_limits<double>::infinity());
+  c.lo.clear(), c.hi.clear();
   for (Eigen::Index i = 0; i < n; ++i) {
     const double mid = static_cast<double>(i) * slope;
     c.lo.push_back(std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil(mid - band))));
