@@ -400,6 +400,16 @@ Keys place_keys(Converted& c, const rt::MmdSkeleton& target, const ConvertOption
   return k;
 }
 
+// The style line's timing: the segments' letters (the first 12), "A on every segment" for a
+// one-letter preset, or "kept" when the preset's amount is 0 (no warp, whatever the letters).
+std::string timing_said(const expressive::TimingParams& t, const std::string& letters) {
+  if (!(t.amount_seconds > 0)) return tr(msg::kTimingKept);
+  const std::string shown = letters.size() > 12 ? letters.substr(0, 12) + "..." : letters;
+  if (t.pattern == expressive::TimingPattern::kSame)
+    return fmt::format("{} ({})", tr(msg::kTimingAllSame, t.start_with_b ? 'B' : 'A'), shown);
+  return shown;
+}
+
 // The summary a user reads: what came in, how it was mapped, what went out.
 std::string summary(const Converted& c, const Keys& k, const fs::path& out, const rt::MmdSkeleton& target,
                     const ConvertOptions& o) {
@@ -420,7 +430,7 @@ std::string summary(const Converted& c, const Keys& k, const fs::path& out, cons
   const expressive::StyleReport& r = c.style_report;
   if (c.styled) {
     s += tr(msg::kStyleLine, c.preset.name, tr(c.preset.from_paper ? msg::kFromPaper : msg::kNotFromPaper), o.strength,
-            r.segments.size(), r.part, r.letters.size() > 12 ? r.letters.substr(0, 12) + "..." : r.letters, r.knee.ratio);
+            r.segments.size(), r.part, timing_said(c.preset.timing, r.letters), r.knee.ratio);
     if (c.preset.fix_feet && r.knee.ratio != 1.0)
       s += tr(msg::kFeetLine, r.feet.after.penetration_max_cm, r.feet.after.sliding_cm_per_s,
               r.feet.before.sliding_cm_per_s, r.feet.after.root_height_range_cm, r.feet.before.root_height_range_cm);

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <ctime>
@@ -37,6 +38,12 @@ std::string utc_now() {
 #endif
   return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}Z", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday, tm.tm_hour,
                      tm.tm_min, tm.tm_sec);
+}
+
+// The timing's pattern as the messages print it: "ABAB...", "BABA...", "A on every segment", ...
+std::string pattern_name(const ex::TimingParams& t) {
+  if (t.pattern == ex::TimingPattern::kSame) return tr(msg::kTimingAllSame, t.start_with_b ? 'B' : 'A');
+  return ex::timing_pattern_name(t);
 }
 
 double spread_of(const ex::LearnReport& rep, const char* key) {
@@ -80,14 +87,24 @@ f::Result<ex::StylePreset> learn_pair(const fs::path& natural, const fs::path& s
                        sty.value().motion.frames));
     if (rep.global.done)
       say("{}", tr(msg::kLearnAligned, rep.global.speed_ratio, rep.global.first, rep.global.last));
-    say("{}", tr(msg::kLearnTiming, rep.segments.size(), used, rep.letters, p.timing.amount_seconds,
-                       spread_of(rep, "amount_seconds"), rep.amount_frames, p.timing.peak_fraction,
-                       p.timing.start_with_b ? 'B' : 'A'));
+    // Step 5's (the knee's) reading: its fitted amount before the variance gate, its alternation.
+    say("{}", tr(msg::kLearnTiming, rep.segments.size(), used, rep.letters, rep.knee_amount_frames / rep.fps,
+                       spread_of(rep, "amount_seconds"), rep.knee_amount_frames, p.timing.peak_fraction,
+                       pattern_name(rep.knee_timing)));
     if (p.timing.amount_seconds == 0 && rep.median_amount_frames > 0 && rep.timing_explained < lo.min_timing_explained)
       say("{}", tr(msg::kLearnTimingNotApplied, 100 * rep.timing_explained, 100 * lo.min_timing_explained,
                    rep.median_amount_frames));
-    if (!rep.timing_confirmed)
-      say("{}", tr(msg::kLearnTimingNotConfirmed, rep.pose_gap_plain, rep.pose_gap_measured));
+    if (!rep.timing_candidates.empty()) {
+      if (rep.timing_confirmed)
+        say("{}", tr(msg::kLearnTimingByPose, pattern_name(p.timing), rep.amount_frames, p.timing.amount_seconds,
+                     rep.pose_gap_plain, rep.pose_gap_measured, rep.pose_gap_chosen, rep.timing_candidates.size()));
+      else
+        say("{}", tr(msg::kLearnTimingNoneCloser, rep.timing_candidates.size(), rep.pose_gap_plain,
+                     std::min_element(rep.timing_candidates.begin(), rep.timing_candidates.end(),
+                                      [](const auto& a, const auto& b) { return a.pose_gap < b.pose_gap; })
+                         ->pose_gap,
+                     rep.pose_gap_measured));
+    }
     say("{}", tr(msg::kLearnKnee, p.knee_ratio, spread_of(rep, "knee"), rep.bends.size()));
     say("{}", tr(msg::kLearnPosture, p.posture.up_down, spread_of(rep, "up_down"), p.posture.arm,
                        spread_of(rep, "arm"), rep.arm_bends, p.posture.lean, spread_of(rep, "lean"), p.posture.head,
@@ -132,7 +149,7 @@ int learn_files(const std::vector<fs::path>& takes, const fs::path& out, const L
     }
     const ex::StylePreset& p = preset;
     say("{}", tr(msg::kLearnWritten, f::path_utf8(out), p.name, p.timing.amount_seconds, p.timing.peak_fraction,
-                       p.timing.start_with_b ? 'B' : 'A', p.knee_ratio, p.posture.up_down, p.posture.arm,
+                       pattern_name(p.timing), p.knee_ratio, p.posture.up_down, p.posture.arm,
                        p.posture.lean, p.posture.head));
   }
   return 0;

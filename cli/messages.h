@@ -155,19 +155,13 @@ inline constexpr Text kLearnAligned{"  aligned first: the styled take lasts {:.3
                                     "  先に全体を対応付けました: スタイル付きの長さはナチュラルの {:.3f} 倍（測っただけで"
                                     "適用しません。テンポは変えません）。重なるのはナチュラルのフレーム {}..{}\n"};
 inline constexpr Text kLearnTiming{"  timing: {} segments ({} used) {}, amount {:.3f} s (spread {:.3f} s; {:.2f} frames), "
-                                   "peak at {:.2f} of the segment, start with {}\n",
+                                   "peak at {:.2f} of the segment, letters {}\n",
                                    "  タイミング: 区間 {}（使用 {}）{}、量 {:.3f} 秒（ばらつき {:.3f} 秒、{:.2f} フレーム）、"
-                                   "区間の {:.2f} の位置で最大、{} から始める\n"};
+                                   "区間の {:.2f} の位置で最大、並び {}\n"};
 inline constexpr Text kLearnTimingNotApplied{"  timing not applied: the best A/B alternation explains {:.0f} % of the measured "
                                              "warp (needs {:.0f} %); the segments' median amount was {:.2f} frames\n",
                                              "  タイミングは適用しません: A/B の交互の最良の当てはめでも測ったずれの {:.0f} % しか"
                                              "説明できません（{:.0f} % 必要）。区間の量の中央値は {:.2f} フレームでした\n"};
-inline constexpr Text kLearnTimingNotConfirmed{"  timing not applied: played by the knee's measured warp, the Natural's whole-body pose "
-                                               "moves from {:.4f} to {:.4f} away from the styled take (it must come closer): "
-                                               "the knee's shape differs, not the timing\n",
-                                               "  タイミングは適用しません: 膝で測ったずれで再生すると、ナチュラルの全身の姿勢とスタイル付き"
-                                               "との差が {:.4f} から {:.4f} になります（縮まる必要があります）。違うのは膝の形で、"
-                                               "タイミングではありません\n"};
 inline constexpr Text kLearnKnee{"  knee ratio {:.3f} (spread {:.3f}, {} bends)\n",
                                  "  膝の比 {:.3f}（ばらつき {:.3f}、曲げ {} 回）\n"};
 inline constexpr Text kLearnPosture{"  posture ratios: up-down {:.3f} (spread {:.3f}), arm {:.3f} (spread {:.3f}, {} elbow "
@@ -177,9 +171,9 @@ inline constexpr Text kLearnPosture{"  posture ratios: up-down {:.3f} (spread {:
 inline constexpr Text kLearnConsistency{"consistency over {} pairs (spread / size of the change; below 0.5 the pairs "
                                         "agree):{}\n",
                                         "{} 組の一致度（ばらつき / 変化の大きさ。0.5 未満なら各組が一致）:{}\n"};
-inline constexpr Text kLearnWritten{"{}: learned \"{}\": timing amount {:.3f} s, peak at {:.2f}, start with {}; knee "
+inline constexpr Text kLearnWritten{"{}: learned \"{}\": timing amount {:.3f} s, peak at {:.2f}, letters {}; knee "
                                     "ratio {:.3f}; up-down {:.3f}, arm {:.3f}, lean {:.3f}, head {:.3f}\n",
-                                    "{}: 「{}」を学習しました: タイミング量 {:.3f} 秒、{:.2f} の位置で最大、{} から始める; "
+                                    "{}: 「{}」を学習しました: タイミング量 {:.3f} 秒、{:.2f} の位置で最大、並び {}; "
                                     "膝の比 {:.3f}; 上下動 {:.3f}、腕 {:.3f}、背の傾き {:.3f}、頭 {:.3f}\n"};
 
 
@@ -312,6 +306,21 @@ inline constexpr Text kNoteNoLegsToScale{"no legs to measure: scale is 1:1 in me
                                          "測る脚がありません: 縮尺はメートルで 1:1 です"};
 inline constexpr Text kNoteNoCenter{"no センター on the model: the root translation goes on 下半身",
                                     "モデルにセンターがありません: 全体の移動は下半身に付けます"};
+// Issue 15 (session 7): the timing's letter pattern (one letter on every segment), chosen by the
+// whole body in learn's step 5b; convert says the pattern, or that the timing was kept.
+inline constexpr Text kTimingKept{"kept (amount 0)", "そのまま（量 0）"};
+inline constexpr Text kTimingAllSame{"{} on every segment", "全区間 {}"};
+inline constexpr Text kLearnTimingByPose{
+    "  timing chosen by the whole body: {} at {:.2f} frames ({:.3f} s); pose gap to the styled take {:.4f} as it is, "
+    "{:.4f} with the knee's measured warp, {:.4f} with the chosen timing ({} candidates tried)\n",
+    "  タイミングは全身で選びました: {} を {:.2f} フレーム（{:.3f} 秒）; スタイル付きとの姿勢の差はそのままで {:.4f}、"
+    "膝で測ったずれで {:.4f}、選んだタイミングで {:.4f}（候補 {} 個）\n"};
+inline constexpr Text kLearnTimingNoneCloser{
+    "  timing not applied: none of the {} candidate timings (both alternations, all A, all B, 0.5-3 frames) brings "
+    "the Natural's whole-body pose closer to the styled take than {:.4f} (the best gives {:.4f}; the knee's measured "
+    "warp {:.4f})\n",
+    "  タイミングは適用しません: 候補 {} 個（交互 2 通り、全区間 A、全区間 B、0.5-3 フレーム）のどれも、ナチュラルの"
+    "全身の姿勢をスタイル付きへ {:.4f} より近づけません（最良で {:.4f}、膝で測ったずれで {:.4f}）\n"};
 }  // namespace msg
 
 }  // namespace odoru::cli

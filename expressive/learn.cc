@@ -627,6 +627,7 @@ TimingParams choose_timing(const SegmentTimings& st, double fps, const LearnOpti
   // is not the style's timing (a walk's per-segment wobble): measured and reported, not applied.
   rep.timing_explained = rep.timing_rms_identity > 0
                              ? 1 - std::pow(rep.timing_rms_fit / rep.timing_rms_identity, 2) : 0.0;
+  rep.knee_amount_frames = rep.amount_frames;
   if (o.timing_fit != LearnOptions::TimingFit::kMedians && rep.timing_explained < o.min_timing_explained)
     rep.amount_frames = 0;
   rep.start_with_b = start_b;
@@ -638,11 +639,13 @@ TimingParams choose_timing(const SegmentTimings& st, double fps, const LearnOpti
 
 // Step 5b (see the top of learn.h): the whole body's pose gap to the styled take (mean over the
 // used segments' frames of the distance between role_pose_features rows, both on the Natural's
-// frames), for the Natural as it is, played by the measured per-segment warp, and played by the
-// preset's warp. The timing is dropped when the measured warp does not bring the body closer:
-// the knee's DTW then read a change of the knee's shape as timing.
-void confirm_timing_by_pose(const r::Skeleton& natural_skel, const r::Motion& natural, const r::Skeleton& styled_skel,
-                            const r::Motion& styled, double fps, TimingParams& timing, LearnReport& rep) {
+// frames) for the Natural as it is, played by the measured per-segment warp, and played by each
+// candidate timing: the knee-read alternation, the other alternation, all A and all B, each at the
+// knee-read amount (before step 5's variance gate) and at 0.5..3 frames, at the learned peak. The
+// closest candidate is kept when it is closer than the Natural as it is; otherwise the amount is
+// 0. The knee's reading is tried first and wins ties.
+void choose_timing_by_pose(const r::Skeleton& natural_skel, const r::Motion& natural, const r::Skeleton& styled_skel,
+                           const r::Motion& styled, double fps, TimingParams& timing, LearnReport& rep) {
   const std::vector<r::Role> roles = common_roles(natural_skel, styled_skel);
   const Eigen::MatrixXd target = role_pose_features(styled_skel, styled, roles);
   auto gap = [&](const r::Motion& m) {
@@ -658,11 +661,34 @@ void confirm_timing_by_pose(const r::Skeleton& natural_skel, const r::Motion& na
   rep.pose_gap_measured = gap(apply_time_warp(natural, rep.warp));
   rep.pose_gap_preset = timing.amount_seconds > 0 ? gap(apply_time_warp(natural, timing_warp(rep.segments, fps, timing)))
                                                   : rep.pose_gap_plain;
-  rep.timing_confirmed = rep.pose_gap_measured < rep.pose_gap_plain && rep.pose_gap_preset <= rep.pose_gap_plain;
-  if (!rep.timing_confirmed) {
-    timing.amount_seconds = 0;
-    rep.amount_frames = 0;
-  }
+  std::vector<double> amounts;  // frames
+  if (rep.knee_amount_frames > 0) amounts.push_back(rep.knee_amount_frames);
+  for (int half = 1; half <= 6; ++half) amounts.push_back(0.5 * half);
+  const std::pair<TimingPattern, bool> patterns[] = {{timing.pattern, timing.start_with_b},
+                                                     {TimingPattern::kAlternating, !timing.start_with_b},
+                                                     {TimingPattern::kSame, false},
+                                                     {TimingPattern::kSame, true}};
+  rep.timing_candidates.clear();
+  TimingParams best = timing;
+  best.amount_seconds = 0;
+  rep.pose_gap_chosen = rep.pose_gap_plain;
+  for (const auto& [pattern, start_b] : patterns)
+    for (double amount : amounts) {
+      TimingParams t = timing;
+      t.pattern = pattern;
+      t.start_with_b = start_b;
+      t.amount_seconds = std::clamp(amount / fps, 0.0, 1.0);
+      const double g = gap(apply_time_warp(natural, timing_warp(rep.segments, fps, t)));
+      rep.timing_candidates.push_back({t, g});
+      if (g < rep.pose_gap_chosen) {
+        rep.pose_gap_chosen = g;
+        best = t;
+      }
+    }
+  rep.timing_confirmed = best.amount_seconds > 0;
+  timing = best;
+  rep.amount_frames = best.amount_seconds * fps;
+  rep.start_with_b = best.start_with_b;
 }
 
 // The preset learn_style returns: the learned terms, the Natural's segmentation options, and an
@@ -774,7 +800,8 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
 
   // ---- 5. the timing parameters ----
   TimingParams timing = choose_timing(st, fps, o, rep);
-  if (o.confirm_timing_by_pose) confirm_timing_by_pose(natural_skel, natural, styled_skel, sty_motion, fps, timing, rep);
+  rep.knee_timing = timing;
+  if (o.confirm_timing_by_pose) choose_timing_by_pose(natural_skel, natural, styled_skel, sty_motion, fps, timing, rep);
 
   double sum = 0;
   for (const LearnBend& b : rep.bends) sum += b.ratio;
@@ -808,6 +835,8 @@ std::string style_to_json(const StylePreset& p) {
                  {"peak_fraction", p.timing.peak_fraction},
                  {"min_rate", p.timing.min_rate},
                  {"start_with", p.timing.start_with_b ? "B" : "A"}};
+  // The alternation is the default: written only when the letters are all the same.
+  if (p.timing.pattern == TimingPattern::kSame) j["timing"]["pattern"] = "same";
   j["knee"] = {{"ratio", p.knee_ratio}};
   j["feet"] = {{"fix", p.fix_feet}};
   // Issue 15's members only when they say something, so a preset without them writes as before.
@@ -871,12 +900,16 @@ StylePreset average_presets(std::span<const StylePreset> presets, const std::str
       consistency->emplace_back(t.key, sd / std::max(std::abs(mean - t.identity), floor));
     }
   }
-  std::size_t b = 0;
+  std::size_t b = 0, same = 0;
   for (const StylePreset& p : presets) {
     b += p.timing.start_with_b ? 1 : 0;
+    same += p.timing.pattern == TimingPattern::kSame ? 1 : 0;
     for (const auto& pair : p.provenance.pairs) out.provenance.pairs.push_back(pair);
   }
   out.timing.start_with_b = 2 * b == presets.size() ? presets.front().timing.start_with_b : 2 * b > presets.size();
+  out.timing.pattern = 2 * same == presets.size() ? presets.front().timing.pattern
+                       : 2 * same > presets.size() ? TimingPattern::kSame
+                                                   : TimingPattern::kAlternating;
   out.about = fmt::format(
       "Learned by odoru learn as the mean over {} pairs: timing amount {:.4f} s peaking at {:.3f}, starting with {}; "
       "knee ratio {:.4f}; posture ratios up-down {:.4f}, arm {:.4f}, lean {:.4f}, head {:.4f}.",

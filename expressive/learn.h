@@ -214,11 +214,19 @@ struct LearnReport {
   GlobalAlignment global;                 // step 0
   PostureRatios posture;                  // step 7
   std::size_t arm_bends = 0;              // elbow minima measured (both arms)
+  double knee_amount_frames = 0;          // step 5's fitted amount before its variance gate
+  TimingParams knee_timing;               // the timing as step 5 (the knee) left it, before 5b
   // Step 5b: the whole body's mean pose distance (role_pose_features units) to the styled take
-  // over the used segments: the Natural as it is, played by the measured per-segment warp, and by
-  // the preset's warp; false when the measured warp (or the preset's) does not bring it closer.
-  double pose_gap_plain = 0, pose_gap_measured = 0, pose_gap_preset = 0;
+  // over the used segments: the Natural as it is, played by the measured per-segment warp, by
+  // step 5's (knee-read) timing, and by the timing step 5b chose; confirmed: a candidate came
+  // closer than the Natural as it is (false: amount 0).
+  double pose_gap_plain = 0, pose_gap_measured = 0, pose_gap_preset = 0, pose_gap_chosen = 0;
   bool timing_confirmed = true;
+  struct TimingCandidate {
+    TimingParams timing;
+    double pose_gap = 0;
+  };
+  std::vector<TimingCandidate> timing_candidates;  // every one step 5b tried, in order
   // Spread of each term (standard deviation over segments, bends for knee and arm; amount in
   // seconds): "knee", "amount_seconds", "arm", "up_down", "lean", "head".
   std::vector<std::pair<std::string, double>> spread;

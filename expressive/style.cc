@@ -152,6 +152,12 @@ formats::Result<StylePreset> parse_style(std::string_view text) {
       else if (v == "B") p.timing.start_with_b = true;
       else e = "\"start_with\" must be \"A\" or \"B\"";
     }
+    if (e.empty() && t->contains("pattern")) {
+      const json& v = t->at("pattern");
+      if (v == "alternating") p.timing.pattern = TimingPattern::kAlternating;
+      else if (v == "same") p.timing.pattern = TimingPattern::kSame;
+      else e = "\"pattern\" must be \"alternating\" or \"same\"";
+    }
   }
   if (const json* k = section("knee"); k && e.empty()) {
     if (!k->is_object()) return style_error("\"knee\" must be an object");

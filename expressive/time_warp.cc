@@ -14,8 +14,14 @@ constexpr double kSlopeBound = 1.5;
 }  // namespace
 
 Filter filter_for(std::size_t k, const TimingParams& params) {
-  const bool a = (k % 2 == 0) != params.start_with_b;
+  const bool even = params.pattern == TimingPattern::kSame || k % 2 == 0;
+  const bool a = even != params.start_with_b;
   return a ? Filter::kA : Filter::kB;
+}
+
+const char* timing_pattern_name(const TimingParams& params) {
+  if (params.pattern == TimingPattern::kSame) return params.start_with_b ? "all B" : "all A";
+  return params.start_with_b ? "BABA..." : "ABAB...";
 }
 
 TimeWarp::TimeWarp(std::span<const Segment> segments, double fps, const TimingParams& params, double strength) {
@@ -59,8 +65,13 @@ void TimeWarp::build(std::span<const Segment> segments, double fps, const Timing
   }
   for (std::size_t k = 0; k < pieces_.size(); ++k) {
     const double sign = pieces_[k].filter == Filter::kA ? 1.0 : -1.0;  // of the attack
-    const double start = k == 0 ? rise_secant[k] : std::min(rise_secant[k], fall_secant[k - 1]);
-    const double end = k + 1 == pieces_.size() ? fall_secant[k] : std::min(fall_secant[k], rise_secant[k + 1]);
+    // Between two segments with the same letter the pieces' slopes have opposite signs: 0 there.
+    const bool same_before = k > 0 && pieces_[k - 1].filter == pieces_[k].filter;
+    const bool same_after = k + 1 < pieces_.size() && pieces_[k + 1].filter == pieces_[k].filter;
+    const double start = k == 0 ? rise_secant[k] : same_before ? 0.0 : std::min(rise_secant[k], fall_secant[k - 1]);
+    const double end = k + 1 == pieces_.size() ? fall_secant[k]
+                       : same_after            ? 0.0
+                                               : std::min(fall_secant[k], rise_secant[k + 1]);
     pieces_[k].start_slope = sign * start;
     pieces_[k].end_slope = -sign * end;
   }

@@ -6,8 +6,13 @@
 //     the input runs up to `amount` ahead, and the advance is paid back (w' < 1) before the end;
 //   B ("tame", held anticipation): gentle start, w' < 1: the first part plays slowly, the input
 //     falls up to `amount` behind and catches up (w' > 1) before the end.
-// Segments take A, B, A, B, ... from the first (or B, A, ... with start_with_b). This alternation
-// is what lets the warp be smooth: A ends slow and B starts slow, B ends fast and A starts fast.
+// Segments take A, B, A, B, ... from the first (or B, A, ... with start_with_b): the paper's
+// alternation, which lets the warp be smooth: A ends slow and B starts slow, B ends fast and A
+// starts fast. Or (issue 15, TimingPattern::kSame) one letter on every segment, A or B by
+// start_with_b: a walk whose every step has the same attack (Bandai's happy walk against its
+// normal one, learn_data_test). Where two segments with the same letter meet, the one ends
+// paying its advance back (A) while the other starts taking one, so the shared slope is 0 there:
+// w' = 1 at that boundary and w stays C1.
 //
 // Shape. Output frame t in segment [a, b] (length L = b - a frames), w(t) = t + d(t) with the
 // displacement d in input frames:
@@ -15,8 +20,8 @@
 //  - d peaks at +D (A) or -D (B) at t_p = a + peak_fraction * L, where d' = 0;
 //  - [a, t_p] and [t_p, b] are cubic Hermite pieces. The slope at a boundary is shared by the two
 //    segments meeting there (so w is C1 across it): its size is the smaller of the two pieces'
-//    secants D / length there, its sign that of the attack (A: +, B: -); at frame 0 and the last
-//    frame the piece's own secant. With every end slope between 0 and the piece's secant, |d'|
+//    secants D / length there, its sign that of the attack (A: +, B: -); 0 between two segments
+//    with the same letter; at frame 0 and the last frame the piece's own secant. With every end slope between 0 and the piece's secant, |d'|
 //    stays below 1.5 x the secant, so
 //  - w' >= min_rate everywhere: D is clamped per segment to (1 - min_rate) * (length of the
 //    segment's slow piece) / 1.5, which shortens the warp only on short segments (at the defaults
@@ -39,6 +44,11 @@ namespace odoru::expressive {
 enum class Filter : std::uint8_t { kA, kB };
 inline char filter_letter(Filter f) { return f == Filter::kA ? 'A' : 'B'; }
 
+// How the letters run over the segments: alternating from the first letter (the paper's), or the
+// same letter on every segment. Preset JSON: timing "pattern": "alternating" (the default, left
+// out when written) or "same".
+enum class TimingPattern : std::uint8_t { kAlternating, kSame };
+
 // The timing half of a style preset (a JSON preset fills it). Defaults: Happy. The paper reads
 // its amounts off hand-drawn curves and prints no numbers: 0.067 s is 2 frames at 30 fps (8 at
 // the paper's 120 fps), a visible snap on a beat of 0.4-0.5 s without turning the dance around.
@@ -46,8 +56,13 @@ struct TimingParams {
   double amount_seconds = 0.067;      // D: the largest advance (A) / delay (B), seconds
   double peak_fraction = 1.0 / 3.0;   // where in the segment D is reached: the "first part"
   double min_rate = 0.25;             // slowest playback allowed, input frames per output frame
-  bool start_with_b = false;          // letters B, A, B, ... instead of A, B, A, ...
+  bool start_with_b = false;          // letters B, A, B, ... instead of A, B, A, ... (kSame: all B)
+  TimingPattern pattern = TimingPattern::kAlternating;
 };
+
+// "ABAB...", "BABA...", "all A" or "all B": the pattern as messages print it (not translated: the
+// letters are the paper's names).
+const char* timing_pattern_name(const TimingParams& params);
 
 // The filter of segment k.
 Filter filter_for(std::size_t k, const TimingParams& params);

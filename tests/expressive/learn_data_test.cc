@@ -10,8 +10,10 @@
 //    method beside learn's);
 //  * the timing point on its own: a third DTW, written here (world positions, x4 upsampled, the
 //    slope-constrained step pattern), over every A/B warp a preset can hold (0.5 to 3 frames,
-//    either letter first, three peak positions): none brings the walk's timing closer to happy,
-//    while the same measure sees the synthetic pair's timing;
+//    either letter first, three peak positions): no alternation brings the walk's timing closer
+//    to happy, one letter on every segment (a preset's "pattern": "same") all A does, all B does
+//    not; learn keeps the timing (amount 0) there; the same measure sees the synthetic pair's
+//    timing;
 //  * a preset learned from one pair applied to every other capture family keeps the frame count
 //    and every segment boundary frame exactly;
 //  * several pairs averaged, with their consistency.
@@ -515,7 +517,7 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
   EXPECT_LT(to.cost_per_step, tn.cost_per_step);  // the pose as a whole is closer after DTW
 }
 
-TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
+TEST(LearnData, BandaiWalkTimingCloserOnlyWithOneLetterOnEverySegment) {
   const Bandai& s = bandai();
   if (!s.present) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
   ASSERT_TRUE(s.learned.ok) << s.learned.error;
@@ -594,42 +596,38 @@ TEST(LearnData, BandaiWalkNoPresetWarpBringsTheTimingCloser) {
               "residual %.3f (%s), in-step %.3f (%s)\n",
               plain[1].residual, plain[1].in_step, least_residual, least_residual_at.c_str(), least_in_step,
               least_in_step_at.c_str());
-  // Beyond what a preset can hold: one letter on every segment (learn's knee read mostly B), made
-  // from the two alternations (each segment's piece taken from the one that gives it that letter;
-  // the boundaries stay in place, the slope jumps there). Timing alone, against the plain take.
-  // All A comes closer (by both step patterns, the in-step residual and the pose cost too); all
-  // B, what the knee asked for, goes further. TimingParams holds only alternations, so no preset
-  // can say "all A", and learn's knee read the other letter: it could not have found this.
+  // One letter on every segment (TimingPattern::kSame, a preset's "pattern": "same", read from its
+  // JSON here): all A, mid-segment peak, 1 and 2 frames, comes closer by both step patterns and
+  // the in-step residual; all B, what the knee asked for, goes further by P = 1 at every amount
+  // and peak. learn's step 5b (frame by frame against the aligned happy take) finds none closer
+  // and keeps the timing (amount 0), asserted: it does not choose this.
+  EXPECT_EQ(s.learned.preset.timing.amount_seconds, 0.0);
   double least_one_letter = 1e300;
   std::string least_one_letter_at;
   for (char letter : {'A', 'B'})
     for (double peak : {0.2, 1.0 / 3, 0.5})
       for (double amount : {1.0, 2.0, 3.0}) {
-        TimingParams first, second;
-        first.amount_seconds = second.amount_seconds = amount / 30;
-        first.peak_fraction = second.peak_fraction = peak;
-        first.start_with_b = letter == 'B';   // the even segments' letter
-        second.start_with_b = letter == 'A';  // the odd segments': the other alternation's
-        const std::vector<double> even = timing_warp(rep.segments, s.normal.motion.fps, first);
-        const std::vector<double> odd = timing_warp(rep.segments, s.normal.motion.fps, second);
-        std::vector<double> t(s.normal.motion.frames);
-        for (std::size_t f = 0; f < t.size(); ++f) t[f] = static_cast<double>(f);
-        for (std::size_t k = 0; k < rep.segments.size(); ++k)
-          for (int f = rep.segments[k].first; f <= rep.segments[k].last; ++f)
-            t[static_cast<std::size_t>(f)] = (k % 2 == 0 ? even : odd)[static_cast<std::size_t>(f)];
+        char json[200];
+        std::snprintf(json, sizeof json,
+                      R"({"name": "one", "timing": {"amount_seconds": %.17g, "peak_fraction": %.17g, )"
+                      R"("start_with": "%c", "pattern": "same"}})",
+                      amount / 30, peak, letter);
+        const auto one = parse_style(json);
+        ASSERT_TRUE(one.ok()) << json;
+        const std::vector<double> t = timing_warp(rep.segments, s.normal.motion.fps, one.value().timing);
         char what[80];
         std::snprintf(what, sizeof what, "all %c, %.1f frames, peak %.2f", letter, amount, peak);
         const std::vector<PoseDtw> d = measure(what, apply_time_warp(s.normal.motion, t));
         if (letter == 'B') {
           EXPECT_GT(d[1].residual, plain[1].residual) << what;
         }
-        if (letter == 'A' && amount == 2.0) {
+        if (letter == 'A' && peak == 0.5 && amount < 3) {
           for (int k : {0, 1}) EXPECT_LT(d[k].residual, plain[k].residual) << what;
           EXPECT_LT(d[1].in_step, plain[1].in_step) << what;
         }
         if (d[1].residual < least_one_letter) least_one_letter = d[1].residual, least_one_letter_at = what;
       }
-  std::printf("  P = 1, one letter on every segment (not a preset): plain %.3f, the least %.3f (%s)\n",
+  std::printf("  P = 1, one letter on every segment: plain %.3f, the least %.3f (%s)\n",
               plain[1].residual, least_one_letter, least_one_letter_at.c_str());
 }
 

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "expressive/dtw.h"
+#include "expressive/learn.h"
 #include "expressive/segments.h"
 #include "expressive/style.h"
 #include "expressive/time_warp.h"
@@ -691,6 +692,65 @@ TEST(timing_test, perfume_segments_warp_and_dtw) {
   EXPECT_LE(worst_everywhere, 1.2);
   EXPECT_EQ(matched, checked);
   EXPECT_GT(checked, static_cast<int>(seg.size()) / 2);
+}
+
+
+// Issue 15: one letter on every segment (TimingPattern::kSame). The same segments as above; by
+// hand: D = min(2.01, 0.75 x (slow piece) / 1.5), slow piece 2L/3 for A (clamp L/3), L/3 for B
+// (clamp L/6). Where two segments of one letter meet the shared slope is 0 (w' = 1), so the warp
+// stays C1 and monotone; boundaries exact. The preset's JSON says "pattern": "same".
+TEST(timing_test, one_letter_on_every_segment_by_hand) {
+  const std::vector<Segment> seg = segments_from_boundaries(std::vector<int>{14, 28, 60, 66, 70}, 101);
+  const double lengths[6] = {14, 14, 32, 6, 4, 30};
+  for (bool b : {false, true}) {
+    TimingParams params;  // 2.01 frames, peak 1/3
+    params.pattern = TimingPattern::kSame;
+    params.start_with_b = b;
+    EXPECT_STREQ(timing_pattern_name(params), b ? "all B" : "all A");
+    const TimeWarp warp(seg, 30.0, params);
+    const std::vector<double> in = warp.input_times();
+    ASSERT_EQ(in.size(), 101u);
+    double worst_jump = 0, min_slope = 1e300;
+    for (std::size_t k = 0; k < seg.size(); ++k) {
+      const Segment& s = seg[k];
+      const TimeWarp::Piece& p = warp.pieces()[k];
+      EXPECT_EQ(p.filter, b ? Filter::kB : Filter::kA) << k;
+      EXPECT_NEAR(p.amount, std::min(2.01, lengths[k] / (b ? 6.0 : 3.0)), 1e-12) << k;
+      EXPECT_EQ(in[static_cast<std::size_t>(s.first)], static_cast<double>(s.first));
+      EXPECT_EQ(in[static_cast<std::size_t>(s.last)], static_cast<double>(s.last));
+      const double tp = s.first + s.length() / 3.0;
+      EXPECT_NEAR(warp(tp) - tp, (b ? -1 : 1) * p.amount, 1e-9) << k;
+      // Inside the segment the input is ahead all the way (A) or behind (B).
+      for (double t = s.first + 0.25; t < s.last; t += 0.25) EXPECT_TRUE(b ? warp(t) < t : warp(t) > t) << k << " " << t;
+      if (k > 0) {
+        EXPECT_NEAR(left_slope(warp, s.first), 1.0, 1e-3) << k;
+        EXPECT_NEAR(right_slope(warp, s.first), 1.0, 1e-3) << k;
+        worst_jump = std::max(worst_jump, std::abs(left_slope(warp, s.first) - right_slope(warp, s.first)));
+      }
+    }
+    for (double t = 0.001; t < 100; t += 0.001) min_slope = std::min(min_slope, (warp(t + 0.0005) - warp(t - 0.0005)) / 0.001);
+    std::printf("  all %c: amounts %.3f %.3f %.3f %.3f %.3f %.3f frames; slowest rate %.3f; worst boundary slope "
+                "jump %.2e\n",
+                b ? 'B' : 'A', warp.pieces()[0].amount, warp.pieces()[1].amount, warp.pieces()[2].amount,
+                warp.pieces()[3].amount, warp.pieces()[4].amount, warp.pieces()[5].amount, min_slope, worst_jump);
+    EXPECT_GE(min_slope, params.min_rate - 1e-6);
+    EXPECT_LT(worst_jump, 1e-4);
+    for (double t = 0.25; t < 100; t += 0.5)
+      EXPECT_NEAR(warp.slope(t), (warp(t + 1e-6) - warp(t - 1e-6)) / 2e-6, 1e-5) << t;
+  }
+  // The preset's JSON: "pattern" read, written only when "same", a wrong value refused.
+  const auto same = parse_style(R"({"name": "w", "timing": {"start_with": "B", "pattern": "same"}})");
+  ASSERT_TRUE(same.ok());
+  EXPECT_EQ(same.value().timing.pattern, TimingPattern::kSame);
+  EXPECT_TRUE(same.value().timing.start_with_b);
+  EXPECT_NE(style_to_json(same.value()).find(R"("pattern": "same")"), std::string::npos);
+  const auto alt = parse_style(R"({"name": "w", "timing": {"pattern": "alternating"}})");
+  ASSERT_TRUE(alt.ok());
+  EXPECT_EQ(alt.value().timing.pattern, TimingPattern::kAlternating);
+  EXPECT_EQ(style_to_json(alt.value()).find("pattern"), std::string::npos);
+  const auto wrong = parse_style(R"({"name": "w", "timing": {"pattern": "ABBA"}})");
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.error().what.find("pattern"), std::string::npos);
 }
 
 }  // namespace
