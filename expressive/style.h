@@ -8,7 +8,10 @@
 //                                                 whose Weight Effort cuts the segments: "paper"
 //                                                 is gamma = 1 on the right hip, knee, ankle
 //    "segments": {"low_quantile", "window_seconds", "min_rise", "min_seconds"},
-//    "timing": {"amount_seconds", "peak_fraction", "min_rate", "start_with": "A" | "B"},
+//    "timing": {"amount_seconds", "peak_fraction", "min_rate", "start_with": "A" | "B",
+//               "pattern": "alternating" | "same"},  letters A, B, A, ... from start_with (the
+//                                                 paper's; the default, not written), or
+//                                                 start_with on every segment (issue 15)
 //    "knee": {"ratio"},                            interior knee angle x ratio at each bend
 //    "feet": {"fix": true | false},
 //    "posture": {"up_down", "arm", "lean", "head"},  ratios of posture.h (issue 15); 1 each
@@ -23,7 +26,7 @@
 //
 // The filter, on a canonical motion at its own frame rate (the product runs it at 30 fps):
 //  1. Weight Effort W of the chosen part, segments at its minima (snapped to the beat grid
-//     with a BPM), letters A, B, A, ...;
+//     with a BPM), letters A, B, A, ... (or one letter on every segment);
 //  2. the timing warp (time_warp.h) on every joint: boundary frames never move, so the frame
 //     count and the song's tempo are kept exactly;
 //  3. the knee filter (knee_filter.h) on the warped motion;
