@@ -627,6 +627,21 @@ TEST(LearnData, BandaiWalkTimingCloserOnlyWithOneLetterOnEverySegment) {
         }
         if (d[1].residual < least_one_letter) least_one_letter = d[1].residual, least_one_letter_at = what;
       }
+  // The whole learned preset (knee, feet, posture) as learn wrote it: its timing is kept, so its
+  // output's timing stays within 0.02 frame of the plain take's by both step patterns (the knee
+  // and posture move it that little); the same preset with A on every segment, 1 frame, peak
+  // 0.5 (what the preset format can now hold, not what learn chose) comes closer by both.
+  for (int k : {0, 1}) EXPECT_NEAR(learned[k].residual, plain[k].residual, 0.02);
+  {
+    StylePreset all_a = s.learned.preset;
+    all_a.timing.amount_seconds = 1.0 / 30;
+    all_a.timing.peak_fraction = 0.5;
+    all_a.timing.pattern = TimingPattern::kSame;
+    all_a.timing.start_with_b = false;
+    const std::vector<PoseDtw> d =
+        measure("learned preset, all A 1 frame", apply_style(s.normal.skeleton, s.normal.motion, all_a, so, nullptr));
+    for (int k : {0, 1}) EXPECT_LT(d[k].residual, plain[k].residual) << k;
+  }
   std::printf("  P = 1, one letter on every segment: plain %.3f, the least %.3f (%s)\n",
               plain[1].residual, least_one_letter, least_one_letter_at.c_str());
 }
