@@ -21,8 +21,8 @@
 //  - [a, t_p] and [t_p, b] are cubic Hermite pieces. The slope at a boundary is shared by the two
 //    segments meeting there (so w is C1 across it): its size is the smaller of the two pieces'
 //    secants D / length there, its sign that of the attack (A: +, B: -); 0 between two segments
-//    with the same letter; at frame 0 and the last frame the piece's own secant. With every end slope between 0 and the piece's secant, |d'|
-//    stays below 1.5 x the secant, so
+//    with the same letter; at frame 0 and the last frame the piece's own secant. With every end
+//    slope between 0 and the piece's secant, |d'| stays below 1.5 x the secant, so
 //  - w' >= min_rate everywhere: D is clamped per segment to (1 - min_rate) * (length of the
 //    segment's slow piece) / 1.5, which shortens the warp only on short segments (at the defaults
 //    and 30 fps, the full 2 frames need 12 frames in a B segment, 6 in an A segment; D = L / 6 and

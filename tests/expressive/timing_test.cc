@@ -721,14 +721,16 @@ TEST(timing_test, one_letter_on_every_segment_by_hand) {
       const double tp = s.first + s.length() / 3.0;
       EXPECT_NEAR(warp(tp) - tp, (b ? -1 : 1) * p.amount, 1e-9) << k;
       // Inside the segment the input is ahead all the way (A) or behind (B).
-      for (double t = s.first + 0.25; t < s.last; t += 0.25) EXPECT_TRUE(b ? warp(t) < t : warp(t) > t) << k << " " << t;
+      for (double t = s.first + 0.25; t < s.last; t += 0.25)
+        EXPECT_TRUE(b ? warp(t) < t : warp(t) > t) << k << " " << t;
       if (k > 0) {
         EXPECT_NEAR(left_slope(warp, s.first), 1.0, 1e-3) << k;
         EXPECT_NEAR(right_slope(warp, s.first), 1.0, 1e-3) << k;
         worst_jump = std::max(worst_jump, std::abs(left_slope(warp, s.first) - right_slope(warp, s.first)));
       }
     }
-    for (double t = 0.001; t < 100; t += 0.001) min_slope = std::min(min_slope, (warp(t + 0.0005) - warp(t - 0.0005)) / 0.001);
+    for (double t = 0.001; t < 100; t += 0.001)
+      min_slope = std::min(min_slope, (warp(t + 0.0005) - warp(t - 0.0005)) / 0.001);
     std::printf("  all %c: amounts %.3f %.3f %.3f %.3f %.3f %.3f frames; slowest rate %.3f; worst boundary slope "
                 "jump %.2e\n",
                 b ? 'B' : 'A', warp.pieces()[0].amount, warp.pieces()[1].amount, warp.pieces()[2].amount,
