@@ -54,14 +54,20 @@
 //     takes the first segment's letter. Segments whose knee hardly moves (range below
 //     `min_range_deg` in either take) cannot be aligned: their warp is the identity and they are
 //     left out of the fits (`used` false, letter by alternation).
-//  5b. (issue 15) The whole body confirms the timing: the paper reads timing off the right knee
+//  5b. (issue 15) The whole body chooses the timing: the paper reads timing off the right knee
 //     alone, and a styled knee of another shape (a bouncier walk's) reads as timing there. The
-//     Natural played by the measured per-segment warp must come closer to the (aligned) styled
-//     take in the whole body's pose (role_pose_features of every joint both have but the hips,
-//     mean row distance over the used segments' frames) than the Natural as it is, and so must
-//     the Natural played by the preset's warp; otherwise the amount is 0 (reported, not applied).
-//     Figures (learn_data_test): on Bandai's walk pair the knee's warp takes the body further
-//     away; on the ground truth it brings it closer.
+//     gap: the whole body's pose distance to the (aligned) styled take (role_pose_features of
+//     every joint both have but the hips, mean row distance over the used segments' frames,
+//     frame by frame). Candidates: the knee-read alternation (step 5's first letter), the other
+//     alternation, the same letter on every segment, A and B (TimingPattern::kSame), each at
+//     step 5's fitted amount (before its variance gate) and at 0.5, 1, ..., 3 frames, all at
+//     step 5's peak: 28 warps (24 when the fit's amount is 0). The closest wins if it brings the
+//     Natural closer than it is (the knee's reading is tried first, so it wins ties); otherwise
+//     the amount is 0 (reported, not applied). Figures (learn_data_test, cli_test): on the
+//     ground truth the knee's alternation, A first, at 2.00 frames (gap 0.5103 -> 0.4344); on
+//     Bandai's walk pair none (plain 1.2266, the best candidate 1.2296, the knee's measured warp
+//     1.2864), though A on every segment brings the walk's timing closer by the tests' own
+//     whole-body DTW: this gap leans to B there.
 //  6. The knee ratio (section 3): after time alignment (the Styled angle read at the Styled time
 //     whose w is the Natural frame, linear between frames), the mean over both knees' Natural
 //     minima (find_extrema with `hysteresis_deg`, interior angle <= `bend_max_deg`) of
