@@ -8,15 +8,25 @@
 //    the takes themselves (knee angle at the bends, up-down range, elbow angle at the bends, lean,
 //    head height) and the timing by a plain DTW (dtw.h, no upsampling, no smoothing: a second
 //    method beside learn's);
+//  * the timing point on its own: a third DTW, written here (world positions, x4 upsampled, the
+//    slope-constrained step pattern), over every A/B warp a preset can hold (0.5 to 3 frames,
+//    either letter first, three peak positions): no alternation brings the walk's timing closer
+//    to happy, one letter on every segment (a preset's "pattern": "same") all A does, all B does
+//    not; learn keeps the timing (amount 0) there; the same measure sees the synthetic pair's
+//    timing;
 //  * a preset learned from one pair applied to every other capture family keeps the frame count
 //    and every segment boundary frame exactly;
 //  * several pairs averaged, with their consistency.
 // One fixture computes each learned result once; the tests measure it many ways.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -28,6 +38,7 @@
 #include "expressive/posture.h"
 #include "expressive/style.h"
 #include "expressive/time_warp.h"
+#include "step_events.h"
 #include "takes.h"
 #include "test_data.h"
 
@@ -149,12 +160,197 @@ void expect_generator(const Learned& l) {
   EXPECT_NEAR(p.posture.head, 1, 0.1);
 }
 
+// Issue 15, the timing point on its own: can ANY preset warp bring the normal walk's timing
+// closer to the happy walk's? A DTW apart from learn's (dtw.h) and from timing_against's below:
+// its own code here (Sakoe and Chiba's symmetric step patterns, P = 0 and P = 1), on another
+// feature (every joint's world position relative to the root, turned into the root's heading, metres,
+// from forward kinematics; plus the root's height), both takes upsampled x4 by linear
+// interpolation (quarter-frame resolution), a Sakoe-Chiba band about the straight line between
+// the takes' corners. From its path: the time map of the normal's frames onto happy's, and
+//  * residual: RMS of the map about its least-squares line over the middle 80 % (what is left
+//    when the overall speed and start are taken out), frames;
+//  * in-step residual: the same after also removing a centred 1 s moving mean of it (the slow
+//    drift a per-segment warp cannot follow), frames: the timing inside the steps.
+struct PoseDtw {
+  double residual = 0, in_step = 0, cost = 0;
+};
+
+Eigen::MatrixXd heading_positions(const r::Skeleton& s, const r::Motion& m, int factor) {
+  int root = 0;
+  for (std::size_t j = 0; j < s.joints.size(); ++j)
+    if (s.joints[j].parent < 0) { root = static_cast<int>(j); break; }
+  const Eigen::Index cols = static_cast<Eigen::Index>(3 * (s.joints.size() - 1) + 1);
+  Eigen::MatrixXd rows(static_cast<Eigen::Index>(m.frames), cols);
+  r::WorldFrame w;
+  for (std::size_t f = 0; f < m.frames; ++f) {
+    r::forward_kinematics(s, m, f, w);
+    const r::Vec3 fwd = w.rotation[root] * r::Vec3::UnitZ();
+    const double yaw = std::atan2(fwd.x(), fwd.z());
+    const Eigen::Matrix3d unturn = Eigen::AngleAxisd(-yaw, r::Vec3::UnitY()).toRotationMatrix();
+    Eigen::Index c = 0;
+    for (std::size_t j = 0; j < s.joints.size(); ++j) {
+      if (static_cast<int>(j) == root) continue;
+      rows.block<1, 3>(static_cast<Eigen::Index>(f), c) = (unturn * (w.position[j] - w.position[root])).transpose();
+      c += 3;
+    }
+    rows(static_cast<Eigen::Index>(f), c) = w.position[root].y();
+  }
+  Eigen::MatrixXd up((rows.rows() - 1) * factor + 1, cols);
+  for (Eigen::Index i = 0; i < up.rows(); ++i) {
+    const Eigen::Index lo = std::min<Eigen::Index>(i / factor, rows.rows() - 2);
+    const double t = static_cast<double>(i - lo * factor) / factor;
+    up.row(i) = (1 - t) * rows.row(lo) + t * rows.row(lo + 1);
+  }
+  return up;
+}
+
+// Local costs in a band: row i of a against the b rows lo[i]..hi[i]; infinite outside (a P = 1
+// step may pass through a cell beside the band).
+struct BandCost {
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> cost;
+  std::vector<Eigen::Index> lo, hi;
+};
+
+// The path's time map and its residuals (below), from the local costs in a band, for one step
+// pattern.
+PoseDtw pose_dtw_path(const BandCost& band, int factor, bool slope_limit) {
+  const Eigen::Index n = band.cost.rows(), m = band.cost.cols();
+  const double inf = std::numeric_limits<double>::infinity();
+  const double* cost = band.cost.data();  // row-major: (i, j) at i m + j
+  auto d = [&](Eigen::Index i, Eigen::Index j) { return cost[i * m + j]; };
+  // Sakoe and Chiba's symmetric pattern, each cell weighted so that every path's weights sum to
+  // n + m. slope_limit (their P = 1): from (i-1, j-1), or from (i-1, j-2) through (i, j-1), or from
+  // (i-2, j-1) through (i-1, j); the slope stays within 1/2..2, so a still passage (where every
+  // pairing costs about the same) cannot be crossed by a long run on one frame. Else (P = 0):
+  // from (i-1, j-1) weighted 2, (i-1, j) or (i, j-1) weighted 1. Cells outside the band: inf.
+  // One buffer for every call (5 MB for the walk pair): fresh pages each time cost more than the
+  // path itself under the sanitizers.
+  static thread_local std::vector<double> acc_cells;
+  acc_cells.assign(static_cast<std::size_t>(n * m), inf);
+  auto acc = [&](Eigen::Index i, Eigen::Index j) -> double& { return acc_cells[static_cast<std::size_t>(i * m + j)]; };
+  acc(0, 0) = 2 * d(0, 0);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = band.lo[static_cast<std::size_t>(i)]; j <= band.hi[static_cast<std::size_t>(i)]; ++j) {
+      if (i == 0 && j == 0) continue;
+      const double c = d(i, j);
+      double best = i >= 1 && j >= 1 ? acc(i - 1, j - 1) + 2 * c : inf;
+      if (slope_limit) {
+        if (i >= 1 && j >= 2 && acc(i - 1, j - 2) < inf) best = std::min(best, acc(i - 1, j - 2) + 2 * d(i, j - 1) + c);
+        if (i >= 2 && j >= 1 && acc(i - 2, j - 1) < inf) best = std::min(best, acc(i - 2, j - 1) + 2 * d(i - 1, j) + c);
+      } else {
+        if (i >= 1) best = std::min(best, acc(i - 1, j) + c);
+        if (j >= 1) best = std::min(best, acc(i, j - 1) + c);
+      }
+      acc(i, j) = best;
+    }
+  // Back from the far corner; per row of a, the mean of the b rows paired with it.
+  std::vector<double> sum(static_cast<std::size_t>(n), 0), count(static_cast<std::size_t>(n), 0);
+  auto visit = [&](Eigen::Index i, Eigen::Index j) {
+    sum[static_cast<std::size_t>(i)] += static_cast<double>(j), count[static_cast<std::size_t>(i)] += 1;
+  };
+  Eigen::Index i = n - 1, j = m - 1;
+  visit(i, j);
+  while (i > 0 || j > 0) {
+    const double c = d(i, j), here = acc(i, j);
+    if (i >= 1 && j >= 1 && here == acc(i - 1, j - 1) + 2 * c) {
+      --i, --j;
+    } else if (!slope_limit) {
+      if (i >= 1 && here == acc(i - 1, j) + c) --i;
+      else --j;
+    } else if (j >= 2 && i >= 1 && here == acc(i - 1, j - 2) + 2 * d(i, j - 1) + c) {
+      visit(i, j - 1);
+      --i, j -= 2;
+    } else {
+      visit(i - 1, j);
+      i -= 2, --j;
+    }
+    visit(i, j);
+  }
+  PoseDtw out;
+  out.cost = acc(n - 1, m - 1) / static_cast<double>(n + m);  // metres per unit weight
+  // The map at a's own frames (every factor-th row), in frames of b.
+  std::vector<double> map;
+  for (Eigen::Index r0 = 0; r0 < n; r0 += factor)
+    map.push_back(sum[static_cast<std::size_t>(r0)] / count[static_cast<std::size_t>(r0)] / factor);
+  const std::size_t frames = map.size(), lo = frames / 10, hi = frames - frames / 10;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, k = 0;
+  for (std::size_t f = lo; f < hi; ++f) {
+    const double x = static_cast<double>(f);
+    sx += x, sy += map[f], sxx += x * x, sxy += x * map[f], k += 1;
+  }
+  const double s1 = (k * sxy - sx * sy) / (k * sxx - sx * sx), s0 = (sy - s1 * sx) / k;
+  std::vector<double> dev(frames);
+  for (std::size_t f = 0; f < frames; ++f) dev[f] = map[f] - (s0 + s1 * static_cast<double>(f));
+  double sq = 0, sq_step = 0;
+  for (std::size_t f = lo; f < hi; ++f) {
+    double mean = 0, c = 0;
+    for (std::size_t g = f >= 15 ? f - 15 : 0; g <= std::min(frames - 1, f + 15); ++g) mean += dev[g], c += 1;
+    sq += dev[f] * dev[f];
+    sq_step += std::pow(dev[f] - mean / c, 2);
+  }
+  out.residual = std::sqrt(sq / k);
+  out.in_step = std::sqrt(sq_step / k);
+  return out;
+}
+
+// Both step patterns (P = 0, P = 1) on the rows of a against b, in a Sakoe-Chiba band of
+// `band_frames` frames of b about the straight line between the corners.
+std::array<PoseDtw, 2> pose_dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, int factor, double band_frames) {
+  const Eigen::Index n = a.rows(), m = b.rows();
+  const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1), band = band_frames * factor;
+  static thread_local BandCost c;  // reused, as pose_dtw_path's buffer is
+  c.cost.setConstant(n, m, std::numeric_limits<double>::infinity());
+  c.lo.clear(), c.hi.clear();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double mid = static_cast<double>(i) * slope;
+    c.lo.push_back(std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil(mid - band))));
+    c.hi.push_back(std::min<Eigen::Index>(m - 1, static_cast<Eigen::Index>(std::floor(mid + band))));
+  }
+  // |a_i - b_j|^2 = |a_i|^2 + |b_j|^2 - 2 a_i . b_j, by matrix products over blocks of 64 rows of a
+  // and the b rows their band spans.
+  const Eigen::VectorXd aa = a.rowwise().squaredNorm(), bb = b.rowwise().squaredNorm();
+  for (Eigen::Index i0 = 0; i0 < n; i0 += 64) {
+    const Eigen::Index rows = std::min<Eigen::Index>(64, n - i0);
+    const Eigen::Index j0 = c.lo[static_cast<std::size_t>(i0)], j1 = c.hi[static_cast<std::size_t>(i0 + rows - 1)];
+    const Eigen::MatrixXd dot = a.middleRows(i0, rows) * b.middleRows(j0, j1 - j0 + 1).transpose();
+    for (Eigen::Index i = i0; i < i0 + rows; ++i)
+      for (Eigen::Index j = c.lo[static_cast<std::size_t>(i)]; j <= c.hi[static_cast<std::size_t>(i)]; ++j)
+        c.cost(i, j) = std::sqrt(std::max(0.0, aa(i) + bb(j) - 2 * dot(i - i0, j - j0)));
+  }
+  return {pose_dtw_path(c, factor, false), pose_dtw_path(c, factor, true)};
+}
+
 TEST(LearnData, SyntheticPairGivesTheGeneratorsParameters) {
   const Synthetic& s = synthetic();
   ASSERT_TRUE(s.natural.ok && s.happy.ok);
   print_learned("natural -> happy", s.same);
   expect_generator(s.same);
   EXPECT_FALSE(s.same.report.global.done);  // same length: the paper's setting, not aligned
+  // The pose DTW above (pose_dtw) sees "closer" where there is a timing to find: the preset
+  // learned here brings natural's residual against happy down, against the same preset with
+  // amount 0.
+  constexpr int kUp = 4;
+  const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
+  StylePreset untimed = s.same.preset;
+  untimed.timing.amount_seconds = 0;
+  auto measure = [&](const StylePreset& p) {
+    const r::Motion m = apply_style(s.natural.skeleton, s.natural.motion, p, StyleOptions{}, nullptr);
+    return pose_dtw(heading_positions(s.natural.skeleton, m, kUp), happy, kUp, 30);
+  };
+  const std::array<PoseDtw, 2> timed = measure(s.same.preset), untimed_d = measure(untimed);
+  for (bool slope_limit : {false, true}) {
+    const PoseDtw &with = timed[slope_limit], &without = untimed_d[slope_limit];
+    std::printf("  synthetic natural -> happy, pose DTW P = %d (band 30): residual %.3f frames without the learned "
+                "timing, %.3f with it (%.2f frames, %s first); in-step %.3f -> %.3f\n",
+                slope_limit ? 1 : 0, without.residual, with.residual, s.same.preset.timing.amount_seconds * 30,
+                s.same.preset.timing.start_with_b ? "B" : "A", without.in_step, with.in_step);
+    if (slope_limit) {
+      // P = 0 wanders in the synthetic dance's still beats (runs of 7 frames on one frame) and
+      // sees little; P = 1 sees the generator's timing.
+      EXPECT_LT(with.residual, 0.75 * without.residual);
+      EXPECT_LT(with.in_step, 0.75 * without.in_step);
+    }
+  }
 }
 
 TEST(LearnData, StretchedCopyGivesTheSameParameters) {
@@ -319,6 +515,135 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
   EXPECT_GT(tab.residual_frames, tn.residual_frames + 0.5);
   EXPECT_LT(tn.residual_frames, 1.0);
   EXPECT_LT(to.cost_per_step, tn.cost_per_step);  // the pose as a whole is closer after DTW
+}
+
+TEST(LearnData, BandaiWalkTimingCloserOnlyWithOneLetterOnEverySegment) {
+  const Bandai& s = bandai();
+  if (!s.present) ODORU_SKIP_OR_FAIL("../shared/data/bvh/bn1_walk_{normal,happy}_001.bvh absent");
+  ASSERT_TRUE(s.learned.ok) << s.learned.error;
+  constexpr int kUp = 4;
+  // Columns: P = 0 and P = 1, a band of 30 frames about the corners' line, which does not hold
+  // the path (checked: band 40 gives the same). The measure is P = 1 (column 1).
+  const Eigen::MatrixXd happy = heading_positions(s.happy.skeleton, s.happy.motion, kUp);
+  StyleOptions so;
+  so.euler_orders = bvh_euler_orders(s.normal.bvh);
+  // Each row: the two DTWs, and the knee bends' timing (step_events.h, on the takes' knee angles)
+  // as a third view; printed, the DTWs handed back.
+  auto knees = [](const r::Skeleton& sk, const r::Motion& m) {
+    return std::array<std::vector<double>, 2>{knee_angle(sk, m, Side::kLeft), knee_angle(sk, m, Side::kRight)};
+  };
+  const std::array<std::vector<double>, 2> happy_knees = knees(s.happy.skeleton, s.happy.motion);
+  auto measure = [&](const std::string& what, const r::Motion& m) {
+    const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, m, kUp);
+    const std::array<PoseDtw, 2> d = pose_dtw(a, happy, kUp, 30);
+    const test::step_events::EventTiming ev =
+        test::step_events::timing_against(knees(s.normal.skeleton, m), happy_knees);
+    std::printf("  %-34s", what.c_str());
+    for (const PoseDtw& x : d) std::printf("  %6.3f %6.3f %6.4f", x.residual, x.in_step, x.cost);
+    std::printf("   %6.3f (%zu)\n", ev.residual_frames, ev.pairs);
+    return std::vector<PoseDtw>(d.begin(), d.end());
+  };
+  std::printf("  pose DTW vs happy, columns P=0 | P=1 (band 30): residual, in-step residual (frames), cost per unit "
+              "weight (m); knee bends' timing (frames RMS, bends paired)\n");
+  const std::vector<PoseDtw> plain = measure("plain normal", s.normal.motion);
+  const std::vector<PoseDtw> learned = measure(
+      "learned preset (amount 0)", apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, nullptr));
+  const std::vector<PoseDtw> by_knee =
+      measure("learn's measured knee warp", apply_time_warp(s.normal.motion, s.learned.report.warp));
+  {
+    const Eigen::MatrixXd a = heading_positions(s.normal.skeleton, s.normal.motion, kUp);
+    const std::array<PoseDtw, 2> wider = pose_dtw(a, happy, kUp, 40);
+    for (int k : {0, 1}) EXPECT_EQ(wider[k].residual, plain[k].residual);  // the band does not hold the path
+  }
+  EXPECT_GT(by_knee[1].residual, learned[1].residual);
+  // Every A/B warp the preset can hold: amounts 0.5 to 3 frames, either letter first, the peak
+  // early, at a third or mid-segment. Timing alone: the normal take played by the warp apply_style
+  // makes (the learned preset's segments, TimingParams; checked below against apply_style's own
+  // warp for one of them), against the plain take. None comes closer than the plain take by the
+  // in-step residual or by P = 0, and none by more than 0.1 frame by P = 1's residual (the
+  // synthetic pair's own timing takes 0.4 frame off it, SyntheticPairGivesTheGeneratorsParameters).
+  StyleReport rep;
+  apply_style(s.normal.skeleton, s.normal.motion, s.learned.preset, so, &rep);
+  {
+    StylePreset p = s.learned.preset;
+    p.timing.amount_seconds = 2.0 / 30;
+    p.timing.start_with_b = true;
+    StyleReport warped;
+    apply_style(s.normal.skeleton, s.normal.motion, p, so, &warped);
+    EXPECT_EQ(warped.segments, rep.segments);
+    EXPECT_EQ(warped.warp, timing_warp(rep.segments, s.normal.motion.fps, p.timing));
+  }
+  double least_residual = 1e300, least_in_step = 1e300;
+  std::string least_residual_at, least_in_step_at;
+  for (double peak : {0.2, 1.0 / 3, 0.5})
+    for (bool b_first : {false, true})
+      for (double amount : {0.5, 1.0, 1.5, 2.0, 2.5, 3.0}) {
+        TimingParams t = s.learned.preset.timing;
+        t.amount_seconds = amount / 30;
+        t.start_with_b = b_first;
+        t.peak_fraction = peak;
+        char what[80];
+        std::snprintf(what, sizeof what, "%.1f frames, %s first, peak %.2f", amount, b_first ? "B" : "A", peak);
+        const std::vector<PoseDtw> d =
+            measure(what, apply_time_warp(s.normal.motion, timing_warp(rep.segments, s.normal.motion.fps, t)));
+        EXPECT_GT(d[1].in_step, plain[1].in_step) << what;
+        EXPECT_GT(d[1].residual, plain[1].residual - 0.1) << what;
+        EXPECT_GT(d[0].residual, plain[0].residual) << what;  // P = 0: none closer at all
+        if (d[1].residual < least_residual) least_residual = d[1].residual, least_residual_at = what;
+        if (d[1].in_step < least_in_step) least_in_step = d[1].in_step, least_in_step_at = what;
+      }
+  std::printf("  P = 1: the plain take gives residual %.3f, in-step %.3f frames; the least of any preset warp: "
+              "residual %.3f (%s), in-step %.3f (%s)\n",
+              plain[1].residual, plain[1].in_step, least_residual, least_residual_at.c_str(), least_in_step,
+              least_in_step_at.c_str());
+  // One letter on every segment (TimingPattern::kSame, a preset's "pattern": "same", read from its
+  // JSON here): all A, mid-segment peak, 1 and 2 frames, comes closer by both step patterns and
+  // the in-step residual; all B, what the knee asked for, goes further by P = 1 at every amount
+  // and peak. learn's step 5b (frame by frame against the aligned happy take) finds none closer
+  // and keeps the timing (amount 0), asserted: it does not choose this.
+  EXPECT_EQ(s.learned.preset.timing.amount_seconds, 0.0);
+  double least_one_letter = 1e300;
+  std::string least_one_letter_at;
+  for (char letter : {'A', 'B'})
+    for (double peak : {0.2, 1.0 / 3, 0.5})
+      for (double amount : {1.0, 2.0, 3.0}) {
+        char json[200];
+        std::snprintf(json, sizeof json,
+                      R"({"name": "one", "timing": {"amount_seconds": %.17g, "peak_fraction": %.17g, )"
+                      R"("start_with": "%c", "pattern": "same"}})",
+                      amount / 30, peak, letter);
+        const auto one = parse_style(json);
+        ASSERT_TRUE(one.ok()) << json;
+        const std::vector<double> t = timing_warp(rep.segments, s.normal.motion.fps, one.value().timing);
+        char what[80];
+        std::snprintf(what, sizeof what, "all %c, %.1f frames, peak %.2f", letter, amount, peak);
+        const std::vector<PoseDtw> d = measure(what, apply_time_warp(s.normal.motion, t));
+        if (letter == 'B') {
+          EXPECT_GT(d[1].residual, plain[1].residual) << what;
+        }
+        if (letter == 'A' && peak == 0.5 && amount < 3) {
+          for (int k : {0, 1}) EXPECT_LT(d[k].residual, plain[k].residual) << what;
+          EXPECT_LT(d[1].in_step, plain[1].in_step) << what;
+        }
+        if (d[1].residual < least_one_letter) least_one_letter = d[1].residual, least_one_letter_at = what;
+      }
+  // The whole learned preset (knee, feet, posture) as learn wrote it: its timing is kept, so its
+  // output's timing stays within 0.02 frame of the plain take's by both step patterns (the knee
+  // and posture move it that little); the same preset with A on every segment, 1 frame, peak
+  // 0.5 (what the preset format can now hold, not what learn chose) comes closer by both.
+  for (int k : {0, 1}) EXPECT_NEAR(learned[k].residual, plain[k].residual, 0.02);
+  {
+    StylePreset all_a = s.learned.preset;
+    all_a.timing.amount_seconds = 1.0 / 30;
+    all_a.timing.peak_fraction = 0.5;
+    all_a.timing.pattern = TimingPattern::kSame;
+    all_a.timing.start_with_b = false;
+    const std::vector<PoseDtw> d =
+        measure("learned preset, all A 1 frame", apply_style(s.normal.skeleton, s.normal.motion, all_a, so, nullptr));
+    for (int k : {0, 1}) EXPECT_LT(d[k].residual, plain[k].residual) << k;
+  }
+  std::printf("  P = 1, one letter on every segment: plain %.3f, the least %.3f (%s)\n",
+              plain[1].residual, least_one_letter, least_one_letter_at.c_str());
 }
 
 // Applied to a different dance: frame count and every boundary exactly (the warp shows each
