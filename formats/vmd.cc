@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <bit>
+#include <cstdlib>
 #include <cstring>
 #include <optional>
 #include <string_view>
@@ -18,6 +20,29 @@ constexpr std::size_t kSignatureCompare = 25;  // bytes after these 25 are NUL a
 
 // A name field's bytes up to its NUL, zero-padded: equal keys are equal names.
 using NameKey = std::array<std::uint64_t, 3>;  // room for the 20-byte IK names
+
+// The same for a 15-byte name whose record holds at least 16 bytes from it (bone and morph
+// records: 111 and 23 bytes), without a branch per byte: two 64-bit words (little-endian, as
+// every platform odoru builds for), the first zero byte found by the word trick (the lowest
+// byte flagged by (w - 0x01..) & ~w & 0x80.. is always a true zero), the bytes from it cleared.
+// inspect of the 45 MB VMD spent most of its time in the byte loop's mispredicted branches.
+NameKey name_key15(const std::uint8_t* field) {
+  static_assert(std::endian::native == std::endian::little, "name_key15 reads little-endian words");
+  std::uint64_t w[2];
+  std::memcpy(w, field, sizeof w);
+  w[1] &= 0x00FFFFFFFFFFFFFFull;  // byte 15 is the frame's, not the name's
+  NameKey key{0, 0, 0};
+  for (int i = 0; i < 2; ++i) {
+    const std::uint64_t zero = (w[i] - 0x0101010101010101ull) & ~w[i] & 0x8080808080808080ull;
+    if (zero != 0) {
+      const int bytes = std::countr_zero(zero) / 8;
+      key[i] = bytes == 0 ? 0 : w[i] & (~0ull >> (64 - 8 * bytes));
+      return key;
+    }
+    key[i] = w[i];
+  }
+  return key;
+}
 
 NameKey name_key(const std::uint8_t* field, std::size_t size) {
   std::array<std::uint8_t, sizeof(NameKey)> b{};
@@ -74,7 +99,7 @@ class NameChecker {
   explicit NameChecker(Warnings& warnings) : warnings_(warnings) {}
 
   void check(const std::uint8_t* field, std::size_t size, std::size_t offset, NameKind kind) {
-    const NameKey key = name_key(field, size);
+    const NameKey key = size == 15 ? name_key15(field) : name_key(field, size);
     Last& last = last_[static_cast<int>(kind)];
     if (last.valid && key == last.key) return;  // keys of one bone usually come together
     last = {key, true};
@@ -131,6 +156,17 @@ void decode(const std::uint8_t* p, CameraKey& k) {
 void decode(const std::uint8_t* p, LightKey& k) { take(take(take(p, k.frame), k.color), k.direction); }
 void decode(const std::uint8_t* p, SelfShadowKey& k) { take(take(take(p, k.frame), k.mode), k.distance); }
 
+// The name check is the first touch of each record: asking for the records this far ahead hides
+// part of the memory's latency (inspect of the 45 MB VMD: 44 -> 38 ms of CPU with name_key15).
+constexpr std::size_t kPrefetchAhead = 32;  // records (3.5 KB of bone keys)
+inline void prefetch(const std::uint8_t* p) {
+#if defined(__GNUC__) || defined(__clang__)
+  __builtin_prefetch(p);
+#else
+  (void)p;
+#endif
+}
+
 // Byte offsets inside a bone record: frame after the 15-byte name, the interpolation block last.
 constexpr std::size_t kBoneFrameAt = 15;
 constexpr std::size_t kBoneInterpolationAt = 15 + 4 + 12 + 16;
@@ -179,8 +215,10 @@ std::optional<Diagnostic> walk_vmd(Bytes data, Warnings& warnings, NameChecker& 
     if (size != 0) r.view(std::size_t{count} * size, records);
     switch (s) {
       case 0:
-        for (std::size_t i = 0; i < count; ++i)
+        for (std::size_t i = 0; i < count; ++i) {
+          if (i + kPrefetchAhead < count) prefetch(records.data() + (i + kPrefetchAhead) * size);
           names.check(records.data() + i * size, 15, records_at + i * size, NameKind::kBone);
+        }
         sink.bones(records, count);
         break;
       case 1:

@@ -132,6 +132,40 @@ TEST(VmdCensus, PhysicsSwitchesAndDamagedCountsOnAHandMadeFile) {
   expect_census_matches(f, "hand-made");
 }
 
+// Names are compared up to their NUL, whatever follows it, over the whole 15 bytes when there
+// is none, and across the 8-byte words the comparison reads: 11 keys, 7 names by hand.
+TEST(VmdCensus, NamesCompareUpToTheirNulAcrossWordBoundaries) {
+  std::vector<std::uint8_t> f(30 + 20, 0);
+  const char sig[] = "Vocaloid Motion Data 0002";
+  std::copy(sig, sig + 25, f.begin());
+  const std::vector<std::string> names = {
+      std::string("A\0junk", 6),              // "A"
+      std::string("A\0other", 7),             // "A" again
+      "ABCDEFG",                              // 7 bytes
+      "ABCDEFGH",                             // 8: the first word full
+      std::string("ABCDEFGH\0xyz", 12),       // the same 8 bytes, junk after the NUL
+      "ABCDEFGHI",                            // 9
+      "ABCDEFGHIJKLMNO",                      // 15, no NUL
+      "ABCDEFGHIJKLMNP",                      // 15, differs in the last byte
+      "ABCDEFGHIJKLMNO",                      // 15 again
+      std::string("\0zzzz", 5),               // "" (an empty name)
+      std::string("\0yyyy", 5)};              // "" again
+  const std::uint32_t n = static_cast<std::uint32_t>(names.size());
+  for (int i = 0; i < 4; ++i) f.push_back(static_cast<std::uint8_t>(n >> (8 * i)));
+  for (std::uint32_t i = 0; i < n; ++i) {
+    std::vector<std::uint8_t> key(kVmdBoneKeySize, 0);
+    std::copy(names[i].begin(), names[i].end(), key.begin());
+    key[15] = static_cast<std::uint8_t>(0xEE);  // the frame's first byte right after the name
+    f.insert(f.end(), key.begin(), key.end());
+  }
+  Warnings w;
+  const auto c = census_vmd(f, w);
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c.value().bone_keys, 11u);
+  EXPECT_EQ(c.value().bones, 7u);  // A, ABCDEFG, ABCDEFGH, ABCDEFGHI, ...MNO, ...MNP, ""
+  expect_census_matches(f, "names");
+}
+
 TEST(BvhSkipValues, SameCountsErrorsAndWarningsAsKeepingThem) {
   const auto files = shared_files("bvh", ".bvh");
   if (files.empty()) ODORU_SKIP_OR_FAIL("real data folder " << test::shared_data().string() << "/bvh is absent");
