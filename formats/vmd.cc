@@ -8,6 +8,8 @@
 #include <cstring>
 #include <optional>
 #include <string_view>
+#include <thread>
+#include <vector>
 
 #include "formats/text.h"
 
@@ -90,6 +92,17 @@ class NameSet {
   std::size_t count_ = 0;
 };
 
+// The name check is the first touch of each record: asking for the records this far ahead hides
+// part of the memory's latency (inspect of the 45 MB VMD: 44 -> 38 ms of CPU with name_key15).
+constexpr std::size_t kPrefetchAhead = 32;  // records (3.5 KB of bone keys)
+inline void prefetch(const std::uint8_t* p) {
+#if defined(__GNUC__) || defined(__clang__)
+  __builtin_prefetch(p);
+#else
+  (void)p;
+#endif
+}
+
 enum class NameKind { kBone, kMorph, kIk };
 
 // Counts the distinct names of each kind, comparing raw bytes (no string per key), and checks
@@ -104,6 +117,50 @@ class NameChecker {
     if (last.valid && key == last.key) return;  // keys of one bone usually come together
     last = {key, true};
     if (!sets_[static_cast<int>(kind)].insert(key) || warned_) return;
+    validate(field, size, offset, kind);
+  }
+
+  // check() for each of `count` records of `size` bytes from `records` (offset `at` in the file),
+  // the name being the first 15 bytes of each. A long run (a 45 MB dance's 400,000 bone keys) is
+  // split in two: a second thread collects the distinct names of the second half, in file order,
+  // which are then checked after the first half's, so the counts and the warning (the first bad
+  // name of the file) are those of one pass.
+  void check_run(const std::uint8_t* records, std::size_t count, std::size_t size, std::size_t at, NameKind kind) {
+    if (count < kSplitNames || std::thread::hardware_concurrency() < 2) {
+      for (std::size_t i = 0; i < count; ++i) {
+        if (i + kPrefetchAhead < count) prefetch(records + (i + kPrefetchAhead) * size);
+        check(records + i * size, 15, at + i * size, kind);
+      }
+      return;
+    }
+    const std::size_t half = count / 2;
+    std::vector<std::size_t> firsts;  // record indices of the second half's first occurrences
+    std::thread second([&] {
+      NameSet seen;
+      Last last;
+      for (std::size_t i = half; i < count; ++i) {
+        if (i + kPrefetchAhead < count) prefetch(records + (i + kPrefetchAhead) * size);
+        const NameKey key = name_key15(records + i * size);
+        if (last.valid && key == last.key) continue;
+        last = {key, true};
+        if (seen.insert(key)) firsts.push_back(i);
+      }
+    });
+    for (std::size_t i = 0; i < half; ++i) {
+      if (i + kPrefetchAhead < half) prefetch(records + (i + kPrefetchAhead) * size);
+      check(records + i * size, 15, at + i * size, kind);
+    }
+    second.join();
+    for (std::size_t i : firsts) {
+      if (sets_[static_cast<int>(kind)].insert(name_key15(records + i * size)) && !warned_)
+        validate(records + i * size, 15, at + i * size, kind);
+    }
+    last_[static_cast<int>(kind)] = {name_key15(records + (count - 1) * size), true};
+  }
+
+ private:
+  // Warns (once per file) when the name is not valid CP932.
+  void validate(const std::uint8_t* field, std::size_t size, std::size_t offset, NameKind kind) {
     bool invalid = false;
     const std::string decoded = text::cp932_to_utf8(text::until_nul(Bytes(field, size)), &invalid);
     if (invalid) {
@@ -115,9 +172,13 @@ class NameChecker {
       warned_ = true;
     }
   }
+
+ public:
   std::size_t distinct(NameKind kind) const { return sets_[static_cast<int>(kind)].size(); }
 
  private:
+  // Runs of at least this many records are checked on two threads.
+  static constexpr std::size_t kSplitNames = 65536;
   struct Last {
     NameKey key{};
     bool valid = false;
@@ -155,17 +216,6 @@ void decode(const std::uint8_t* p, CameraKey& k) {
 }
 void decode(const std::uint8_t* p, LightKey& k) { take(take(take(p, k.frame), k.color), k.direction); }
 void decode(const std::uint8_t* p, SelfShadowKey& k) { take(take(take(p, k.frame), k.mode), k.distance); }
-
-// The name check is the first touch of each record: asking for the records this far ahead hides
-// part of the memory's latency (inspect of the 45 MB VMD: 44 -> 38 ms of CPU with name_key15).
-constexpr std::size_t kPrefetchAhead = 32;  // records (3.5 KB of bone keys)
-inline void prefetch(const std::uint8_t* p) {
-#if defined(__GNUC__) || defined(__clang__)
-  __builtin_prefetch(p);
-#else
-  (void)p;
-#endif
-}
 
 // Byte offsets inside a bone record: frame after the 15-byte name, the interpolation block last.
 constexpr std::size_t kBoneFrameAt = 15;
@@ -215,15 +265,11 @@ std::optional<Diagnostic> walk_vmd(Bytes data, Warnings& warnings, NameChecker& 
     if (size != 0) r.view(std::size_t{count} * size, records);
     switch (s) {
       case 0:
-        for (std::size_t i = 0; i < count; ++i) {
-          if (i + kPrefetchAhead < count) prefetch(records.data() + (i + kPrefetchAhead) * size);
-          names.check(records.data() + i * size, 15, records_at + i * size, NameKind::kBone);
-        }
+        names.check_run(records.data(), count, size, records_at, NameKind::kBone);
         sink.bones(records, count);
         break;
       case 1:
-        for (std::size_t i = 0; i < count; ++i)
-          names.check(records.data() + i * size, 15, records_at + i * size, NameKind::kMorph);
+        names.check_run(records.data(), count, size, records_at, NameKind::kMorph);
         sink.morphs(records, count);
         break;
       case 2: sink.cameras(records, count); break;

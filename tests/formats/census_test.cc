@@ -166,6 +166,39 @@ TEST(VmdCensus, NamesCompareUpToTheirNulAcrossWordBoundaries) {
   expect_census_matches(f, "names");
 }
 
+// A run long enough to be checked on two threads (70,000 bone keys): the distinct names of both
+// halves counted once (n0..n299 in the first half; in the second, the odd keys' 300 + i % 200 is
+// odd: 100 more; 402 with the two bad ones), and the warning for the first name that is not CP932 in file order, at its own byte:
+// key 60,000 (0x81 0x20: a lead byte without its trail), not key 65,000's.
+TEST(VmdCensus, LongRunsCountNamesAndWarnAsOnePassWould) {
+  constexpr std::size_t kKeys = 70000, kBad1 = 60000, kBad2 = 65000;
+  std::vector<std::uint8_t> f(30 + 20, 0);
+  const char sig[] = "Vocaloid Motion Data 0002";
+  std::copy(sig, sig + 25, f.begin());
+  for (int i = 0; i < 4; ++i) f.push_back(static_cast<std::uint8_t>(kKeys >> (8 * i)));
+  for (std::size_t i = 0; i < kKeys; ++i) {
+    std::vector<std::uint8_t> key(kVmdBoneKeySize, 0);
+    std::string name = "n" + std::to_string(i < kKeys / 2 || i % 2 == 0 ? i % 300 : 300 + i % 200);
+    if (i == kBad1) name = "\x81 one";
+    if (i == kBad2) name = "\x81 two";
+    std::copy(name.begin(), name.end(), key.begin());
+    f.insert(f.end(), key.begin(), key.end());
+  }
+  Warnings w;
+  const auto c = census_vmd(f, w);
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c.value().bone_keys, kKeys);
+  EXPECT_EQ(c.value().bones, 402u);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0].offset, 30 + 20 + 4 + kBad1 * kVmdBoneKeySize);
+  EXPECT_NE(w[0].what.find("one"), std::string::npos) << w[0].what;
+  Warnings wr;
+  const auto m = read_vmd(f, wr);
+  ASSERT_TRUE(m.ok());
+  ASSERT_EQ(wr.size(), 1u);
+  EXPECT_EQ(wr[0].offset, w[0].offset);
+}
+
 TEST(BvhSkipValues, SameCountsErrorsAndWarningsAsKeepingThem) {
   const auto files = shared_files("bvh", ".bvh");
   if (files.empty()) ODORU_SKIP_OR_FAIL("real data folder " << test::shared_data().string() << "/bvh is absent");
