@@ -32,7 +32,7 @@
 //     later round (step 5) changes an ancestor's keys, the child's target follows on those
 //     frames and its key values there are fitted again (the keys stay). Perfume A onto
 //     sample_model, `odoru convert --bpm 128`: 8552 -> 7593 keys at the same tolerance (with
-//     the blame rule of step 5); the 5-minute dance onto hatsune_miku, happy: 79490 -> 71619
+//     the blame rule of step 5); the 5-minute dance onto hatsune_miku, happy: 79490 -> 71571
 //     keys, at about 18 % more CPU (reduction_limits and the benchmark table).
 //     Not compensated (dense targets): IK links under IK and IK bones (the solve sets them), bones that inherit (付与)
 //     a rotation or that others inherit from, fixed-axis bones, bones with an unkeyed bone
