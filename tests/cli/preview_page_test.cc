@@ -199,7 +199,8 @@ TEST(PreviewPage, SongIsLinkedByRelativePathAndItsBeatsAreDrawn) {
   const auto energy = d["song_wave"]["energy_db"].get<std::vector<double>>();
   ASSERT_EQ(peak.size(), frames);
   ASSERT_EQ(energy.size(), frames);
-  // The clicks peak near full scale (0.5 x (1 + 0.3) in the file) and the song is loud somewhere.
+  // The clicks reach 0.5 x (1 + 0.3) = 0.65 of full scale in the file (0.59 in the hops the page
+  // gets), and the song is loud somewhere.
   EXPECT_GT(*std::max_element(peak.begin(), peak.end()), 0.4);
   EXPECT_GT(*std::max_element(energy.begin(), energy.end()), -30);
   std::printf("  preview --song: %.2f BPM from the song, %zu beats (first %.2f, %.2f), %zu bars, peak max %.3f\n",
