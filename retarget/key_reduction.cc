@@ -930,6 +930,259 @@ void follow(Compensation& c, Track& t, std::size_t k,
     if (std::abs(std::abs(t.rot[f].dot(t.rot[0])) - 1) > 1e-15) t.moves[3] = true;
 }
 
+// What building a track reads (reduce()).
+struct TrackInputs {
+  const MmdTrack& dense;
+  const MmdSkeleton& model;
+  const ShellMeter& meter;          // the dense motion as played
+  const std::vector<double>& dist;  // each bone's shell distance, units
+  const ReductionOptions& options;
+  bool reduce = true;  // the tolerance asks for a reduction at all
+};
+
+// The track of `bone`: its dense values as the VMD stores them (floats, signs continuous), the
+// representative points of what its rotation error displaces (`displaced`) at every frame in
+// its parent's axes, its budget (an IK link under IK: `link`) and its mandatory keys.
+void build_track(Track& t, int bone, const std::vector<int>& displaced, bool link,
+                 const TrackInputs& in) {
+  const std::size_t b = static_cast<std::size_t>(bone);
+  const std::size_t frames = in.dense.frames;
+  t.bone = static_cast<int>(b);
+  t.frames = frames;
+  for (auto& p : t.pos) p.resize(frames);
+  t.rot.resize(frames);
+  for (std::size_t f = 0; f < frames; ++f) {
+    // The values as the dense VMD stores them (floats), so key values match it exactly.
+    const Vec3& p = in.dense.pos(f, b);
+    for (int c = 0; c < 3; ++c) t.pos[c][f] = static_cast<double>(static_cast<float>(p[c]));
+    const Quat& q = in.dense.rot(f, b);
+    Quat qf(static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()),
+            static_cast<float>(q.z()));
+    const double n = qf.norm();
+    qf = n > 1e-12 ? Quat(qf.coeffs() / n) : Quat::Identity();
+    if (f > 0 && qf.dot(t.rot[f - 1]) < 0) qf.coeffs() = -qf.coeffs();
+    t.rot[f] = qf;
+  }
+  for (int c = 0; c < 3; ++c) {
+    const auto [lo, hi] = std::minmax_element(t.pos[c].begin(), t.pos[c].end());
+    t.moves[c] = frames > 0 && *hi - *lo > kStill;
+  }
+  for (std::size_t f = 1; f < frames; ++f)
+    if (std::abs(std::abs(t.rot[f].dot(t.rot[0])) - 1) > 1e-15) t.moves[3] = true;
+  t.shell = in.dist[b];
+  choose_points(in.model, displaced, bone, in.dist, t);
+  t.reps.resize(frames * t.points);
+  const int parent = in.model.bones[b].parent;
+  for (std::size_t f = 0; f < frames; ++f) {
+    const Vec3& origin = in.meter.position(f, b);
+    const Quat to_parent =
+        parent >= 0 ? in.meter.rotation(f, parent).conjugate() : Quat::Identity();
+    for (int j = 0; j < t.points; ++j) {
+      const auto [point_bone, pt] = t.chosen[j];
+      t.reps[f * t.points + j] =
+          (to_parent * (in.meter.shell_point(f, point_bone, pt) - origin)).cast<float>();
+    }
+  }
+  if (link) {
+    t.relax = kLinkRelax;
+    t.optimize = false;  // its keys are where the IK starts from, not a pose to fit
+  }
+  t.scale.assign(frames, 1.0);
+  const bool dense_bone = std::find(in.options.dense_bones.begin(), in.options.dense_bones.end(),
+                                    static_cast<int>(b)) != in.options.dense_bones.end();
+  t.mandatory.assign(frames, in.reduce && !dense_bone ? 0 : 1);
+  if (frames > 0) {
+    t.mandatory.front() = 1;
+    t.mandatory.back() = 1;
+  }
+  for (std::uint32_t f : in.options.forced_frames)
+    if (f < frames) t.mandatory[f] = 1;
+  // VMD input: the input's key frames (key_reduction.h).
+  if (b < in.options.seed_frames.size())
+    for (std::uint32_t f : in.options.seed_frames[b])
+      if (f < frames) t.mandatory[f] = 1;
+  if (b < in.options.physics_off.size()) t.physics_off = in.options.physics_off[b];
+}
+
+// ---- the rounds: blame, cut, follow ------------------------------------------------------------
+
+// The parents before the children that follow them (step 2b); the tracks of a depth in parallel.
+void reduce_by_depth(Compensation& comp, std::vector<Track>& tracks,
+                     std::vector<std::unique_ptr<Reducer>>& reducers, std::size_t workers) {
+  for (const std::vector<std::size_t>& depth : comp.depths) {
+    parallel_for(depth.size(), workers, [&](std::size_t i, std::size_t w) {
+      const std::size_t k = depth[i];
+      if (comp.parent[k] >= 0) follow(comp, tracks[k], k, nullptr);
+      reducers[w]->reduce(tracks[k]);
+      store_error(comp, tracks, k);
+    });
+  }
+}
+
+// While p99 is over `limit` (units): the error above which (bone, frame)s are blamed so that as
+// many as bring their share above `limit` under 1 % (and a quarter more, since not every cut
+// gets its error under) are, the largest of them.
+double p99_blame_limit(const std::vector<float>& errors, double limit) {
+  std::vector<float> above;
+  for (float e : errors)
+    if (e > limit) above.push_back(e);
+  const std::size_t allowed = errors.size() / 100;
+  const std::size_t excess = above.size() > allowed ? above.size() - allowed : 0;
+  const std::size_t fix = std::min(above.size(), excess * 5 / 4 + 1);
+  if (fix == 0) return limit;
+  std::nth_element(above.begin(), above.begin() + static_cast<std::ptrdiff_t>(fix - 1), above.end(),
+                   std::greater<float>());
+  return std::nextafter(static_cast<double>(above[fix - 1]), 0.0);
+}
+
+// What a round blames: per track, the factor each frame's budget is cut by (empty: none) and the
+// keys to pin to the dense values.
+struct Blame {
+  std::vector<std::vector<double>> cut;
+  std::vector<std::vector<int>> pins;
+  bool any() const {
+    for (std::size_t k = 0; k < cut.size(); ++k)
+      if (!cut[k].empty() || !pins[k].empty()) return true;
+    return false;
+  }
+};
+struct Limits {
+  double tolerance = 0;   // units
+  bool p99_over = false;  // p99 is over its limit (and the max within the tolerance)
+  double p99_limit = 0;   // units: the errors above it are blamed while p99_over
+  int pass = 1;
+};
+
+// The bones to blame for a (bone, frame) over tolerance: those that move it and whose own
+// bookkeeping error there is at least kBlameShare of the largest such. On a frame between
+// keys the span's budget is cut (by the factor the error is over, in the first rounds; then
+// also below the bone's own error there, so the span must split); on a key, the key goes
+// back to the dense values.
+Blame blame(const std::vector<float>& errors, const std::vector<Track>& tracks,
+            const std::vector<std::vector<int>>& movers, const Reducer& reducer,
+            const Limits& limits) {
+  Blame out;
+  out.cut.resize(tracks.size());
+  out.pins.resize(tracks.size());
+  const std::size_t frames = tracks.empty() ? 0 : tracks[0].frames;
+  const std::size_t bones = movers.size();
+  const double tolerance = limits.tolerance;
+  const int pass = limits.pass;
+  for (std::size_t f = 0; f < frames; ++f) {
+    for (std::size_t j = 0; j < bones; ++j) {
+      const double e = errors[f * bones + j];
+      const double limit = e > tolerance ? tolerance : limits.p99_limit;
+      if (e <= tolerance && !(limits.p99_over && e > limits.p99_limit)) continue;
+      // The largest contribution among the bones that can still change there (a held key
+      // cannot).
+      double top = 0;
+      for (int k : movers[j]) {
+        const Track& t = tracks[k];
+        if (t.is_key[f] && (t.pinned[f] || t.mandatory[f])) continue;
+        top = std::max(top, static_cast<double>(t.error[f]));
+      }
+      if (top <= 0) continue;
+      const double factor = std::clamp(0.9 * limit / e, 0.3, 0.8);
+      for (int k : movers[j]) {
+        const Track& t = tracks[k];
+        const double own = t.error[f];
+        if (own < (pass <= kTopBlamePasses ? kBlameShare : kLateBlameShare) * top) continue;
+        if (t.is_key[f]) {
+          if (!t.pinned[f] && !t.mandatory[f]) out.pins[k].push_back(static_cast<int>(f));
+          continue;
+        }
+        const double m =
+            pass < kSoftPasses
+                ? factor
+                : std::min(factor, 0.95 * own / reducer.budget(t, static_cast<int>(f)));
+        if (out.cut[k].empty()) out.cut[k].assign(frames, 1.0);
+        out.cut[k][f] = std::min(out.cut[k][f], m);
+      }
+    }
+  }
+  return out;
+}
+
+// Applies a round's blame, per track in parallel: pinned keys take the dense values, the spans
+// holding a cut frame are reduced again with the cut budget. Returns, per track, the frames
+// whose keys changed (empty: none).
+std::vector<std::vector<std::uint8_t>> apply_blame(const Blame& b, std::vector<Track>& tracks,
+                                                   std::vector<std::unique_ptr<Reducer>>& reducers,
+                                                   std::size_t workers) {
+  const std::size_t frames = tracks.empty() ? 0 : tracks[0].frames;
+  std::vector<std::vector<std::uint8_t>> changed(tracks.size());
+  parallel_for(tracks.size(), workers, [&](std::size_t k, std::size_t w) {
+    Track& t = tracks[k];
+    if (b.pins[k].empty() && b.cut[k].empty()) return;
+    changed[k].assign(frames, 0);
+    auto mark = [&](int from, int to) {
+      for (int i = from; i <= to; ++i) changed[k][i] = 1;
+    };
+    for (int f : b.pins[k]) {
+      if (t.pinned[f]) continue;
+      reducers[w]->pin_key(t, f);
+      int a = f, e = f;
+      while (a > 0 && (a == f || !t.is_key[a])) --a;
+      while (e + 1 < static_cast<int>(frames) && (e == f || !t.is_key[e])) ++e;
+      mark(a, e);
+    }
+    if (b.cut[k].empty()) return;
+    // The factor applies to the whole span (between the bone's keys) holding the frame; the
+    // spans cut are reduced again, the others keep their keys.
+    std::vector<int> spans;
+    int a = 0;
+    for (int f = 1; f < static_cast<int>(frames); ++f) {
+      if (!t.is_key[f]) continue;
+      double m = 1.0;
+      for (int i = a + 1; i < f; ++i) m = std::min(m, b.cut[k][i]);
+      if (m < 1.0) {
+        for (int i = a + 1; i < f; ++i) t.scale[i] *= m;
+        spans.push_back(f);
+      }
+      a = f;
+    }
+    for (int end : spans) {
+      int from = end - 1;
+      while (from > 0 && !t.is_key[from]) --from;
+      if (reducers[w]->rereduce_span(t, end)) mark(from, end);
+    }
+  });
+  return changed;
+}
+
+// The children follow their parents' new keys (step 2b), depth by depth.
+// Their targets follow on the frames the parent's keys changed, their key values there are
+// fitted again, and those frames are marked changed for them too.
+void follow_parents(Compensation& comp, std::vector<Track>& tracks,
+                    std::vector<std::vector<std::uint8_t>>& changed,
+                    std::vector<std::unique_ptr<Reducer>>& reducers, std::size_t workers) {
+  const std::size_t frames = tracks.empty() ? 0 : tracks[0].frames;
+  for (std::size_t d = 0; d < comp.depths.size(); ++d) {
+    const std::vector<std::size_t>& depth = comp.depths[d];
+    parallel_for(depth.size(), workers, [&](std::size_t i, std::size_t w) {
+      const std::size_t k = depth[i];
+      const int p = comp.parent[k];
+      if (p < 0 || changed[p].empty()) return;
+      Track& t = tracks[k];
+      follow(comp, t, k, &changed[p]);
+      if (changed[k].empty()) changed[k].assign(frames, 0);
+      for (std::size_t f = 0; f < frames;) {
+        if (!changed[p][f]) {
+          ++f;
+          continue;
+        }
+        std::size_t g = f;
+        while (g + 1 < frames && changed[p][g + 1]) ++g;
+        const auto [a, b] = reducers[w]->refit_range(t, static_cast<int>(f), static_cast<int>(g));
+        for (int j = a; j <= b; ++j) changed[k][j] = 1;
+        f = g + 1;
+      }
+    });
+    for (std::size_t k : depth)
+      if (!changed[k].empty()) store_error(comp, tracks, k);
+  }
+}
+
 // ---- writing ------------------------------------------------------------------------------------
 
 void write_track(const Track& t, const MmdSkeleton& model, std::vector<formats::BoneKey>& out) {
@@ -1084,64 +1337,10 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
                         reduce && options.fixed_keys.empty() && options.seed_frames.empty() &&
                             options.dense_bones.empty());
   std::vector<Track> tracks(keyed.size());
+  const TrackInputs inputs{dt, model, meter, dist, options, reduce};
   parallel_for(keyed.size(), workers, [&](std::size_t k, std::size_t) {
-    const std::size_t b = static_cast<std::size_t>(keyed[k]);
-    Track& t = tracks[k];
-    t.bone = static_cast<int>(b);
-    t.frames = frames;
-    for (auto& p : t.pos) p.resize(frames);
-    t.rot.resize(frames);
-    for (std::size_t f = 0; f < frames; ++f) {
-      // The values as the dense VMD stores them (floats), so key values match it exactly.
-      const Vec3& p = dt.pos(f, b);
-      for (int c = 0; c < 3; ++c) t.pos[c][f] = static_cast<double>(static_cast<float>(p[c]));
-      const Quat& q = dt.rot(f, b);
-      Quat qf(static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()),
-              static_cast<float>(q.z()));
-      const double n = qf.norm();
-      qf = n > 1e-12 ? Quat(qf.coeffs() / n) : Quat::Identity();
-      if (f > 0 && qf.dot(t.rot[f - 1]) < 0) qf.coeffs() = -qf.coeffs();
-      t.rot[f] = qf;
-    }
-    for (int c = 0; c < 3; ++c) {
-      const auto [lo, hi] = std::minmax_element(t.pos[c].begin(), t.pos[c].end());
-      t.moves[c] = frames > 0 && *hi - *lo > kStill;
-    }
-    for (std::size_t f = 1; f < frames; ++f)
-      if (std::abs(std::abs(t.rot[f].dot(t.rot[0])) - 1) > 1e-15) t.moves[3] = true;
-    t.shell = dist[b];
-    choose_points(model, displaced(comp, keyed, k, moved, model.bones.size()), static_cast<int>(b),
-                  dist, t);
-    t.reps.resize(frames * t.points);
-    const int parent = model.bones[b].parent;
-    for (std::size_t f = 0; f < frames; ++f) {
-      const Vec3& origin = meter.position(f, b);
-      const Quat to_parent = parent >= 0 ? meter.rotation(f, parent).conjugate() : Quat::Identity();
-      for (int j = 0; j < t.points; ++j) {
-        const auto [bone, pt] = t.chosen[j];
-        t.reps[f * t.points + j] =
-            (to_parent * (meter.shell_point(f, bone, pt) - origin)).cast<float>();
-      }
-    }
-    if (dense.ik && is_link[b]) {
-      t.relax = kLinkRelax;
-      t.optimize = false;  // its keys are where the IK starts from, not a pose to fit
-    }
-    t.scale.assign(frames, 1.0);
-    const bool dense_bone = std::find(options.dense_bones.begin(), options.dense_bones.end(),
-                                      static_cast<int>(b)) != options.dense_bones.end();
-    t.mandatory.assign(frames, reduce && !dense_bone ? 0 : 1);
-    if (frames > 0) {
-      t.mandatory.front() = 1;
-      t.mandatory.back() = 1;
-    }
-    for (std::uint32_t f : options.forced_frames)
-      if (f < frames) t.mandatory[f] = 1;
-    // VMD input: the input's key frames (key_reduction.h).
-    if (b < options.seed_frames.size())
-      for (std::uint32_t f : options.seed_frames[b])
-        if (f < frames) t.mandatory[f] = 1;
-    if (b < options.physics_off.size()) t.physics_off = options.physics_off[b];
+    build_track(tracks[k], keyed[k], displaced(comp, keyed, k, moved, model.bones.size()),
+                dense.ik && is_link[keyed[k]], inputs);
   });
 
   if (release) {
@@ -1156,15 +1355,7 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   std::vector<std::unique_ptr<Reducer>> reducers;
   for (std::size_t w = 0; w < workers; ++w)
     reducers.push_back(std::make_unique<Reducer>(levels, reduce ? tolerance : 1.0));
-  // Parents before the children that follow them; the tracks of a depth in parallel.
-  for (const std::vector<std::size_t>& depth : comp.depths) {
-    parallel_for(depth.size(), workers, [&](std::size_t i, std::size_t w) {
-      const std::size_t k = depth[i];
-      if (comp.parent[k] >= 0) follow(comp, tracks[k], k, nullptr);
-      reducers[w]->reduce(tracks[k]);
-      store_error(comp, tracks, k);
-    });
-  }
+  reduce_by_depth(comp, tracks, reducers, workers);
 
   std::vector<float> errors;
   ShellError measured;
@@ -1172,7 +1363,6 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   // depends only on the keys around it, so the others keep their errors): the last pass's
   // figures are those of the VMD returned, every frame of it.
   std::vector<std::uint8_t> remeasure(frames, 1);
-  const std::size_t bones = model.bones.size();
   for (int pass = 1;; ++pass) {
     out.bones.clear();
     for (const Track& t : tracks) write_track(t, model, out.bones);
@@ -1182,130 +1372,18 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
     report.passes = pass;
     // Two limits: every error within the tolerance, and 99 % of them within kP99Share of it;
     // once the first holds and while the second does not, the errors above it are blamed.
-    double p99_limit = kP99Share * tolerance;
-    const bool p99_over = measured.max_error <= tolerance && measured.p99_error > p99_limit;
-    if (p99_over) {
-      // Only as many as bring the share above the limit under 1 % (a quarter more, since not
-      // every cut gets its error under): the largest of them.
-      std::vector<float> above;
-      for (float e : errors)
-        if (e > p99_limit) above.push_back(e);
-      const std::size_t allowed = errors.size() / 100;
-      const std::size_t excess = above.size() > allowed ? above.size() - allowed : 0;
-      const std::size_t fix = std::min(above.size(), excess * 5 / 4 + 1);
-      if (fix > 0) {
-        std::nth_element(above.begin(), above.begin() + static_cast<std::ptrdiff_t>(fix - 1),
-                         above.end(), std::greater<float>());
-        p99_limit = std::nextafter(static_cast<double>(above[fix - 1]), 0.0);
-      }
-    }
+    const bool p99_over =
+        measured.max_error <= tolerance && measured.p99_error > kP99Share * tolerance;
+    const double p99_limit =
+        p99_over ? p99_blame_limit(errors, kP99Share * tolerance) : kP99Share * tolerance;
     if (!reduce || (measured.max_error <= tolerance && !p99_over) || pass >= kMaxPasses) break;
-    // The bones to blame for a (bone, frame) over tolerance: those that move it and whose own
-    // bookkeeping error there is at least kBlameShare of the largest such. On a frame between
-    // keys the span's budget is cut (by the factor the error is over, in the first rounds; then
-    // also below the bone's own error there, so the span must split); on a key, the key goes
-    // back to the dense values.
-    std::vector<std::vector<double>> cut(tracks.size());  // per track, per frame: factor
-    std::vector<std::vector<int>> pins(tracks.size());    // per track: keys to pin
-    for (std::size_t f = 0; f < frames; ++f) {
-      for (std::size_t j = 0; j < bones; ++j) {
-        const double e = errors[f * bones + j];
-        const double limit = e > tolerance ? tolerance : p99_limit;
-        if (e <= tolerance && !(p99_over && e > p99_limit)) continue;
-        // The largest contribution among the bones that can still change there (a held key
-        // cannot).
-        double top = 0;
-        for (int k : movers[j]) {
-          const Track& t = tracks[k];
-          if (t.is_key[f] && (t.pinned[f] || t.mandatory[f])) continue;
-          top = std::max(top, static_cast<double>(t.error[f]));
-        }
-        if (top <= 0) continue;
-        const double factor = std::clamp(0.9 * limit / e, 0.3, 0.8);
-        for (int k : movers[j]) {
-          Track& t = tracks[k];
-          const double own = t.error[f];
-          if (own < (pass <= kTopBlamePasses ? kBlameShare : kLateBlameShare) * top) continue;
-          if (t.is_key[f]) {
-            if (!t.pinned[f] && !t.mandatory[f]) pins[k].push_back(static_cast<int>(f));
-            continue;
-          }
-          const double m =
-              pass < kSoftPasses
-                  ? factor
-                  : std::min(factor, 0.95 * own / reducers[0]->budget(t, static_cast<int>(f)));
-          if (cut[k].empty()) cut[k].assign(frames, 1.0);
-          cut[k][f] = std::min(cut[k][f], m);
-        }
-      }
-    }
-    std::vector<std::vector<std::uint8_t>> changed(tracks.size());
-    parallel_for(tracks.size(), workers, [&](std::size_t k, std::size_t w) {
-      Track& t = tracks[k];
-      if (pins[k].empty() && cut[k].empty()) return;
-      changed[k].assign(frames, 0);
-      auto mark = [&](int a, int b) {
-        for (int i = a; i <= b; ++i) changed[k][i] = 1;
-      };
-      for (int f : pins[k]) {
-        if (t.pinned[f]) continue;
-        reducers[w]->pin_key(t, f);
-        int a = f, b = f;
-        while (a > 0 && (a == f || !t.is_key[a])) --a;
-        while (b + 1 < static_cast<int>(frames) && (b == f || !t.is_key[b])) ++b;
-        mark(a, b);
-      }
-      if (cut[k].empty()) return;
-      // The factor applies to the whole span (between the bone's keys) holding the frame; the
-      // spans cut are reduced again, the others keep their keys.
-      std::vector<int> spans;
-      int a = 0;
-      for (int f = 1; f < static_cast<int>(frames); ++f) {
-        if (!t.is_key[f]) continue;
-        double m = 1.0;
-        for (int i = a + 1; i < f; ++i) m = std::min(m, cut[k][i]);
-        if (m < 1.0) {
-          for (int i = a + 1; i < f; ++i) t.scale[i] *= m;
-          spans.push_back(f);
-        }
-        a = f;
-      }
-      for (int b : spans) {
-        int from = b - 1;
-        while (from > 0 && !t.is_key[from]) --from;
-        if (reducers[w]->rereduce_span(t, b)) mark(from, b);
-      }
-    });
+    const Blame b =
+        blame(errors, tracks, movers, *reducers[0], {tolerance, p99_over, p99_limit, pass});
+    std::vector<std::vector<std::uint8_t>> changed = apply_blame(b, tracks, reducers, workers);
     // Nothing to blame: the measurement stands. Budgets cut but no key moved yet (the bone's own
     // error is still under the cut budget): the next round cuts again without playing anything.
-    bool blamed = false;
-    for (std::size_t k = 0; k < tracks.size(); ++k)
-      blamed = blamed || !pins[k].empty() || !cut[k].empty();
-    // The children follow their parents' new keys (step 2b), depth by depth.
-    for (std::size_t d = 0; d < comp.depths.size(); ++d) {
-      const std::vector<std::size_t>& depth = comp.depths[d];
-      parallel_for(depth.size(), workers, [&](std::size_t i, std::size_t w) {
-        const std::size_t k = depth[i];
-        const int p = comp.parent[k];
-        if (p < 0 || changed[p].empty()) return;
-        Track& t = tracks[k];
-        follow(comp, t, k, &changed[p]);
-        if (changed[k].empty()) changed[k].assign(frames, 0);
-        for (std::size_t f = 0; f < frames;) {
-          if (!changed[p][f]) {
-            ++f;
-            continue;
-          }
-          std::size_t g = f;
-          while (g + 1 < frames && changed[p][g + 1]) ++g;
-          const auto [a, b] = reducers[w]->refit_range(t, static_cast<int>(f), static_cast<int>(g));
-          for (int j = a; j <= b; ++j) changed[k][j] = 1;
-          f = g + 1;
-        }
-      });
-      for (std::size_t k : depth)
-        if (!changed[k].empty()) store_error(comp, tracks, k);
-    }
+    const bool blamed = b.any();
+    follow_parents(comp, tracks, changed, reducers, workers);
     if (!blamed) break;
     std::fill(remeasure.begin(), remeasure.end(), 0);
     for (const auto& c : changed)
