@@ -124,14 +124,9 @@ std::string song_panel(const Panel& p, const SongView& v) {
     }
     s += fmt::format("<polyline fill=\"none\" stroke=\"#d07000\" stroke-width=\"1.2\" points=\"{}\"/>\n", energy);
   }
-  if (v.grid.valid()) {
-    const double k0 = std::ceil(v.grid.position(p.x0 * 30)), k1 = std::floor(v.grid.position(p.x1 * 30));
-    for (double k = k0; k <= k1; k += 1) {
-      const double x = p.px(v.grid.frame_at(k) / 30);
-      const bool bar = std::fmod(std::abs(k), v.grid.beats_per_bar) == 0;
-      s += fmt::format("<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{0:.1f}\" y2=\"{2:.1f}\" stroke=\"#2a2\" stroke-width=\"{3}\"/>\n",
-                       x, p.top, p.top + p.height, bar ? 1.6 : 0.6);
-    }
+  for (const BeatMark& m : beat_marks(v.grid, p.x0 * 30, p.x1 * 30)) {
+    s += fmt::format("<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{0:.1f}\" y2=\"{2:.1f}\" stroke=\"#2a2\" stroke-width=\"{3}\"/>\n",
+                     p.px(m.frame / 30), p.top, p.top + p.height, m.bar ? 1.6 : 0.6);
   }
   s += legend(p, {{"#bbb", "waveform envelope"}, {"#d07000", "energy (RMS, dBFS)"}, {"#2a2", "beats (bars thicker)"}});
   return s;

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "cli/messages.h"
 #include "expressive/weight_effort.h"
 #include "formats/file_io.h"
@@ -85,6 +87,15 @@ SongView song_view(const GridChoice& choice, const ex::SongAnalysis* song) {
   v.peak = song->peak;
   v.energy_db = song->energy_db;
   return v;
+}
+
+std::vector<BeatMark> beat_marks(const rt::BeatGrid& grid, double from, double to) {
+  std::vector<BeatMark> out;
+  if (!grid.valid()) return out;
+  const double k0 = std::ceil(grid.position(from)), k1 = std::floor(grid.position(to));
+  for (double k = k0; k <= k1 && out.size() < 100000; k += 1)
+    out.push_back({grid.frame_at(k), std::fmod(std::abs(k), grid.beats_per_bar) == 0});
+  return out;
 }
 
 }  // namespace odoru::cli

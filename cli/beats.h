@@ -59,4 +59,13 @@ struct SongView {
 };
 SongView song_view(const GridChoice& choice, const expressive::SongAnalysis* song);
 
+// The grid's beats from frame `from` to frame `to` (30 fps, both included), in order: each one's
+// frame and whether it starts a bar. What analyze's plot and the preview's strip draw (at most
+// 100,000 of them).
+struct BeatMark {
+  double frame = 0;
+  bool bar = false;
+};
+std::vector<BeatMark> beat_marks(const retarget::BeatGrid& grid, double from, double to);
+
 }  // namespace odoru::cli

@@ -251,14 +251,10 @@ struct StripBeats {
 };
 StripBeats strip_beats(const rt::BeatGrid& grid, std::size_t frames) {
   StripBeats out;
-  if (!grid.valid() || frames == 0) return out;
-  const double last = static_cast<double>(frames - 1);
-  const double k0 = std::ceil(grid.position(0)), k1 = std::floor(grid.position(last));
-  for (double k = k0; k <= k1 && out.beats.size() < 100000; ++k) {
-    const double f = grid.frame_at(k);
-    if (f < 0 || f > last) continue;
-    out.beats.push_back(std::round(f * 100) / 100);
-    if (std::fmod(std::abs(k), grid.beats_per_bar) == 0) out.bars.push_back(out.beats.back());
+  if (frames == 0) return out;
+  for (const BeatMark& m : beat_marks(grid, 0, static_cast<double>(frames - 1))) {
+    out.beats.push_back(std::round(m.frame * 100) / 100);
+    if (m.bar) out.bars.push_back(out.beats.back());
   }
   return out;
 }

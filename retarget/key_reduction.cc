@@ -144,6 +144,32 @@ struct Track {
   std::vector<float> error;                           // per frame: bookkeeping error, units
 };
 
+// The short arc from q0 to q1, as MMD's slerp plays a span: its unit axis (in q0's axes; x for
+// no turn) and its angle (radians, 0..pi).
+struct ShortArc {
+  Vec3 axis = Vec3::UnitX();
+  double angle = 0;
+};
+ShortArc short_arc(const Quat& q0, const Quat& q1) {
+  Quat rel = q0.conjugate() * q1;
+  if (rel.w() < 0) rel.coeffs() = -rel.coeffs();
+  const double vn = rel.vec().norm();
+  return {vn > 0 ? Vec3(rel.vec() / vn) : Vec3::UnitX(), 2 * std::atan2(vn, rel.w())};
+}
+// q0 turned by the share w of the arc (the rotation a span plays at weight w).
+Quat along_arc(const Quat& q0, const Vec3& axis, double angle, double w) {
+  const double h = 0.5 * w * angle;
+  return q0 *
+         Quat(std::cos(h), std::sin(h) * axis.x(), std::sin(h) * axis.y(), std::sin(h) * axis.z());
+}
+
+// Whether a track's rotations (signs continuous) turn at all.
+bool rotates(const std::vector<Quat>& rot) {
+  for (std::size_t f = 1; f < rot.size(); ++f)
+    if (std::abs(std::abs(rot[f].dot(rot[0])) - 1) > 1e-15) return true;
+  return false;
+}
+
 enum class Effort { kDecide, kFinal };
 
 struct SpanCheck {
@@ -356,10 +382,7 @@ class Reducer {
     slerp_span(t.krot[a], t.krot[b], std::span<const Quat>(t.rot.data() + a + 1, n), rot_);
     still_[3] = rot_.arc < kStill;
     q0_ = t.krot[a];
-    Quat rel = t.krot[a].conjugate() * t.krot[b];
-    if (rel.w() < 0) rel.coeffs() = -rel.coeffs();
-    const double vn = rel.vec().norm();
-    axis_ = vn > 0 ? Vec3(rel.vec() / vn) : Vec3::UnitX();
+    axis_ = short_arc(t.krot[a], t.krot[b]).axis;
   }
 
   // Translation error (units) of channel c at interior sample i with the weights w_[c][i].
@@ -372,12 +395,7 @@ class Reducer {
   // E = q' q^-1 acts in the parent's axes about the bone: a point u moves by 2 |E.vec x u|.
   double rotation_error(const Track& t, int i) const {
     const int f = a_ + 1 + i;
-    Quat played = q0_;
-    if (!still_[3]) {
-      const double h = 0.5 * w_[3][i] * rot_.arc;
-      played = q0_ * Quat(std::cos(h), std::sin(h) * axis_.x(), std::sin(h) * axis_.y(),
-                          std::sin(h) * axis_.z());
-    }
+    const Quat played = still_[3] ? q0_ : along_arc(q0_, axis_, rot_.arc, w_[3][i]);
     const Vec3 e = (played * t.rot[f].conjugate()).vec();
     const Eigen::Vector3f* u = &t.reps[static_cast<std::size_t>(f) * t.points];
     double far = 0;
@@ -891,16 +909,8 @@ std::vector<Quat> played_rotation(const Track& t) {
       w.resize(n);
       for (int i = 0; i < n; ++i) s[i] = static_cast<double>(i + 1) / (f - a);
       curve_weights(t.curve[f][3], s, w);
-      Quat rel = t.krot[a].conjugate() * t.krot[f];
-      if (rel.w() < 0) rel.coeffs() = -rel.coeffs();
-      const double vn = rel.vec().norm();
-      const double arc = 2 * std::atan2(vn, rel.w());
-      const Vec3 axis = vn > 0 ? Vec3(rel.vec() / vn) : Vec3::UnitX();
-      for (int i = 0; i < n; ++i) {
-        const double h = 0.5 * w[i] * arc;
-        out[a + 1 + i] = t.krot[a] * Quat(std::cos(h), std::sin(h) * axis.x(),
-                                          std::sin(h) * axis.y(), std::sin(h) * axis.z());
-      }
+      const ShortArc arc = short_arc(t.krot[a], t.krot[f]);
+      for (int i = 0; i < n; ++i) out[a + 1 + i] = along_arc(t.krot[a], arc.axis, arc.angle, w[i]);
     }
     a = f;
   }
@@ -925,9 +935,7 @@ void follow(Compensation& c, Track& t, std::size_t k,
     if (!frame_changed || (*frame_changed)[f]) t.rot[f] = (e[f] * c.dense[k][f]).normalized();
   for (std::size_t f = 1; f < t.frames; ++f)
     if (t.rot[f].dot(t.rot[f - 1]) < 0) t.rot[f].coeffs() = -t.rot[f].coeffs();
-  t.moves[3] = false;
-  for (std::size_t f = 1; f < t.frames; ++f)
-    if (std::abs(std::abs(t.rot[f].dot(t.rot[0])) - 1) > 1e-15) t.moves[3] = true;
+  t.moves[3] = rotates(t.rot);
 }
 
 // What building a track reads (reduce()).
@@ -967,8 +975,7 @@ void build_track(Track& t, int bone, const std::vector<int>& displaced, bool lin
     const auto [lo, hi] = std::minmax_element(t.pos[c].begin(), t.pos[c].end());
     t.moves[c] = frames > 0 && *hi - *lo > kStill;
   }
-  for (std::size_t f = 1; f < frames; ++f)
-    if (std::abs(std::abs(t.rot[f].dot(t.rot[0])) - 1) > 1e-15) t.moves[3] = true;
+  t.moves[3] = rotates(t.rot);
   t.shell = in.dist[b];
   choose_points(in.model, displaced, bone, in.dist, t);
   t.reps.resize(frames * t.points);
