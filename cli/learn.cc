@@ -97,13 +97,14 @@ f::Result<ex::StylePreset> learn_pair(const fs::path& natural, const fs::path& s
     if (!rep.timing_candidates.empty()) {
       if (rep.timing_confirmed)
         say("{}", tr(msg::kLearnTimingByPose, pattern_name(p.timing), rep.amount_frames, p.timing.amount_seconds,
-                     rep.pose_gap_plain, rep.pose_gap_measured, rep.pose_gap_chosen, rep.timing_candidates.size()));
+                     rep.timing_residual_plain, rep.timing_residual_measured, rep.timing_residual_chosen,
+                     rep.timing_candidates.size()));
       else
-        say("{}", tr(msg::kLearnTimingNoneCloser, rep.timing_candidates.size(), rep.pose_gap_plain,
+        say("{}", tr(msg::kLearnTimingNoneCloser, rep.timing_candidates.size(), rep.timing_residual_plain,
                      std::min_element(rep.timing_candidates.begin(), rep.timing_candidates.end(),
-                                      [](const auto& a, const auto& b) { return a.pose_gap < b.pose_gap; })
-                         ->pose_gap,
-                     rep.pose_gap_measured));
+                                      [](const auto& a, const auto& b) { return a.residual < b.residual; })
+                         ->residual,
+                     rep.timing_residual_measured));
     }
     say("{}", tr(msg::kLearnKnee, p.knee_ratio, spread_of(rep, "knee"), rep.bends.size()));
     say("{}", tr(msg::kLearnPosture, p.posture.up_down, spread_of(rep, "up_down"), p.posture.arm,

@@ -314,16 +314,18 @@ inline constexpr Text kNoteNoCenter{"no センター on the model: the root tran
 inline constexpr Text kTimingKept{"kept (amount 0)", "そのまま（量 0）"};
 inline constexpr Text kTimingAllSame{"{} on every segment", "全区間 {}"};
 inline constexpr Text kLearnTimingByPose{
-    "  timing chosen by the whole body: {} at {:.2f} frames ({:.3f} s); pose gap to the styled take {:.4f} as it is, "
-    "{:.4f} with the knee's measured warp, {:.4f} with the chosen timing ({} candidates tried)\n",
-    "  タイミングは全身で選びました: {} を {:.2f} フレーム（{:.3f} 秒）; スタイル付きとの姿勢の差はそのままで {:.4f}、"
-    "膝で測ったずれで {:.4f}、選んだタイミングで {:.4f}（候補 {} 個）\n"};
+    "  timing chosen by the whole body: {} at {:.2f} frames ({:.3f} s); its time map to the styled take (whole-body "
+    "DTW) strays {:.3f} frames from a straight line as it is, {:.3f} with the knee's measured warp, {:.3f} with the "
+    "chosen timing ({} candidates tried)\n",
+    "  タイミングは全身で選びました: {} を {:.2f} フレーム（{:.3f} 秒）; スタイル付きとの時間対応（全身の DTW）の"
+    "直線からのずれはそのままで {:.3f} フレーム、膝で測ったずれで {:.3f}、選んだタイミングで {:.3f}（候補 {} 個）\n"};
 inline constexpr Text kLearnTimingNoneCloser{
     "  timing not applied: none of the {} candidate timings (both alternations, all A, all B, 0.5-3 frames) brings "
-    "the Natural's whole-body pose closer to the styled take than {:.4f} (the best gives {:.4f}; the knee's measured "
-    "warp {:.4f})\n",
-    "  タイミングは適用しません: 候補 {} 個（交互 2 通り、全区間 A、全区間 B、0.5-3 フレーム）のどれも、ナチュラルの"
-    "全身の姿勢をスタイル付きへ {:.4f} より近づけません（最良で {:.4f}、膝で測ったずれで {:.4f}）\n"};
+    "the Natural's timing closer to the styled take's than {:.3f} frames from a straight line by whole-body DTW "
+    "(the best gives {:.3f}; the knee's measured warp {:.3f})\n",
+    "  タイミングは適用しません: 候補 {} 個（交互 2 通り、全区間 A、全区間 B、0.5-3 フレーム）のどれも、全身の DTW "
+    "でナチュラルのタイミングをスタイル付きへ直線からのずれ {:.3f} フレームより近づけません（最良で {:.3f}、"
+    "膝で測ったずれで {:.3f}）\n"};
 }  // namespace msg
 
 }  // namespace odoru::cli

@@ -2,9 +2,72 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace odoru::expressive {
+
+namespace {
+
+// The b frames row i of a may pair with: all, or those within `band` of the corners' line.
+std::pair<Eigen::Index, Eigen::Index> band_of(Eigen::Index i, Eigen::Index m, double slope, double band) {
+  if (band < 0) return {0, m - 1};
+  const double centre = static_cast<double>(i) * slope;
+  return {std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil(centre - band))),
+          std::min<Eigen::Index>(m - 1, static_cast<Eigen::Index>(std::floor(centre + band)))};
+}
+
+// DtwOptions::slope_limited. Local costs are kept for the band's cells (a step passes through a
+// neighbour's), and each cell remembers the step that reached it, so the path is read back
+// without comparing sums.
+DtwResult dtw_slope_limited(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double slope, double band) {
+  DtwResult out;
+  const Eigen::Index n = a.rows(), m = b.rows();
+  const double inf = std::numeric_limits<double>::infinity();
+  const auto um = static_cast<std::size_t>(m), cells = static_cast<std::size_t>(n) * um;
+  auto idx = [&](Eigen::Index i, Eigen::Index j) { return static_cast<std::size_t>(i) * um + static_cast<std::size_t>(j); };
+  std::vector<double> local(cells, inf), acc(cells, inf);
+  std::vector<std::uint8_t> step(cells, 0);  // 0 diagonal, 1 through (i, j-1), 2 through (i-1, j)
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto [j0, j1] = band_of(i, m, slope, band);
+    for (Eigen::Index j = j0; j <= j1; ++j) local[idx(i, j)] = (a.row(i) - b.row(j)).norm();
+  }
+  acc[0] = 2 * local[0];
+  for (Eigen::Index i = 1; i < n; ++i) {
+    const auto [j0, j1] = band_of(i, m, slope, band);
+    for (Eigen::Index j = std::max<Eigen::Index>(j0, 1); j <= j1; ++j) {
+      const double c = local[idx(i, j)];
+      double best = acc[idx(i - 1, j - 1)] + 2 * c;
+      std::uint8_t how = 0;
+      if (j >= 2) {
+        const double via = acc[idx(i - 1, j - 2)] + 2 * local[idx(i, j - 1)] + c;
+        if (via < best) best = via, how = 1;
+      }
+      if (i >= 2) {
+        const double via = acc[idx(i - 2, j - 1)] + 2 * local[idx(i - 1, j)] + c;
+        if (via < best) best = via, how = 2;
+      }
+      acc[idx(i, j)] = best;
+      step[idx(i, j)] = how;
+    }
+  }
+  if (!std::isfinite(acc[idx(n - 1, m - 1)])) return out;
+  out.cost = acc[idx(n - 1, m - 1)];
+  Eigen::Index i = n - 1, j = m - 1;
+  out.path.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  while (i > 0 || j > 0) {
+    const std::uint8_t how = step[idx(i, j)];
+    if (how == 1) out.path.emplace_back(static_cast<int>(i), static_cast<int>(j - 1));
+    if (how == 2) out.path.emplace_back(static_cast<int>(i - 1), static_cast<int>(j));
+    i -= how == 2 ? 2 : 1;
+    j -= how == 1 ? 2 : 1;
+    out.path.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  }
+  std::reverse(out.path.begin(), out.path.end());
+  return out;
+}
+
+}  // namespace
 
 DtwResult dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const DtwOptions& options) {
   DtwResult out;
@@ -15,6 +78,15 @@ DtwResult dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const DtwOptio
   // The diagonal moves `slope` b-frames per a-frame; a path step moves at most one, so the band
   // must cover the part of that beyond 1 (and one frame for rounding) to connect the corners.
   if (band >= 0) band = std::max(band, 1.0 + std::max(0.0, slope - 1.0));
+  if (options.slope_limited) {
+    if (n == 1 && m == 1) {
+      out.path = {{0, 0}};
+      out.cost = 2 * (a.row(0) - b.row(0)).norm();
+      return out;
+    }
+    if (n < 2 || m < 2) return out;  // a single frame against several: no path with slope 1/2..2
+    return dtw_slope_limited(a, b, slope, band);
+  }
   const double inf = std::numeric_limits<double>::infinity();
   const auto un = static_cast<std::size_t>(n), um = static_cast<std::size_t>(m);
   std::vector<double> acc(un * um, inf);  // accumulated cost, row i = frame of a
@@ -22,12 +94,7 @@ DtwResult dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const DtwOptio
     return acc[static_cast<std::size_t>(i) * um + static_cast<std::size_t>(j)];
   };
   for (Eigen::Index i = 0; i < n; ++i) {
-    Eigen::Index j0 = 0, j1 = m - 1;
-    if (band >= 0) {
-      const double centre = static_cast<double>(i) * slope;
-      j0 = std::max<Eigen::Index>(0, static_cast<Eigen::Index>(std::ceil(centre - band)));
-      j1 = std::min<Eigen::Index>(m - 1, static_cast<Eigen::Index>(std::floor(centre + band)));
-    }
+    const auto [j0, j1] = band_of(i, m, slope, band);
     for (Eigen::Index j = j0; j <= j1; ++j) {
       const double local = (a.row(i) - b.row(j)).norm();
       double best = (i == 0 && j == 0) ? 0.0 : inf;

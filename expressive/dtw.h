@@ -21,6 +21,14 @@ struct DtwOptions {
   // second sequence around the diagonal). < 0: no band. A band too narrow to connect the corners
   // is widened to the smallest that does (1 frame plus the length difference slope allows).
   double band = -1;
+  // Sakoe and Chiba's slope constraint P = 1 (symmetric, every path's weights summing to n + m):
+  // a path reaches (i, j) from (i-1, j-1) (the cell's cost counted twice), or from (i-1, j-2)
+  // through (i, j-1), or from (i-2, j-1) through (i-1, j) (the cell passed through counted
+  // twice, the one reached once), so its slope stays within 1/2..2. Without it a still passage,
+  // where every pairing costs about the same, can be crossed by a long run on one frame, which
+  // reads as timing that is not there. Takes whose lengths differ by 2x or more have no such path
+  // (an empty result). cost is then the weighted sum.
+  bool slope_limited = false;
 };
 
 struct DtwResult {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "expressive/dtw.h"
@@ -637,30 +638,54 @@ TimingParams choose_timing(const SegmentTimings& st, double fps, const LearnOpti
   return timing;
 }
 
-// Step 5b (see the top of learn.h): the whole body's pose gap to the styled take (mean over the
-// used segments' frames of the distance between role_pose_features rows, both on the Natural's
-// frames) for the Natural as it is, played by the measured per-segment warp, and played by each
-// candidate timing: the knee-read alternation, the other alternation, all A and all B, each at the
-// knee-read amount (before step 5's variance gate) and at 0.5..3 frames, at the learned peak. The
-// closest candidate is kept when it is closer than the Natural as it is; otherwise the amount is
-// 0. The knee's reading is tried first and wins ties.
-void choose_timing_by_pose(const r::Skeleton& natural_skel, const r::Motion& natural, const r::Skeleton& styled_skel,
-                           const r::Motion& styled, double fps, TimingParams& timing, LearnReport& rep) {
+// Step 5b's measure (see the top of learn.h): the time map from the Natural played by `m` onto
+// the styled take as recorded (whole-body DTW as in step 0, but slope-limited and not smoothed),
+// and its RMS distance from its least-squares line over the middle 80 % of the overlap, in
+// frames: what is left of the timing once the overall speed and start are taken out.
+double timing_residual(const Eigen::MatrixXd& styled_up, const r::Skeleton& natural_skel, const r::Motion& m,
+                       const std::vector<r::Role>& roles, const GlobalAlignment& g, const LearnOptions& o) {
+  const int factor = g.done ? g.factor : std::max(1, o.global_upsample);
+  const Eigen::MatrixXd a = upsample_cubic(role_pose_features(natural_skel, m, roles), factor);
+  DtwOptions dopt;
+  dopt.band = o.global_band_seconds > 0 ? o.global_band_seconds * m.fps * factor : -1;
+  dopt.slope_limited = true;
+  const DtwResult d = dtw(a, styled_up, dopt);
+  if (d.path.empty()) return std::numeric_limits<double>::infinity();
+  const std::vector<double> map = measured_warp(d.path, static_cast<int>(a.rows()));
+  const std::size_t trim = (g.last - g.first) / 10, first = g.first + trim, last = g.last - trim;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, k = 0;
+  for (std::size_t f = first; f <= last; ++f) {
+    const double x = dbl(f), y = map[f * uz(factor)] / factor;
+    sx += x, sy += y, sxx += x * x, sxy += x * y, k += 1;
+  }
+  const double slope = (k * sxy - sx * sy) / (k * sxx - sx * sx), start = (sy - slope * sx) / k;
+  double sq = 0;
+  for (std::size_t f = first; f <= last; ++f) sq += std::pow(map[f * uz(factor)] / factor - (start + slope * dbl(f)), 2);
+  return std::sqrt(sq / k);
+}
+
+// Step 5b (see the top of learn.h): each candidate timing played on the Natural, measured by
+// timing_residual against the styled take. When the least residual is below the Natural's own
+// by kResidualGain: the knee's reading (the first candidate) stands if it is within kKneeTie of
+// the least, else the smallest amount among those within kResidualTie of it wins. Otherwise the
+// amount is 0.
+void choose_timing_by_dtw(const r::Skeleton& natural_skel, const r::Motion& natural, const r::Skeleton& styled_skel,
+                          const r::Motion& styled, double fps, const LearnOptions& o, TimingParams& timing,
+                          LearnReport& rep) {
+  // Relative. The whole body's residual tells the pattern (which letters) apart by 20-100 % on
+  // the pairs measured, but the amount only coarsely: neighbouring amounts differ by 0.3-4 %
+  // and the least sits half a frame above the generator's 2 frames on the synthetic pair
+  // (2.5: 0.956 against 2.0: 0.993 on its 10 %-stretched copy), where the knee's per-segment
+  // reading (x10 upsampled, the paper's) gets 2.00-2.05. So the knee's amount stands within 5 %
+  // of the least; else the smallest amount within 1 % of it. The walk pair's best is 8 % below
+  // the Natural's, the synthetic pair's 36 %.
+  constexpr double kResidualTie = 0.01, kKneeTie = 0.05, kResidualGain = 0.02;
   const std::vector<r::Role> roles = common_roles(natural_skel, styled_skel);
-  const Eigen::MatrixXd target = role_pose_features(styled_skel, styled, roles);
-  auto gap = [&](const r::Motion& m) {
-    const Eigen::MatrixXd f = role_pose_features(natural_skel, m, roles);
-    double sum = 0;
-    std::size_t n = 0;
-    for (const LearnSegment& ls : rep.per_segment)
-      if (ls.used)
-        for (int t = ls.segment.first; t <= ls.segment.last; ++t, ++n) sum += (f.row(t) - target.row(t)).norm();
-    return n ? sum / dbl(n) : 0.0;
-  };
-  rep.pose_gap_plain = gap(natural);
-  rep.pose_gap_measured = gap(apply_time_warp(natural, rep.warp));
-  rep.pose_gap_preset = timing.amount_seconds > 0 ? gap(apply_time_warp(natural, timing_warp(rep.segments, fps, timing)))
-                                                  : rep.pose_gap_plain;
+  const int factor = rep.global.done ? rep.global.factor : std::max(1, o.global_upsample);
+  const Eigen::MatrixXd styled_up = upsample_cubic(role_pose_features(styled_skel, styled, roles), factor);
+  auto residual = [&](const r::Motion& m) { return timing_residual(styled_up, natural_skel, m, roles, rep.global, o); };
+  rep.timing_residual_plain = residual(natural);
+  rep.timing_residual_measured = residual(apply_time_warp(natural, rep.warp));
   std::vector<double> amounts;  // frames
   if (rep.knee_amount_frames > 0) amounts.push_back(rep.knee_amount_frames);
   for (int half = 1; half <= 6; ++half) amounts.push_back(0.5 * half);
@@ -668,23 +693,39 @@ void choose_timing_by_pose(const r::Skeleton& natural_skel, const r::Motion& nat
                                                      {TimingPattern::kAlternating, !timing.start_with_b},
                                                      {TimingPattern::kSame, false},
                                                      {TimingPattern::kSame, true}};
+  // The peak: step 5's where its warp explains the measured one (the variance gate passed);
+  // else the paper's third of the segment, since a fit explaining a few per cent has no peak
+  // to speak of (the walk pair's 0.18 from 7 %).
+  const double peak = rep.timing_explained >= o.min_timing_explained ? timing.peak_fraction : TimingParams{}.peak_fraction;
   rep.timing_candidates.clear();
-  TimingParams best = timing;
-  best.amount_seconds = 0;
-  rep.pose_gap_chosen = rep.pose_gap_plain;
+  double least = std::numeric_limits<double>::infinity();
   for (const auto& [pattern, start_b] : patterns)
     for (double amount : amounts) {
       TimingParams t = timing;
       t.pattern = pattern;
       t.start_with_b = start_b;
+      t.peak_fraction = peak;
       t.amount_seconds = std::clamp(amount / fps, 0.0, 1.0);
-      const double g = gap(apply_time_warp(natural, timing_warp(rep.segments, fps, t)));
-      rep.timing_candidates.push_back({t, g});
-      if (g < rep.pose_gap_chosen) {
-        rep.pose_gap_chosen = g;
-        best = t;
-      }
+      const double res = residual(apply_time_warp(natural, timing_warp(rep.segments, fps, t)));
+      rep.timing_candidates.push_back({t, res});
+      least = std::min(least, res);
     }
+  TimingParams best = timing;
+  best.amount_seconds = 0;
+  rep.timing_residual_chosen = rep.timing_residual_plain;
+  if (least < (1 - kResidualGain) * rep.timing_residual_plain) {
+    const LearnReport::TimingCandidate* pick = nullptr;
+    const LearnReport::TimingCandidate& knee = rep.timing_candidates.front();
+    if (rep.knee_amount_frames > 0 && knee.residual <= (1 + kKneeTie) * least) {
+      pick = &knee;
+    } else {
+      for (const LearnReport::TimingCandidate& c : rep.timing_candidates)
+        if (c.residual <= (1 + kResidualTie) * least && (!pick || c.timing.amount_seconds < pick->timing.amount_seconds))
+          pick = &c;
+    }
+    best = pick->timing;
+    rep.timing_residual_chosen = pick->residual;
+  }
   rep.timing_confirmed = best.amount_seconds > 0;
   timing = best;
   rep.amount_frames = best.amount_seconds * fps;
@@ -801,7 +842,7 @@ formats::Result<StylePreset> learn_style(const r::Skeleton& natural_skel, const 
   // ---- 5. the timing parameters ----
   TimingParams timing = choose_timing(st, fps, o, rep);
   rep.knee_timing = timing;
-  if (o.confirm_timing_by_pose) choose_timing_by_pose(natural_skel, natural, styled_skel, sty_motion, fps, timing, rep);
+  if (o.confirm_timing_by_dtw) choose_timing_by_dtw(natural_skel, natural, styled_skel, styled, fps, o, timing, rep);
 
   double sum = 0;
   for (const LearnBend& b : rep.bends) sum += b.ratio;

@@ -54,20 +54,28 @@
 //     takes the first segment's letter. Segments whose knee hardly moves (range below
 //     `min_range_deg` in either take) cannot be aligned: their warp is the identity and they are
 //     left out of the fits (`used` false, letter by alternation).
-//  5b. (issue 15) The whole body chooses the timing: the paper reads timing off the right knee
+//  5b. (issue 15) The whole body's timing chooses: the paper reads timing off the right knee
 //     alone, and a styled knee of another shape (a bouncier walk's) reads as timing there. The
-//     gap: the whole body's pose distance to the (aligned) styled take (role_pose_features of
-//     every joint both have but the hips, mean row distance over the used segments' frames,
-//     frame by frame). Candidates: the knee-read alternation (step 5's first letter), the other
-//     alternation, the same letter on every segment, A and B (TimingPattern::kSame), each at
-//     step 5's fitted amount (before its variance gate) and at 0.5, 1, ..., 3 frames, all at
-//     step 5's peak: 28 warps (24 when the fit's amount is 0). The closest wins if it brings the
-//     Natural closer than it is (the knee's reading is tried first, so it wins ties); otherwise
-//     the amount is 0 (reported, not applied). Figures (learn_data_test, cli_test): on the
-//     ground truth the knee's alternation, A first, at 2.00 frames (gap 0.5103 -> 0.4344); on
-//     Bandai's walk pair none (plain 1.2266, the best candidate 1.2296, the knee's measured warp
-//     1.2864), though A on every segment brings the walk's timing closer by the tests' own
-//     whole-body DTW: this gap leans to B there.
+//     measure, timing_residual: the Natural (played by a candidate) against the styled take as
+//     recorded, by a whole-body DTW (role_pose_features of every joint both have but the hips,
+//     the step-0 upsampling and band, Sakoe and Chiba's slope limit P = 1, no smoothing); the
+//     time map's RMS distance from its least-squares line over the middle 80 % of the overlap,
+//     in frames (the overall speed and start taken out, what is left is timing). Not a frame-by-
+//     frame pose distance after step 0's alignment: that is blind to timing a smoothed time map
+//     has left in (on the walk pair it preferred B on every segment, which this DTW and the
+//     tests' own find further). Candidates: the knee-read alternation (step 5's first letter),
+//     the other alternation, the same letter on every segment, A and B (TimingPattern::kSame),
+//     each at step 5's fitted amount (before its variance gate) and at 0.5, 1, ..., 3 frames,
+//     all at step 5's peak where its fit passed the variance gate, else the paper's 1/3: 28 warps
+//     (24 when the fit's amount is 0). The knee's own reading stands when its residual is within
+//     5 % of the least (the whole body tells patterns apart by 20-100 %, amounts only by 0.3-4 %:
+//     the least sits at 2.5 frames on the synthetic pair made with 2, where the knee reads 2.05);
+//     else the smallest amount within 1 % of the least; and only when that is 2 % below the
+//     Natural's own residual, otherwise the amount is 0 (reported, not applied). Figures
+//     (learn_data_test, cli_test): on the ground truth the knee's reading, ABAB... at 2.05 frames
+//     (residual 1.474 -> 0.957 frames); on Bandai's walk pair A on every segment at 2.5 frames,
+//     peak 1/3 (1.981 -> 1.868), which the tests' own DTWs (positions, slope-limited) see as
+//     closer too (1.499 -> 1.265 frames).
 //  6. The knee ratio (section 3): after time alignment (the Styled angle read at the Styled time
 //     whose w is the Natural frame, linear between frames), the mean over both knees' Natural
 //     minima (find_extrema with `hysteresis_deg`, interior angle <= `bend_max_deg`) of
@@ -154,8 +162,9 @@ struct LearnOptions {
   // The ground truth: 0.78-0.81; the Bandai walk pair: 0.07 (its segments go B, B, B, ...,
   // which no alternation of A and B can follow).
   double min_timing_explained = 0.25;
-  // Step 5b: the timing must bring the whole body closer to the styled take, or its amount is 0.
-  bool confirm_timing_by_pose = true;
+  // Step 5b: the timing must bring the whole body's timing closer to the styled take's (by DTW),
+  // or its amount is 0.
+  bool confirm_timing_by_dtw = true;
 };
 
 // Step 0's result.
@@ -222,15 +231,15 @@ struct LearnReport {
   std::size_t arm_bends = 0;              // elbow minima measured (both arms)
   double knee_amount_frames = 0;          // step 5's fitted amount before its variance gate
   TimingParams knee_timing;               // the timing as step 5 (the knee) left it, before 5b
-  // Step 5b: the whole body's mean pose distance (role_pose_features units) to the styled take
-  // over the used segments: the Natural as it is, played by the measured per-segment warp, by
-  // step 5's (knee-read) timing, and by the timing step 5b chose; confirmed: a candidate came
-  // closer than the Natural as it is (false: amount 0).
-  double pose_gap_plain = 0, pose_gap_measured = 0, pose_gap_preset = 0, pose_gap_chosen = 0;
+  // Step 5b: the whole body's timing against the styled take's (timing_residual: RMS frames of
+  // the DTW time map about its line) for the Natural as it is, played by the measured
+  // per-segment warp, and played by the timing step 5b chose; confirmed: a candidate came closer
+  // than the Natural as it is (false: amount 0).
+  double timing_residual_plain = 0, timing_residual_measured = 0, timing_residual_chosen = 0;
   bool timing_confirmed = true;
   struct TimingCandidate {
     TimingParams timing;
-    double pose_gap = 0;
+    double residual = 0;  // frames
   };
   std::vector<TimingCandidate> timing_candidates;  // every one step 5b tried, in order
   // Spread of each term (standard deviation over segments, bends for knee and arm; amount in

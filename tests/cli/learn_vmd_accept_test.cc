@@ -7,10 +7,9 @@
 // learn_walk.h: knee angle at the bends, up-down range, arm extension, spine lean, and the timing
 // of the steps (the knee bends' frames). tests/integration/learn_three_test.cc measures the same
 // on the VMDs as three.js plays them.
-// The learned preset has no timing for this pair (learn_data_test shows why: the happy walk's
-// timing inside a step is the normal's, and the knee's measured warp takes the whole body further
-// from happy): the test asserts the learned VMD keeps the plain conversion's step timing within a
-// tenth of a frame, and every posture feature closer to happy.
+// The learned preset's timing for this pair is A on every segment (learn's step 5b, chosen by a
+// whole-body slope-limited DTW; learn_data_test measures it by DTWs of its own): the test asserts
+// every posture feature and the step timing of the played VMD closer to happy.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -58,12 +57,11 @@ TEST(LearnVmd, WalkPresetBringsThePlayedNormalTowardsHappy) {
     lw::expect_closer("odoru", lw::features(plain, sk), lw::features(styled, sk), lw::features(target_take, sk));
     const lw::EventTiming tp = lw::timing_against(plain, target_take, sk);
     const lw::EventTiming ts = lw::timing_against(styled, target_take, sk);
-    std::printf("    %-34s plain %8.3f  learned %8.3f frames RMS (%zu / %zu knee bends paired with happy's; the "
-                "preset has no timing)\n",
+    std::printf("    %-34s plain %8.3f  learned %8.3f frames RMS (%zu / %zu knee bends paired with happy's)\n",
                 "timing of the knee bends", tp.residual_frames, ts.residual_frames, tp.pairs, ts.pairs);
     EXPECT_GE(tp.pairs, 10u) << model;
-    EXPECT_EQ(ts.pairs, tp.pairs) << model;
-    EXPECT_NEAR(ts.residual_frames, tp.residual_frames, 0.1) << model;
+    EXPECT_GE(ts.pairs, 10u) << model;
+    EXPECT_LT(ts.residual_frames, tp.residual_frames) << model;
     if (model.empty()) {
       // The measure sees a timing filter: the same preset with a 2-frame A/B warp (B first, the
       // walk's majority letter) moves the bends' timing residual by more than a tenth of a frame.
@@ -71,6 +69,8 @@ TEST(LearnVmd, WalkPresetBringsThePlayedNormalTowardsHappy) {
       auto learned = ex::parse_style(std::string(bytes.begin(), bytes.end()));
       ASSERT_TRUE(learned.ok());
       ex::StylePreset warped = learned.value();
+      warped.timing.pattern = ex::TimingPattern::kAlternating;
+      warped.timing.start_with_b = true;
       warped.timing.amount_seconds = 2.0 / 30;
       const fs::path warped_path = dir / "walk_warped.json";
       std::ofstream(warped_path, std::ios::binary) << ex::style_to_json(warped);

@@ -615,6 +615,24 @@ TEST(timing_test, dtw_by_hand) {
   for (Eigen::Index i = 0; i < line.rows(); ++i) EXPECT_NEAR(line(i, 0), 1 + 0.5 * static_cast<double>(i), 1e-12);
 }
 
+TEST(timing_test, slope_limited_dtw_by_hand) {
+  // The same pair as dtw_by_hand, whose free path opens with a run on a's frame 0. With P = 1 a
+  // path from (0, 0) to (3, 5) is one diagonal step (weight 2 on the cell reached) and two of
+  // (1, 2) (weight 2 on the cell passed through, 1 on the cell reached), in some order. By hand:
+  // H H D = 2 |1 - 0| + 0 + 0 + 0 + 0 = 2; H D H = 2 + 0 + 2 |3 - 2| + 0 = 4; D H H = 2 + 2 + 2 = 6.
+  const DtwResult r = dtw(column({0, 1, 2, 3}), column({0, 0, 1, 2, 2, 3}), {.slope_limited = true});
+  const std::vector<std::pair<int, int>> path = {{0, 0}, {1, 1}, {1, 2}, {2, 3}, {2, 4}, {3, 5}};
+  EXPECT_EQ(r.path, path);
+  EXPECT_EQ(r.cost, 2.0);
+  // Equal lengths, equal samples: the diagonal, every cell weighted 2.
+  const DtwResult same = dtw(column({0, 1, 4}), column({0, 1, 4}), {.slope_limited = true});
+  EXPECT_EQ(same.path, (std::vector<std::pair<int, int>>{{0, 0}, {1, 1}, {2, 2}}));
+  EXPECT_EQ(same.cost, 0.0);
+  // Slopes beyond 2: 2 frames against 5 have no path (one step moves at most 2 frames of b).
+  EXPECT_TRUE(dtw(column({0, 1}), column({0, 1, 2, 3, 4}), {.slope_limited = true}).path.empty());
+  EXPECT_TRUE(dtw(column({0}), column({0, 1}), {.slope_limited = true}).path.empty());
+}
+
 // ---- the real capture ------------------------------------------------------------------------
 
 TEST(timing_test, perfume_segments_warp_and_dtw) {

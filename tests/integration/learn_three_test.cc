@@ -6,9 +6,9 @@
 // tests/cli/learn_walk.h (knee angle at the bends, up-down range, elbow angle at the bends, spine
 // lean) are taken from three's bone world positions, printed beside the same features of the
 // same files played by odoru's runtime, and every gap to happy must shrink in three as well.
-// The step timing (knee bends' frames) is printed for both runtimes; the preset has no timing
-// for this pair (tests/expressive/learn_data_test.cc says why), so the learned file must keep the
-// plain conversion's step timing in three too.
+// The step timing (knee bends' frames) is printed for both runtimes; the preset's timing for this
+// pair (A on every segment, tests/expressive/learn_data_test.cc) must bring the steps closer to
+// happy's in three too.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -94,8 +94,8 @@ TEST(LearnThree, WalkPresetBringsTheNormalTowardsHappyAsThreePlaysIt) {
       tpo.residual_frames, tlo.residual_frames, tpo.pairs, tlo.pairs, tpt.residual_frames, tlt.residual_frames,
       tpt.pairs, tlt.pairs);
   EXPECT_GE(tpt.pairs, 10u);
-  EXPECT_EQ(tlt.pairs, tpt.pairs);
-  EXPECT_NEAR(tlt.residual_frames, tpt.residual_frames, 0.1);
+  EXPECT_GE(tlt.pairs, 10u);
+  EXPECT_LT(tlt.residual_frames, tpt.residual_frames);
   fs::remove_all(dir);
 }
 
