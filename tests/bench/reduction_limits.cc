@@ -107,12 +107,14 @@ int main(int argc, char** argv) {
 
   std::printf("1. tolerance sweep\n%9s %7s %7s %8s %8s %8s\n", "tolerance", "keys", "1/ratio",
               "max", "p99", "on 1/4");
+  f::VmdMotion joint;  // the reduction of all bones at once at part 3's tolerance
   for (double tol : {0.03, 0.035, 0.04, 0.05, 0.07, 0.1, 0.15, 0.2}) {
     rt::ReductionOptions o;
     o.grid = grid;
     o.tolerance = tol;
     rt::ReductionReport r;
-    rt::reduce_keys(dense, model, o, r);
+    f::VmdMotion m = rt::reduce_keys(dense, model, o, r);
+    if (tol == 0.035) joint = std::move(m);
     std::printf("%9.3f %7zu %7.2f %8.4f %8.4f %7.1f%%\n", tol, r.keys_after,
                 static_cast<double>(r.keys_before) / static_cast<double>(r.keys_after), r.max_error,
                 r.p99_error, 100 * r.on_quarter_beat);
@@ -145,10 +147,16 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::printf("\n3. each bone alone at tolerance %.3f on the grid: keys, off the 1/4-beat grid\n",
+  std::printf("\n3. each bone alone at tolerance %.3f on the grid: keys, off the 1/4-beat grid; "
+              "then its keys in the reduction of all bones at once (part 1), and their ratio\n",
               kShown);
-  for (std::size_t i = 0; i < keyed.size(); ++i)
-    std::printf("  %-14s %5zu %5zu\n", model.bones[keyed[i]].name.c_str(), shown[i].keys,
-                shown[i].off_grid);
+  for (std::size_t i = 0; i < keyed.size(); ++i) {
+    const auto name = f::text::to_field<15>(model.bones[keyed[i]].name_cp932);
+    std::size_t together = 0;
+    for (const f::BoneKey& k : joint.bones) together += k.name == name ? 1 : 0;
+    std::printf("  %-14s %5zu %5zu %6zu %5.2f\n", model.bones[keyed[i]].name.c_str(), shown[i].keys,
+                shown[i].off_grid, together,
+                static_cast<double>(together) / static_cast<double>(std::max<std::size_t>(shown[i].keys, 1)));
+  }
   return 0;
 }
