@@ -130,6 +130,7 @@ struct Track {
   int points = 0;
   double cover = 0;
   std::vector<std::pair<int, int>> chosen;  // (bone, shell point 0..5) of each representative
+  std::vector<int> chosen_pivot;            // and its pivot (displaced()), -1 none
   double shell = 1;                         // its own shell distance (lower bounds)
   double relax = 1;                         // budget multiplier (IK links, see reduce_keys)
   std::array<bool, 4> moves{};              // X, Y, Z, R vary at all
@@ -778,28 +779,38 @@ class Reducer {
   int a_ = 0;  // first frame of the span being checked
 };
 
+// What a track's rotation error displaces (displaced() below): bones, each with its pivot.
+// kFollowWeight: how far from a following child's origin its subtree's points are taken.
+constexpr double kFollowWeight = 0.6;
+struct Displaced {
+  std::vector<int> bones, pivot;
+};
+
 // The representative points of what a bone moves: farthest-point sampling of the shell points
 // (at rest) of every bone it moves, from the farthest, until every shell point is within
 // kCover units of a chosen one or kMaxPoints are chosen.
 constexpr double kCover = 0.3;
 constexpr int kMaxPoints = 16;
-void choose_points(const MmdSkeleton& model, const std::vector<int>& moved, int bone,
+void choose_points(const MmdSkeleton& model, const Displaced& moved, int bone,
                    const std::vector<double>& dist, Track& t) {
   struct Candidate {
     Vec3 p;
-    int bone, k;
+    int bone, k, pivot;
     double gap;  // distance to the nearest chosen point
   };
   std::vector<Candidate> c;
-  for (int j : moved) {
+  for (std::size_t i = 0; i < moved.bones.size(); ++i) {
+    const int j = moved.bones[i], pv = moved.pivot[i];
     for (int k = 0; k < 6; ++k) {
       Vec3 p = model.bones[j].position;
       p[k / 2] += (k % 2 ? 1.0 : -1.0) * dist[j];
-      c.push_back({p, j, k, kInf});
+      if (pv >= 0) p = model.bones[pv].position + kFollowWeight * (p - model.bones[pv].position);
+      c.push_back({p, j, k, pv, kInf});
     }
   }
   const Vec3 origin = model.bones[bone].position;
   t.chosen.clear();
+  t.chosen_pivot.clear();
   t.cover = 0;
   if (c.empty()) return;
   std::size_t pick = 0;
@@ -807,6 +818,7 @@ void choose_points(const MmdSkeleton& model, const std::vector<int>& moved, int 
     if ((c[i].p - origin).squaredNorm() > (c[pick].p - origin).squaredNorm()) pick = i;
   for (;;) {
     t.chosen.emplace_back(c[pick].bone, c[pick].k);
+    t.chosen_pivot.push_back(c[pick].pivot);
     const Vec3 chosen = c[pick].p;
     std::size_t far = 0;
     for (std::size_t i = 0; i < c.size(); ++i) {
@@ -825,10 +837,16 @@ void choose_points(const MmdSkeleton& model, const std::vector<int>& moved, int 
 // See key_reduction.h (step 2b) for what and why. Per track: the track its target follows
 // (-1: the dense rotations), the tracks by depth (parents before children), and while reducing,
 // each parent's error rotation E = played^-1 target per frame and each child's dense rotations.
+// A child may also inherit (付与, rotation only) from its own parent, as sample_model's 上半身3
+// does from 上半身2 (ratio 0.4): its world rotation is W_parent key P(parent's local), P =
+// inherit_power, so its target carries P(dense) P(played)^-1 of the parent too, and the error it
+// hands its own children is E conjugated by P(played).
 struct Compensation {
   std::vector<int> parent;                       // per track
+  std::vector<double> inherit;                   // per track: the ratio it inherits from its parent, 0 none
   std::vector<std::vector<std::size_t>> depths;  // track indices per depth
   std::vector<std::vector<Quat>> error;          // per parent track, per frame
+  std::vector<std::vector<Quat>> played;         // per parent track, per frame: its keys as played
   std::vector<std::vector<Quat>> dense;          // per child track, per frame
 };
 
@@ -856,18 +874,39 @@ Compensation plan_compensation(const MmdSkeleton& model, const std::vector<int>&
   };
   // A keyed bone whose world rotation is its parent's times its own keys.
   const auto plain = [&](int b) { return !solved[b] && !model.bones[b].ik && !inherits(b); };
+  // A keyed bone inheriting rotation (not translation) from its keyed parent (see Compensation).
+  const auto inherits_parent = [&](int b) {
+    const MmdBone& m = model.bones[b];
+    return !solved[b] && !m.ik && inherits(b) && !m.inherit_translation && m.inherit_parent == m.parent &&
+           track[m.parent] >= 0 && !solved[m.parent];
+  };
+  const auto follows_rotation = [&](int b) { return plain(b) || inherits_parent(b); };
+  // A bone others inherit from may follow its parent only when each of those inherits from it
+  // as its own keyed child (and so follows it, undoing what its new keys do to them).
+  std::vector<std::uint8_t> heirs_follow(n, 1);
+  for (std::size_t j = 0; j < n; ++j) {
+    const MmdBone& m = model.bones[j];
+    if (m.inherit_parent < 0 || m.inherit_parent >= static_cast<int>(n)) continue;
+    const int j_int = static_cast<int>(j);
+    if (!(track[j_int] >= 0 && inherits_parent(j_int) && !inherited[j] && !m.fixed_axis))
+      heirs_follow[m.inherit_parent] = 0;
+  }
   Compensation c;
   c.parent.assign(keyed.size(), -1);
+  c.inherit.assign(keyed.size(), 0.0);
   for (std::size_t k = 0; enabled && k < keyed.size(); ++k) {
     const int b = keyed[k];
-    if (!plain(b) || inherited[b] || model.bones[b].fixed_axis) continue;
+    if (!follows_rotation(b) || (inherited[b] && !heirs_follow[b]) || model.bones[b].fixed_axis) continue;
     int p = model.bones[b].parent;
     bool ok = true;
     while (ok && p >= 0 && p < static_cast<int>(n) && track[p] < 0) {
       ok = still(p);
       p = model.bones[p].parent;
     }
-    if (ok && p >= 0 && p < static_cast<int>(n) && plain(p)) c.parent[k] = track[p];
+    if (ok && p >= 0 && p < static_cast<int>(n) && follows_rotation(p)) {
+      c.parent[k] = track[p];
+      if (inherits_parent(b)) c.inherit[k] = model.bones[b].inherit_ratio;
+    }
   }
   for (std::size_t k = 0; k < keyed.size(); ++k) {
     std::size_t d = 0;
@@ -876,22 +915,27 @@ Compensation plan_compensation(const MmdSkeleton& model, const std::vector<int>&
     c.depths[d].push_back(k);
   }
   c.error.resize(keyed.size());
+  c.played.resize(keyed.size());
   c.dense.resize(keyed.size());
   return c;
 }
 
-// What track k's rotation error displaces: what its bone moves (`moved`), but of a following
-// child only the child itself (the child's keys undo the rest; its shell stands for its origin).
-std::vector<int> displaced(const Compensation& c, const std::vector<int>& keyed, std::size_t k,
-                           const std::vector<std::vector<int>>& moved, std::size_t bones) {
-  std::vector<std::uint8_t> drop(bones, 0);
+// What track k's rotation error displaces: what its bone moves (`moved`), each bone with its
+// pivot: of a following child's subtree (the child's keys undo most of it) the points are taken
+// kFollowWeight of the way from the child's origin (pivot: the child), so the parent's error
+// stays small enough for the child to follow cheaply (key_reduction.h 2b); -1 elsewhere.
+Displaced displaced(const Compensation& c, const std::vector<int>& keyed, std::size_t k,
+                    const std::vector<std::vector<int>>& moved, std::size_t bones) {
+  std::vector<int> pivot(bones, -1);
   for (std::size_t j = 0; j < keyed.size(); ++j)
     if (c.parent[j] == static_cast<int>(k))
       for (int m : moved[keyed[j]])
-        if (m != keyed[j]) drop[m] = 1;
-  std::vector<int> out;
-  for (int m : moved[keyed[k]])
-    if (!drop[m]) out.push_back(m);
+        if (m != keyed[j]) pivot[m] = keyed[j];
+  Displaced out;
+  for (int m : moved[keyed[k]]) {
+    out.bones.push_back(m);
+    out.pivot.push_back(pivot[m]);
+  }
   return out;
 }
 
@@ -917,22 +961,40 @@ std::vector<Quat> played_rotation(const Track& t) {
   return out;
 }
 
-// Track k's error rotations, once its keys are laid (only tracks others follow).
+// Track k's error rotations and played rotations, once its keys are laid (only tracks others
+// follow): E = played^-1 target, for a track inheriting from its parent P^-1 E P with P =
+// inherit_power(parent as played, ratio) (its world rotation is W_parent played P).
 void store_error(Compensation& c, const std::vector<Track>& tracks, std::size_t k) {
   if (std::find(c.parent.begin(), c.parent.end(), static_cast<int>(k)) == c.parent.end()) return;
-  std::vector<Quat> e = played_rotation(tracks[k]);
-  for (std::size_t f = 0; f < e.size(); ++f) e[f] = e[f].conjugate() * tracks[k].rot[f];
+  std::vector<Quat> played = played_rotation(tracks[k]);
+  std::vector<Quat> e(played.size());
+  for (std::size_t f = 0; f < e.size(); ++f) e[f] = played[f].conjugate() * tracks[k].rot[f];
+  if (c.inherit[k] != 0)
+    for (std::size_t f = 0; f < e.size(); ++f) {
+      const Quat p = inherit_power(c.played[c.parent[k]][f], c.inherit[k]);
+      e[f] = (p.conjugate() * e[f] * p).normalized();
+    }
   c.error[k] = std::move(e);
+  c.played[k] = std::move(played);
 }
 
-// Track k's target on the frames where `frame_changed` (all when null): E_parent * dense, the
+// Track k's target on the frames where `frame_changed` (all when null): E_parent * dense, for a
+// track inheriting from its parent E_parent dense P(parent's dense) P(parent as played)^-1; the
 // signs made continuous again.
-void follow(Compensation& c, Track& t, std::size_t k,
+void follow(Compensation& c, Track& t, std::size_t k, const Track& parent,
             const std::vector<std::uint8_t>* frame_changed) {
-  const std::vector<Quat>& e = c.error[c.parent[k]];
+  const std::size_t pk = static_cast<std::size_t>(c.parent[k]);
+  const std::vector<Quat>& e = c.error[pk];
   if (c.dense[k].empty()) c.dense[k] = t.rot;
-  for (std::size_t f = 0; f < t.frames; ++f)
-    if (!frame_changed || (*frame_changed)[f]) t.rot[f] = (e[f] * c.dense[k][f]).normalized();
+  const std::vector<Quat>& parent_dense = c.dense[pk].empty() ? parent.rot : c.dense[pk];
+  const double ratio = c.inherit[k];
+  for (std::size_t f = 0; f < t.frames; ++f) {
+    if (frame_changed && !(*frame_changed)[f]) continue;
+    Quat q = e[f] * c.dense[k][f];
+    if (ratio != 0)
+      q = q * inherit_power(parent_dense[f], ratio) * inherit_power(c.played[pk][f], ratio).conjugate();
+    t.rot[f] = q.normalized();
+  }
   for (std::size_t f = 1; f < t.frames; ++f)
     if (t.rot[f].dot(t.rot[f - 1]) < 0) t.rot[f].coeffs() = -t.rot[f].coeffs();
   t.moves[3] = rotates(t.rot);
@@ -951,7 +1013,7 @@ struct TrackInputs {
 // The track of `bone`: its dense values as the VMD stores them (floats, signs continuous), the
 // representative points of what its rotation error displaces (`displaced`) at every frame in
 // its parent's axes, its budget (an IK link under IK: `link`) and its mandatory keys.
-void build_track(Track& t, int bone, const std::vector<int>& displaced, bool link,
+void build_track(Track& t, int bone, const Displaced& displaced, bool link,
                  const TrackInputs& in) {
   const std::size_t b = static_cast<std::size_t>(bone);
   const std::size_t frames = in.dense.frames;
@@ -986,8 +1048,12 @@ void build_track(Track& t, int bone, const std::vector<int>& displaced, bool lin
         parent >= 0 ? in.meter.rotation(f, parent).conjugate() : Quat::Identity();
     for (int j = 0; j < t.points; ++j) {
       const auto [point_bone, pt] = t.chosen[j];
-      t.reps[f * t.points + j] =
-          (to_parent * (in.meter.shell_point(f, point_bone, pt) - origin)).cast<float>();
+      Vec3 p = in.meter.shell_point(f, point_bone, pt);
+      if (const int pv = t.chosen_pivot[j]; pv >= 0) {
+        const Vec3& o = in.meter.position(f, pv);
+        p = o + kFollowWeight * (p - o);
+      }
+      t.reps[f * t.points + j] = (to_parent * (p - origin)).cast<float>();
     }
   }
   if (link) {
@@ -1019,7 +1085,7 @@ void reduce_by_depth(Compensation& comp, std::vector<Track>& tracks,
   for (const std::vector<std::size_t>& depth : comp.depths) {
     parallel_for(depth.size(), workers, [&](std::size_t i, std::size_t w) {
       const std::size_t k = depth[i];
-      if (comp.parent[k] >= 0) follow(comp, tracks[k], k, nullptr);
+      if (comp.parent[k] >= 0) follow(comp, tracks[k], k, tracks[comp.parent[k]], nullptr);
       reducers[w]->reduce(tracks[k]);
       store_error(comp, tracks, k);
     });
@@ -1171,7 +1237,7 @@ void follow_parents(Compensation& comp, std::vector<Track>& tracks,
       const int p = comp.parent[k];
       if (p < 0 || changed[p].empty()) return;
       Track& t = tracks[k];
-      follow(comp, t, k, &changed[p]);
+      follow(comp, t, k, tracks[p], &changed[p]);
       if (changed[k].empty()) changed[k].assign(frames, 0);
       for (std::size_t f = 0; f < frames;) {
         if (!changed[p][f]) {

@@ -27,22 +27,37 @@
 //     rotation that gives its dense world rotation under that ancestor *as played* (the
 //     ancestor's keys and curves): target = E dense, E = played^-1 target of the ancestor, per
 //     frame. Its keys then undo the ancestor's rotation error for all it moves, and that error
-//     reaches the child's subtree only as the displacement of the child's origin: the
-//     ancestor's bookkeeping (step 3) counts the child's own shell, not its subtree. When a
+//     reaches the child's subtree mostly as the displacement of the child's origin: the
+//     ancestor's bookkeeping (step 3) counts the child's own shell, and the child's subtree at
+//     0.6 of its reach from the child's origin (counting only the shell let the ancestor err so
+//     much that the child spent more keys following it than the ancestor saved). Perfume A
+//     @128 (reduction_limits, tolerance 0.035), shell alone -> 0.6 of the reach: the default
+//     skeleton 7400 -> 7153 keys (1.31x -> 1.26x the no-accumulation bound), sample_model
+//     7568 -> 7294 (1.18x -> 1.14x), hatsune_miku 7721 -> 7881 (1.06x -> 1.08x); 0.25, 0.5, 0.75
+//     and 1 gave 7221/7590/7813, 7217/7174/7872, 7041/7284/8021 and 7275/7342/8171 (convert). A
+//     child that inherits (付与) rotation, not translation, from its own parent (sample_model's
+//     上半身3 from 上半身2, ratio 0.4) follows too: its world rotation is W_parent key P, P =
+//     inherit_power(parent's local, ratio), so its target is E dense P(dense) P(played)^-1, and
+//     the E it hands its children is conjugated by P(played); the parent may then follow its
+//     own parent although inherited from, when every bone inheriting from it is such a child. When a
 //     later round (step 5) changes an ancestor's keys, the child's target follows on those
 //     frames and its key values there are fitted again (the keys stay). Perfume A onto
 //     sample_model, `odoru convert --bpm 128`: 8552 -> 7593 keys at the same tolerance (with
-//     the blame rule of step 5); the 5-minute dance onto hatsune_miku, happy: 79490 -> 71571
+//     the blame rule of step 5; 7283 since the subtree counts at 0.6 and the spine follows
+//     through 上半身3's inheritance); the 5-minute dance onto hatsune_miku, happy: 79490 -> 71571
+//     (70961 since)
 //     keys, at about 18 % more CPU (reduction_limits and the benchmark table).
 //     Not compensated (dense targets): IK links under IK and IK bones (the solve sets them), bones that inherit (付与)
-//     a rotation or that others inherit from, fixed-axis bones, bones with an unkeyed bone
+//     a rotation other than their parent's, or a translation, or that others inherit from in
+//     other ways, fixed-axis bones, bones with an unkeyed bone
 //     between them and their keyed ancestor that rotates (an IK link, an inheritance from a
 //     moving bone); and no bone at all for VMD inputs sized or styled (fixed_keys, seed_frames:
 //     their keys stay the animator's) and for dense_bones runs (the bound below).
 //  3. The bookkeeping error of a frame (cheap, per bone, in units): |translation error| + the
 //     largest displacement its rotation error gives the shell points (below) of everything the
 //     bone moves — its descendants, through an IK bone the chain it pulls, through inherit (付与)
-//     the bones that inherit from it, but of a child that follows it (2b) only that child —
+//     the bones that inherit from it, but of a child that follows it (2b) that child and its
+//     subtree at 0.6 of its reach —
 //     taken at up to 16 representative points of that set at the dense pose of the frame (the
 //     others lie within 0.3 units of one; that margin is added). Budget: 0.8 x tolerance per bone (chains add up); IK links under IK start at 10x
 //     (the solve overrides most of their keyed rotation); bones whose key values are fitted

@@ -647,8 +647,11 @@ Acceptance accept(const RetargetResult& dense, const MmdSkeleton& model, const B
     // solver and float32 times (measured below), the p99 target as it is.
     EXPECT_LE(a.three.max, o.tolerance * kThreeMaxMargin);
     EXPECT_LE(a.three.p99, 0.03);
-    // The report says what the file does: measured differences up to 3e-5 (p99) and 5e-4 (max).
-    EXPECT_NEAR(a.three.p99, a.report.p99_error, 1e-4);
+    // The report says what the file does: measured differences up to 3e-4 (p99: natural.bvh,
+    // whose largest errors sit on the knees under IK, where three.js's CCD solver stops on its
+    // own terms; 3e-5 before the compensation counted a child's subtree, key_reduction.h 2b)
+    // and 5e-4 (max).
+    EXPECT_NEAR(a.three.p99, a.report.p99_error, 5e-4);
     EXPECT_NEAR(a.three.max, a.report.max_error, 1e-3);
   }
   // The key count and the share on 1/4 beats, counted from the file's keys.
