@@ -942,15 +942,14 @@ void follow(Compensation& c, Track& t, std::size_t k,
 struct TrackInputs {
   const MmdTrack& dense;
   const MmdSkeleton& model;
-  const ShellMeter& meter;          // the dense motion as played
   const std::vector<double>& dist;  // each bone's shell distance, units
   const ReductionOptions& options;
   bool reduce = true;  // the tolerance asks for a reduction at all
 };
 
 // The track of `bone`: its dense values as the VMD stores them (floats, signs continuous), the
-// representative points of what its rotation error displaces (`displaced`) at every frame in
-// its parent's axes, its budget (an IK link under IK: `link`) and its mandatory keys.
+// representative points of what its rotation error displaces (`displaced`; their positions per
+// frame come from place_points), its budget (an IK link under IK: `link`) and its mandatory keys.
 void build_track(Track& t, int bone, const std::vector<int>& displaced, bool link,
                  const TrackInputs& in) {
   const std::size_t b = static_cast<std::size_t>(bone);
@@ -977,19 +976,7 @@ void build_track(Track& t, int bone, const std::vector<int>& displaced, bool lin
   }
   t.moves[3] = rotates(t.rot);
   t.shell = in.dist[b];
-  choose_points(in.model, displaced, bone, in.dist, t);
-  t.reps.resize(frames * t.points);
-  const int parent = in.model.bones[b].parent;
-  for (std::size_t f = 0; f < frames; ++f) {
-    const Vec3& origin = in.meter.position(f, b);
-    const Quat to_parent =
-        parent >= 0 ? in.meter.rotation(f, parent).conjugate() : Quat::Identity();
-    for (int j = 0; j < t.points; ++j) {
-      const auto [point_bone, pt] = t.chosen[j];
-      t.reps[f * t.points + j] =
-          (to_parent * (in.meter.shell_point(f, point_bone, pt) - origin)).cast<float>();
-    }
-  }
+  choose_points(in.model, displaced, bone, in.dist, t);  // their positions: place_points
   if (link) {
     t.relax = kLinkRelax;
     t.optimize = false;  // its keys are where the IK starts from, not a pose to fit
@@ -1009,6 +996,32 @@ void build_track(Track& t, int bone, const std::vector<int>& displaced, bool lin
     for (std::uint32_t f : in.options.seed_frames[b])
       if (f < frames) t.mandatory[f] = 1;
   if (b < in.options.physics_off.size()) t.physics_off = in.options.physics_off[b];
+}
+
+// The tracks' representative points at every frame in their parents' axes, from the dense
+// motion as played: frame by frame (each frame's pose rebuilt once for all tracks), the frames
+// in parallel.
+void place_points(std::vector<Track>& tracks, const MmdSkeleton& model, const ShellMeter& meter,
+                  std::size_t frames, std::size_t workers) {
+  for (Track& t : tracks) t.reps.resize(frames * t.points);
+  std::vector<WorldPose> poses(workers);
+  const std::size_t block = 64;  // frames per task
+  parallel_for((frames + block - 1) / block, workers, [&](std::size_t i, std::size_t w) {
+    WorldPose& pose = poses[w];
+    for (std::size_t f = i * block; f < std::min(frames, (i + 1) * block); ++f) {
+      meter.reference_pose(f, pose);
+      for (Track& t : tracks) {
+        const int parent = model.bones[t.bone].parent;
+        const Vec3& origin = pose.position[t.bone];
+        const Quat to_parent = parent >= 0 ? pose.rotation[parent].conjugate() : Quat::Identity();
+        for (int j = 0; j < t.points; ++j) {
+          const auto [point_bone, pt] = t.chosen[j];
+          t.reps[f * t.points + j] =
+              (to_parent * (meter.shell_point(pose, point_bone, pt) - origin)).cast<float>();
+        }
+      }
+    }
+  });
 }
 
 // ---- the rounds: blame, cut, follow ------------------------------------------------------------
@@ -1313,10 +1326,6 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   const bool reduce = std::isfinite(options.tolerance) && options.tolerance > 0;
   const double tolerance = reduce ? options.tolerance : 0.0;
 
-  // The dense motion as played: the reference of every measurement, and where the bones are.
-  const ShellMeter meter(model, reference, frames, workers);
-  // Played once: the meter holds its poses, the keys are no longer needed.
-  std::vector<formats::BoneKey>().swap(reference.bones);
   // IK links: with IK on, the chain's solve overrides most of a link's keyed rotation (a knee's
   // hinge angle follows from the hip-ankle distance; a thigh keeps only its swivel about the
   // hip-ankle line, an ankle its twist): their budgets start wider and the measurement narrows
@@ -1344,16 +1353,21 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
                         reduce && options.fixed_keys.empty() && options.seed_frames.empty() &&
                             options.dense_bones.empty());
   std::vector<Track> tracks(keyed.size());
-  const TrackInputs inputs{dt, model, meter, dist, options, reduce};
+  const TrackInputs inputs{dt, model, dist, options, reduce};
   parallel_for(keyed.size(), workers, [&](std::size_t k, std::size_t) {
     build_track(tracks[k], keyed[k], displaced(comp, keyed, k, moved, model.bones.size()),
                 dense.ik && is_link[keyed[k]], inputs);
   });
-
+  // The tracks hold the dense values: the poses go before the reference is played.
   if (release) {
     std::vector<Quat>().swap(release->rotation);
     std::vector<Vec3>().swap(release->translation);
   }
+  // The dense motion as played: the reference of every measurement, and where the bones are.
+  const ShellMeter meter(model, reference, frames, workers);
+  // Played once: the meter holds its poses, the keys are no longer needed.
+  std::vector<formats::BoneKey>().swap(reference.bones);
+  place_points(tracks, model, meter, frames, workers);
   // Which keyed bones move each bone.
   std::vector<std::vector<int>> movers(model.bones.size());
   for (std::size_t k = 0; k < tracks.size(); ++k)

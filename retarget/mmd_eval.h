@@ -180,6 +180,8 @@ class VmdPlayer {
   const std::vector<std::string>& ambiguous_bone_names() const { return ambiguous_; }
   // Number of bones with at least one key.
   std::size_t keyed_bone_count() const;
+  // Whether the bone has at least one key.
+  bool has_keys(std::size_t bone) const { return bone < tracks_.size() && !tracks_[bone].empty(); }
 
  private:
   struct Key {

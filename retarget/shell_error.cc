@@ -2,6 +2,7 @@
 #include "retarget/shell_error.h"
 
 #include <cmath>
+#include <cstring>
 
 namespace odoru::retarget {
 namespace detail {
@@ -12,7 +13,34 @@ struct ShellMeter::Scratch {
   std::vector<BonePose> local;
   std::vector<std::uint8_t> ik;
   WorldPose pose;
+  WorldPose ref;  // the reference's pose at the frame measured
+  std::vector<std::uint8_t> broke;
 };
+
+namespace {
+
+// q v q* for a unit quaternion, written as MmdEvaluator's (mmd_eval.cc) so a rigid bone's
+// position comes out the same, bit for bit.
+inline Vec3 rotate(const Quat& q, const Vec3& v) {
+  const Vec3 u = q.vec();
+  const Vec3 t = 2.0 * u.cross(v);
+  return v + q.w() * t + u.cross(t);
+}
+
+// A rigid bone's pose from its parent's, as MmdEvaluator::update_world computes it with an
+// identity rotation and no translation.
+inline void rigid_pose(const Quat& parent_rot, const Vec3& parent_pos, const Vec3& offset,
+                       Quat& rot, Vec3& pos) {
+  rot = parent_rot * Quat::Identity();
+  pos = parent_pos + rotate(parent_rot, offset + Vec3::Zero());
+}
+
+bool same_bits(const Vec3& a, const Vec3& b) { return std::memcmp(a.data(), b.data(), sizeof(double) * 3) == 0; }
+bool same_bits(const Quat& a, const Quat& b) {
+  return std::memcmp(a.coeffs().data(), b.coeffs().data(), sizeof(double) * 4) == 0;
+}
+
+}  // namespace
 
 template <class Fn>
 void ShellMeter::for_frames(const std::vector<std::uint8_t>* which, Fn&& fn) const {
@@ -34,15 +62,88 @@ ShellMeter::ShellMeter(const MmdSkeleton& model, const formats::VmdMotion& refer
   for (std::size_t b = 0; b < bones_; ++b) dist_[b] = shell_distance(model, static_cast<int>(b));
   for (std::size_t w = 0; w < std::max<std::size_t>(1, workers); ++w)
     scratch_.push_back(std::make_unique<Scratch>(model));
-  ref_pos_.resize(frames_ * bones_);
-  ref_rot_.resize(frames_ * bones_);
   const VmdPlayer player(reference, model);
+  // The candidates for rigid: what the evaluator leaves at identity and rest offset.
+  const int n = static_cast<int>(bones_);
+  std::vector<std::uint8_t> in_ik(bones_, 0);
+  for (const MmdBone& bone : model.bones) {
+    if (!bone.ik) continue;
+    if (bone.ik->target >= 0 && bone.ik->target < n) in_ik[bone.ik->target] = 1;
+    for (const IkLink& l : bone.ik->links)
+      if (l.bone >= 0 && l.bone < n) in_ik[l.bone] = 1;
+  }
+  std::vector<int> depth(bones_, 0);
+  for (int b = 0; b < n; ++b)
+    for (int p = model.bones[b].parent; p >= 0 && p < n && depth[b] <= n; p = model.bones[p].parent)
+      ++depth[b];
+  offset_.assign(bones_, Vec3::Zero());
+  std::vector<std::uint8_t> broke(bones_, 0);
+  for (;;) {
+    rigid_.clear();
+    for (int b = 0; b < n; ++b) {
+      const MmdBone& bone = model.bones[b];
+      const int p = bone.parent;
+      if (p < 0 || p >= n || depth[b] > n || broke[b] || player.has_keys(b) || bone.ik ||
+          in_ik[b] || bone.fixed_axis || bone.inherit_rotation || bone.inherit_translation)
+        continue;
+      rigid_.push_back(b);
+      offset_[b] = Vec3(bone.position - model.bones[p].position);
+    }
+    std::stable_sort(rigid_.begin(), rigid_.end(), [&](int a, int b) { return depth[a] < depth[b]; });
+    if (play_reference(player, broke)) break;  // else again, storing the bones that broke it
+  }
+}
+
+bool ShellMeter::play_reference(const VmdPlayer& player, std::vector<std::uint8_t>& broke) {
+  column_.assign(bones_, -1);
+  std::vector<std::uint8_t> is_rigid(bones_, 0);
+  for (int b : rigid_) is_rigid[b] = 1;
+  stored_ = 0;
+  for (std::size_t b = 0; b < bones_; ++b)
+    if (!is_rigid[b]) column_[b] = static_cast<int>(stored_++);
+  ref_pos_.assign(frames_ * stored_, Vec3::Zero());
+  ref_rot_.assign(frames_ * stored_, Quat::Identity());
+  for (auto& s : scratch_) s->broke.assign(bones_, 0);
   for_frames(nullptr, [&](std::size_t f, Scratch& s) {
     player.sample(static_cast<double>(f), s.local, s.ik);
     s.eval.evaluate(s.local, s.ik, s.pose);
-    std::copy(s.pose.position.begin(), s.pose.position.end(), ref_pos_.begin() + f * bones_);
-    std::copy(s.pose.rotation.begin(), s.pose.rotation.end(), ref_rot_.begin() + f * bones_);
+    for (std::size_t b = 0; b < bones_; ++b) {
+      if (column_[b] < 0) continue;
+      ref_pos_[f * stored_ + column_[b]] = s.pose.position[b];
+      ref_rot_[f * stored_ + column_[b]] = s.pose.rotation[b];
+    }
+    for (int b : rigid_) {
+      const int p = model_.bones[b].parent;
+      Quat rot;
+      Vec3 pos;
+      rigid_pose(s.pose.rotation[p], s.pose.position[p], offset_[b], rot, pos);
+      if (!same_bits(rot, s.pose.rotation[b]) || !same_bits(pos, s.pose.position[b])) s.broke[b] = 1;
+    }
   });
+  bool ok = true;
+  for (const auto& s : scratch_)
+    for (std::size_t b = 0; b < bones_; ++b)
+      if (s->broke[b]) {
+        broke[b] = 1;
+        ok = false;
+      }
+  return ok;
+}
+
+void ShellMeter::reference_pose(std::size_t frame, WorldPose& out) const {
+  out.position.resize(bones_);
+  out.rotation.resize(bones_);
+  const Vec3* pos = ref_pos_.data() + frame * stored_;
+  const Quat* rot = ref_rot_.data() + frame * stored_;
+  for (std::size_t b = 0; b < bones_; ++b) {
+    if (column_[b] < 0) continue;
+    out.position[b] = pos[column_[b]];
+    out.rotation[b] = rot[column_[b]];
+  }
+  for (int b : rigid_) {
+    const int p = model_.bones[b].parent;
+    rigid_pose(out.rotation[p], out.position[p], offset_[b], out.rotation[b], out.position[b]);
+  }
 }
 
 ShellMeter::~ShellMeter() = default;
@@ -55,14 +156,15 @@ void ShellMeter::measure(const formats::VmdMotion& candidate,
   for_frames(which, [&](std::size_t f, Scratch& s) {
     player.sample(static_cast<double>(f), s.local, s.ik);
     s.eval.evaluate(s.local, s.ik, s.pose);
+    reference_pose(f, s.ref);
     for (std::size_t b = 0; b < bones_; ++b) {
       const std::size_t i = f * bones_ + b;
-      const Vec3 dp = ref_pos_[i] - s.pose.position[b];
+      const Vec3 dp = s.ref.position[b] - s.pose.position[b];
       double worst = 0;
       for (int k = 0; k < 3; ++k) {
         // The points at +d and -d along axis k: |dp + c| and |dp - c|.
         const Vec3 c =
-            dist_[b] * (axis_column(ref_rot_[i], k) - axis_column(s.pose.rotation[b], k));
+            dist_[b] * (axis_column(s.ref.rotation[b], k) - axis_column(s.pose.rotation[b], k));
         worst = std::max(worst, dp.squaredNorm() + c.squaredNorm() + 2 * std::abs(dp.dot(c)));
       }
       errors[i] = static_cast<float>(std::sqrt(worst));

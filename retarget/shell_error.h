@@ -64,17 +64,13 @@ class ShellMeter {
   // Max, worst bone and frame, p99 of per-(bone, frame) errors.
   ShellError summarize(const std::vector<float>& errors) const;
 
-  // The reference's model-space bone position and rotation.
-  const Vec3& position(std::size_t frame, std::size_t bone) const {
-    return ref_pos_[frame * bones_ + bone];
-  }
-  const Quat& rotation(std::size_t frame, std::size_t bone) const {
-    return ref_rot_[frame * bones_ + bone];
-  }
-  // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone.
-  Vec3 shell_point(std::size_t frame, std::size_t bone, int k) const {
-    const std::size_t i = frame * bones_ + bone;
-    return ref_pos_[i] + ((k % 2 ? 1.0 : -1.0) * dist_[bone]) * axis_column(ref_rot_[i], k / 2);
+  // The reference's model-space pose of every bone at a frame, as MmdEvaluator gave it (bit for
+  // bit). `out` is resized to the bone count (no allocation once it is).
+  void reference_pose(std::size_t frame, WorldPose& out) const;
+  // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone in a pose.
+  Vec3 shell_point(const WorldPose& pose, std::size_t bone, int k) const {
+    return pose.position[bone] +
+           ((k % 2 ? 1.0 : -1.0) * dist_[bone]) * axis_column(pose.rotation[bone], k / 2);
   }
 
  private:
@@ -83,12 +79,25 @@ class ShellMeter {
   // fn(frame, scratch) for the chosen frames, in contiguous blocks per worker.
   template <class Fn>
   void for_frames(const std::vector<std::uint8_t>* which, Fn&& fn) const;
+  // Plays the reference into ref_pos_ / ref_rot_ for the bones not in `rigid`; false (and the
+  // bones that broke the rule marked in `broke`) when a rigid bone was not rigid at some frame.
+  bool play_reference(const VmdPlayer& player, std::vector<std::uint8_t>& broke);
 
   const MmdSkeleton& model_;
   std::size_t frames_, bones_;
   std::vector<double> dist_;
-  std::vector<Vec3> ref_pos_;                      // frames x bones
-  std::vector<Quat> ref_rot_;                      // frames x bones
+  // Rigid bones, parents first: unkeyed, no inherit, no IK, fixed axis or IK chain, and at every
+  // frame of the reference their parent's rotation and their parent's position plus the rest
+  // offset turned by it, bit for bit as the evaluator gave it (checked while the reference is
+  // played; a bone that breaks it is stored). They are rebuilt from their parent rather than
+  // stored: on hatsune_miku 76 of its 122 bones, 37 MB of the 5-minute dance's 60 MB reference
+  // (perfume_x9.bvh, 8775 frames x 56 bytes a bone).
+  std::vector<int> rigid_;
+  std::vector<Vec3> offset_;    // per bone: rest - parent rest, units
+  std::vector<int> column_;     // per bone: its column in ref_pos_ / ref_rot_, -1 for rigid
+  std::size_t stored_ = 0;      // bones stored per frame
+  std::vector<Vec3> ref_pos_;   // frames x stored
+  std::vector<Quat> ref_rot_;   // frames x stored
   std::vector<std::unique_ptr<Scratch>> scratch_;  // one per worker (measure is logically const)
   mutable std::vector<float> sorted_;
 };
