@@ -118,7 +118,9 @@ std::vector<std::vector<int>> influence(const MmdSkeleton& s) {
 struct Track {
   int bone = -1;
   std::size_t frames = 0;
-  std::array<std::vector<double>, 3> pos;  // X, Y, Z per frame
+  // X, Y, Z per frame: the dense VMD's floats, read as doubles (every use is in double; 12 bytes
+  // a frame less than doubles, 2.7 MB of the 5-minute dance)
+  std::array<std::vector<float>, 3> pos;
   std::vector<Quat> rot;                   // per frame, signs continuous
   // Key values (valid on key frames): the dense values at first, then moved by optimize().
   std::array<std::vector<double>, 3> kpos;
@@ -197,7 +199,7 @@ class Reducer {
                               formats::kLinearBezier, formats::kLinearBezier});
     t.error.assign(t.frames, 0.0f);
     if (n == 0) return;
-    for (int c = 0; c < 3; ++c) t.kpos[c] = t.pos[c];
+    for (int c = 0; c < 3; ++c) t.kpos[c].assign(t.pos[c].begin(), t.pos[c].end());
     t.krot = t.rot;
     t.pinned.assign(t.frames, 0);
     int last = -1;
@@ -961,7 +963,7 @@ void build_track(Track& t, int bone, const std::vector<int>& displaced, bool lin
   for (std::size_t f = 0; f < frames; ++f) {
     // The values as the dense VMD stores them (floats), so key values match it exactly.
     const Vec3& p = in.dense.pos(f, b);
-    for (int c = 0; c < 3; ++c) t.pos[c][f] = static_cast<double>(static_cast<float>(p[c]));
+    for (int c = 0; c < 3; ++c) t.pos[c][f] = static_cast<float>(p[c]);
     const Quat& q = in.dense.rot(f, b);
     Quat qf(static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()),
             static_cast<float>(q.z()));
@@ -972,7 +974,7 @@ void build_track(Track& t, int bone, const std::vector<int>& displaced, bool lin
   }
   for (int c = 0; c < 3; ++c) {
     const auto [lo, hi] = std::minmax_element(t.pos[c].begin(), t.pos[c].end());
-    t.moves[c] = frames > 0 && *hi - *lo > kStill;
+    t.moves[c] = frames > 0 && static_cast<double>(*hi) - static_cast<double>(*lo) > kStill;
   }
   t.moves[3] = rotates(t.rot);
   t.shell = in.dist[b];
@@ -1385,7 +1387,14 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   // figures are those of the VMD returned, every frame of it.
   std::vector<std::uint8_t> remeasure(frames, 1);
   for (int pass = 1;; ++pass) {
+    // Sized to the keys (71,571 for the 5-minute dance, 8 MB: growing by doubling took 15).
+    std::size_t keys = options.fixed_keys.size();
+    for (const Track& t : tracks)
+      keys += static_cast<std::size_t>(std::count_if(t.is_key.begin(), t.is_key.end(),
+                                                     [](std::uint8_t k) { return k != 0; }));
+    if (out.bones.capacity() < keys) std::vector<formats::BoneKey>().swap(out.bones);
     out.bones.clear();
+    out.bones.reserve(keys);
     for (const Track& t : tracks) write_track(t, model, out.bones);
     out.bones.insert(out.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
     meter.measure(out, pass == 1 ? nullptr : &remeasure, errors);

@@ -462,8 +462,14 @@ VmdPlayer::VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skelet
       by20[std::string(formats::text::truncate_raw(cp, 20))].push_back(static_cast<int>(i));
   }
 
+  // Each key's bone first (-1: none), so every track is allocated once at its size: a 5-minute
+  // dance's dense VMD holds 228,000 keys of 80 bytes here, and growing by doubling left up to
+  // as much again unused.
   std::unordered_set<std::string> seen_unmatched, seen_ambiguous;
-  for (const formats::BoneKey& key : motion.bones) {
+  std::vector<int> bone_of(motion.bones.size(), -1);
+  std::vector<std::size_t> count(bones_, 0);
+  for (std::size_t i = 0; i < motion.bones.size(); ++i) {
+    const formats::BoneKey& key = motion.bones[i];
     last_frame_ = std::max(last_frame_, key.frame);
     const std::string name = raw_name(key.name);
     const auto it = by15.find(name);
@@ -476,6 +482,13 @@ VmdPlayer::VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skelet
     if (it->second.size() > 1 && seen_ambiguous.insert(name).second)
       ambiguous_.push_back(formats::text::cp932_to_utf8(
           formats::text::Bytes(reinterpret_cast<const std::uint8_t*>(name.data()), name.size())));
+    bone_of[i] = it->second.front();
+    ++count[bone_of[i]];
+  }
+  for (std::size_t b = 0; b < bones_; ++b) tracks_[b].reserve(count[b]);
+  for (std::size_t i = 0; i < motion.bones.size(); ++i) {
+    if (bone_of[i] < 0) continue;
+    const formats::BoneKey& key = motion.bones[i];
     Key k;
     k.frame = key.frame;
     k.translation = Vec3(key.position[0], key.position[1], key.position[2]);
@@ -484,7 +497,7 @@ VmdPlayer::VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skelet
         sanitized(Quat(key.rotation[3], key.rotation[0], key.rotation[1], key.rotation[2]));
     for (int c = 0; c < 4; ++c)
       k.curve[c] = key.interpolation.curve(static_cast<formats::BoneChannel>(c));
-    tracks_[it->second.front()].push_back(k);
+    tracks_[bone_of[i]].push_back(k);
   }
   for (auto& t : tracks_) sort_unique_keep_last(t);
 

@@ -223,26 +223,54 @@ std::vector<int> parent_first_order(const MmdSkeleton& t) {
 
 namespace {
 
+// The bones key_ik_bones poses: the IK bones and every bone they hang from (an IK bone's position
+// depends on nothing else). Per model bone its column in the `effective` rotations it reads, -1
+// for the others; `count` columns. A 5-minute dance's effective rotations of every bone were
+// 34 MB of the conversion's peak; of these few (hatsune_miku: a handful), a few hundred KB.
+struct IkAncestry {
+  std::vector<int> column;
+  std::size_t count = 0;
+};
+IkAncestry ik_ancestry(const MmdSkeleton& tgt, const std::vector<int>& ik_bones) {
+  const std::size_t nb = tgt.bones.size();
+  IkAncestry a;
+  a.column.assign(nb, -1);
+  std::vector<std::uint8_t> needed(nb, 0);
+  for (int b : ik_bones)
+    for (int q = b, steps = 0; q >= 0 && q < static_cast<int>(nb) && steps <= static_cast<int>(nb);
+         q = tgt.bones[q].parent, ++steps)
+      needed[q] = 1;
+  for (std::size_t b = 0; b < nb; ++b)
+    if (needed[b]) a.column[b] = static_cast<int>(a.count++);
+  return a;
+}
+
 // Keys every IK bone so that it sits on its chain target's FK position at every frame: goals[k]
-// holds the world positions for ik_bones[k]. `effective` is the local rotation of every bone
-// after inherit, frames x bones; IK bones are moved parents first (つま先ＩＫ hangs from 足ＩＫ).
-void key_ik_bones(const MmdSkeleton& tgt, const std::vector<int>& order,
+// holds the world positions for ik_bones[k]. `effective` is the local rotation after inherit,
+// frames x ancestry.count, of the bones of `ancestry` (the IK bones and what they hang from,
+// the only bones whose poses an IK bone's key depends on); IK bones are moved parents first
+// (つま先ＩＫ hangs from 足ＩＫ).
+void key_ik_bones(const MmdSkeleton& tgt, const std::vector<int>& order, const IkAncestry& ancestry,
                   const std::vector<Quat>& effective, const std::vector<int>& ik_bones,
                   const std::vector<std::vector<Vec3>>& goals, MmdTrack& track, std::size_t workers) {
   const std::size_t nb = tgt.bones.size();
+  const std::size_t nc = ancestry.count;
   std::vector<int> goal_of(nb, -1);
   for (std::size_t k = 0; k < ik_bones.size(); ++k) goal_of[ik_bones[k]] = static_cast<int>(k);
+  std::vector<int> posed;  // `order` restricted to the ancestry, parents first still
+  for (int b : order)
+    if (ancestry.column[b] >= 0) posed.push_back(b);
   detail::parallel_blocks(track.frames, workers, 64, [&](std::size_t first, std::size_t last, std::size_t) {
     std::vector<Quat> world_rot(nb);
     std::vector<Vec3> world_pos(nb);
     for (std::size_t f = first; f < last; ++f) {
-      for (int b : order) {
+      for (int b : posed) {
         const MmdBone& bone = tgt.bones[b];
         const int p = bone.parent;
         const Quat parent_rot = p >= 0 ? world_rot[p] : Quat::Identity();
         const Vec3 parent_pos = p >= 0 ? world_pos[p] : Vec3::Zero();
         const Vec3 rest_rel = bone.position - (p >= 0 ? tgt.bones[p].position : Vec3::Zero());
-        world_rot[b] = parent_rot * effective[f * nb + b];
+        world_rot[b] = parent_rot * effective[f * nc + ancestry.column[b]];
         if (goal_of[b] >= 0) {
           const Vec3& goal = goals[goal_of[b]][f];
           track.pos(f, b) = parent_rot.conjugate() * (goal - parent_pos) - rest_rel;
@@ -289,7 +317,8 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
     for (const IkLink& l : bone.ik->links) is_link[l.bone] = 1;
   }
   std::vector<std::vector<Vec3>> goals(ik_bones.size(), std::vector<Vec3>(frames));
-  std::vector<Quat> effective(frames * nb);
+  const IkAncestry ancestry = ik_ancestry(model, ik_bones);
+  std::vector<Quat> effective(frames * ancestry.count);
   std::vector<BonePose> local;
   std::vector<std::uint8_t> ik_enabled;
   WorldPose pose;
@@ -299,7 +328,7 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
     const std::vector<Quat>& eff = eval.last_local_rotations();
     for (std::size_t b = 0; b < nb; ++b) {
       const MmdBone& bone = model.bones[b];
-      effective[f * nb + b] = eff[b];
+      if (ancestry.column[b] >= 0) effective[f * ancestry.count + ancestry.column[b]] = eff[b];
       // The key that reproduces the played rotation: the inherited part comes back in MMD.
       Quat key = eff[b];
       if (bone.inherit_rotation && bone.inherit_parent >= 0)
@@ -313,7 +342,7 @@ RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
     for (std::size_t k = 0; k < ik_bones.size(); ++k) goals[k][f] = pose.position[model.bones[ik_bones[k]].ik->target];
   }
   if (options.ik && !ik_bones.empty()) {
-    key_ik_bones(model, parent_first_order(model), effective, ik_bones, goals, track,
+    key_ik_bones(model, parent_first_order(model), ancestry, effective, ik_bones, goals, track,
                  detail::worker_count(options.threads));
   } else {
     for (int b : ik_bones) track.keyed[b] = 0;
@@ -901,6 +930,7 @@ struct Plan {
   std::vector<std::uint8_t> is_mapped;  // per model bone: its world rotation is solved
   std::vector<int> order;               // model bones, parents first
   std::vector<int> ik_bones;            // model bones with an IK chain (keyed on their targets)
+  IkAncestry ancestry;                  // the bones whose effective rotations key_ik_bones reads
 };
 
 // The model bones the solve writes: the mapped ones, the root mover and グルーブ.
@@ -1070,7 +1100,7 @@ class FrameSolver {
         fp.effective[b] = inherited;
       }
       fp.world_rot[b] = (parent_rot * fp.effective[b]).normalized();
-      eff_all_[f * nb + b] = fp.effective[b];
+      if (p_.ancestry.column[b] >= 0) eff_all_[f * p_.ancestry.count + p_.ancestry.column[b]] = fp.effective[b];
       track_.rot(f, b) = key;  // its sign made continuous once every frame is posed
       const Vec3 rel = bone.position - (p >= 0 ? tgt_.bones[p].position : Vec3::Zero()) + track_.pos(f, b);
       fp.world_pos[b] = p >= 0 ? Vec3(fp.world_pos[p] + fp.world_rot[p] * rel) : rel;
@@ -1211,7 +1241,8 @@ void finish_keys(const MmdSkeleton& tgt, const Plan& p, const RetargetOptions& o
   for (auto& goals : ik_goal)
     for (Vec3& g : goals) g.y() += out.floor_shift;
 
-  if (options.ik && !p.ik_bones.empty()) key_ik_bones(tgt, p.order, eff_all, p.ik_bones, ik_goal, track, workers);
+  if (options.ik && !p.ik_bones.empty())
+    key_ik_bones(tgt, p.order, p.ancestry, eff_all, p.ik_bones, ik_goal, track, workers);
 }
 
 }  // namespace
@@ -1240,6 +1271,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   p.order = parent_first_order(tgt);
   for (std::size_t b = 0; b < nb; ++b)
     if (tgt.bones[b].ik && tgt.bones[b].ik->target >= 0) p.ik_bones.push_back(static_cast<int>(b));
+  p.ancestry = ik_ancestry(tgt, p.ik_bones);
 
   MmdTrack& track = out.track;
   track.resize(frames, nb);
@@ -1249,7 +1281,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
 
   // Stages 4 and 5: every frame solved, in plant mode after a first pass that plans the body's
   // offset and the planted ankles.
-  std::vector<Quat> eff_all(frames * nb);  // the local rotations after inherit, every frame
+  std::vector<Quat> eff_all(frames * p.ancestry.count);  // local rotations after inherit (ancestry)
   std::vector<std::vector<Vec3>> ik_goal(p.ik_bones.size(), std::vector<Vec3>(frames));
   Planting planting(frames, p.legs.size());
   const FrameSolver solver(src, sw, tgt, p, options, planting, track, eff_all, ik_goal);

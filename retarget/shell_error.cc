@@ -172,6 +172,42 @@ void ShellMeter::measure(const formats::VmdMotion& candidate,
   });
 }
 
+// The value at rank k (0-based, ascending) of `values`, as nth_element on a copy gives it, without
+// the copy (4 MB for the 5-minute dance): the errors are non-negative floats, whose bit patterns
+// sort as their values do, so two counting passes over the high and the low 16 bits find it.
+// Anything else (a negative or NaN value) takes the copy.
+float ShellMeter::kth_smallest(const std::vector<float>& values, std::size_t k) const {
+  std::vector<std::uint32_t>& count = counts_;
+  count.assign(std::size_t{1} << 16, 0);
+  bool plain = true;
+  for (float v : values) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    plain = plain && (bits >> 31) == 0 && !std::isnan(v);
+    ++count[bits >> 16];
+  }
+  if (!plain) {
+    std::vector<float> all(values.begin(), values.end());
+    std::nth_element(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
+    return all[k];
+  }
+  std::uint32_t high = 0;
+  std::size_t below = 0;
+  while (below + count[high] <= k) below += count[high++];
+  std::fill(count.begin(), count.end(), 0);
+  for (float v : values) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    if ((bits >> 16) == high) ++count[bits & 0xFFFF];
+  }
+  std::uint32_t low = 0;
+  while (below + count[low] <= k) below += count[low++];
+  const std::uint32_t bits = (high << 16) | low;
+  float v;
+  std::memcpy(&v, &bits, sizeof v);
+  return v;
+}
+
 ShellError ShellMeter::summarize(const std::vector<float>& errors) const {
   ShellError out;
   out.samples = errors.size();
@@ -183,12 +219,9 @@ ShellError ShellMeter::summarize(const std::vector<float>& errors) const {
     }
   }
   if (!errors.empty()) {
-    std::vector<float>& all = sorted_;  // kept between calls: no fresh pages each pass
-    all.assign(errors.begin(), errors.end());
     const std::size_t k =
-        static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(all.size() - 1)));
-    std::nth_element(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(k), all.end());
-    out.p99_error = all[k];
+        static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(errors.size() - 1)));
+    out.p99_error = kth_smallest(errors, k);
   }
   if (out.worst_bone >= 0) out.worst_bone_name = model_.bones[out.worst_bone].name;
   return out;

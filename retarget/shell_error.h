@@ -99,7 +99,9 @@ class ShellMeter {
   std::vector<Vec3> ref_pos_;   // frames x stored
   std::vector<Quat> ref_rot_;   // frames x stored
   std::vector<std::unique_ptr<Scratch>> scratch_;  // one per worker (measure is logically const)
-  mutable std::vector<float> sorted_;
+  // The rank-k value of non-negative errors by counting (summarize's p99).
+  float kth_smallest(const std::vector<float>& values, std::size_t k) const;
+  mutable std::vector<std::uint32_t> counts_;  // kth_smallest's bins (256 KB), kept between calls
 };
 
 }  // namespace detail
