@@ -329,7 +329,7 @@ std::string calibration_line(rt::BvhSource& source, const ConvertOptions& o) {
 }
 
 // A capture: resampled to 30 fps, through the style, retargeted onto the model.
-f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, const expressive::StylePreset& preset,
+f::Result<Converted> convert_bvh(f::BvhMotion& bvh, const fs::path& in, const expressive::StylePreset& preset,
                                  const rt::MmdSkeleton& target,
                                  const std::vector<rt::MapEntry>& user_map, const ConvertOptions& o, const GridRequest& beats,
                                  const StageListener& on_stage) {
@@ -337,6 +337,9 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
   c.preset = preset;
   c.styled = !expressive::is_identity(preset, o.strength);
   rt::BvhSource source = rt::bvh_to_canonical(bvh);
+  // Read into the source's motion: the file's values go (the 5-minute dance's are 6.7 MB); its
+  // joints and channels stay (the style reads their Euler orders).
+  std::vector<double>().swap(bvh.values);
   c.map = rt::assign_roles(source.skeleton, user_map);
   if (auto problem = not_a_dancer(source, c.map)) return *problem;
   if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
@@ -347,7 +350,11 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
   ro.ik = o.ik;
   ro.threads = o.threads;
   ro.plant_feet = !o.feet_follow;
-  const rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0, o.smooth);
+  rt::Motion at30 = rt::resample(source.skeleton, source.motion, 30.0, o.smooth);
+  // Resampled: the source rate's poses go (15 MB for the 5-minute dance at 40 fps); its frame
+  // count and rate stay for the summary and --rest-frame.
+  std::vector<rt::Quat>().swap(source.motion.rotations);
+  std::vector<rt::Vec3>().swap(source.motion.root_positions);
   if (o.rest_frame) {
     // The rest frame is given in the source's frames; the 30 fps frame at the same time.
     ro.rest_frame =
@@ -360,6 +367,7 @@ f::Result<Converted> convert_bvh(const f::BvhMotion& bvh, const fs::path& in, co
     if (on_stage) on_stage(Stage::kStyle);
     filter_options.euler_orders = expressive::bvh_euler_orders(bvh);
     const rt::Motion filtered = expressive::apply_style(source.skeleton, at30, c.preset, filter_options, &c.style_report);
+    at30 = rt::Motion{};  // styled: the plain poses (11 MB) go before the retarget's arrays come
     if (on_stage) on_stage(Stage::kRetarget);
     c.result = rt::retarget(source.skeleton, filtered, target, ro);
   } else {
