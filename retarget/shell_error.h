@@ -67,6 +67,8 @@ class ShellMeter {
   // The reference's model-space pose of every bone at a frame, as MmdEvaluator gave it (bit for
   // bit). `out` is resized to the bone count (no allocation once it is).
   void reference_pose(std::size_t frame, WorldPose& out) const;
+  // How many bones are rebuilt from their parents rather than stored (see rigid_ below).
+  std::size_t rigid_bones() const { return rigid_.size(); }
   // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone in a pose.
   Vec3 shell_point(const WorldPose& pose, std::size_t bone, int k) const {
     return pose.position[bone] +

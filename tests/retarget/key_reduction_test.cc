@@ -296,6 +296,81 @@ TEST(shell_error, a_rotation_moves_the_shell_by_its_chord) {
   EXPECT_EQ(measure_shell_error(s, ref, ref, 4).max_error, 0.0);
 }
 
+// The shell meter rebuilds the reference's rigid bones (unkeyed FK: fingers, hair, skirt) from
+// their parents instead of storing them: the rebuilt poses must be the evaluator's, bit for bit,
+// so a motion measured against itself errs by exactly 0 at every bone and frame.
+TEST(shell_error, rigid_bones_are_rebuilt_bit_for_bit) {
+  ODORU_REAL_FILE(pmx, "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
+  const MmdSkeleton s = test::load_model(pmx.filename().string());
+  const auto bytes = odoru::test::slurp(odoru::test::source_dir() / "samples" / "dance.vmd");
+  f::Warnings w;
+  auto vmd = f::read_vmd(bytes, w);
+  ASSERT_TRUE(vmd.ok());
+  const std::size_t frames = 145;  // the dance's keys run 0..144
+  const detail::ShellMeter meter(s, vmd.value(), frames, 2);
+  // The dance keys 8 bones: most of the model's 122 are rigid.
+  EXPECT_GT(meter.rigid_bones(), s.bones.size() / 2);
+  const VmdPlayer player(vmd.value(), s);
+  const MmdEvaluator eval(s);
+  std::vector<BonePose> local;
+  std::vector<std::uint8_t> ik;
+  WorldPose played, rebuilt;
+  std::size_t differ = 0;
+  for (std::size_t fr = 0; fr < frames; ++fr) {
+    player.sample(static_cast<double>(fr), local, ik);
+    eval.evaluate(local, ik, played);
+    meter.reference_pose(fr, rebuilt);
+    for (std::size_t b = 0; b < s.bones.size(); ++b) {
+      differ += std::memcmp(played.position[b].data(), rebuilt.position[b].data(), 3 * sizeof(double)) != 0;
+      differ += std::memcmp(played.rotation[b].coeffs().data(), rebuilt.rotation[b].coeffs().data(),
+                            4 * sizeof(double)) != 0;
+    }
+  }
+  EXPECT_EQ(differ, 0u);
+  std::vector<float> errors;
+  meter.measure(vmd.value(), nullptr, errors);
+  ASSERT_EQ(errors.size(), frames * s.bones.size());
+  EXPECT_EQ(*std::max_element(errors.begin(), errors.end()), 0.0f);
+}
+
+// summarize's p99 (counting the errors' bit patterns) is the value a sorted copy has at rank
+// ceil(0.99 (n - 1)): with zeros, ties at the rank, values over 20 binades, and a negative value
+// (which takes the copy).
+TEST(shell_error, p99_is_the_rank_a_sort_gives) {
+  const MmdSkeleton& s = default_skeleton();
+  const std::size_t frames = 40;
+  const detail::ShellMeter meter(s, still_motion(s, frames, Vec3::Zero(), Quat::Identity()),
+                                 frames, 1);
+  const std::size_t n = frames * s.bones.size();
+  const std::size_t k = static_cast<std::size_t>(std::ceil(0.99 * static_cast<double>(n - 1)));
+  auto rank = [&](std::vector<float> v) {
+    std::sort(v.begin(), v.end());
+    return v[k];
+  };
+  std::vector<float> errors(n);
+  std::uint32_t x = 12345;  // a fixed LCG: the same values every run
+  for (std::size_t i = 0; i < n; ++i) {
+    x = x * 1664525u + 1013904223u;
+    errors[i] = i % 7 == 0 ? 0.0f : std::ldexp(static_cast<float>(x >> 8) / 16777216.0f, -static_cast<int>(x % 20));
+  }
+  EXPECT_EQ(meter.summarize(errors).p99_error, rank(errors));
+  // Ties: the top 3 % all one value, so the rank falls among them.
+  std::vector<float> ties = errors;
+  std::sort(ties.begin(), ties.end());
+  for (std::size_t i = n - n * 3 / 100; i < n; ++i) ties[i] = 0.5f;
+  std::reverse(ties.begin(), ties.end());
+  EXPECT_EQ(meter.summarize(ties).p99_error, 0.5f);
+  EXPECT_EQ(meter.summarize(ties).p99_error, rank(ties));
+  // Neighbours in one high 16-bit bin: told apart by the low bits.
+  std::vector<float> close(n);
+  const float up = std::nextafter(1.0f, 2.0f), up2 = std::nextafter(up, 2.0f);
+  for (std::size_t i = 0; i < n; ++i) close[i] = i % 3 == 0 ? 1.0f : i % 3 == 1 ? up : up2;
+  EXPECT_EQ(meter.summarize(close).p99_error, up2);
+  EXPECT_EQ(meter.summarize(close).p99_error, rank(close));
+  errors[3] = -1.0f;
+  EXPECT_EQ(meter.summarize(errors).p99_error, rank(errors));
+}
+
 // ---- reduction on a motion whose keys and curves are known
 // ---------------------------------------
 
