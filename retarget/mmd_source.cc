@@ -87,6 +87,7 @@ MmdSource mmd_to_canonical(const formats::VmdMotion& vmd, const MmdSkeleton& mod
 void pass_through(const MmdSource& source, const MmdSkeleton& source_model,
                   const MmdSkeleton& target, double length_ratio, RetargetResult& result) {
   MmdTrack& t = result.track;
+  t.store_every_bone();  // the bones passed through were not the retarget's to store
   const MmdTrack& s = source.baked.track;
   const std::size_t frames = std::min(t.frames, s.frames);
   for (std::size_t b = 0; b < target.bones.size(); ++b) {

@@ -7,6 +7,7 @@
 #include <limits>
 #include <mutex>
 #include <numbers>
+#include <utility>
 
 #include "formats/text.h"
 #include "retarget/bone_map.h"
@@ -276,7 +277,7 @@ void key_ik_bones(const MmdSkeleton& tgt, const std::vector<int>& order, const I
           track.pos(f, b) = parent_rot.conjugate() * (goal - parent_pos) - rest_rel;
           world_pos[b] = goal;
         } else {
-          world_pos[b] = parent_pos + parent_rot * (rest_rel + track.pos(f, b));
+          world_pos[b] = parent_pos + parent_rot * (rest_rel + std::as_const(track).pos(f, b));
         }
       }
     }
@@ -289,9 +290,40 @@ void key_ik_bones(const MmdSkeleton& tgt, const std::vector<int>& order, const I
 void MmdTrack::resize(std::size_t frame_count, std::size_t bone_count) {
   frames = frame_count;
   bones = bone_count;
+  column.clear();
+  columns = bone_count;
   rotation.assign(frame_count * bone_count, Quat::Identity());
   translation.assign(frame_count * bone_count, Vec3::Zero());
   keyed.assign(bone_count, 0);
+}
+
+void MmdTrack::resize(std::size_t frame_count, std::size_t bone_count,
+                      const std::vector<std::uint8_t>& stored) {
+  frames = frame_count;
+  bones = bone_count;
+  column.assign(bone_count, -1);
+  columns = 0;
+  for (std::size_t b = 0; b < bone_count; ++b)
+    if (b < stored.size() && stored[b]) column[b] = static_cast<int>(columns++);
+  rotation.assign(frame_count * columns, Quat::Identity());
+  translation.assign(frame_count * columns, Vec3::Zero());
+  keyed.assign(bone_count, 0);
+}
+
+void MmdTrack::store_every_bone() {
+  if (column.empty()) return;
+  std::vector<Quat> rot_all(frames * bones, Quat::Identity());
+  std::vector<Vec3> pos_all(frames * bones, Vec3::Zero());
+  for (std::size_t f = 0; f < frames; ++f)
+    for (std::size_t b = 0; b < bones; ++b) {
+      if (column[b] < 0) continue;
+      rot_all[f * bones + b] = rotation[f * columns + column[b]];
+      pos_all[f * bones + b] = translation[f * columns + column[b]];
+    }
+  rotation = std::move(rot_all);
+  translation = std::move(pos_all);
+  column.clear();
+  columns = bones;
 }
 
 RetargetResult bake_vmd(const formats::VmdMotion& vmd, const MmdSkeleton& model,
@@ -1101,8 +1133,11 @@ class FrameSolver {
       }
       fp.world_rot[b] = (parent_rot * fp.effective[b]).normalized();
       if (p_.ancestry.column[b] >= 0) eff_all_[f * p_.ancestry.count + p_.ancestry.column[b]] = fp.effective[b];
-      track_.rot(f, b) = key;  // its sign made continuous once every frame is posed
-      const Vec3 rel = bone.position - (p >= 0 ? tgt_.bones[p].position : Vec3::Zero()) + track_.pos(f, b);
+      // Its sign made continuous once every frame is posed. A bone the track does not store is
+      // not mapped: its key is the identity, which the track reads for it.
+      if (track_.stored(b)) track_.rot(f, b) = key;
+      const Vec3 rel =
+          bone.position - (p >= 0 ? tgt_.bones[p].position : Vec3::Zero()) + std::as_const(track_).pos(f, b);
       fp.world_pos[b] = p >= 0 ? Vec3(fp.world_pos[p] + fp.world_rot[p] * rel) : rel;
     }
   }
@@ -1230,7 +1265,8 @@ void finish_keys(const MmdSkeleton& tgt, const Plan& p, const RetargetOptions& o
   const std::size_t frames = track.frames, nb = track.bones;
   for (std::size_t f = 1; f < frames; ++f)
     for (std::size_t b = 0; b < nb; ++b)
-      if (track.rot(f, b).dot(track.rot(f - 1, b)) < 0) track.rot(f, b).coeffs() = -track.rot(f, b).coeffs();
+      if (track.stored(b) && track.rot(f, b).dot(track.rot(f - 1, b)) < 0)
+        track.rot(f, b).coeffs() = -track.rot(f, b).coeffs();
 
   const bool mmd_source = options.source_on_mmd_ground;
   out.floor_shift = !mmd_source && frames > 0 && !p.ground.t_toes.empty() ? p.ground.t_toe_y - lowest_toe : 0;
@@ -1274,7 +1310,13 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   p.ancestry = ik_ancestry(tgt, p.ik_bones);
 
   MmdTrack& track = out.track;
-  track.resize(frames, nb);
+  // Stored: the bones the solve writes (mapped, root mover, グルーブ) and the IK bones.
+  std::vector<std::uint8_t> stored = p.is_mapped;
+  stored.resize(nb, 0);
+  if (p.ground.root_mover >= 0) stored[p.ground.root_mover] = 1;
+  if (p.ground.groove >= 0) stored[p.ground.groove] = 1;
+  for (int b : p.ik_bones) stored[b] = 1;
+  track.resize(frames, nb, stored);
   for (std::size_t b = 0; b < nb; ++b) track.keyed[b] = static_cast<std::uint8_t>(p.is_mapped[b]);
   if (p.ground.root_mover >= 0) track.keyed[p.ground.root_mover] = 1;
   if (p.ground.groove >= 0) track.keyed[p.ground.groove] = 1;

@@ -76,15 +76,38 @@ struct BonePair {
 struct MmdTrack {
   std::size_t frames = 0;
   std::size_t bones = 0;
-  std::vector<Quat> rotation;    // frames x bones, local (MMD axes)
-  std::vector<Vec3> translation; // frames x bones, offset from rest in the parent's axes
-  std::vector<std::uint8_t> keyed;  // per bone: written to the VMD
-  // `frames` x `bones` of identity rotations and zero translations, no bone keyed.
+  std::vector<Quat> rotation;    // frames x columns, local (MMD axes)
+  std::vector<Vec3> translation; // frames x columns, offset from rest in the parent's axes
+  std::vector<std::uint8_t> keyed;  // per bone: written to the VMD (always a stored bone)
+  // Per bone its column in rotation / translation, -1 for a bone not stored: it holds the
+  // identity and no translation at every frame and must not be written (rot() and pos() on it
+  // read, through a const track, the identity and zero). Empty: every bone, column = bone.
+  // retarget() stores the bones it can key only (the 5-minute dance onto hatsune_miku: 26 of
+  // 122, 13 MB of the 60 MB every bone took).
+  std::vector<int> column;
+  std::size_t columns = 0;
+  // `frames` x `bones` of identity rotations and zero translations, no bone keyed, every bone
+  // stored; the second form stores the bones whose flag is set.
   void resize(std::size_t frames, std::size_t bones);
-  Quat& rot(std::size_t f, std::size_t b) { return rotation[f * bones + b]; }
-  Vec3& pos(std::size_t f, std::size_t b) { return translation[f * bones + b]; }
-  const Quat& rot(std::size_t f, std::size_t b) const { return rotation[f * bones + b]; }
-  const Vec3& pos(std::size_t f, std::size_t b) const { return translation[f * bones + b]; }
+  void resize(std::size_t frames, std::size_t bones, const std::vector<std::uint8_t>& stored);
+  // Every bone stored from now on (the values kept).
+  void store_every_bone();
+  bool stored(std::size_t b) const { return column.empty() || column[b] >= 0; }
+  Quat& rot(std::size_t f, std::size_t b) { return rotation[f * columns + col(b)]; }
+  Vec3& pos(std::size_t f, std::size_t b) { return translation[f * columns + col(b)]; }
+  const Quat& rot(std::size_t f, std::size_t b) const {
+    return stored(b) ? rotation[f * columns + col(b)] : kIdentity;
+  }
+  const Vec3& pos(std::size_t f, std::size_t b) const {
+    return stored(b) ? translation[f * columns + col(b)] : kZero;
+  }
+
+ private:
+  std::size_t col(std::size_t b) const {
+    return column.empty() ? b : static_cast<std::size_t>(column[b]);
+  }
+  static inline const Quat kIdentity = Quat::Identity();
+  static inline const Vec3 kZero = Vec3::Zero();
 };
 
 // What the retarget could not map, and why, as a code and its arguments, so the CLI says it in

@@ -7,8 +7,10 @@
 # ODORU is an odoru executable, DATA the shared data folder (../shared/data), OUTDIR a new folder.
 # Converts every BVH in DATA/bvh and samples/{dance,natural}.bvh onto the default skeleton, onto
 # hatsune_miku.pmx and onto every PMD in DATA/mmd, each with --style happy and --style none; one of
-# them also with --threads 1 and --threads 2; every VMD in DATA (with --model hatsune_miku); and
-# LONG_BVH (e.g. perfume_x9.bvh from odoru_make_long_inputs) as tests/bench/whole_process.mjs does.
+# them also with --threads 1 and --threads 2; every VMD in DATA onto hatsune_miku (plain, happy, and
+# sized from sample_model with --source-model); and
+# LONG_BVH (e.g. perfume_x9.bvh from odoru_make_long_inputs) as tests/bench/whole_process.mjs does,
+# and with --keys dense.
 # A conversion that fails leaves its exit code and messages in NAME.err, compared as well.
 set -u
 
@@ -64,10 +66,16 @@ for threads in 1 2; do
   run "dance__miku__happy__threads$threads" "$repo/samples/dance.bvh" --model "$miku" \
       --style happy --threads "$threads"
 done
+sample_model=$data/mmd/miu200521358__mlib_go__sample_model.pmx
 while IFS= read -r -d '' vmd; do
-  run "$(basename "$vmd" .vmd)__miku" "$vmd" --model "$miku"
+  base=$(basename "$vmd" .vmd)
+  run "${base}__miku" "$vmd" --model "$miku"
+  # Retargeted like a capture, the other bones passed through by name (styled; sized).
+  run "${base}__miku__happy" "$vmd" --model "$miku" --style happy
+  run "${base}__sample_model_to_miku" "$vmd" --source-model "$sample_model" --model "$miku"
 done < <(find "$data" -name '*.vmd' -print0 | sort -z)
 if [ -n "$long" ]; then
   run "$(basename "$long" .bvh)__miku__happy" "$long" --model "$miku" --style happy
+  run "$(basename "$long" .bvh)__miku__happy__dense" "$long" --model "$miku" --style happy --keys dense
 fi
 echo "$(ls "$out" | wc -l) outputs in $out"
