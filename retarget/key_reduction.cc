@@ -1387,17 +1387,20 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   // figures are those of the VMD returned, every frame of it.
   std::vector<std::uint8_t> remeasure(frames, 1);
   for (int pass = 1;; ++pass) {
-    // Sized to the keys (71,571 for the 5-minute dance, 8 MB: growing by doubling took 15).
-    std::size_t keys = options.fixed_keys.size();
-    for (const Track& t : tracks)
-      keys += static_cast<std::size_t>(std::count_if(t.is_key.begin(), t.is_key.end(),
-                                                     [](std::uint8_t k) { return k != 0; }));
-    if (out.bones.capacity() < keys) std::vector<formats::BoneKey>().swap(out.bones);
-    out.bones.clear();
-    out.bones.reserve(keys);
-    for (const Track& t : tracks) write_track(t, model, out.bones);
-    out.bones.insert(out.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
-    meter.measure(out, pass == 1 ? nullptr : &remeasure, errors);
+    // The candidate streamed into its player a bone at a time (its keys are not held whole
+    // while measured; the VMD's are written once, after the last round).
+    {
+      VmdPlayer candidate(model);
+      std::vector<formats::BoneKey> keys;
+      for (const Track& t : tracks) {
+        keys.clear();
+        write_track(t, model, keys);
+        candidate.add_keys(keys);
+      }
+      candidate.add_keys(options.fixed_keys);
+      candidate.finish(out.show_ik);
+      meter.measure(candidate, pass == 1 ? nullptr : &remeasure, errors);
+    }
     measured = meter.summarize(errors);
     report.passes = pass;
     // Two limits: every error within the tolerance, and 99 % of them within kP99Share of it;
@@ -1421,6 +1424,14 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
         if (c[f]) remeasure[f] = 1;
   }
 
+  // The VMD of the last round, sized to its keys (71,571 for the 5-minute dance, 8 MB).
+  std::size_t keys = options.fixed_keys.size();
+  for (const Track& t : tracks)
+    keys += static_cast<std::size_t>(
+        std::count_if(t.is_key.begin(), t.is_key.end(), [](std::uint8_t k) { return k != 0; }));
+  out.bones.reserve(keys);
+  for (const Track& t : tracks) write_track(t, model, out.bones);
+  out.bones.insert(out.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
   report.keys_after = out.bones.size();
   report.max_error = measured.max_error;
   report.p99_error = measured.p99_error;

@@ -447,48 +447,54 @@ void sort_unique_keep_last(std::vector<K>& keys) {
 
 }  // namespace
 
-VmdPlayer::VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skeleton) {
+VmdPlayer::VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skeleton)
+    : VmdPlayer(skeleton) {
+  add_keys(motion.bones);
+  finish(motion.show_ik);
+}
+
+VmdPlayer::VmdPlayer(const MmdSkeleton& skeleton) {
   const auto& bones = skeleton.bones;
   bones_ = bones.size();
   tracks_.resize(bones_);
   ik_keys_.resize(bones_);
-
   // Bones by their CP932 name cut to 15 bytes (VMD bone keys) and 20 bytes (show/IK keys).
-  std::unordered_map<std::string, std::vector<int>> by15, by20;
   for (std::size_t i = 0; i < bones_; ++i) {
     const std::string& cp = bones[i].name_cp932;
-    by15[std::string(formats::text::truncate_raw(cp, 15))].push_back(static_cast<int>(i));
+    by15_[std::string(formats::text::truncate_raw(cp, 15))].push_back(static_cast<int>(i));
     if (bones[i].ik)
-      by20[std::string(formats::text::truncate_raw(cp, 20))].push_back(static_cast<int>(i));
+      by20_[std::string(formats::text::truncate_raw(cp, 20))].push_back(static_cast<int>(i));
   }
+}
 
-  // Each key's bone first (-1: none), so every track is allocated once at its size: a 5-minute
+void VmdPlayer::add_keys(std::span<const formats::BoneKey> keys) {
+  // Each key's bone first (-1: none), so every track grows once by what it gets: a 5-minute
   // dance's dense VMD holds 228,000 keys of 80 bytes here, and growing by doubling left up to
   // as much again unused.
-  std::unordered_set<std::string> seen_unmatched, seen_ambiguous;
-  std::vector<int> bone_of(motion.bones.size(), -1);
+  std::vector<int> bone_of(keys.size(), -1);
   std::vector<std::size_t> count(bones_, 0);
-  for (std::size_t i = 0; i < motion.bones.size(); ++i) {
-    const formats::BoneKey& key = motion.bones[i];
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const formats::BoneKey& key = keys[i];
     last_frame_ = std::max(last_frame_, key.frame);
     const std::string name = raw_name(key.name);
-    const auto it = by15.find(name);
-    if (it == by15.end()) {
-      if (seen_unmatched.insert(name).second)
+    const auto it = by15_.find(name);
+    if (it == by15_.end()) {
+      if (seen_unmatched_.insert(name).second)
         unmatched_.push_back(formats::text::cp932_to_utf8(
             formats::text::Bytes(reinterpret_cast<const std::uint8_t*>(name.data()), name.size())));
       continue;
     }
-    if (it->second.size() > 1 && seen_ambiguous.insert(name).second)
+    if (it->second.size() > 1 && seen_ambiguous_.insert(name).second)
       ambiguous_.push_back(formats::text::cp932_to_utf8(
           formats::text::Bytes(reinterpret_cast<const std::uint8_t*>(name.data()), name.size())));
     bone_of[i] = it->second.front();
     ++count[bone_of[i]];
   }
-  for (std::size_t b = 0; b < bones_; ++b) tracks_[b].reserve(count[b]);
-  for (std::size_t i = 0; i < motion.bones.size(); ++i) {
+  for (std::size_t b = 0; b < bones_; ++b)
+    if (count[b] > 0) tracks_[b].reserve(tracks_[b].size() + count[b]);
+  for (std::size_t i = 0; i < keys.size(); ++i) {
     if (bone_of[i] < 0) continue;
-    const formats::BoneKey& key = motion.bones[i];
+    const formats::BoneKey& key = keys[i];
     Key k;
     k.frame = key.frame;
     k.translation = Vec3(key.position[0], key.position[1], key.position[2]);
@@ -499,17 +505,23 @@ VmdPlayer::VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skelet
       k.curve[c] = key.interpolation.curve(static_cast<formats::BoneChannel>(c));
     tracks_[bone_of[i]].push_back(k);
   }
-  for (auto& t : tracks_) sort_unique_keep_last(t);
+}
 
-  for (const formats::ShowIkKey& key : motion.show_ik) {
+void VmdPlayer::finish(const std::vector<formats::ShowIkKey>& show_ik) {
+  for (auto& t : tracks_) sort_unique_keep_last(t);
+  for (const formats::ShowIkKey& key : show_ik) {
     last_frame_ = std::max(last_frame_, key.frame);
     for (const formats::IkState& state : key.ik) {
-      const auto it = by20.find(raw_name(state.name));
-      if (it == by20.end()) continue;
+      const auto it = by20_.find(raw_name(state.name));
+      if (it == by20_.end()) continue;
       for (int b : it->second) ik_keys_[b].push_back(IkKey{key.frame, state.enabled});
     }
   }
   for (auto& k : ik_keys_) sort_unique_keep_last(k);
+  by15_.clear();
+  by20_.clear();
+  seen_unmatched_.clear();
+  seen_ambiguous_.clear();
 }
 
 std::size_t VmdPlayer::keyed_bone_count() const {

@@ -57,7 +57,10 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string>
+#include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "formats/vmd.h"
@@ -166,6 +169,13 @@ double bezier_weight(const formats::Bezier& curve, double s);
 class VmdPlayer {
  public:
   VmdPlayer(const formats::VmdMotion& motion, const MmdSkeleton& skeleton);
+  // The same player built in parts, without the whole VmdMotion: add_keys for each run of bone
+  // keys in the order the motion would hold them, then finish with its show/IK keys once (the
+  // player samples only after it). The key reduction streams its candidate this way, a bone
+  // at a time, so its keys are not held twice (8 MB for the 5-minute dance).
+  explicit VmdPlayer(const MmdSkeleton& skeleton);
+  void add_keys(std::span<const formats::BoneKey> keys);
+  void finish(const std::vector<formats::ShowIkKey>& show_ik);
 
   // frame may be fractional (30 fps frames). Bones without keys keep the rest pose (identity).
   // `local` and `ik_enabled` are resized to the bone count (no allocation once they are).
@@ -201,6 +211,9 @@ class VmdPlayer {
   std::uint32_t last_frame_ = 0;
   std::vector<std::string> unmatched_;
   std::vector<std::string> ambiguous_;
+  // While keys are added: bones by their names cut to 15 and 20 bytes, the names said already.
+  std::unordered_map<std::string, std::vector<int>> by15_, by20_;
+  std::unordered_set<std::string> seen_unmatched_, seen_ambiguous_;
 };
 
 }  // namespace odoru::retarget

@@ -151,8 +151,12 @@ ShellMeter::~ShellMeter() = default;
 void ShellMeter::measure(const formats::VmdMotion& candidate,
                          const std::vector<std::uint8_t>* which,
                          std::vector<float>& errors) const {
+  measure(VmdPlayer(candidate, model_), which, errors);
+}
+
+void ShellMeter::measure(const VmdPlayer& player, const std::vector<std::uint8_t>* which,
+                         std::vector<float>& errors) const {
   errors.resize(frames_ * bones_, 0.0f);
-  const VmdPlayer player(candidate, model_);
   for_frames(which, [&](std::size_t f, Scratch& s) {
     player.sample(static_cast<double>(f), s.local, s.ik);
     s.eval.evaluate(s.local, s.ik, s.pose);

@@ -60,6 +60,9 @@ class ShellMeter {
   // writes each (bone, frame)'s error into errors[frame * bones + bone] (sized on first use).
   void measure(const formats::VmdMotion& candidate, const std::vector<std::uint8_t>* which,
                std::vector<float>& errors) const;
+  // The same with the candidate's player given (built for the model).
+  void measure(const VmdPlayer& candidate, const std::vector<std::uint8_t>* which,
+               std::vector<float>& errors) const;
 
   // Max, worst bone and frame, p99 of per-(bone, frame) errors.
   ShellError summarize(const std::vector<float>& errors) const;
