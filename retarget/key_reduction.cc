@@ -1305,7 +1305,7 @@ formats::VmdMotion reduce_dense_vmd(RetargetResult& dense, const MmdSkeleton& mo
 namespace {
 
 // reduce_keys with the dense VMD given; `release`: the dense track, whose poses are freed once
-// the bones' tracks hold them (a 5-minute dance's are 60 MB).
+// the bones' tracks hold them (a 5-minute dance's are 13 MB: the 26 bones it keys).
 formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
                           const ReductionOptions& options, ReductionReport& report,
                           formats::VmdMotion&& dense_vmd, MmdTrack* release) {

@@ -227,7 +227,7 @@ namespace {
 // The bones key_ik_bones poses: the IK bones and every bone they hang from (an IK bone's position
 // depends on nothing else). Per model bone its column in the `effective` rotations it reads, -1
 // for the others; `count` columns. A 5-minute dance's effective rotations of every bone were
-// 34 MB of the conversion's peak; of these few (hatsune_miku: a handful), a few hundred KB.
+// 34 MB of the conversion's peak; of these (hatsune_miku: the 7 IK bones and 1 parent), 2.2 MB.
 struct IkAncestry {
   std::vector<int> column;
   std::size_t count = 0;
