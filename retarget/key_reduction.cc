@@ -118,7 +118,9 @@ std::vector<std::vector<int>> influence(const MmdSkeleton& s) {
 struct Track {
   int bone = -1;
   std::size_t frames = 0;
-  std::array<std::vector<double>, 3> pos;  // X, Y, Z per frame
+  // X, Y, Z per frame: the dense VMD's floats, read as doubles (every use is in double; 12 bytes
+  // a frame less than doubles, 2.7 MB of the 5-minute dance)
+  std::array<std::vector<float>, 3> pos;
   std::vector<Quat> rot;                   // per frame, signs continuous
   // Key values (valid on key frames): the dense values at first, then moved by optimize().
   std::array<std::vector<double>, 3> kpos;
@@ -198,7 +200,7 @@ class Reducer {
                               formats::kLinearBezier, formats::kLinearBezier});
     t.error.assign(t.frames, 0.0f);
     if (n == 0) return;
-    for (int c = 0; c < 3; ++c) t.kpos[c] = t.pos[c];
+    for (int c = 0; c < 3; ++c) t.kpos[c].assign(t.pos[c].begin(), t.pos[c].end());
     t.krot = t.rot;
     t.pinned.assign(t.frames, 0);
     int last = -1;
@@ -1004,15 +1006,14 @@ void follow(Compensation& c, Track& t, std::size_t k, const Track& parent,
 struct TrackInputs {
   const MmdTrack& dense;
   const MmdSkeleton& model;
-  const ShellMeter& meter;          // the dense motion as played
   const std::vector<double>& dist;  // each bone's shell distance, units
   const ReductionOptions& options;
   bool reduce = true;  // the tolerance asks for a reduction at all
 };
 
 // The track of `bone`: its dense values as the VMD stores them (floats, signs continuous), the
-// representative points of what its rotation error displaces (`displaced`) at every frame in
-// its parent's axes, its budget (an IK link under IK: `link`) and its mandatory keys.
+// representative points of what its rotation error displaces (`displaced`; their positions per
+// frame come from place_points), its budget (an IK link under IK: `link`) and its mandatory keys.
 void build_track(Track& t, int bone, const Displaced& displaced, bool link,
                  const TrackInputs& in) {
   const std::size_t b = static_cast<std::size_t>(bone);
@@ -1024,7 +1025,7 @@ void build_track(Track& t, int bone, const Displaced& displaced, bool link,
   for (std::size_t f = 0; f < frames; ++f) {
     // The values as the dense VMD stores them (floats), so key values match it exactly.
     const Vec3& p = in.dense.pos(f, b);
-    for (int c = 0; c < 3; ++c) t.pos[c][f] = static_cast<double>(static_cast<float>(p[c]));
+    for (int c = 0; c < 3; ++c) t.pos[c][f] = static_cast<float>(p[c]);
     const Quat& q = in.dense.rot(f, b);
     Quat qf(static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()),
             static_cast<float>(q.z()));
@@ -1035,27 +1036,11 @@ void build_track(Track& t, int bone, const Displaced& displaced, bool link,
   }
   for (int c = 0; c < 3; ++c) {
     const auto [lo, hi] = std::minmax_element(t.pos[c].begin(), t.pos[c].end());
-    t.moves[c] = frames > 0 && *hi - *lo > kStill;
+    t.moves[c] = frames > 0 && static_cast<double>(*hi) - static_cast<double>(*lo) > kStill;
   }
   t.moves[3] = rotates(t.rot);
   t.shell = in.dist[b];
-  choose_points(in.model, displaced, bone, in.dist, t);
-  t.reps.resize(frames * t.points);
-  const int parent = in.model.bones[b].parent;
-  for (std::size_t f = 0; f < frames; ++f) {
-    const Vec3& origin = in.meter.position(f, b);
-    const Quat to_parent =
-        parent >= 0 ? in.meter.rotation(f, parent).conjugate() : Quat::Identity();
-    for (int j = 0; j < t.points; ++j) {
-      const auto [point_bone, pt] = t.chosen[j];
-      Vec3 p = in.meter.shell_point(f, point_bone, pt);
-      if (const int pv = t.chosen_pivot[j]; pv >= 0) {
-        const Vec3& o = in.meter.position(f, pv);
-        p = o + kFollowWeight * (p - o);
-      }
-      t.reps[f * t.points + j] = (to_parent * (p - origin)).cast<float>();
-    }
-  }
+  choose_points(in.model, displaced, bone, in.dist, t);  // their positions: place_points
   if (link) {
     t.relax = kLinkRelax;
     t.optimize = false;  // its keys are where the IK starts from, not a pose to fit
@@ -1075,6 +1060,36 @@ void build_track(Track& t, int bone, const Displaced& displaced, bool link,
     for (std::uint32_t f : in.options.seed_frames[b])
       if (f < frames) t.mandatory[f] = 1;
   if (b < in.options.physics_off.size()) t.physics_off = in.options.physics_off[b];
+}
+
+// The tracks' representative points at every frame in their parents' axes, from the dense
+// motion as played: frame by frame (each frame's pose rebuilt once for all tracks), the frames
+// in parallel.
+void place_points(std::vector<Track>& tracks, const MmdSkeleton& model, const ShellMeter& meter,
+                  std::size_t frames, std::size_t workers) {
+  for (Track& t : tracks) t.reps.resize(frames * t.points);
+  std::vector<WorldPose> poses(workers);
+  const std::size_t block = 64;  // frames per task
+  parallel_for((frames + block - 1) / block, workers, [&](std::size_t i, std::size_t w) {
+    WorldPose& pose = poses[w];
+    for (std::size_t f = i * block; f < std::min(frames, (i + 1) * block); ++f) {
+      meter.reference_pose(f, pose);
+      for (Track& t : tracks) {
+        const int parent = model.bones[t.bone].parent;
+        const Vec3& origin = pose.position[t.bone];
+        const Quat to_parent = parent >= 0 ? pose.rotation[parent].conjugate() : Quat::Identity();
+        for (int j = 0; j < t.points; ++j) {
+          const auto [point_bone, pt] = t.chosen[j];
+          Vec3 p = meter.shell_point(pose, point_bone, pt);
+          if (const int pv = t.chosen_pivot[j]; pv >= 0) {  // a following child's subtree (displaced())
+            const Vec3& o = pose.position[pv];
+            p = o + kFollowWeight * (p - o);
+          }
+          t.reps[f * t.points + j] = (to_parent * (p - origin)).cast<float>();
+        }
+      }
+    }
+  });
 }
 
 // ---- the rounds: blame, cut, follow ------------------------------------------------------------
@@ -1356,7 +1371,7 @@ formats::VmdMotion reduce_dense_vmd(RetargetResult& dense, const MmdSkeleton& mo
 namespace {
 
 // reduce_keys with the dense VMD given; `release`: the dense track, whose poses are freed once
-// the bones' tracks hold them (a 5-minute dance's are 60 MB).
+// the bones' tracks hold them (a 5-minute dance's are 13 MB: the 26 bones it keys).
 formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
                           const ReductionOptions& options, ReductionReport& report,
                           formats::VmdMotion&& dense_vmd, MmdTrack* release) {
@@ -1379,10 +1394,6 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   const bool reduce = std::isfinite(options.tolerance) && options.tolerance > 0;
   const double tolerance = reduce ? options.tolerance : 0.0;
 
-  // The dense motion as played: the reference of every measurement, and where the bones are.
-  const ShellMeter meter(model, reference, frames, workers);
-  // Played once: the meter holds its poses, the keys are no longer needed.
-  std::vector<formats::BoneKey>().swap(reference.bones);
   // IK links: with IK on, the chain's solve overrides most of a link's keyed rotation (a knee's
   // hinge angle follows from the hip-ankle distance; a thigh keeps only its swivel about the
   // hip-ankle line, an ankle its twist): their budgets start wider and the measurement narrows
@@ -1410,16 +1421,21 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
                         reduce && options.fixed_keys.empty() && options.seed_frames.empty() &&
                             options.dense_bones.empty());
   std::vector<Track> tracks(keyed.size());
-  const TrackInputs inputs{dt, model, meter, dist, options, reduce};
+  const TrackInputs inputs{dt, model, dist, options, reduce};
   parallel_for(keyed.size(), workers, [&](std::size_t k, std::size_t) {
     build_track(tracks[k], keyed[k], displaced(comp, keyed, k, moved, model.bones.size()),
                 dense.ik && is_link[keyed[k]], inputs);
   });
-
+  // The tracks hold the dense values: the poses go before the reference is played.
   if (release) {
     std::vector<Quat>().swap(release->rotation);
     std::vector<Vec3>().swap(release->translation);
   }
+  // The dense motion as played: the reference of every measurement, and where the bones are.
+  const ShellMeter meter(model, reference, frames, workers);
+  // Played once: the meter holds its poses, the keys are no longer needed.
+  std::vector<formats::BoneKey>().swap(reference.bones);
+  place_points(tracks, model, meter, frames, workers);
   // Which keyed bones move each bone.
   std::vector<std::vector<int>> movers(model.bones.size());
   for (std::size_t k = 0; k < tracks.size(); ++k)
@@ -1437,10 +1453,20 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   // figures are those of the VMD returned, every frame of it.
   std::vector<std::uint8_t> remeasure(frames, 1);
   for (int pass = 1;; ++pass) {
-    out.bones.clear();
-    for (const Track& t : tracks) write_track(t, model, out.bones);
-    out.bones.insert(out.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
-    meter.measure(out, pass == 1 ? nullptr : &remeasure, errors);
+    // The candidate streamed into its player a bone at a time (its keys are not held whole
+    // while measured; the VMD's are written once, after the last round).
+    {
+      VmdPlayer candidate(model);
+      std::vector<formats::BoneKey> keys;
+      for (const Track& t : tracks) {
+        keys.clear();
+        write_track(t, model, keys);
+        candidate.add_keys(keys);
+      }
+      candidate.add_keys(options.fixed_keys);
+      candidate.finish(out.show_ik);
+      meter.measure(candidate, pass == 1 ? nullptr : &remeasure, errors);
+    }
     measured = meter.summarize(errors);
     report.passes = pass;
     // Two limits: every error within the tolerance, and 99 % of them within kP99Share of it;
@@ -1464,6 +1490,14 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
         if (c[f]) remeasure[f] = 1;
   }
 
+  // The VMD of the last round, sized to its keys (71,571 for the 5-minute dance, 8 MB).
+  std::size_t keys = options.fixed_keys.size();
+  for (const Track& t : tracks)
+    keys += static_cast<std::size_t>(
+        std::count_if(t.is_key.begin(), t.is_key.end(), [](std::uint8_t k) { return k != 0; }));
+  out.bones.reserve(keys);
+  for (const Track& t : tracks) write_track(t, model, out.bones);
+  out.bones.insert(out.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
   report.keys_after = out.bones.size();
   report.max_error = measured.max_error;
   report.p99_error = measured.p99_error;
