@@ -559,6 +559,17 @@ void check_legs(const std::string& case_key, const Converted& plant, const Conve
   std::map<std::size_t, std::size_t> source_of(frames.begin(), frames.end());
   double s_sum = 0, t_sum = 0;
   int windows = 0;
+  // Diagnosis (ODORU_SLIDE_DEBUG set): the windows grouped into contacts (runs of windows of one
+  // toe), each with its mean toe and ankle speeds, the worst contacts by excess first.
+  struct Contact {
+    int side;
+    std::size_t first, last;
+    double s = 0, t = 0, s_ankle = 0, t_ankle = 0;
+    int n = 0;
+  };
+  std::vector<Contact> contacts;
+  const bool debug = std::getenv("ODORU_SLIDE_DEBUG") != nullptr;
+  int open_contact[2] = {-1, -1};
   for (auto [fr, sf] : frames) {
     const auto next = source_of.find(fr + 3);  // 0.1 s later
     if (next == source_of.end()) continue;
@@ -572,7 +583,33 @@ void check_legs(const std::string& case_key, const Converted& plant, const Conve
       s_sum += std::hypot(a1.x() - a0.x(), a1.z() - a0.z()) / s_leg / dt;
       t_sum += std::hypot(b1.x() - b0.x(), b1.z() - b0.z()) / t_leg / 0.1;
       ++windows;
+      if (debug) {
+        auto flat_speed = [](const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double per) {
+          return std::hypot(p1.x() - p0.x(), p1.z() - p0.z()) / per;
+        };
+        if (open_contact[side] < 0 || fr > contacts[open_contact[side]].last + 3) {
+          contacts.push_back({side, fr, fr});
+          open_contact[side] = static_cast<int>(contacts.size()) - 1;
+        }
+        Contact& k = contacts[open_contact[side]];
+        const int sa = legs[side].shin->source_end;
+        k.last = fr;
+        k.s += flat_speed(a0, a1, s_leg * dt);
+        k.t += flat_speed(b0, b1, t_leg * 0.1);
+        k.s_ankle += flat_speed(sw.at(sf).pos[sa], sw.at(next->second).pos[sa], s_leg * dt);
+        const int ta = t_ankles[side];
+        k.t_ankle += flat_speed(plant.played[fr].position[ta], plant.played[fr + 3].position[ta], t_leg * 0.1);
+        ++k.n;
+      }
     }
+  }
+  if (debug) {
+    std::sort(contacts.begin(), contacts.end(),
+              [](const Contact& a, const Contact& b) { return a.t - a.s > b.t - b.s; });
+    for (const Contact& k : contacts)
+      std::printf("    contact %s frames %zu-%zu: toe source %.4f model %.4f, ankle source %.4f model %.4f "
+                  "leg lengths/s; excess %.4f of %.4f\n", k.side ? "R" : "L", k.first, k.last + 3, k.s / k.n, k.t / k.n,
+                  k.s_ankle / k.n, k.t_ankle / k.n, (k.t - k.s) / windows, (t_sum - s_sum) / windows);
   }
   // CMU 94_01's toes touch their lowest height rarely: 9 windows (0.9 s of 30 s).
   ASSERT_GE(windows, 5);
