@@ -13,18 +13,30 @@ namespace odoru::retarget::detail {
 
 // One foot at one frame, as the body-offset planner sees it (MMD units unless said).
 struct FootSample {
-  double contact = 0;   // 0..1: how firmly the source's foot stands
-  Vec3 planted;         // where the source puts the model's ankle (its ankle scaled)
-  Vec3 by_direction;    // where the model's ankle is with every leg bone on the source's direction
-  Vec3 source_ankle;    // the source's ankle, metres
+  double contact = 0;        // 0..1: how near the floor the source's foot is (the height rule alone)
+  Vec3 planted = Vec3::Zero();       // where the source puts the model's ankle: its ankle, scaled
+  Vec3 by_direction = Vec3::Zero();  // where the model's ankle is with every leg bone on the source's direction
+  double source_speed = 0;   // m/s: the source's foot's horizontal speed (the slower of its ankle and toe)
+  Vec3 source_foot = Vec3::Zero();   // the source's ankle -> toe, scaled as `planted`
+  Vec3 model_foot = Vec3::Zero();    // the model's ankle -> toe as plant mode poses the foot
+  double pivot = 0;          // 0..1: how much the source's foot stands on its toe rather than its heel
 };
+
+// A foot stands fully while it moves at most kStillBelow (m/s, horizontally) and not at all
+// from kStillBelow + kStillBand: a foot near the floor but moving fast is stepping, not
+// standing (Xia's swinging foot passes within 8 cm of its standing height at up to 4 m/s, and
+// counted as standing it let the other foot go, or moved the body with it). A foot that slides
+// while down (a take's T-pose frame, a slide) is let go the same way.
+inline constexpr double kStillBelow = 0.3;
+inline constexpr double kStillBand = 0.3;
+// `contact` (the height rule, 0..1) times the speed rule above.
+double standing_weight(double contact, double speed);
 
 // Gaussian low-pass of a per-frame track (sigma in frames) by a Gaussian-weighted local linear
 // fit: inside the take it is the plain Gaussian mean (the weights are symmetric), and near the
 // ends, where only one side's samples exist, a steady trend (a body that drifts by the same
 // amount at every step, as when the model's stride differs from the source's) is kept whole
-// instead of being pulled toward the take's interior. Short takes (a 3 s walk against a 1.5 s
-// sigma) are mostly "near the ends".
+// instead of being pulled toward the take's interior.
 std::vector<Vec3> low_pass(const std::vector<Vec3>& x, double sigma);
 
 // Fills gaps (frames where `known` is false) linearly between the known frames on either side,
@@ -35,28 +47,26 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
 // goes, for legs whose proportions differ from the dancer's. With every leg bone on the
 // source's direction, a foot the source keeps still moves on the model (other thigh/shin
 // ratio, hip width, ankle height); pulling it back by bending the leg costs degrees of
-// direction, moving the whole body costs none. So:
+// direction, moving the whole body costs none. So, each foot weighted by standing_weight:
 // - horizontally, while feet are down, the body moves so that they move as the source's feet
-//   do: velocities, not places (where a foot lands is the model's own, so two feet down at
-//   different bends need nothing until they start to drift apart); each frame the offset
-//   changes by the contact-weighted mean of (source step - model step), and what that leaves
-//   of each foot's own step is carried as that foot's drift, which its leg takes up;
+//   do: velocities, not places (where a foot lands is the model's own); each frame the offset
+//   changes by the weighted mean of (source step - model step), and what that leaves of each
+//   foot's own step is carried as that foot's drift, which its leg takes up. A foot standing on
+//   its toe (pivot) moves its toe as the source's toe: the feet's lengths differ, and a heel
+//   lifting off on the ankle's step alone swings the model's longer toe forward (Xia on
+//   hatsune_miku: toes sliding 3.6 times the source's);
+// - the body also takes each standing foot's drift back, at the time constant kRelax (0.1 s), so
+//   the drift one stance leaves (a landing in double support) is not carried bent through the
+//   next; with both feet down it takes their mean, and only their difference stays in the legs,
+//   at most `max_drift` (MMD units) each: past it the foot slides;
 // - vertically, the body goes down (or up) by what the lowest-reaching foot on the floor lacks,
 //   so no foot sinks; the others may stand up to kHover above the floor before their leg bends;
-// - the body offset is low-passed (sigma kBodySigma): the body's own sway stays the source's
-//   and only slow drift goes into it; the legs take the quick rest.
-// A source foot that moves faster than kStepSpeed while down (contact above 0: a take's T-pose
-// frame before the dance, a slide) neither moves the body nor is held where it was, nor are the
-// other feet that frame. A foot in the air (contact 0) moving fast is a step, not a slide: it
-// does not count, or the standing foot would be let go at every step of a walk (Xia's toes slid
-// 4-6.5 times the source's on every model for it). Only the feet down count, but all of them
-// let go together: letting go of the fast foot alone, and holding the others through every
-// lift-off and landing, halves the slides again but bends the standing legs past the plant
-// bound on Xia (4.4-6.5 degrees p99) and walk.vmd's on the model it is put on (1.13-1.62 degrees
-// against VmdOntoAnotherModel's 1.0), because the body, low-passed, does not follow.
+// - the body offset is low-passed (sigma kBodySigma, 0.1 s) against frame-to-frame jitter only:
+//   a longer low-pass (1.5 s before) leaves the legs to take up the body's steps stance by
+//   stance, which bent Xia's past the plant bound.
 // `samples` holds frames x legs FootSamples (frame-major); body_offset gets `frames` entries and
 // foot_goal frames x legs, both MMD units, world.
 void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const std::vector<FootSample>& samples,
-                      std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal);
+                      double max_drift, std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal);
 
 }  // namespace odoru::retarget::detail

@@ -87,6 +87,7 @@ struct Leg {
   // 45 degrees: a broken source foot (a toe far below its ankle) would stand the model on tiptoe.
   bool aim_toe = false;
   double source_ankle_height = 0;  // standing ankle over the source's floor, metres (measure_ground)
+  double leg_scale = 1;            // model thigh + shin over the source's: MMD units per source metre
   Quat align_thigh = Quat::Identity();
 };
 
@@ -567,6 +568,8 @@ std::vector<Leg> plan_legs(const Skeleton& src, const MmdSkeleton& tgt, const So
     leg.u1 = (tgt.bones[leg.knee].position - tgt.bones[leg.thigh].position).normalized();
     leg.u2 = (tgt.bones[leg.ankle].position - tgt.bones[leg.knee].position).normalized();
     const Vec3 s1 = sw.rest.position[leg.s_knee] - sw.rest.position[leg.s_thigh];
+    const double s_length = s1.norm() + (sw.rest.position[leg.s_ankle] - sw.rest.position[leg.s_knee]).norm();
+    leg.leg_scale = s_length > kEps ? (leg.thigh_length + leg.shin_length) / s_length : 1 / kMetresPerMmdUnit;
     leg.align_thigh = degenerate(s1) ? Quat::Identity() : Quat::FromTwoVectors(leg.u1, s1);
     legs.push_back(leg);
     out.pairs.push_back({leg.thigh, leg.knee, leg.s_thigh, leg.s_knee,
@@ -829,45 +832,61 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
   }
 }
 
+double standing_weight(double contact, double speed) {
+  return contact * std::clamp((kStillBelow + kStillBand - speed) / kStillBand, 0.0, 1.0);
+}
+
 void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const std::vector<FootSample>& s,
-                      std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal) {
-  constexpr double kStepSpeed = 0.5;   // metres per second
-  constexpr double kBodySigma = 1.5;   // seconds
+                      double max_drift, std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal) {
+  constexpr double kBodySigma = 0.1;   // seconds
+  constexpr double kRelax = 0.1;       // seconds: the body takes a leg's drift back at this time constant
   constexpr double kHover = 0.125;     // MMD units (1 cm)
+  const double relax = 1 - std::exp(-1 / (kRelax * fps));  // of the drift, per frame
   auto horizontal = [](Vec3 v) { v.y() = 0; return v; };
   auto at = [&](std::size_t f, std::size_t i) -> const FootSample& { return s[f * legs + i]; };
+  std::vector<double> weight(s.size());
+  for (std::size_t k = 0; k < s.size(); ++k) weight[k] = standing_weight(s[k].contact, s[k].source_speed);
 
   std::vector<Vec3> raw(frames, Vec3::Zero());
   std::vector<double> vertical(frames, 0.0);
   std::vector<std::uint8_t> down(frames, 0);
   std::vector<Vec3> drift(legs, Vec3::Zero());
   for (std::size_t f = 0; f < frames; ++f) {
-    double weight = 0, lack = -std::numeric_limits<double>::max();
-    bool jump = false;
+    // Vertically every foot near the floor counts, moving or not: none may sink.
+    double total = 0, lack = -std::numeric_limits<double>::max();
+    bool near_floor = false;
     for (std::size_t i = 0; i < legs; ++i) {
       const FootSample& x = at(f, i);
-      weight += x.contact;
-      if (x.contact > 0) lack = std::max(lack, x.planted.y() - x.by_direction.y());
-      if (f > 0 && x.contact > 0 &&
-          horizontal(x.source_ankle - at(f - 1, i).source_ankle).norm() * fps > kStepSpeed)
-        jump = true;
+      total += weight[f * legs + i];
+      if (x.contact > 0) {
+        lack = std::max(lack, x.planted.y() - x.by_direction.y());
+        near_floor = true;
+      }
     }
-    if (weight > 0) {
+    if (near_floor) {
       vertical[f] = lack;
       down[f] = 1;
     }
+    // The step the source's foot asks of the model's ankle beyond what the directions give it.
+    // Standing on its toe (pivot 1), the toe is what must move as the source's: the ankle's step
+    // plus what the two feet's turns move their toes differently (feet of other lengths).
     auto own_step = [&](std::size_t i) {
-      return horizontal((at(f, i).planted - at(f - 1, i).planted) - (at(f, i).by_direction - at(f - 1, i).by_direction));
+      const FootSample& x = at(f, i);
+      const FootSample& p = at(f - 1, i);
+      const Vec3 roll = 0.5 * (x.pivot + p.pivot) * ((x.source_foot - p.source_foot) - (x.model_foot - p.model_foot));
+      return horizontal((x.planted - p.planted) + roll - (x.by_direction - p.by_direction));
     };
     Vec3 step = Vec3::Zero();
-    if (f > 0 && weight > 0 && !jump) {
-      for (std::size_t i = 0; i < legs; ++i) step += at(f, i).contact * own_step(i);
-      step /= weight;
+    if (f > 0 && total > 0) {
+      for (std::size_t i = 0; i < legs; ++i) step += weight[f * legs + i] * (own_step(i) + relax * drift[i]);
+      step /= total;
     }
     raw[f] = (f > 0 ? raw[f - 1] : Vec3::Zero()) + step;
     for (std::size_t i = 0; i < legs; ++i) {
-      if (f == 0 || jump || at(f, i).contact <= 0) drift[i] = Vec3::Zero();
+      if (f == 0 || weight[f * legs + i] <= 0) drift[i] = Vec3::Zero();
       else drift[i] += own_step(i) - step;
+      const double d = drift[i].norm();
+      if (d > max_drift) drift[i] *= max_drift / d;  // the foot slides by the rest
       foot_goal[f * legs + i] = at(f, i).by_direction + raw[f] + drift[i];
     }
   }
@@ -918,16 +937,43 @@ std::vector<std::uint8_t> mapped_bones(const Plan& p, std::size_t nb) {
 // standing height, 0 from 8 cm up), and where the model's ankle goes then: the source's ankle
 // scaled, its height above the floor scaled from the model's standing ankle height.
 // A foot on tiptoe (heel up, toes down) stands too: full weight with the toes within 2 cm of
-// the floor, none from 4 cm.
+// the floor, none from 4 cm. A foot low but moving fast does not stand (planting.h,
+// standing_weight): Xia's swinging foot passes within 8 cm of its standing ankle height at 4 m/s.
 struct ContactRule {
   double s_floor = 0;  // the source's floor, metres
   double t_toe_y = 0;  // the model's floor (rest toe height), MMD units
   double scale = 1;    // MMD units per source metre
-  double weight(const Leg& leg, const WorldFrame& w) const {
+  const std::vector<WorldFrame>* frames = nullptr;  // the source's world poses
+  double fps = 30;
+  // The height rule alone, 0..1.
+  double height_weight(const Leg& leg, const WorldFrame& w) const {
     const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
     double c = std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
     if (leg.s_toe >= 0) c = std::max(c, std::clamp((0.04 - (w.position[leg.s_toe].y() - s_floor)) / 0.02, 0.0, 1.0));
     return c;
+  }
+  // The foot's horizontal speed at frame f (m/s, over the frames either side): the slower of its
+  // ankle and its toe, so a foot rolling on its toe or its heel counts as still.
+  double speed(const Leg& leg, std::size_t f) const {
+    const std::size_t a = f > 0 ? f - 1 : f, b = std::min(f + 1, frames->size() - 1);
+    if (a == b) return 0;
+    auto flat = [](Vec3 v) { v.y() = 0; return v.norm(); };
+    const WorldFrame& wa = (*frames)[a];
+    const WorldFrame& wb = (*frames)[b];
+    double d = flat(wb.position[leg.s_ankle] - wa.position[leg.s_ankle]);
+    if (leg.s_toe >= 0) d = std::min(d, flat(wb.position[leg.s_toe] - wa.position[leg.s_toe]));
+    return d * fps / static_cast<double>(b - a);
+  }
+  // How firmly the foot stands at frame f, 0..1: the height rule and the speed rule together.
+  double weight(const Leg& leg, std::size_t f) const {
+    return detail::standing_weight(height_weight(leg, (*frames)[f]), speed(leg, f));
+  }
+  // How much the foot stands on its toe rather than its heel, 0..1: from the ankle at its
+  // standing height up to 2 cm above it (a heel lifting off, the toe still down).
+  double pivot(const Leg& leg, const WorldFrame& w) const {
+    if (leg.s_toe < 0) return 0;
+    const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
+    return std::clamp(lift / 0.02, 0.0, 1.0);
   }
   Vec3 planted_ankle(const Leg& leg, const WorldFrame& w) const {
     const Vec3& sa = w.position[leg.s_ankle];
@@ -947,9 +993,11 @@ struct ContactRule {
 // contacts on either side.
 struct Planting {
   Planting(std::size_t frames, std::size_t legs)
-      : body_offset(frames, Vec3::Zero()), ankle_by_direction(frames * legs), foot_goal(frames * legs) {}
+      : body_offset(frames, Vec3::Zero()), ankle_by_direction(frames * legs), model_foot(frames * legs, Vec3::Zero()),
+        foot_goal(frames * legs) {}
   std::vector<Vec3> body_offset;         // per frame, MMD units
   std::vector<Vec3> ankle_by_direction;  // per frame x leg: the ankle with the legs on direction
+  std::vector<Vec3> model_foot;          // per frame x leg: ankle -> toe as planted, MMD units, world
   std::vector<Vec3> foot_goal;           // per frame x leg: where a planted ankle goes
   bool measuring = false;  // the first pass: record ankle_by_direction, plant nothing
 };
@@ -979,7 +1027,7 @@ class FrameSolver {
               std::vector<std::vector<Vec3>>& ik_goal)
       : src_(src), sw_(sw), tgt_(tgt), p_(plan), options_(options), planting_(planting), track_(track),
         eff_all_(eff_all), ik_goal_(ik_goal),
-        contact_{plan.ground.s_floor, plan.ground.t_toe_y, plan.scale} {}
+        contact_{plan.ground.s_floor, plan.ground.t_toe_y, plan.scale, &sw.frames, 30.0} {}
 
   void solve(std::size_t f, FramePose& fp) const {
     const WorldFrame& w = sw_.frames[f];
@@ -1000,8 +1048,15 @@ class FrameSolver {
     }
     pose_pass(f, fp);
     if (planting_.measuring) {
-      for (std::size_t i = 0; i < p_.legs.size(); ++i)
-        planting_.ankle_by_direction[f * p_.legs.size() + i] = fp.world_pos[p_.legs[i].ankle];
+      for (std::size_t i = 0; i < p_.legs.size(); ++i) {
+        const Leg& leg = p_.legs[i];
+        planting_.ankle_by_direction[f * p_.legs.size() + i] = fp.world_pos[leg.ankle];
+        if (leg.foot_segment >= 0) {
+          const Segment& fs = p_.segments[leg.foot_segment];
+          planting_.model_foot[f * p_.legs.size() + i] =
+              foot_rotation(leg, w, fp.mapped_rot[leg.ankle], contact_.weight(leg, f)) * fs.rest_dir;
+        }
+      }
       return;
     }
     if (options_.plant_feet && !p_.legs.empty() && plant_feet(f, w, by_direction, fp)) pose_pass(f, fp);
@@ -1117,7 +1172,7 @@ class FrameSolver {
     const std::vector<Leg>& legs = p_.legs;
     for (std::size_t i = 0; i < legs.size(); ++i) {
       const Leg& leg = legs[i];
-      const double wgt = contact_.weight(leg, w);
+      const double wgt = contact_.weight(leg, f);
       if (wgt <= 0) continue;
       const Vec3 placed =
           p_.ground.root_mover >= 0 ? planting_.foot_goal[f * legs.size() + i] : contact_.planted_ankle(leg, w);
@@ -1125,17 +1180,23 @@ class FrameSolver {
       const LegPose lp = place_leg(leg, fp.world_pos[leg.thigh], goal, by_direction[i]);
       fp.mapped_rot[leg.thigh] = lp.thigh;
       fp.mapped_rot[leg.knee] = lp.knee;
-      if (leg.foot_segment >= 0 && leg.aim_toe) {
-        const Segment& fs = p_.segments[leg.foot_segment];
-        const Vec3& st = w.position[fs.source_end >= 0 ? fs.source_end : fs.source];
-        Vec3 toe = p_.scale * st;
-        toe.y() = p_.ground.t_toe_y + p_.scale * (st.y() - p_.ground.s_floor);
-        const Quat aimed = swing_to(fp.mapped_rot[leg.ankle], fs.rest_dir, toe - contact_.planted_ankle(leg, w));
-        fp.mapped_rot[leg.ankle] = fp.mapped_rot[leg.ankle].slerp(wgt, aimed).normalized();
-      }
+      fp.mapped_rot[leg.ankle] = foot_rotation(leg, w, fp.mapped_rot[leg.ankle], wgt);
       moved = true;
     }
     return moved;
+  }
+
+  // The foot's world rotation in plant mode: `unaimed` (the source's rotation, stage 2) swung,
+  // by the contact weight `wgt`, so the foot points from the planted ankle at the source's toe
+  // (both scaled), where the leg aims its toe.
+  Quat foot_rotation(const Leg& leg, const WorldFrame& w, const Quat& unaimed, double wgt) const {
+    if (leg.foot_segment < 0 || !leg.aim_toe || wgt <= 0) return unaimed;
+    const Segment& fs = p_.segments[leg.foot_segment];
+    const Vec3& st = w.position[fs.source_end >= 0 ? fs.source_end : fs.source];
+    Vec3 toe = p_.scale * st;
+    toe.y() = p_.ground.t_toe_y + p_.scale * (st.y() - p_.ground.s_floor);
+    const Quat aimed = swing_to(unaimed, fs.rest_dir, toe - contact_.planted_ankle(leg, w));
+    return unaimed.slerp(wgt, aimed).normalized();
   }
 
   const Skeleton& src_;
@@ -1167,25 +1228,55 @@ double solve_frames(const FrameSolver& solver, std::size_t frames, std::size_t b
 }
 
 // ---- Stage 5: planting (plant mode with a root bone) ----
+// The most a standing leg is bent off the source's directions to keep its foot where the
+// source's is, in leg lengths (thigh + shin): 1.25 %, 0.12 units on a 9.4-unit leg. With both
+// feet down the body can only follow their mean, and what the two feet ask apart grows for as
+// long as both stay down (Perfume's long stances: 0.2 units a leg, the thigh 7 degrees off the
+// source's on sample_model); past this the foot slides instead.
+constexpr double kMaxDrift = 0.0125;
+
 // A first pass of the solve with every leg bone on the source's direction records where each
 // model ankle then is; plan_body_offset turns that and the source's contacts into the body
 // offset and the planted ankles' goals, which the second (real) pass uses.
 void plan_planting(const FrameSolver& solver, const SourceWorld& sw, const Plan& p, const Motion& motion,
                    std::size_t nb, std::size_t workers, Planting& planting) {
   const std::size_t frames = motion.frames;
-  const ContactRule contact{p.ground.s_floor, p.ground.t_toe_y, p.scale};
+  const ContactRule contact{p.ground.s_floor, p.ground.t_toe_y, p.scale, &sw.frames, motion.fps};
   planting.measuring = true;
   solve_frames(solver, frames, nb, workers);
   planting.measuring = false;
   const std::size_t legs = p.legs.size();
+  // Horizontally the source's feet move on the model by the smaller of the hip-height ratio and
+  // the legs' (thigh + shin): a foot that slides or turns on the floor then slides no further
+  // than the source's by either measure (hip heights differ by the ankle and foot below the
+  // leg: CMU's and Xia's legs scaled by the hip-height ratio come out 12-19 % longer than the
+  // models', and their feet slid 1.1-1.2 times the source's in leg lengths for it alone).
   std::vector<FootSample> samples(frames * legs);
+  double max_drift = 0;  // MMD units
+  for (const Leg& leg : p.legs)
+    max_drift += kMaxDrift * (leg.thigh_length + leg.shin_length) / static_cast<double>(legs);
   for (std::size_t f = 0; f < frames; ++f) {
     const WorldFrame& w = sw.frames[f];
-    for (std::size_t i = 0; i < legs; ++i)
-      samples[f * legs + i] = FootSample{contact.weight(p.legs[i], w), contact.planted_ankle(p.legs[i], w),
-                                         planting.ankle_by_direction[f * legs + i], w.position[p.legs[i].s_ankle]};
+    for (std::size_t i = 0; i < legs; ++i) {
+      const Leg& leg = p.legs[i];
+      const Vec3& sa = w.position[leg.s_ankle];
+      FootSample& x = samples[f * legs + i];
+      x.contact = contact.height_weight(leg, w);
+      x.source_speed = contact.speed(leg, f);
+      x.planted = contact.planted_ankle(leg, w);
+      const double fs_scale = std::min(p.scale, leg.leg_scale);
+      x.planted.x() = fs_scale * sa.x();
+      x.planted.z() = fs_scale * sa.z();
+      x.by_direction = planting.ankle_by_direction[f * legs + i];
+      x.model_foot = planting.model_foot[f * legs + i];
+      if (leg.foot_segment >= 0) {
+        const Segment& fs = p.segments[leg.foot_segment];
+        x.source_foot = fs_scale * (w.position[fs.source_end >= 0 ? fs.source_end : fs.source] - sa);
+        x.pivot = contact.pivot(leg, w);
+      }
+    }
   }
-  detail::plan_body_offset(legs, frames, motion.fps, samples, planting.body_offset, planting.foot_goal);
+  detail::plan_body_offset(legs, frames, motion.fps, samples, max_drift, planting.body_offset, planting.foot_goal);
 }
 
 // ---- Stage 6: the keys finished: signs, floor, IK bones ----

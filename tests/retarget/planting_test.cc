@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -43,6 +44,17 @@ void fill_between_runs_linearly_and_holds_the_ends() {
   EXPECT_EQ(v, (std::vector<double>{2, 2, 4, 6, 8, 8}));
 }
 
+FootSample sample(double contact, const Vec3& planted, const Vec3& by_direction, double speed = 0) {
+  FootSample x;
+  x.contact = contact;
+  x.planted = planted;
+  x.by_direction = by_direction;
+  x.source_speed = speed;
+  return x;
+}
+
+constexpr double kNoCap = 1e9;  // max_drift: no limit
+
 // One foot down at every frame, the source's ankle still at (1, 0.5, 0), while the model's ankle
 // with its legs on the source's directions creeps 0.01 units per frame along +X (other
 // proportions). The body takes the creep (-0.01 per frame: the low-pass keeps a ramp whole) and
@@ -51,9 +63,9 @@ void a_standing_foot_stays_where_it_stood() {
   const std::size_t frames = 30;
   std::vector<FootSample> s(frames);
   for (std::size_t f = 0; f < frames; ++f)
-    s[f] = {1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * static_cast<double>(f), 0.5, 0), Vec3(0.1, 0.05, 0)};
+    s[f] = sample(1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * static_cast<double>(f), 0.5, 0));
   std::vector<Vec3> body, goal(frames);
-  plan_body_offset(1, frames, 30, s, body, goal);
+  plan_body_offset(1, frames, 30, s, kNoCap, body, goal);
   ASSERT_EQ(body.size(), frames);
   for (std::size_t f = 0; f < frames; ++f) {
     EXPECT_NEAR(goal[f].x(), 1, 1e-9) << "frame " << f;
@@ -62,20 +74,24 @@ void a_standing_foot_stays_where_it_stood() {
   }
 }
 
-// The same standing foot while the other swings in the air (contact 0) at 2 m/s: a step, not a
-// slide, so the standing foot is still held (issue 11: before, any foot faster than 0.5 m/s let
-// every foot go, and the standing foot slid with the model's ankle, 0.01 units a frame here).
+// The same standing foot while the other swings at 2 m/s, once in the air (contact 0) and once
+// low enough to pass the height rule (contact 1, Xia's swinging foot): a step, not a stance, so
+// the standing foot is still held (issue 11: before, the low swinging foot let the standing
+// foot go at every step, and it slid with the model's ankle, 0.01 units a frame here).
 void a_swinging_foot_does_not_let_the_standing_foot_go() {
   const std::size_t frames = 30;
-  std::vector<FootSample> s(frames * 2);
-  for (std::size_t f = 0; f < frames; ++f) {
-    const double t = static_cast<double>(f);
-    s[f * 2] = {1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * t, 0.5, 0), Vec3(0.1, 0.05, 0)};
-    s[f * 2 + 1] = {0.0, Vec3(0.5 * t, 2, 1), Vec3(0.5 * t, 2, 1), Vec3(2.0 / 30 * t, 0.3, 0.2)};
+  for (double swing_contact : {0.0, 1.0}) {
+    std::vector<FootSample> s(frames * 2);
+    for (std::size_t f = 0; f < frames; ++f) {
+      const double t = static_cast<double>(f);
+      s[f * 2] = sample(1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * t, 0.5, 0));
+      s[f * 2 + 1] = sample(swing_contact, Vec3(0.5 * t, 0.5, 1), Vec3(0.52 * t, 0.5, 1), 2.0);
+    }
+    std::vector<Vec3> body, goal(frames * 2);
+    plan_body_offset(2, frames, 30, s, kNoCap, body, goal);
+    for (std::size_t f = 0; f < frames; ++f)
+      EXPECT_NEAR(goal[f * 2].x(), 1, 1e-9) << "frame " << f << ", swinging foot's contact " << swing_contact;
   }
-  std::vector<Vec3> body, goal(frames * 2);
-  plan_body_offset(2, frames, 30, s, body, goal);
-  for (std::size_t f = 0; f < frames; ++f) EXPECT_NEAR(goal[f * 2].x(), 1, 1e-9) << "frame " << f;
 }
 
 // A foot that moves at 1 m/s while down (a slide, or a take's T-pose frame) is not held, and
@@ -85,13 +101,67 @@ void a_foot_sliding_while_down_is_not_held() {
   std::vector<FootSample> s(frames);
   for (std::size_t f = 0; f < frames; ++f) {
     const double t = static_cast<double>(f);
-    s[f] = {1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * t, 0.5, 0), Vec3(0.1 + 1.0 / 30 * t, 0.05, 0)};
+    s[f] = sample(1.0, Vec3(1 + 1.0 / 30 * t, 0.5, 0), Vec3(1 + 0.01 * t, 0.5, 0), 1.0);
   }
   std::vector<Vec3> body, goal(frames);
-  plan_body_offset(1, frames, 30, s, body, goal);
+  plan_body_offset(1, frames, 30, s, kNoCap, body, goal);
   for (std::size_t f = 0; f < frames; ++f) {
     EXPECT_NEAR(goal[f].x(), 1 + 0.01 * static_cast<double>(f), 1e-9) << "frame " << f;
     EXPECT_NEAR(body[f].norm(), 0, 1e-12) << "frame " << f;
+  }
+}
+
+// The speed rule alone: full weight up to 0.3 m/s, none from 0.6, linear between.
+void the_speed_rule() {
+  EXPECT_DOUBLE_EQ(standing_weight(0.8, 0.0), 0.8);
+  EXPECT_DOUBLE_EQ(standing_weight(0.8, 0.3), 0.8);
+  EXPECT_NEAR(standing_weight(1.0, 0.45), 0.5, 1e-12);
+  EXPECT_DOUBLE_EQ(standing_weight(1.0, 0.6), 0.0);
+  EXPECT_DOUBLE_EQ(standing_weight(1.0, 4.0), 0.0);
+}
+
+// A foot standing on its toe (pivot 1) whose heel lifts: the source's ankle moves +0.02 a frame
+// while its toe stays, its foot (ankle -> toe) shortening by as much; the model's foot is twice
+// as long, so it shortens by 0.04 a frame, and with its ankle on the source's step its toe would
+// move 0.02 - 0.04 = -0.02 a frame. The goal moves the ankle so that the model's toe stays:
+// +0.04 a frame (and the model's ankle on the directions stands still: the body takes it all).
+void a_foot_on_its_toe_keeps_its_toe() {
+  const std::size_t frames = 10;
+  std::vector<FootSample> s(frames);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const double t = static_cast<double>(f);
+    s[f] = sample(1.0, Vec3(0.02 * t, 0.5, 0), Vec3(0, 0.5, 0));
+    s[f].pivot = 1;
+    s[f].source_foot = Vec3(0.5 - 0.02 * t, -0.3, 0);
+    s[f].model_foot = Vec3(1.0 - 0.04 * t, -0.6, 0);
+  }
+  std::vector<Vec3> body, goal(frames);
+  plan_body_offset(1, frames, 30, s, kNoCap, body, goal);
+  for (std::size_t f = 0; f < frames; ++f) {
+    EXPECT_NEAR(goal[f].x() + s[f].model_foot.x(), 1.0, 1e-9) << "frame " << f;  // the toe, still
+    EXPECT_NEAR(body[f].x(), 0.04 * static_cast<double>(f), 1e-9) << "frame " << f;
+  }
+}
+
+// Two feet down whose model ankles move apart by 0.01 units a frame (each 0.005 its own way)
+// while the source's stand still: the body cannot take that (their mean is still), so each leg
+// takes its foot's drift, up to max_drift (0.05 here, reached at frame 10); from there on the
+// feet slide apart with the ankles, the goals held 0.05 from them. The body stays put.
+void two_feet_apart_bend_the_legs_up_to_the_limit() {
+  const std::size_t frames = 20;
+  std::vector<FootSample> s(frames * 2);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const double t = static_cast<double>(f);
+    s[f * 2] = sample(1.0, Vec3(-1, 0.5, 0), Vec3(-1 - 0.005 * t, 0.5, 0));
+    s[f * 2 + 1] = sample(1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.005 * t, 0.5, 0));
+  }
+  std::vector<Vec3> body, goal(frames * 2);
+  plan_body_offset(2, frames, 30, s, 0.05, body, goal);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const double drift = std::min(0.005 * static_cast<double>(f), 0.05);
+    EXPECT_NEAR(goal[f * 2 + 1].x(), 1 + 0.005 * static_cast<double>(f) - drift, 1e-9) << "frame " << f;
+    EXPECT_NEAR(goal[f * 2].x(), -1 - 0.005 * static_cast<double>(f) + drift, 1e-9) << "frame " << f;
+    EXPECT_NEAR(body[f].norm(), 0, 1e-9) << "frame " << f;
   }
 }
 
@@ -122,6 +192,18 @@ TEST(Planting, StandingSwingingAndSlidingFeet) {
   {
     SCOPED_TRACE("a foot sliding while down");
     a_foot_sliding_while_down_is_not_held();
+  }
+  {
+    SCOPED_TRACE("the speed rule");
+    the_speed_rule();
+  }
+  {
+    SCOPED_TRACE("a foot on its toe");
+    a_foot_on_its_toe_keeps_its_toe();
+  }
+  {
+    SCOPED_TRACE("two feet moving apart");
+    two_feet_apart_bend_the_legs_up_to_the_limit();
   }
 }
 

@@ -481,20 +481,15 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 // the closing note; remove an entry once the bound holds.
 const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
-      {"perfume_A_test__default_skeleton/plant.右", 5.1},
+      {"perfume_A_test__default_skeleton/plant.右", 4.38},
       {"perfume_A_test__default_skeleton/follow.右", 1.95},
-      {"perfume_A_test__hatsune_miku_pmx20/plant.左", 7.6},
-      {"perfume_A_test__hatsune_miku_pmx20/plant.右", 7.05},
-      {"perfume_A_test__hatsune_miku_pmx20/slide", 1.17},
+      {"perfume_A_test__hatsune_miku_pmx20/plant.左", 7.35},
       {"perfume_A_test__sample_model_pmx20/follow.右", 4.5},
-      {"perfume_A_test__sample_model_pmx20/slide", 1.16},
-      {"cmu_94_01_stefang__hatsune_miku_pmx20/slide", 1.88},
-      {"cmu_94_01_stefang__sample_model_pmx20/slide", 1.14},
-      {"bn1_walk_happy_001__default_skeleton/slide", 1.32},
-      {"bn1_walk_happy_001__hatsune_miku_pmx20/slide", 1.4},
-      {"xia_neutral_01_000__default_skeleton/slide", 2.71},
-      {"xia_neutral_01_000__hatsune_miku_pmx20/slide", 3.83},
-      {"xia_neutral_01_000__sample_model_pmx20/slide", 3.79},
+      {"perfume_A_test__sample_model_pmx20/slide", 1.14},
+      {"bn1_walk_happy_001__hatsune_miku_pmx20/slide", 1.1},
+      {"xia_neutral_01_000__default_skeleton/slide", 1.13},
+      {"xia_neutral_01_000__hatsune_miku_pmx20/slide", 1.23},
+      {"xia_neutral_01_000__sample_model_pmx20/slide", 1.26},
   };
   return m;
 }
