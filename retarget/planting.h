@@ -31,6 +31,9 @@ inline constexpr double kStillBelow = 0.3;
 inline constexpr double kStillBand = 0.3;
 // `contact` (the height rule, 0..1) times the speed rule above.
 double standing_weight(double contact, double speed);
+// The shortest stance the planner holds a foot for, seconds: shorter runs of standing frames
+// are not held (see plan_body_offset).
+inline constexpr double kMinStance = 0.3;
 
 // Gaussian low-pass of a per-frame track (sigma in frames) by a Gaussian-weighted local linear
 // fit: inside the take it is the plain Gaussian mean (the weights are symmetric), and near the
@@ -47,7 +50,9 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
 // goes, for legs whose proportions differ from the dancer's. With every leg bone on the
 // source's direction, a foot the source keeps still moves on the model (other thigh/shin
 // ratio, hip width, ankle height); pulling it back by bending the leg costs degrees of
-// direction, moving the whole body costs none. So, each foot weighted by standing_weight:
+// direction, moving the whole body costs none. So, each foot weighted by standing_weight, and
+// not at all through a stance shorter than kMinStance (an in-place MMD walk's feet slide all
+// along and are slow only at the frame they turn):
 // - horizontally, while feet are down, the body moves so that they move as the source's feet
 //   do: velocities, not places (where a foot lands is the model's own); each frame the offset
 //   changes by the weighted mean of (source step - model step), and what that leaves of each
@@ -65,8 +70,10 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
 //   a longer low-pass (1.5 s before) leaves the legs to take up the body's steps stance by
 //   stance, which bent Xia's past the plant bound.
 // `samples` holds frames x legs FootSamples (frame-major); body_offset gets `frames` entries and
-// foot_goal frames x legs, both MMD units, world.
+// foot_goal frames x legs, both MMD units, world; `stance`, when given, the weight each foot
+// was held with (frames x legs, 0..1), which the solve blends the foot's placement by.
 void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const std::vector<FootSample>& samples,
-                      double max_drift, std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal);
+                      double max_drift, std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal,
+                      std::vector<double>* stance = nullptr);
 
 }  // namespace odoru::retarget::detail

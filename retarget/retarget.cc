@@ -837,7 +837,8 @@ double standing_weight(double contact, double speed) {
 }
 
 void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const std::vector<FootSample>& s,
-                      double max_drift, std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal) {
+                      double max_drift, std::vector<Vec3>& body_offset, std::vector<Vec3>& foot_goal,
+                      std::vector<double>* stance) {
   constexpr double kBodySigma = 0.1;   // seconds
   constexpr double kRelax = 0.1;       // seconds: the body takes a leg's drift back at this time constant
   constexpr double kHover = 0.125;     // MMD units (1 cm)
@@ -846,6 +847,25 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const st
   auto at = [&](std::size_t f, std::size_t i) -> const FootSample& { return s[f * legs + i]; };
   std::vector<double> weight(s.size());
   for (std::size_t k = 0; k < s.size(); ++k) weight[k] = standing_weight(s[k].contact, s[k].source_speed);
+  // A stance shorter than kMinStance is no stance: a foot sliding all along (an MMD walk made
+  // in place, the standing foot carried back at walking speed) is slow only for the frame it
+  // turns, and planting it there jerks the leg off its direction for nothing (walk.vmd onto
+  // hatsune_miku: legs 3.5 degrees off).
+  const auto min_stance = static_cast<std::size_t>(std::lround(kMinStance * fps));
+  for (std::size_t i = 0; i < legs; ++i) {
+    for (std::size_t f = 0; f < frames;) {
+      if (weight[f * legs + i] <= 0) {
+        ++f;
+        continue;
+      }
+      std::size_t end = f;
+      while (end < frames && weight[end * legs + i] > 0) ++end;
+      if (end - f < min_stance)
+        for (std::size_t g = f; g < end; ++g) weight[g * legs + i] = 0;
+      f = end;
+    }
+  }
+  if (stance) *stance = weight;
 
   std::vector<Vec3> raw(frames, Vec3::Zero());
   std::vector<double> vertical(frames, 0.0);
@@ -999,6 +1019,8 @@ struct Planting {
   std::vector<Vec3> ankle_by_direction;  // per frame x leg: the ankle with the legs on direction
   std::vector<Vec3> model_foot;          // per frame x leg: ankle -> toe as planted, MMD units, world
   std::vector<Vec3> foot_goal;           // per frame x leg: where a planted ankle goes
+  std::vector<double> stance;            // per frame x leg: the planner's standing weight, 0..1
+  bool planned = false;                  // stance and foot_goal hold the planner's
   bool measuring = false;  // the first pass: record ankle_by_direction, plant nothing
 };
 
@@ -1172,7 +1194,7 @@ class FrameSolver {
     const std::vector<Leg>& legs = p_.legs;
     for (std::size_t i = 0; i < legs.size(); ++i) {
       const Leg& leg = legs[i];
-      const double wgt = contact_.weight(leg, f);
+      const double wgt = planting_.planned ? planting_.stance[f * legs.size() + i] : contact_.weight(leg, f);
       if (wgt <= 0) continue;
       const Vec3 placed =
           p_.ground.root_mover >= 0 ? planting_.foot_goal[f * legs.size() + i] : contact_.planted_ankle(leg, w);
@@ -1276,7 +1298,9 @@ void plan_planting(const FrameSolver& solver, const SourceWorld& sw, const Plan&
       }
     }
   }
-  detail::plan_body_offset(legs, frames, motion.fps, samples, max_drift, planting.body_offset, planting.foot_goal);
+  detail::plan_body_offset(legs, frames, motion.fps, samples, max_drift, planting.body_offset, planting.foot_goal,
+                           &planting.stance);
+  planting.planned = true;
 }
 
 // ---- Stage 6: the keys finished: signs, floor, IK bones ----

@@ -165,6 +165,26 @@ void two_feet_apart_bend_the_legs_up_to_the_limit() {
   }
 }
 
+// A foot slow enough to stand for 5 frames only (1/6 s, under kMinStance) between runs of
+// sliding, as an MMD walk made in place turns its foot: not held, no body moved.
+void a_stance_shorter_than_the_minimum_is_not_held() {
+  const std::size_t frames = 30;
+  std::vector<FootSample> s(frames);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const double t = static_cast<double>(f);
+    const bool slow = f >= 10 && f < 15;
+    s[f] = sample(1.0, Vec3(1, 0.5, 0), Vec3(1 + 0.01 * t, 0.5, 0), slow ? 0.0 : 1.0);
+  }
+  std::vector<Vec3> body, goal(frames);
+  std::vector<double> stance;
+  plan_body_offset(1, frames, 30, s, kNoCap, body, goal, &stance);
+  ASSERT_EQ(stance.size(), frames);
+  for (std::size_t f = 0; f < frames; ++f) {
+    EXPECT_EQ(stance[f], 0.0) << "frame " << f;
+    EXPECT_NEAR(body[f].norm(), 0, 1e-12) << "frame " << f;
+  }
+}
+
 TEST(Planting, LowPassAndGapFilling) {
   {
     SCOPED_TRACE("a line kept whole");
@@ -204,6 +224,10 @@ TEST(Planting, StandingSwingingAndSlidingFeet) {
   {
     SCOPED_TRACE("two feet moving apart");
     two_feet_apart_bend_the_legs_up_to_the_limit();
+  }
+  {
+    SCOPED_TRACE("a stance too short");
+    a_stance_shorter_than_the_minimum_is_not_held();
   }
 }
 

@@ -925,7 +925,9 @@ TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
   for (const auto& [label, deg] : worst) {
     std::printf("  %-28s max %7.3f deg\n", label.c_str(), deg);
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
-    EXPECT_LE(deg, leg ? 1.0 : 0.05) << label;  // legs today: max 0.73 deg
+    // Legs today: max 0.000 deg (walk.vmd is made in place: its feet slide all along, none stands
+    // a whole kMinStance, so plant mode leaves every leg bone on the source's direction).
+    EXPECT_LE(deg, leg ? 1.0 : 0.05) << label;
   }
   std::printf("  %zu bones keyed by role, %zu with the ones carried over by name\n", mapped, keyed);
   EXPECT_GT(keyed, mapped + 10);
