@@ -350,10 +350,32 @@ TEST_P(PerfumeOnModel, RootTrajectoryScalesWithHipHeight) {
     t_prev = tp;
     first = false;
   }
+  // What the pelvis should travel, in hip heights, against the source's: plant mode moves the
+  // body so that the standing feet move as the source's, scaled by the smaller of the hip-height
+  // ratio and the legs' (thigh + shin) ratio (retarget.cc, plan_planting), and bends the legs
+  // as the source's. Where the model's legs are shorter than the hip-height-scaled source's
+  // (sample_model: its hip height holds more ankle and foot), its body's steps and its crouches
+  // are shorter by that leg ratio, in hip heights: expected = min(1, (model leg / model hip
+  // height) / (source leg / source hip height)), each side's legs from its own joints (the
+  // source's at frame 0 by this file's FK, the model's rest bones), the two legs averaged.
+  double s_leg = 0, t_leg = 0;
+  for (int side = 0; side < 2; ++side) {
+    const int sh = side == 0 ? s_l : s_r;
+    const int sk = c.source.skeleton.find(side == 0 ? Role::kLeftLowerLeg : Role::kRightLowerLeg);
+    const int sa = c.source.skeleton.find(side == 0 ? Role::kLeftFoot : Role::kRightFoot);
+    s_leg += 0.5 * ((s0.pos[sk] - s0.pos[sh]).norm() + (s0.pos[sa] - s0.pos[sk]).norm());
+    const Eigen::Vector3d th = c.model.bones[side == 0 ? t_l : t_r].position;
+    const Eigen::Vector3d tk = c.model.bones[c.model.find(side == 0 ? "左ひざ" : "右ひざ")].position;
+    const Eigen::Vector3d ta = c.model.bones[c.model.find(side == 0 ? "左足首" : "右足首")].position;
+    t_leg += 0.5 * ((tk - th).norm() + (ta - tk).norm());
+  }
+  const double expected = std::min(1.0, (t_leg / t_h) / (s_leg / s_h));
   std::printf("  pelvis path: source %.4f, model %.4f hip heights (ratio %.4f); vertical range "
-              "source %.4f, model %.4f\n", s_path, t_path, t_path / s_path, s_rise - s_low, t_rise - t_low);
-  EXPECT_NEAR(t_path / s_path, 1.0, 0.02);
-  EXPECT_NEAR((t_rise - t_low) / (s_rise - s_low), 1.0, 0.02);
+              "source %.4f, model %.4f (ratio %.4f); legs in hip heights: source %.4f, model %.4f "
+              "(expected ratio %.4f)\n", s_path, t_path, t_path / s_path, s_rise - s_low, t_rise - t_low,
+              (t_rise - t_low) / (s_rise - s_low), s_leg / s_h, t_leg / t_h, expected);
+  EXPECT_NEAR(t_path / s_path, expected, 0.02);
+  EXPECT_NEAR((t_rise - t_low) / (s_rise - s_low), expected, 0.02);
 }
 
 INSTANTIATE_TEST_SUITE_P(RealFiles, PerfumeOnModel,
