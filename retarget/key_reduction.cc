@@ -1022,7 +1022,8 @@ void build_track(Track& t, int bone, const Displaced& displaced, bool link,
   for (auto& p : t.pos) p.resize(frames);
   t.rot.resize(frames);
   for (std::size_t f = 0; f < frames; ++f) {
-    // The values as the dense VMD stores them (floats), so key values match it exactly.
+    // The values as the dense VMD stores them (floats), so key values match it (a rotation
+    // renormalised in double may come back one float ulp apart: key_reduction_test).
     const Vec3& p = in.dense.pos(f, b);
     for (int c = 0; c < 3; ++c) t.pos[c][f] = static_cast<double>(static_cast<float>(p[c]));
     const Quat& q = in.dense.rot(f, b);

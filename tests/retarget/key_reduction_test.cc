@@ -492,7 +492,13 @@ TEST(key_reduction, tolerance_is_met_and_trades_keys) {
   ReductionReport r;
   reduce_keys(dense, s, none, r);
   EXPECT_EQ(r.keys_after, r.keys_before);
-  EXPECT_EQ(r.max_error, 0.0);
+  // Every frame a key, the values the dense floats: the same VMD but for float rounding.
+  // build_track renormalises each float-cast rotation in double, and cast back to float that
+  // can round one component one ulp apart from the dense VMD's (dance.bvh: w of 左足 at frame 2
+  // and 右足 at frame 118, 0x1.fbcf22p-1 against 0x1.fbcf24p-1, i.e. 6e-8). Both are IK links,
+  // whose keys are where MMD's solve starts from, so the played toe lands 1.7e-7 units off
+  // (左つま先): float noise, 2e5 times below the default tolerance. Bound 1e-6 units.
+  EXPECT_LE(r.max_error, 1e-6);
 }
 
 // The bones are reduced and the frames measured on several threads: the file must not depend
