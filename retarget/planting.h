@@ -20,6 +20,7 @@ struct FootSample {
   Vec3 source_foot = Vec3::Zero();   // the source's ankle -> toe, scaled as `planted`
   Vec3 model_foot = Vec3::Zero();    // the model's ankle -> toe as plant mode poses the foot
   double pivot = 0;          // 0..1: how much the source's foot stands on its toe rather than its heel
+  double standing_y = 0;     // the model's ankle height standing flat (heel on the floor), MMD units
 };
 
 // A foot stands fully while it moves at most kStillBelow (m/s, horizontally) and not at all
@@ -65,7 +66,13 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
 //   next; with both feet down it takes their mean, and only their difference stays in the legs,
 //   at most `max_drift` (MMD units) each: past it the foot slides;
 // - vertically, the body goes down (or up) by what the lowest-reaching foot on the floor lacks,
-//   so no foot sinks; the others may stand up to kHover above the floor before their leg bends;
+//   so no foot sinks; the others may stand up to kHover above the floor before their leg bends.
+//   But it goes no higher than lets every standing foot reach down to kHover above its place,
+//   where a foot on its toe (pivot) may lower its heel down to standing flat to let it: a heel
+//   up on the model's legs (other proportions) asks for the body higher than a flat foot's
+//   nearly straight leg reaches, and that foot, left hanging from the hip, swung with the body
+//   (Perfume on hatsune_miku, frames 285-312: the right ankle's goal 0.18 units out of reach,
+//   its toe sliding 2.3 times the source's; the heel-up left leg bent 7 degrees p99 for it);
 // - the body offset is low-passed (sigma kBodySigma, 0.1 s) against frame-to-frame jitter only:
 //   a longer low-pass (1.5 s before) leaves the legs to take up the body's steps stance by
 //   stance, which bent Xia's past the plant bound.

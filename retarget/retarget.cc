@@ -845,6 +845,11 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const st
   const double relax = 1 - std::exp(-1 / (kRelax * fps));  // of the drift, per frame
   auto horizontal = [](Vec3 v) { v.y() = 0; return v; };
   auto at = [&](std::size_t f, std::size_t i) -> const FootSample& { return s[f * legs + i]; };
+  // The lowest a foot's ankle may stand without its foot sinking: where the source puts it, but
+  // a foot on its toe (pivot) may lower its heel down to standing flat.
+  auto lowest = [](const FootSample& x) {
+    return x.planted.y() - x.pivot * std::max(0.0, x.planted.y() - x.standing_y);
+  };
   std::vector<double> weight(s.size());
   for (std::size_t k = 0; k < s.size(); ++k) weight[k] = standing_weight(s[k].contact, s[k].source_speed);
   // A stance shorter than kMinStance is no stance: a foot sliding all along (an MMD walk made
@@ -872,19 +877,26 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const st
   std::vector<std::uint8_t> down(frames, 0);
   std::vector<Vec3> drift(legs, Vec3::Zero());
   for (std::size_t f = 0; f < frames; ++f) {
-    // Vertically every foot near the floor counts, moving or not: none may sink.
+    // Vertically every foot near the floor counts, moving or not: the body goes to where the
+    // lowest-reaching foot stands as the source's (lack), but no higher than lets every foot
+    // reach down to kHover over its place (reach: a foot left above its goal by a straight leg
+    // swings with the body), and no lower than keeps every foot from sinking (floor: a foot on
+    // its toe may lower its heel for that).
     double total = 0, lack = -std::numeric_limits<double>::max();
+    double floor = -std::numeric_limits<double>::max(), reach = std::numeric_limits<double>::max();
     bool near_floor = false;
     for (std::size_t i = 0; i < legs; ++i) {
       const FootSample& x = at(f, i);
       total += weight[f * legs + i];
       if (x.contact > 0) {
         lack = std::max(lack, x.planted.y() - x.by_direction.y());
+        floor = std::max(floor, lowest(x) - x.by_direction.y());
+        if (weight[f * legs + i] > 0) reach = std::min(reach, x.planted.y() + kHover - x.by_direction.y());
         near_floor = true;
       }
     }
     if (near_floor) {
-      vertical[f] = lack;
+      vertical[f] = std::max(floor, std::min(lack, reach));
       down[f] = 1;
     }
     // The step the source's foot asks of the model's ankle beyond what the directions give it.
@@ -916,8 +928,8 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const st
   for (std::size_t f = 0; f < frames; ++f) {
     for (std::size_t i = 0; i < legs; ++i) {
       const FootSample& x = at(f, i);
-      const double floor = x.planted.y();
-      foot_goal[f * legs + i].y() = std::clamp(x.by_direction.y() + body_offset[f].y(), floor, floor + kHover);
+      const double floor = lowest(x);
+      foot_goal[f * legs + i].y() = std::clamp(x.by_direction.y() + body_offset[f].y(), floor, x.planted.y() + kHover);
     }
   }
 }
@@ -1295,6 +1307,7 @@ void plan_planting(const FrameSolver& solver, const SourceWorld& sw, const Plan&
         const Segment& fs = p.segments[leg.foot_segment];
         x.source_foot = fs_scale * (w.position[fs.source_end >= 0 ? fs.source_end : fs.source] - sa);
         x.pivot = contact.pivot(leg, w);
+        x.standing_y = p.ground.t_toe_y + leg.model_ankle_height;
       }
     }
   }

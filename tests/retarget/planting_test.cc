@@ -185,6 +185,37 @@ void a_stance_shorter_than_the_minimum_is_not_held() {
   }
 }
 
+// Vertically, two feet down and still: foot 0 flat (pivot 0), its leg on the source's directions
+// leaving its ankle 0.3 above its place (planted y 1.0, by_direction 1.3); foot 1 on its toe
+// (pivot 1), its ankle 0.3 below where the source puts it (planted 1.5, by_direction 1.2), down
+// to 1.0 standing flat. Lifting the body by foot 1's lack (0.3) would leave foot 0 0.6 above its
+// place, past what its leg reaches; the body goes as high as lets foot 0 stand kHover (0.125)
+// over its place, 1.0 + 0.125 - 1.3 = -0.175, and foot 1 lowers its heel to 1.2 - 0.175 = 1.025
+// (above standing flat, 1.0). With both feet on their toes (a rise on tiptoe) the body rises by
+// the lack, 0.3, both feet standing where the source's are.
+void a_heel_up_does_not_lift_the_body_past_a_flat_foot() {
+  const std::size_t frames = 30;
+  for (double pivot0 : {0.0, 1.0}) {
+    std::vector<FootSample> s(frames * 2);
+    for (std::size_t f = 0; f < frames; ++f) {
+      s[f * 2] = sample(1.0, Vec3(-1, pivot0 > 0 ? 1.6 : 1.0, 0), Vec3(-1, 1.3, 0));
+      s[f * 2 + 1] = sample(1.0, Vec3(1, 1.5, 0), Vec3(1, 1.2, 0));
+      for (std::size_t i = 0; i < 2; ++i) s[f * 2 + i].standing_y = 1.0;
+      s[f * 2].pivot = pivot0;
+      s[f * 2 + 1].pivot = 1;
+    }
+    std::vector<Vec3> body, goal(frames * 2);
+    plan_body_offset(2, frames, 30, s, kNoCap, body, goal);
+    const bool tiptoe = pivot0 > 0;
+    for (std::size_t f = 0; f < frames; ++f) {
+      SCOPED_TRACE(tiptoe ? "both on their toes" : "one flat");
+      EXPECT_NEAR(body[f].y(), tiptoe ? 0.3 : -0.175, 1e-9) << "frame " << f;
+      EXPECT_NEAR(goal[f * 2].y(), tiptoe ? 1.6 : 1.125, 1e-9) << "frame " << f;
+      EXPECT_NEAR(goal[f * 2 + 1].y(), tiptoe ? 1.5 : 1.025, 1e-9) << "frame " << f;
+    }
+  }
+}
+
 TEST(Planting, LowPassAndGapFilling) {
   {
     SCOPED_TRACE("a line kept whole");
@@ -228,6 +259,10 @@ TEST(Planting, StandingSwingingAndSlidingFeet) {
   {
     SCOPED_TRACE("a stance too short");
     a_stance_shorter_than_the_minimum_is_not_held();
+  }
+  {
+    SCOPED_TRACE("a heel up beside a flat foot");
+    a_heel_up_does_not_lift_the_body_past_a_flat_foot();
   }
 }
 

@@ -505,7 +505,6 @@ const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
       {"perfume_A_test__default_skeleton/plant.右", 4.38},
       {"perfume_A_test__default_skeleton/follow.右", 1.95},
-      {"perfume_A_test__hatsune_miku_pmx20/plant.左", 7.35},
       {"perfume_A_test__sample_model_pmx20/follow.右", 4.5},
       {"perfume_A_test__sample_model_pmx20/slide", 1.14},
       {"bn1_walk_happy_001__hatsune_miku_pmx20/slide", 1.1},
