@@ -207,10 +207,12 @@ TEST_P(PerfumeOnModel, BoneDirectionsFollowTheSource) {
   // which cannot straighten past the model's rest knee (kinked 3.97 deg on hatsune_miku, 5.94
   // on sample_model; a straight or hyper-extended source knee is out of reach), and by what
   // the planted feet need in double support that moving the body cannot give. The restated
-  // target is the test: legs max <= 8 deg (measured 5.37 / 7.70 / 6.69 deg on default /
+  // target is the test: legs max <= 8 deg (measured 4.55 / 3.92 / 6.22 deg on default /
   // hatsune_miku / sample_model). Other bones: measured max 7.6e-6 deg (the VMD's float32), bound
-  // 1.5e-5 (2x). p99 over all pairs: measured 3.24 / 6.45 / 4.85 deg (the original 2 deg is an
-  // open issue); bound measured + 0.5 deg, since 2x would sit above the max bound.
+  // 1.5e-5 (2x). p99 over all pairs: measured 3.37 / 2.43 / 4.87 deg (the original 2 deg is an
+  // open issue; hatsune_miku 5.84 before plant mode stopped lifting the body for a heel-up foot
+  // past what the flat foot's leg reaches); bound measured + 0.5 deg, since 2x would sit above
+  // the max bound (default and sample_model kept at their older 3.74 and 5.35).
   double other_max = 0;
   for (const auto& [label, v] : fid.per_bone) {
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
@@ -221,7 +223,7 @@ TEST_P(PerfumeOnModel, BoneDirectionsFollowTheSource) {
       EXPECT_LE(v.second, 1.5e-5) << label;
     }
   }
-  const double p99_bound = model.empty() ? 3.74 : model.find("miku") != std::string::npos ? 6.95 : 5.35;
+  const double p99_bound = model.empty() ? 3.74 : model.find("miku") != std::string::npos ? 2.93 : 5.35;
   std::printf("  bones other than the legs: max %.3e deg; all pairs p99 %.3f deg (bound %.2f)\n", other_max, fid.p99,
               p99_bound);
   EXPECT_LE(fid.p99, p99_bound);
