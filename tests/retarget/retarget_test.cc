@@ -207,10 +207,12 @@ TEST_P(PerfumeOnModel, BoneDirectionsFollowTheSource) {
   // which cannot straighten past the model's rest knee (kinked 3.97 deg on hatsune_miku, 5.94
   // on sample_model; a straight or hyper-extended source knee is out of reach), and by what
   // the planted feet need in double support that moving the body cannot give. The restated
-  // target is the test: legs max <= 8 deg (measured 5.37 / 7.70 / 6.69 deg on default /
+  // target is the test: legs max <= 8 deg (measured 4.55 / 3.92 / 6.22 deg on default /
   // hatsune_miku / sample_model). Other bones: measured max 7.6e-6 deg (the VMD's float32), bound
-  // 1.5e-5 (2x). p99 over all pairs: measured 3.24 / 6.45 / 4.85 deg (the original 2 deg is an
-  // open issue); bound measured + 0.5 deg, since 2x would sit above the max bound.
+  // 1.5e-5 (2x). p99 over all pairs: measured 3.37 / 2.43 / 4.87 deg (the original 2 deg is an
+  // open issue; hatsune_miku 5.84 before plant mode stopped lifting the body for a heel-up foot
+  // past what the flat foot's leg reaches); bound measured + 0.5 deg, since 2x would sit above
+  // the max bound (default and sample_model kept at their older 3.74 and 5.35).
   double other_max = 0;
   for (const auto& [label, v] : fid.per_bone) {
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
@@ -221,7 +223,7 @@ TEST_P(PerfumeOnModel, BoneDirectionsFollowTheSource) {
       EXPECT_LE(v.second, 1.5e-5) << label;
     }
   }
-  const double p99_bound = model.empty() ? 3.74 : model.find("miku") != std::string::npos ? 6.95 : 5.35;
+  const double p99_bound = model.empty() ? 3.74 : model.find("miku") != std::string::npos ? 2.93 : 5.35;
   std::printf("  bones other than the legs: max %.3e deg; all pairs p99 %.3f deg (bound %.2f)\n", other_max, fid.p99,
               p99_bound);
   EXPECT_LE(fid.p99, p99_bound);
@@ -350,10 +352,32 @@ TEST_P(PerfumeOnModel, RootTrajectoryScalesWithHipHeight) {
     t_prev = tp;
     first = false;
   }
+  // What the pelvis should travel, in hip heights, against the source's: plant mode moves the
+  // body so that the standing feet move as the source's, scaled by the smaller of the hip-height
+  // ratio and the legs' (thigh + shin) ratio (retarget.cc, plan_planting), and bends the legs
+  // as the source's. Where the model's legs are shorter than the hip-height-scaled source's
+  // (sample_model: its hip height holds more ankle and foot), its body's steps and its crouches
+  // are shorter by that leg ratio, in hip heights: expected = min(1, (model leg / model hip
+  // height) / (source leg / source hip height)), each side's legs from its own joints (the
+  // source's at frame 0 by this file's FK, the model's rest bones), the two legs averaged.
+  double s_leg = 0, t_leg = 0;
+  for (int side = 0; side < 2; ++side) {
+    const int sh = side == 0 ? s_l : s_r;
+    const int sk = c.source.skeleton.find(side == 0 ? Role::kLeftLowerLeg : Role::kRightLowerLeg);
+    const int sa = c.source.skeleton.find(side == 0 ? Role::kLeftFoot : Role::kRightFoot);
+    s_leg += 0.5 * ((s0.pos[sk] - s0.pos[sh]).norm() + (s0.pos[sa] - s0.pos[sk]).norm());
+    const Eigen::Vector3d th = c.model.bones[side == 0 ? t_l : t_r].position;
+    const Eigen::Vector3d tk = c.model.bones[c.model.find(side == 0 ? "左ひざ" : "右ひざ")].position;
+    const Eigen::Vector3d ta = c.model.bones[c.model.find(side == 0 ? "左足首" : "右足首")].position;
+    t_leg += 0.5 * ((tk - th).norm() + (ta - tk).norm());
+  }
+  const double expected = std::min(1.0, (t_leg / t_h) / (s_leg / s_h));
   std::printf("  pelvis path: source %.4f, model %.4f hip heights (ratio %.4f); vertical range "
-              "source %.4f, model %.4f\n", s_path, t_path, t_path / s_path, s_rise - s_low, t_rise - t_low);
-  EXPECT_NEAR(t_path / s_path, 1.0, 0.02);
-  EXPECT_NEAR((t_rise - t_low) / (s_rise - s_low), 1.0, 0.02);
+              "source %.4f, model %.4f (ratio %.4f); legs in hip heights: source %.4f, model %.4f "
+              "(expected ratio %.4f)\n", s_path, t_path, t_path / s_path, s_rise - s_low, t_rise - t_low,
+              (t_rise - t_low) / (s_rise - s_low), s_leg / s_h, t_leg / t_h, expected);
+  EXPECT_NEAR(t_path / s_path, expected, 0.02);
+  EXPECT_NEAR((t_rise - t_low) / (s_rise - s_low), expected, 0.02);
 }
 
 INSTANTIATE_TEST_SUITE_P(RealFiles, PerfumeOnModel,
@@ -481,20 +505,14 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 // the issue's closing note; remove an entry once the bound holds.
 const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
-      {"perfume_A_test__default_skeleton/plant.右", 5.1},
+      {"perfume_A_test__default_skeleton/plant.右", 4.38},
       {"perfume_A_test__default_skeleton/follow.右", 1.95},
-      {"perfume_A_test__hatsune_miku_pmx20/plant.左", 7.6},
-      {"perfume_A_test__hatsune_miku_pmx20/plant.右", 7.05},
-      {"perfume_A_test__hatsune_miku_pmx20/slide", 1.17},
       {"perfume_A_test__sample_model_pmx20/follow.右", 4.5},
-      {"perfume_A_test__sample_model_pmx20/slide", 1.16},
-      {"cmu_94_01_stefang__hatsune_miku_pmx20/slide", 1.88},
-      {"cmu_94_01_stefang__sample_model_pmx20/slide", 1.14},
-      {"bn1_walk_happy_001__default_skeleton/slide", 1.32},
-      {"bn1_walk_happy_001__hatsune_miku_pmx20/slide", 1.4},
-      {"xia_neutral_01_000__default_skeleton/slide", 2.71},
-      {"xia_neutral_01_000__hatsune_miku_pmx20/slide", 3.83},
-      {"xia_neutral_01_000__sample_model_pmx20/slide", 3.79},
+      {"perfume_A_test__sample_model_pmx20/slide", 1.14},
+      {"bn1_walk_happy_001__hatsune_miku_pmx20/slide", 1.1},
+      {"xia_neutral_01_000__default_skeleton/slide", 1.13},
+      {"xia_neutral_01_000__hatsune_miku_pmx20/slide", 1.23},
+      {"xia_neutral_01_000__sample_model_pmx20/slide", 1.26},
   };
   return m;
 }
@@ -559,6 +577,17 @@ void check_legs(const std::string& case_key, const Converted& plant, const Conve
   std::map<std::size_t, std::size_t> source_of(frames.begin(), frames.end());
   double s_sum = 0, t_sum = 0;
   int windows = 0;
+  // Diagnosis (ODORU_SLIDE_DEBUG set): the windows grouped into contacts (runs of windows of one
+  // toe), each with its mean toe and ankle speeds, the worst contacts by excess first.
+  struct Contact {
+    int side;
+    std::size_t first, last;
+    double s = 0, t = 0, s_ankle = 0, t_ankle = 0;
+    int n = 0;
+  };
+  std::vector<Contact> contacts;
+  const bool debug = std::getenv("ODORU_SLIDE_DEBUG") != nullptr;
+  int open_contact[2] = {-1, -1};
   for (auto [fr, sf] : frames) {
     const auto next = source_of.find(fr + 3);  // 0.1 s later
     if (next == source_of.end()) continue;
@@ -572,7 +601,33 @@ void check_legs(const std::string& case_key, const Converted& plant, const Conve
       s_sum += std::hypot(a1.x() - a0.x(), a1.z() - a0.z()) / s_leg / dt;
       t_sum += std::hypot(b1.x() - b0.x(), b1.z() - b0.z()) / t_leg / 0.1;
       ++windows;
+      if (debug) {
+        auto flat_speed = [](const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double per) {
+          return std::hypot(p1.x() - p0.x(), p1.z() - p0.z()) / per;
+        };
+        if (open_contact[side] < 0 || fr > contacts[open_contact[side]].last + 3) {
+          contacts.push_back({side, fr, fr});
+          open_contact[side] = static_cast<int>(contacts.size()) - 1;
+        }
+        Contact& k = contacts[open_contact[side]];
+        const int sa = legs[side].shin->source_end;
+        k.last = fr;
+        k.s += flat_speed(a0, a1, s_leg * dt);
+        k.t += flat_speed(b0, b1, t_leg * 0.1);
+        k.s_ankle += flat_speed(sw.at(sf).pos[sa], sw.at(next->second).pos[sa], s_leg * dt);
+        const int ta = t_ankles[side];
+        k.t_ankle += flat_speed(plant.played[fr].position[ta], plant.played[fr + 3].position[ta], t_leg * 0.1);
+        ++k.n;
+      }
     }
+  }
+  if (debug) {
+    std::sort(contacts.begin(), contacts.end(),
+              [](const Contact& a, const Contact& b) { return a.t - a.s > b.t - b.s; });
+    for (const Contact& k : contacts)
+      std::printf("    contact %s frames %zu-%zu: toe source %.4f model %.4f, ankle source %.4f model %.4f "
+                  "leg lengths/s; excess %.4f of %.4f\n", k.side ? "R" : "L", k.first, k.last + 3, k.s / k.n, k.t / k.n,
+                  k.s_ankle / k.n, k.t_ankle / k.n, (k.t - k.s) / windows, (t_sum - s_sum) / windows);
   }
   // CMU 94_01's toes touch their lowest height rarely: 9 windows (0.9 s of 30 s).
   ASSERT_GE(windows, 5);
@@ -893,7 +948,9 @@ TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
   for (const auto& [label, deg] : worst) {
     std::printf("  %-28s max %7.3f deg\n", label.c_str(), deg);
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
-    EXPECT_LE(deg, leg ? 1.0 : 0.05) << label;  // legs today: max 0.73 deg
+    // Legs today: max 0.000 deg (walk.vmd is made in place: its feet slide all along, none stands
+    // a whole kMinStance, so plant mode leaves every leg bone on the source's direction).
+    EXPECT_LE(deg, leg ? 1.0 : 0.05) << label;
   }
   std::printf("  %zu bones keyed by role, %zu with the ones carried over by name\n", mapped, keyed);
   EXPECT_GT(keyed, mapped + 10);
