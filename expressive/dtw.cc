@@ -19,32 +19,58 @@ std::pair<Eigen::Index, Eigen::Index> band_of(Eigen::Index i, Eigen::Index m, do
 
 // DtwOptions::slope_limited. Local costs are kept for the band's cells (a step passes through a
 // neighbour's), and each cell remembers the step that reached it, so the path is read back
-// without comparing sums.
+// without comparing sums. Only the band is stored (row i: its columns lo[i]..hi[i]); a cell
+// outside it reads as infinite, as an unreachable one does.
 DtwResult dtw_slope_limited(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double slope, double band) {
   DtwResult out;
   const Eigen::Index n = a.rows(), m = b.rows();
   const double inf = std::numeric_limits<double>::infinity();
-  const auto um = static_cast<std::size_t>(m), cells = static_cast<std::size_t>(n) * um;
-  auto idx = [&](Eigen::Index i, Eigen::Index j) { return static_cast<std::size_t>(i) * um + static_cast<std::size_t>(j); };
-  std::vector<double> local(cells, inf), acc(cells, inf);
-  std::vector<std::uint8_t> step(cells, 0);  // 0 diagonal, 1 through (i, j-1), 2 through (i-1, j)
+  std::vector<Eigen::Index> lo(static_cast<std::size_t>(n)), hi(static_cast<std::size_t>(n));
+  Eigen::Index width = 1;
   for (Eigen::Index i = 0; i < n; ++i) {
     const auto [j0, j1] = band_of(i, m, slope, band);
-    for (Eigen::Index j = j0; j <= j1; ++j) local[idx(i, j)] = (a.row(i) - b.row(j)).norm();
+    lo[static_cast<std::size_t>(i)] = j0, hi[static_cast<std::size_t>(i)] = j1;
+    width = std::max(width, j1 - j0 + 1);
   }
-  acc[0] = 2 * local[0];
+  auto inside = [&](Eigen::Index i, Eigen::Index j) {
+    return j >= lo[static_cast<std::size_t>(i)] && j <= hi[static_cast<std::size_t>(i)];
+  };
+  auto idx = [&](Eigen::Index i, Eigen::Index j) {
+    return static_cast<std::size_t>(i * width + (j - lo[static_cast<std::size_t>(i)]));
+  };
+  const std::size_t cells = static_cast<std::size_t>(n * width);
+  std::vector<double> local(cells, inf), acc(cells, inf);
+  std::vector<std::uint8_t> step(cells, 0);  // 0 diagonal, 1 through (i, j-1), 2 through (i-1, j)
+  auto cost_at = [&](Eigen::Index i, Eigen::Index j) { return inside(i, j) ? local[idx(i, j)] : inf; };
+  auto acc_at = [&](Eigen::Index i, Eigen::Index j) { return inside(i, j) ? acc[idx(i, j)] : inf; };
+  // Rows made contiguous once (Eigen's default is column-major): the distances are a plain loop
+  // over two rows, which learn's step 5b runs 30 times per pair (far faster under the
+  // sanitizers than the strided row expressions).
+  const Eigen::Index d = a.cols();
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> ra = a, rb = b;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double* x = ra.data() + i * d;
+    for (Eigen::Index j = lo[static_cast<std::size_t>(i)]; j <= hi[static_cast<std::size_t>(i)]; ++j) {
+      const double* y = rb.data() + j * d;
+      double sum = 0;
+      for (Eigen::Index k = 0; k < d; ++k) sum += (x[k] - y[k]) * (x[k] - y[k]);
+      local[idx(i, j)] = std::sqrt(sum);
+    }
+  }
+  if (!inside(0, 0) || !inside(n - 1, m - 1)) return out;
+  acc[idx(0, 0)] = 2 * local[idx(0, 0)];
   for (Eigen::Index i = 1; i < n; ++i) {
-    const auto [j0, j1] = band_of(i, m, slope, band);
-    for (Eigen::Index j = std::max<Eigen::Index>(j0, 1); j <= j1; ++j) {
+    for (Eigen::Index j = std::max<Eigen::Index>(lo[static_cast<std::size_t>(i)], 1);
+         j <= hi[static_cast<std::size_t>(i)]; ++j) {
       const double c = local[idx(i, j)];
-      double best = acc[idx(i - 1, j - 1)] + 2 * c;
+      double best = acc_at(i - 1, j - 1) + 2 * c;
       std::uint8_t how = 0;
       if (j >= 2) {
-        const double via = acc[idx(i - 1, j - 2)] + 2 * local[idx(i, j - 1)] + c;
+        const double via = acc_at(i - 1, j - 2) + 2 * cost_at(i, j - 1) + c;
         if (via < best) best = via, how = 1;
       }
       if (i >= 2) {
-        const double via = acc[idx(i - 2, j - 1)] + 2 * local[idx(i - 1, j)] + c;
+        const double via = acc_at(i - 2, j - 1) + 2 * cost_at(i - 1, j) + c;
         if (via < best) best = via, how = 2;
       }
       acc[idx(i, j)] = best;
