@@ -104,15 +104,9 @@ DtwResult dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const DtwOptio
   // The diagonal moves `slope` b-frames per a-frame; a path step moves at most one, so the band
   // must cover the part of that beyond 1 (and one frame for rounding) to connect the corners.
   if (band >= 0) band = std::max(band, 1.0 + std::max(0.0, slope - 1.0));
-  if (options.slope_limited) {
-    if (n == 1 && m == 1) {
-      out.path = {{0, 0}};
-      out.cost = 2 * (a.row(0) - b.row(0)).norm();
-      return out;
-    }
-    if (n < 2 || m < 2) return out;  // a single frame against several: no path with slope 1/2..2
-    return dtw_slope_limited(a, b, slope, band);
-  }
+  // (A single frame against several has no path with slope 1/2..2: its far corner stays
+  // unreached there.)
+  if (options.slope_limited) return dtw_slope_limited(a, b, slope, band);
   const double inf = std::numeric_limits<double>::infinity();
   const auto un = static_cast<std::size_t>(n), um = static_cast<std::size_t>(m);
   std::vector<double> acc(un * um, inf);  // accumulated cost, row i = frame of a

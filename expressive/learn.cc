@@ -642,9 +642,10 @@ TimingParams choose_timing(const SegmentTimings& st, double fps, const LearnOpti
 // the styled take as recorded (whole-body DTW as in step 0, but slope-limited and not smoothed),
 // and its RMS distance from its least-squares line over the middle 80 % of the overlap, in
 // frames: what is left of the timing once the overall speed and start are taken out.
-double timing_residual(const Eigen::MatrixXd& styled_up, const r::Skeleton& natural_skel, const r::Motion& m,
-                       const std::vector<r::Role>& roles, const GlobalAlignment& g, const LearnOptions& o) {
-  const int factor = g.done ? g.factor : std::max(1, o.global_upsample);
+// `styled_up`: the styled take's features upsampled by `factor`.
+double timing_residual(const Eigen::MatrixXd& styled_up, int factor, const r::Skeleton& natural_skel,
+                       const r::Motion& m, const std::vector<r::Role>& roles, const GlobalAlignment& g,
+                       const LearnOptions& o) {
   const Eigen::MatrixXd a = upsample_cubic(role_pose_features(natural_skel, m, roles), factor);
   DtwOptions dopt;
   dopt.band = o.global_band_seconds > 0 ? o.global_band_seconds * m.fps * factor : -1;
@@ -683,7 +684,9 @@ void choose_timing_by_dtw(const r::Skeleton& natural_skel, const r::Motion& natu
   const std::vector<r::Role> roles = common_roles(natural_skel, styled_skel);
   const int factor = rep.global.done ? rep.global.factor : std::max(1, o.global_upsample);
   const Eigen::MatrixXd styled_up = upsample_cubic(role_pose_features(styled_skel, styled, roles), factor);
-  auto residual = [&](const r::Motion& m) { return timing_residual(styled_up, natural_skel, m, roles, rep.global, o); };
+  auto residual = [&](const r::Motion& m) {
+    return timing_residual(styled_up, factor, natural_skel, m, roles, rep.global, o);
+  };
   rep.timing_residual_plain = residual(natural);
   rep.timing_residual_measured = residual(apply_time_warp(natural, rep.warp));
   std::vector<double> amounts;  // frames

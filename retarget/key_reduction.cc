@@ -784,6 +784,9 @@ class Reducer {
 // What a track's rotation error displaces (displaced() below): bones, each with its pivot.
 // kFollowWeight: how far from a following child's origin its subtree's points are taken.
 constexpr double kFollowWeight = 0.6;
+// A point of a following child's subtree as the parent counts it: kFollowWeight of the way from
+// the child's origin `o` to the point `p`.
+inline Vec3 toward_child(const Vec3& p, const Vec3& o) { return o + kFollowWeight * (p - o); }
 struct Displaced {
   std::vector<int> bones, pivot;
 };
@@ -806,7 +809,7 @@ void choose_points(const MmdSkeleton& model, const Displaced& moved, int bone,
     for (int k = 0; k < 6; ++k) {
       Vec3 p = model.bones[j].position;
       p[k / 2] += (k % 2 ? 1.0 : -1.0) * dist[j];
-      if (pv >= 0) p = model.bones[pv].position + kFollowWeight * (p - model.bones[pv].position);
+      if (pv >= 0) p = toward_child(p, model.bones[pv].position);
       c.push_back({p, j, k, pv, kInf});
     }
   }
@@ -1082,10 +1085,7 @@ void place_points(std::vector<Track>& tracks, const MmdSkeleton& model, const Sh
         for (int j = 0; j < t.points; ++j) {
           const auto [point_bone, pt] = t.chosen[j];
           Vec3 p = meter.shell_point(pose, point_bone, pt);
-          if (const int pv = t.chosen_pivot[j]; pv >= 0) {  // a following child's subtree (displaced())
-            const Vec3& o = pose.position[pv];
-            p = o + kFollowWeight * (p - o);
-          }
+          if (const int pv = t.chosen_pivot[j]; pv >= 0) p = toward_child(p, pose.position[pv]);  // displaced()
           t.reps[f * t.points + j] = (to_parent * (p - origin)).cast<float>();
         }
       }
