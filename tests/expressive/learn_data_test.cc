@@ -511,7 +511,7 @@ TEST(LearnData, BandaiWalkLearnedPresetBringsNormalTowardsHappy) {
   EXPECT_GT(s.learned.report.timing_residual_measured, s.learned.report.timing_residual_plain);
   EXPECT_GT(tk.residual_frames, tn.residual_frames);
   EXPECT_GT(tk.cost_per_step, tn.cost_per_step);
-  EXPECT_GT(tab.residual_frames, tn.residual_frames);
+  EXPECT_GT(tab.residual_frames, tn.residual_frames + 0.5);  // the DTW sees a 2-frame warp
   EXPECT_LT(tn.residual_frames, 1.0);
   // The pose as a whole (the knee and posture terms, timing left out) is closer after DTW.
   StylePreset untimed = s.learned.preset;
