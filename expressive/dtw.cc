@@ -107,21 +107,37 @@ DtwResult dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const DtwOptio
   // (A single frame against several has no path with slope 1/2..2: its far corner stays
   // unreached there.)
   if (options.slope_limited) return dtw_slope_limited(a, b, slope, band);
+  // Only the band is stored (row i: its columns lo[i]..hi[i]); a cell outside it reads as
+  // infinite, as it did when every row was stored whole. Rows made contiguous once, and each
+  // distance summed in feature order as Eigen's row norm did: the same costs, bit for bit.
   const double inf = std::numeric_limits<double>::infinity();
-  const auto un = static_cast<std::size_t>(n), um = static_cast<std::size_t>(m);
-  std::vector<double> acc(un * um, inf);  // accumulated cost, row i = frame of a
-  auto at = [&](Eigen::Index i, Eigen::Index j) -> double& {
-    return acc[static_cast<std::size_t>(i) * um + static_cast<std::size_t>(j)];
-  };
+  std::vector<Eigen::Index> lo(static_cast<std::size_t>(n)), hi(static_cast<std::size_t>(n));
+  Eigen::Index width = 1;
   for (Eigen::Index i = 0; i < n; ++i) {
     const auto [j0, j1] = band_of(i, m, slope, band);
+    lo[static_cast<std::size_t>(i)] = j0, hi[static_cast<std::size_t>(i)] = j1;
+    width = std::max(width, j1 - j0 + 1);
+  }
+  std::vector<double> acc(static_cast<std::size_t>(n * width), inf);  // accumulated cost
+  auto at = [&](Eigen::Index i, Eigen::Index j) -> double {
+    const auto r = static_cast<std::size_t>(i);
+    return j >= lo[r] && j <= hi[r] ? acc[static_cast<std::size_t>(i * width + j - lo[r])] : inf;
+  };
+  const Eigen::Index d = a.cols();
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> ra = a, rb = b;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double* x = ra.data() + i * d;
+    const Eigen::Index j0 = lo[static_cast<std::size_t>(i)], j1 = hi[static_cast<std::size_t>(i)];
+    double* row = acc.data() + i * width - j0;
     for (Eigen::Index j = j0; j <= j1; ++j) {
-      const double local = (a.row(i) - b.row(j)).norm();
+      const double* y = rb.data() + j * d;
+      double sum = 0;
+      for (Eigen::Index k = 0; k < d; ++k) sum += (x[k] - y[k]) * (x[k] - y[k]);
       double best = (i == 0 && j == 0) ? 0.0 : inf;
       if (i > 0) best = std::min(best, at(i - 1, j));
-      if (j > 0) best = std::min(best, at(i, j - 1));
+      if (j > 0) best = std::min(best, j - 1 >= j0 ? row[j - 1] : inf);
       if (i > 0 && j > 0) best = std::min(best, at(i - 1, j - 1));
-      at(i, j) = best + local;
+      row[j] = best + std::sqrt(sum);
     }
   }
   if (!std::isfinite(at(n - 1, m - 1))) return out;

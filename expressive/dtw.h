@@ -36,7 +36,8 @@ struct DtwResult {
   double cost = 0;                         // sum of the local costs along the path (feature units)
 };
 
-// Empty path for an empty sequence or mismatched feature counts. Memory: n x m doubles.
+// Empty path for an empty sequence or mismatched feature counts. Memory: n x (band width) doubles
+// (n x m without a band), and for slope_limited as much again in local costs and a byte a cell.
 DtwResult dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const DtwOptions& options = {});
 
 // The path as a time map: for each frame i of a (0..a_frames-1), the mean of the b frames the

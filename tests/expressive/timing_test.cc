@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "expressive/dtw.h"
@@ -584,6 +585,51 @@ Eigen::MatrixXd column(std::initializer_list<double> v) {
   Eigen::Index i = 0;
   for (double x : v) m(i++, 0) = x;
   return m;
+}
+
+// The unconstrained DTW by its textbook recursion over a full matrix (a second method): D(i, j) =
+// |a_i - b_j| + min(D(i-1, j), D(i, j-1), D(i-1, j-1)), cells outside the band infinite. The band
+// as dtw.h states it: |j - i (m-1)/(n-1)| <= band.
+double full_matrix_dtw_cost(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double band) {
+  const Eigen::Index n = a.rows(), m = b.rows();
+  const double slope = static_cast<double>(m - 1) / static_cast<double>(n - 1);
+  const double inf = std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd d = Eigen::MatrixXd::Constant(n, m, inf);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < m; ++j) {
+      if (band >= 0 && std::abs(static_cast<double>(j) - static_cast<double>(i) * slope) > band) continue;
+      double best = i == 0 && j == 0 ? 0.0 : inf;
+      if (i > 0) best = std::min(best, d(i - 1, j));
+      if (j > 0) best = std::min(best, d(i, j - 1));
+      if (i > 0 && j > 0) best = std::min(best, d(i - 1, j - 1));
+      d(i, j) = best + (a.row(i) - b.row(j)).norm();
+    }
+  return d(n - 1, m - 1);
+}
+
+TEST(timing_test, banded_dtw_equals_the_full_matrix_recursion) {
+  // Random 3-feature takes of unequal lengths; dtw stores only the band's cells, the reference
+  // the whole matrix. Bands from the narrowest that connects the corners to none at all.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (const auto [n, m] : {std::pair{40, 40}, std::pair{37, 52}, std::pair{60, 31}}) {
+    const Eigen::MatrixXd a = Eigen::MatrixXd::NullaryExpr(n, 3, [&] { return u(rng); });
+    const Eigen::MatrixXd b = Eigen::MatrixXd::NullaryExpr(m, 3, [&] { return u(rng); });
+    const double slope = static_cast<double>(m - 1) / (n - 1);
+    for (double band : {-1.0, 2.0, 5.0, 12.5}) {
+      const DtwResult r = dtw(a, b, {.band = band});
+      // dtw widens a band too narrow to connect the corners (dtw.h); the reference gets the same.
+      const double used = band < 0 ? band : std::max(band, 1.0 + std::max(0.0, slope - 1.0));
+      EXPECT_NEAR(r.cost, full_matrix_dtw_cost(a, b, used), 1e-12) << n << "x" << m << " band " << band;
+      // The path's own cost adds up to the reported one and stays in the band.
+      double along = 0;
+      for (const auto& [i, j] : r.path) {
+        along += (a.row(i) - b.row(j)).norm();
+        if (used >= 0) EXPECT_LE(std::abs(j - i * slope), used + 1e-9);
+      }
+      EXPECT_NEAR(along, r.cost, 1e-9);
+    }
+  }
 }
 
 TEST(timing_test, dtw_by_hand) {
