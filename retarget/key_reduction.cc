@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cassert>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -125,14 +126,14 @@ struct Track {
   // Key values (valid on key frames): the dense values at first, then moved by optimize().
   std::array<std::vector<double>, 3> kpos;
   std::vector<Quat> krot;
-  // What the bone moves, as points in its parent's axes relative to the bone, per frame (the
-  // dense pose): `points` per frame, and every other shell point it moves lies within `cover`
-  // units of one of them (at rest).
-  std::vector<Eigen::Vector3f> reps;
+  // What the bone moves, as points in its parent's axes relative to the bone at each frame's
+  // dense pose (PointCache places them): `points` of them, and every other shell point it
+  // moves lies within `cover` units of one of them (at rest).
   int points = 0;
   double cover = 0;
   std::vector<std::pair<int, int>> chosen;  // (bone, shell point 0..5) of each representative
   std::vector<int> chosen_pivot;            // and its pivot (displaced()), -1 none
+  std::vector<int> plan;                    // the bones they are placed from (ShellMeter::pose_plan)
   double shell = 1;                         // its own shell distance (lower bounds)
   double relax = 1;                         // budget multiplier (IK links, see reduce_keys)
   std::array<bool, 4> moves{};              // X, Y, Z, R vary at all
@@ -145,6 +146,58 @@ struct Track {
   std::vector<std::uint8_t> is_key;                   // per frame
   std::vector<std::array<formats::Bezier, 4>> curve;  // per frame: curves of the span ending here
   std::vector<float> error;                           // per frame: bookkeeping error, units
+};
+
+// kFollowWeight: how far from a following child's origin its subtree's points are taken.
+constexpr double kFollowWeight = 0.6;
+// A point of a following child's subtree as the parent counts it: kFollowWeight of the way from
+// the child's origin `o` to the point `p`.
+inline Vec3 toward_child(const Vec3& p, const Vec3& o) { return o + kFollowWeight * (p - o); }
+
+// The tracks' representative points at the frames a reducer works on, from the dense motion as
+// played (ShellMeter::reference_bones, only the bones a track's points need): placed per track
+// and frame range when a step of the reduction reads them, rather than held for every track at
+// every frame (26 tracks x 8775 frames x up to 16 points, 43 MB of the 5-minute dance). One per
+// reducer (worker); each frame keeps the points of the track placed last there, so the steps on
+// one track reuse them. The points are the same, bit for bit, as placed from the whole pose.
+class PointCache {
+ public:
+  PointCache(const MmdSkeleton& model, const ShellMeter& meter, std::size_t frames, int stride)
+      : model_(model), meter_(meter), stride_(static_cast<std::size_t>(stride)),
+        owner_(frames, -1), reps_(frames * stride_) {}
+
+  // Track t's points at frames [from, to] (those not holding them already).
+  void load(const Track& t, int from, int to) {
+    if (t.points == 0) return;
+    const int parent = model_.bones[t.bone].parent;
+    for (int f = std::max(from, 0); f <= to; ++f) {
+      if (owner_[f] == t.bone) continue;
+      owner_[f] = t.bone;
+      meter_.reference_bones(static_cast<std::size_t>(f), t.plan, pose_);
+      const Vec3& origin = pose_.position[t.bone];
+      const Quat to_parent = parent >= 0 ? pose_.rotation[parent].conjugate() : Quat::Identity();
+      Eigen::Vector3f* u = reps_.data() + static_cast<std::size_t>(f) * stride_;
+      for (int j = 0; j < t.points; ++j) {
+        const auto [point_bone, pt] = t.chosen[j];
+        Vec3 p = meter_.shell_point(pose_, point_bone, pt);
+        if (const int pv = t.chosen_pivot[j]; pv >= 0) p = toward_child(p, pose_.position[pv]);  // displaced()
+        u[j] = (to_parent * (p - origin)).cast<float>();
+      }
+    }
+  }
+  // Track t's points at frame f (placed by load).
+  const Eigen::Vector3f* at([[maybe_unused]] const Track& t, int f) const {
+    assert(t.points == 0 || owner_[f] == t.bone);
+    return reps_.data() + static_cast<std::size_t>(f) * stride_;
+  }
+
+ private:
+  const MmdSkeleton& model_;
+  const ShellMeter& meter_;
+  std::size_t stride_;            // points per frame: the most any track has
+  std::vector<int> owner_;        // per frame: the bone whose points are there, -1 none
+  std::vector<Eigen::Vector3f> reps_;  // frames x stride_
+  WorldPose pose_;                // the plan's bones at the frame being placed
 };
 
 // The short arc from q0 to q1, as MMD's slerp plays a span: its unit axis (in q0's axes; x for
@@ -184,8 +237,8 @@ struct SpanCheck {
 
 class Reducer {
  public:
-  Reducer(std::vector<int> levels, double tolerance)
-      : levels_(std::move(levels)), tolerance_(tolerance) {
+  Reducer(std::vector<int> levels, double tolerance, PointCache points)
+      : levels_(std::move(levels)), tolerance_(tolerance), points_(std::move(points)) {
     for (int f = 0; f < static_cast<int>(levels_.size()); ++f) {
       if (levels_[f] >= 0 && levels_[f] <= 2) quarter_.push_back(f);
       if (levels_[f] >= 0 && levels_[f] <= 3) eighth_.push_back(f);
@@ -200,6 +253,7 @@ class Reducer {
                               formats::kLinearBezier, formats::kLinearBezier});
     t.error.assign(t.frames, 0.0f);
     if (n == 0) return;
+    points_.load(t, 0, n - 1);
     for (int c = 0; c < 3; ++c) t.kpos[c].assign(t.pos[c].begin(), t.pos[c].end());
     t.krot = t.rot;
     t.pinned.assign(t.frames, 0);
@@ -221,6 +275,7 @@ class Reducer {
     int a = k, b = k;
     while (a > 0 && (a == k || !t.is_key[a])) --a;
     while (b + 1 < static_cast<int>(t.frames) && (b == k || !t.is_key[b])) ++b;
+    points_.load(t, a, b);
     optimize(t, a, b);
   }
 
@@ -238,6 +293,7 @@ class Reducer {
     while (b < n - 1 && !t.is_key[b]) ++b;
     for (int f = r0; f <= r1; ++f)
       if (t.is_key[f] && (t.mandatory[f] || t.pinned[f])) t.krot[f] = t.rot[f];
+    points_.load(t, a, b);
     optimize(t, a, b);
     return {a, b};
   }
@@ -247,6 +303,7 @@ class Reducer {
   bool rereduce_span(Track& t, int b) {
     int a = b - 1;
     while (a > 0 && !t.is_key[a]) --a;
+    points_.load(t, a, b);
     const std::array<formats::Bezier, 4> before = t.curve[b];
     fill(t, a, b);
     bool split = false;
@@ -400,7 +457,7 @@ class Reducer {
     const int f = a_ + 1 + i;
     const Quat played = still_[3] ? q0_ : along_arc(q0_, axis_, rot_.arc, w_[3][i]);
     const Vec3 e = (played * t.rot[f].conjugate()).vec();
-    const Eigen::Vector3f* u = &t.reps[static_cast<std::size_t>(f) * t.points];
+    const Eigen::Vector3f* u = points_.at(t, f);
     double far = 0;
     for (int j = 0; j < t.points; ++j)
       far = std::max(far, e.cross(u[j].cast<double>()).squaredNorm());
@@ -577,7 +634,7 @@ class Reducer {
     double sq = 0;
     for (int c = 0; c < 3; ++c) sq += (t.kpos[c][k] - t.pos[c][k]) * (t.kpos[c][k] - t.pos[c][k]);
     const Vec3 e = (t.krot[k] * t.rot[k].conjugate()).vec();
-    const Eigen::Vector3f* u = &t.reps[static_cast<std::size_t>(k) * t.points];
+    const Eigen::Vector3f* u = points_.at(t, k);
     double far = 0;
     for (int j = 0; j < t.points; ++j)
       far = std::max(far, e.cross(u[j].cast<double>()).squaredNorm());
@@ -687,7 +744,7 @@ class Reducer {
   }
   Eigen::Matrix3d metric(const Track& t, int f) const {
     Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
-    const Eigen::Vector3f* u = &t.reps[static_cast<std::size_t>(f) * t.points];
+    const Eigen::Vector3f* u = points_.at(t, f);
     for (int j = 0; j < t.points; ++j) {
       const Vec3 v = u[j].cast<double>();
       m += v.squaredNorm() * Eigen::Matrix3d::Identity() - v * v.transpose();
@@ -770,6 +827,7 @@ class Reducer {
   std::vector<Eigen::Matrix3d> bdiag_, boff_, metrics_;
   std::vector<Vec3> brhs_;
   double tolerance_;
+  PointCache points_;
   BezierFitter fitter_;
   std::array<double, 3> delta_{};
   std::array<bool, 4> still_{};
@@ -782,11 +840,6 @@ class Reducer {
 };
 
 // What a track's rotation error displaces (displaced() below): bones, each with its pivot.
-// kFollowWeight: how far from a following child's origin its subtree's points are taken.
-constexpr double kFollowWeight = 0.6;
-// A point of a following child's subtree as the parent counts it: kFollowWeight of the way from
-// the child's origin `o` to the point `p`.
-inline Vec3 toward_child(const Vec3& p, const Vec3& o) { return o + kFollowWeight * (p - o); }
 struct Displaced {
   std::vector<int> bones, pivot;
 };
@@ -1016,7 +1069,7 @@ struct TrackInputs {
 
 // The track of `bone`: its dense values as the VMD stores them (floats, signs continuous), the
 // representative points of what its rotation error displaces (`displaced`; their positions per
-// frame come from place_points), its budget (an IK link under IK: `link`) and its mandatory keys.
+// frame come from PointCache), its budget (an IK link under IK: `link`) and its mandatory keys.
 void build_track(Track& t, int bone, const Displaced& displaced, bool link,
                  const TrackInputs& in) {
   const std::size_t b = static_cast<std::size_t>(bone);
@@ -1044,7 +1097,7 @@ void build_track(Track& t, int bone, const Displaced& displaced, bool link,
   }
   t.moves[3] = rotates(t.rot);
   t.shell = in.dist[b];
-  choose_points(in.model, displaced, bone, in.dist, t);  // their positions: place_points
+  choose_points(in.model, displaced, bone, in.dist, t);  // their positions: PointCache
   if (link) {
     t.relax = kLinkRelax;
     t.optimize = false;  // its keys are where the IK starts from, not a pose to fit
@@ -1066,31 +1119,20 @@ void build_track(Track& t, int bone, const Displaced& displaced, bool link,
   if (b < in.options.physics_off.size()) t.physics_off = in.options.physics_off[b];
 }
 
-// The tracks' representative points at every frame in their parents' axes, from the dense
-// motion as played: frame by frame (each frame's pose rebuilt once for all tracks), the frames
-// in parallel.
-void place_points(std::vector<Track>& tracks, const MmdSkeleton& model, const ShellMeter& meter,
-                  std::size_t frames, std::size_t workers) {
-  for (Track& t : tracks) t.reps.resize(frames * t.points);
-  std::vector<WorldPose> poses(workers);
-  const std::size_t block = 64;  // frames per task
-  parallel_for((frames + block - 1) / block, workers, [&](std::size_t i, std::size_t w) {
-    WorldPose& pose = poses[w];
-    for (std::size_t f = i * block; f < std::min(frames, (i + 1) * block); ++f) {
-      meter.reference_pose(f, pose);
-      for (Track& t : tracks) {
-        const int parent = model.bones[t.bone].parent;
-        const Vec3& origin = pose.position[t.bone];
-        const Quat to_parent = parent >= 0 ? pose.rotation[parent].conjugate() : Quat::Identity();
-        for (int j = 0; j < t.points; ++j) {
-          const auto [point_bone, pt] = t.chosen[j];
-          Vec3 p = meter.shell_point(pose, point_bone, pt);
-          if (const int pv = t.chosen_pivot[j]; pv >= 0) p = toward_child(p, pose.position[pv]);  // displaced()
-          t.reps[f * t.points + j] = (to_parent * (p - origin)).cast<float>();
-        }
-      }
+// The bones each track's representative points are placed from (PointCache): the bone, its
+// parent, the points' bones and pivots. Returns the most points any track has.
+int plan_points(std::vector<Track>& tracks, const MmdSkeleton& model, const ShellMeter& meter) {
+  int most = 0;
+  for (Track& t : tracks) {
+    std::vector<int> wanted = {t.bone, model.bones[t.bone].parent};
+    for (int j = 0; j < t.points; ++j) {
+      wanted.push_back(t.chosen[j].first);
+      wanted.push_back(t.chosen_pivot[j]);
     }
-  });
+    t.plan = meter.pose_plan(wanted);
+    most = std::max(most, t.points);
+  }
+  return most;
 }
 
 // ---- the rounds: blame, cut, follow ------------------------------------------------------------
@@ -1433,10 +1475,12 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
     std::vector<Vec3>().swap(release->translation);
   }
   // The dense motion as played: the reference of every measurement, and where the bones are.
-  const ShellMeter meter(model, reference, frames, workers);
+  // (Held by pointer: it goes, with the reducers, before the VMD's keys are written.)
+  auto owned_meter = std::make_unique<const ShellMeter>(model, reference, frames, workers);
+  const ShellMeter& meter = *owned_meter;
   // Played once: the meter holds its poses, the keys are no longer needed.
   std::vector<formats::BoneKey>().swap(reference.bones);
-  place_points(tracks, model, meter, frames, workers);
+  const int most_points = plan_points(tracks, model, meter);
   // Which keyed bones move each bone.
   std::vector<std::vector<int>> movers(model.bones.size());
   for (std::size_t k = 0; k < tracks.size(); ++k)
@@ -1444,7 +1488,8 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
 
   std::vector<std::unique_ptr<Reducer>> reducers;
   for (std::size_t w = 0; w < workers; ++w)
-    reducers.push_back(std::make_unique<Reducer>(levels, reduce ? tolerance : 1.0));
+    reducers.push_back(std::make_unique<Reducer>(levels, reduce ? tolerance : 1.0,
+                                                 PointCache(model, meter, frames, most_points)));
   reduce_by_depth(comp, tracks, reducers, workers);
 
   std::vector<float> errors;
@@ -1491,6 +1536,11 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
         if (c[f]) remeasure[f] = 1;
   }
 
+  // Measured: the reference's poses (23 MB for the 5-minute dance), the errors (4 MB), the
+  // reducers' points and lattices go before the VMD is written.
+  reducers.clear();
+  owned_meter.reset();
+  std::vector<float>().swap(errors);
   // The VMD of the last round, sized to its keys (71,571 for the 5-minute dance, 8 MB).
   std::size_t keys = options.fixed_keys.size();
   for (const Track& t : tracks)

@@ -146,6 +146,39 @@ void ShellMeter::reference_pose(std::size_t frame, WorldPose& out) const {
   }
 }
 
+std::vector<int> ShellMeter::pose_plan(const std::vector<int>& wanted) const {
+  std::vector<std::uint8_t> need(bones_, 0);
+  for (int b : wanted) {
+    if (b < 0 || b >= static_cast<int>(bones_)) continue;
+    need[b] = 1;
+    // A rigid bone is rebuilt from its parent (a rigid bone's parent is a bone of the model).
+    for (int j = b; column_[j] < 0; j = model_.bones[j].parent) need[model_.bones[j].parent] = 1;
+  }
+  std::vector<int> plan;
+  for (std::size_t b = 0; b < bones_; ++b)
+    if (need[b] && column_[b] >= 0) plan.push_back(static_cast<int>(b));
+  for (int b : rigid_)
+    if (need[b]) plan.push_back(b);
+  return plan;
+}
+
+void ShellMeter::reference_bones(std::size_t frame, const std::vector<int>& plan,
+                                 WorldPose& out) const {
+  if (out.position.size() < bones_) out.position.resize(bones_);
+  if (out.rotation.size() < bones_) out.rotation.resize(bones_);
+  const Vec3* pos = ref_pos_.data() + frame * stored_;
+  const Quat* rot = ref_rot_.data() + frame * stored_;
+  for (int b : plan) {
+    if (const int c = column_[b]; c >= 0) {
+      out.position[b] = pos[c];
+      out.rotation[b] = rot[c];
+    } else {
+      const int p = model_.bones[b].parent;
+      rigid_pose(out.rotation[p], out.position[p], offset_[b], out.rotation[b], out.position[b]);
+    }
+  }
+}
+
 ShellMeter::~ShellMeter() = default;
 
 void ShellMeter::measure(const formats::VmdMotion& candidate,

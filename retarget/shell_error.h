@@ -70,6 +70,14 @@ class ShellMeter {
   // The reference's model-space pose of every bone at a frame, as MmdEvaluator gave it (bit for
   // bit). `out` is resized to the bone count (no allocation once it is).
   void reference_pose(std::size_t frame, WorldPose& out) const;
+  // The bones reference_bones places so that those of `wanted` hold their reference poses: the
+  // wanted ones and, for a rigid one, its rigid ancestors up to a stored bone; the stored ones
+  // first, then the rigid ones parents first.
+  std::vector<int> pose_plan(const std::vector<int>& wanted) const;
+  // reference_pose for the bones of a plan (pose_plan) only, bit for bit the same; the other bones
+  // of `out` are left as they are (it is resized to the bone count when smaller). The key
+  // reduction places a track's representative points from the few bones they need.
+  void reference_bones(std::size_t frame, const std::vector<int>& plan, WorldPose& out) const;
   // How many bones are rebuilt from their parents rather than stored (see rigid_ below).
   std::size_t rigid_bones() const { return rigid_.size(); }
   // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone in a pose.
