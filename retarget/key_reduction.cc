@@ -1475,11 +1475,15 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
     std::vector<Vec3>().swap(release->translation);
   }
   // The dense motion as played: the reference of every measurement, and where the bones are.
-  // (Held by pointer: it goes, with the reducers, before the VMD's keys are written.)
-  auto owned_meter = std::make_unique<const ShellMeter>(model, reference, frames, workers);
+  // (Held by pointer: it goes, with the reducers, before the VMD's keys are written.) Its keys
+  // go once its player holds them, before the poses are played (the 5-minute dance's: 25 MB).
+  std::unique_ptr<const ShellMeter> owned_meter;
+  {
+    const VmdPlayer played(reference, model);
+    std::vector<formats::BoneKey>().swap(reference.bones);
+    owned_meter = std::make_unique<const ShellMeter>(model, played, frames, workers);
+  }
   const ShellMeter& meter = *owned_meter;
-  // Played once: the meter holds its poses, the keys are no longer needed.
-  std::vector<formats::BoneKey>().swap(reference.bones);
   const int most_points = plan_points(tracks, model, meter);
   // Which keyed bones move each bone.
   std::vector<std::vector<int>> movers(model.bones.size());

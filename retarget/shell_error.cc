@@ -57,12 +57,15 @@ void ShellMeter::for_frames(const std::vector<std::uint8_t>* which, Fn&& fn) con
 
 ShellMeter::ShellMeter(const MmdSkeleton& model, const formats::VmdMotion& reference,
                        std::size_t frames, std::size_t workers)
+    : ShellMeter(model, VmdPlayer(reference, model), frames, workers) {}
+
+ShellMeter::ShellMeter(const MmdSkeleton& model, const VmdPlayer& player, std::size_t frames,
+                       std::size_t workers)
     : model_(model), frames_(frames), bones_(model.bones.size()) {
   dist_.resize(bones_);
   for (std::size_t b = 0; b < bones_; ++b) dist_[b] = shell_distance(model, static_cast<int>(b));
   for (std::size_t w = 0; w < std::max<std::size_t>(1, workers); ++w)
     scratch_.push_back(std::make_unique<Scratch>(model));
-  const VmdPlayer player(reference, model);
   // The candidates for rigid: what the evaluator leaves at identity and rest offset.
   const int n = static_cast<int>(bones_);
   std::vector<std::uint8_t> in_ik(bones_, 0);

@@ -52,6 +52,10 @@ class ShellMeter {
  public:
   ShellMeter(const MmdSkeleton& model, const formats::VmdMotion& reference, std::size_t frames,
              std::size_t workers);
+  // The same with the reference's player given (its keys need not be held: the key reduction
+  // frees the dense VMD's, 25 MB of the 5-minute dance, before its poses are played).
+  ShellMeter(const MmdSkeleton& model, const VmdPlayer& reference, std::size_t frames,
+             std::size_t workers);
   ~ShellMeter();
   ShellMeter(const ShellMeter&) = delete;
   ShellMeter& operator=(const ShellMeter&) = delete;
