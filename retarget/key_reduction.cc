@@ -137,7 +137,7 @@ struct Track {
   double shell = 1;                         // its own shell distance (lower bounds)
   double relax = 1;                         // budget multiplier (IK links, see reduce_keys)
   std::array<bool, 4> moves{};              // X, Y, Z, R vary at all
-  std::vector<double> scale;                // per frame: budget multiplier (starts at 1)
+  std::vector<double> scale;                // per frame: budget multiplier (empty: all 1, uncut)
   std::vector<std::uint8_t> mandatory;      // per frame
   std::vector<std::uint8_t> pinned;         // per frame: a key that keeps the dense values
   bool optimize = true;                     // key values fitted (not for IK links under IK)
@@ -420,7 +420,8 @@ class Reducer {
  public:
   // The bookkeeping budget (units) of a frame of the track.
   double budget(const Track& t, int f) const {
-    return kFirstBudget * tolerance_ * t.relax * t.scale[f] * (t.optimize ? kDecideSlack : 1.0);
+    const double scale = t.scale.empty() ? 1.0 : t.scale[f];
+    return kFirstBudget * tolerance_ * t.relax * scale * (t.optimize ? kDecideSlack : 1.0);
   }
 
  private:
@@ -904,7 +905,10 @@ struct Compensation {
   std::vector<double> inherit;                   // per track: the ratio it inherits from its parent, 0 none
   std::vector<std::vector<std::size_t>> depths;  // track indices per depth
   std::vector<std::vector<Quat>> error;          // per parent track, per frame
-  std::vector<std::vector<Quat>> played;         // per parent track, per frame: its keys as played
+  // Per parent track, per frame: its keys as played; held only for a parent a child inherits
+  // from (keeps_played), the others' go once their errors are taken (2.5 MB of the 5-minute dance).
+  std::vector<std::vector<Quat>> played;
+  std::vector<std::uint8_t> keeps_played;        // per track
   std::vector<std::vector<Quat>> dense;          // per child track, per frame
 };
 
@@ -972,6 +976,9 @@ Compensation plan_compensation(const MmdSkeleton& model, const std::vector<int>&
     if (c.depths.size() <= d) c.depths.resize(d + 1);
     c.depths[d].push_back(k);
   }
+  c.keeps_played.assign(keyed.size(), 0);
+  for (std::size_t k = 0; k < keyed.size(); ++k)
+    if (c.inherit[k] != 0) c.keeps_played[c.parent[k]] = 1;
   c.error.resize(keyed.size());
   c.played.resize(keyed.size());
   c.dense.resize(keyed.size());
@@ -1033,7 +1040,7 @@ void store_error(Compensation& c, const std::vector<Track>& tracks, std::size_t 
       e[f] = (p.conjugate() * e[f] * p).normalized();
     }
   c.error[k] = std::move(e);
-  c.played[k] = std::move(played);
+  if (c.keeps_played[k]) c.played[k] = std::move(played);
 }
 
 // Track k's target on the frames where `frame_changed` (all when null): E_parent * dense, for a
@@ -1102,7 +1109,7 @@ void build_track(Track& t, int bone, const Displaced& displaced, bool link,
     t.relax = kLinkRelax;
     t.optimize = false;  // its keys are where the IK starts from, not a pose to fit
   }
-  t.scale.assign(frames, 1.0);
+  t.scale.clear();  // all 1 until a span's budget is cut (apply_blame)
   const bool dense_bone = std::find(in.options.dense_bones.begin(), in.options.dense_bones.end(),
                                     static_cast<int>(b)) != in.options.dense_bones.end();
   t.mandatory.assign(frames, in.reduce && !dense_bone ? 0 : 1);
@@ -1267,6 +1274,7 @@ std::vector<std::vector<std::uint8_t>> apply_blame(const Blame& b, std::vector<T
       double m = 1.0;
       for (int i = a + 1; i < f; ++i) m = std::min(m, b.cut[k][i]);
       if (m < 1.0) {
+        if (t.scale.empty()) t.scale.assign(frames, 1.0);
         for (int i = a + 1; i < f; ++i) t.scale[i] *= m;
         spans.push_back(f);
       }
