@@ -329,22 +329,19 @@ Scored refine_from(const Problem& pr, int x1, int x2, bool thorough, std::vector
 }  // namespace
 
 // Per span length L: u and the basis at s_i = i / L for every lattice pair, and the data-free sums.
-struct BezierFitter::Lattice {
+struct BezierLattice {
   std::size_t samples = 0;
   std::vector<Basis> basis;                 // kPairs x samples
   std::vector<std::array<double, 6>> sums;  // per pair: A11 A12 A22 S13 S23 S33
   std::vector<double> u;                    // kPairs x samples (warm starts for the refinement)
 };
 
-BezierFitter::BezierFitter() = default;
-BezierFitter::~BezierFitter() = default;
+namespace {
 
-const BezierFitter::Lattice& BezierFitter::lattice(std::size_t span_frames) {
-  if (lattices_.size() <= span_frames) lattices_.resize(span_frames + 1);
-  auto& slot = lattices_[span_frames];
-  if (slot) return *slot;
-  slot = std::make_unique<Lattice>();
-  Lattice& l = *slot;
+// The table of spans of L = span_frames frames.
+std::unique_ptr<BezierLattice> build_lattice(std::size_t span_frames) {
+  auto out = std::make_unique<BezierLattice>();
+  BezierLattice& l = *out;
   l.samples = span_frames - 1;
   l.basis.resize(kPairs * l.samples);
   l.u.resize(kPairs * l.samples);
@@ -370,8 +367,31 @@ const BezierFitter::Lattice& BezierFitter::lattice(std::size_t span_frames) {
       l.sums[pair] = sum;
     }
   }
-  return l;
+  return out;
 }
+
+}  // namespace
+
+BezierLattices::BezierLattices()
+    : slots_(std::make_unique<std::atomic<const BezierLattice*>[]>(kMaxCachedSpan + 1)) {
+  for (std::size_t i = 0; i <= kMaxCachedSpan; ++i) slots_[i].store(nullptr, std::memory_order_relaxed);
+}
+BezierLattices::~BezierLattices() = default;
+
+const BezierLattice& BezierLattices::get(std::size_t span_frames) {
+  std::atomic<const BezierLattice*>& slot = slots_[span_frames];
+  if (const BezierLattice* l = slot.load(std::memory_order_acquire)) return *l;
+  const std::lock_guard<std::mutex> lock(building_);
+  if (const BezierLattice* l = slot.load(std::memory_order_relaxed)) return *l;
+  owned_.push_back(build_lattice(span_frames));
+  slot.store(owned_.back().get(), std::memory_order_release);
+  return *owned_.back();
+}
+
+BezierFitter::BezierFitter()
+    : own_(std::make_unique<BezierLattices>()), lattices_(own_.get()) {}
+BezierFitter::BezierFitter(BezierLattices& shared) : lattices_(&shared) {}
+BezierFitter::~BezierFitter() = default;
 
 namespace {
 
@@ -470,7 +490,7 @@ BezierFit BezierFitter::fit_span(std::span<const double> raw_progress, FitEffort
     }
     return f;
   }
-  const Lattice& l = lattice(frames);
+  const BezierLattice& l = lattices_->get(frames);
   double sp1 = 0;
   for (double p : progress) sp1 += p * p;
   std::array<double, kPairs> coarse;

@@ -26,8 +26,10 @@
 // difference in w is about |dw/ds| x 1e-7, negligible unless the curve is nearly vertical there.
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <memory>
+#include <mutex>
 #include <span>
 #include <vector>
 
@@ -47,7 +49,28 @@ struct BezierFit {
 // curves within 1e-3 of each other, need the wider start to find the exact answer).
 enum class FitEffort { kCoarse, kRefined, kThorough };
 
-// Reusable fitter: keeps the coarse lattice's tables per span length. Not thread-safe.
+// The coarse lattice's tables per span length (they depend on it alone), built on first use.
+// Several fitters may share one, on several threads: a table is built once under a lock and
+// read without one. The key reduction shares one between its workers' fitters (3.2 MB each for
+// the 5-minute dance, spans up to 49 frames).
+struct BezierLattice;
+class BezierLattices {
+ public:
+  BezierLattices();
+  ~BezierLattices();
+  BezierLattices(const BezierLattices&) = delete;
+  BezierLattices& operator=(const BezierLattices&) = delete;
+  // The table of spans of `span_frames` frames (at most kMaxCachedSpan, bezier_fit.cc).
+  const BezierLattice& get(std::size_t span_frames);
+
+ private:
+  std::unique_ptr<std::atomic<const BezierLattice*>[]> slots_;  // by span length
+  std::mutex building_;
+  std::vector<std::unique_ptr<BezierLattice>> owned_;
+};
+
+// Reusable fitter: keeps the coarse lattice's tables per span length (its own, or shared).
+// Not thread-safe (but fitters sharing their tables may run on different threads).
 // The fitter's work space, kept between fits so that a fit allocates nothing. Held by the
 // fitter, not thread_local: MinGW-w64 runs thread_local destructors after it has freed the
 // thread's storage, which crashed the Windows build at the end of every worker thread.
@@ -58,6 +81,7 @@ struct FitScratch {
 class BezierFitter {
  public:
   BezierFitter();
+  explicit BezierFitter(BezierLattices& shared);  // `shared` outlives the fitter
   ~BezierFitter();
   BezierFitter(const BezierFitter&) = delete;
   BezierFitter& operator=(const BezierFitter&) = delete;
@@ -72,9 +96,8 @@ class BezierFitter {
                 FitEffort effort = FitEffort::kThorough);
 
  private:
-  struct Lattice;
-  const Lattice& lattice(std::size_t span_frames);
-  std::vector<std::unique_ptr<Lattice>> lattices_;  // by span length
+  std::unique_ptr<BezierLattices> own_;  // without shared tables
+  BezierLattices* lattices_;
   FitScratch scratch_;
 };
 

@@ -237,8 +237,10 @@ struct SpanCheck {
 
 class Reducer {
  public:
-  Reducer(std::vector<int> levels, double tolerance, PointCache points)
-      : levels_(std::move(levels)), tolerance_(tolerance), points_(std::move(points)) {
+  // `lattices`: the fitter's tables, shared between the workers' reducers (outlives this).
+  Reducer(std::vector<int> levels, double tolerance, PointCache points, BezierLattices& lattices)
+      : levels_(std::move(levels)), tolerance_(tolerance), points_(std::move(points)),
+        fitter_(lattices) {
     for (int f = 0; f < static_cast<int>(levels_.size()); ++f) {
       if (levels_[f] >= 0 && levels_[f] <= 2) quarter_.push_back(f);
       if (levels_[f] >= 0 && levels_[f] <= 3) eighth_.push_back(f);
@@ -1498,10 +1500,12 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   for (std::size_t k = 0; k < tracks.size(); ++k)
     for (int j : moved[tracks[k].bone]) movers[j].push_back(static_cast<int>(k));
 
+  auto lattices = std::make_unique<BezierLattices>();  // one set for every worker's fitter
   std::vector<std::unique_ptr<Reducer>> reducers;
   for (std::size_t w = 0; w < workers; ++w)
     reducers.push_back(std::make_unique<Reducer>(levels, reduce ? tolerance : 1.0,
-                                                 PointCache(model, meter, frames, most_points)));
+                                                 PointCache(model, meter, frames, most_points),
+                                                 *lattices));
   reduce_by_depth(comp, tracks, reducers, workers);
 
   std::vector<float> errors;
@@ -1551,6 +1555,7 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   // Measured: the reference's poses (23 MB for the 5-minute dance), the errors (4 MB), the
   // reducers' points and lattices go before the VMD is written.
   reducers.clear();
+  lattices.reset();
   owned_meter.reset();
   std::vector<float>().swap(errors);
   // The VMD of the last round, sized to its keys (71,571 for the 5-minute dance, 8 MB).
