@@ -10,10 +10,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -152,6 +154,41 @@ TEST(bezier_fit, recovers_on_a_long_span) {
   EXPECT_NEAR(fit.curve.y1, c.y1, 2);
   EXPECT_NEAR(fit.curve.x2, c.x2, 2);
   EXPECT_NEAR(fit.curve.y2, c.y2, 2);
+}
+
+// Fitters sharing their lattice tables (BezierLattices), on two threads that build them at once
+// (the span lengths in opposite orders), fit as a fitter with its own tables does, bit for bit.
+TEST(bezier_fit, shared_tables_fit_as_own_tables) {
+  const f::Bezier curves[] = {{40, 0, 87, 127}, {10, 60, 60, 127}, {100, 20, 30, 110},
+                              {30, 90, 110, 40}};
+  std::vector<std::vector<double>> spans;
+  for (int frames = 3; frames <= 60; ++frames)
+    for (const f::Bezier& c : curves) {
+      std::vector<double> p;
+      for (int i = 1; i < frames; ++i) p.push_back(bezier_weight(c, static_cast<double>(i) / frames));
+      spans.push_back(std::move(p));
+    }
+  std::vector<BezierFit> own(spans.size());
+  {
+    BezierFitter fitter;
+    for (std::size_t i = 0; i < spans.size(); ++i) own[i] = fitter.fit_span(spans[i], FitEffort::kRefined);
+  }
+  BezierLattices shared;
+  std::vector<BezierFit> up(spans.size()), down(spans.size());
+  std::thread other([&] {
+    BezierFitter fitter(shared);
+    for (std::size_t i = spans.size(); i-- > 0;) down[i] = fitter.fit_span(spans[i], FitEffort::kRefined);
+  });
+  {
+    BezierFitter fitter(shared);
+    for (std::size_t i = 0; i < spans.size(); ++i) up[i] = fitter.fit_span(spans[i], FitEffort::kRefined);
+  }
+  other.join();
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < spans.size(); ++i)
+    for (const BezierFit* b : {&up[i], &down[i]})
+      differ += !(b->curve == own[i].curve) || std::memcmp(&b->sse, &own[i].sse, sizeof(double)) != 0;
+  EXPECT_EQ(differ, 0u);
 }
 
 // A straight line is answered with MMD's default straight line, exactly.
@@ -331,6 +368,51 @@ TEST(shell_error, rigid_bones_are_rebuilt_bit_for_bit) {
   meter.measure(vmd.value(), nullptr, errors);
   ASSERT_EQ(errors.size(), frames * s.bones.size());
   EXPECT_EQ(*std::max_element(errors.begin(), errors.end()), 0.0f);
+}
+
+// reference_bones places the bones of a plan (pose_plan) as reference_pose places them, bit for
+// bit, from those few: a finger tip's pose needs its unkeyed (rigid) hand and finger bones
+// rebuilt from the nearest stored one, and nothing else of the pose is touched (it stays NaN).
+TEST(shell_error, a_plan_places_its_bones_as_the_whole_pose_does) {
+  ODORU_REAL_FILE(pmx, "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
+  const MmdSkeleton s = test::load_model(pmx.filename().string());
+  const auto bytes = odoru::test::slurp(odoru::test::source_dir() / "samples" / "dance.vmd");
+  f::Warnings w;
+  auto vmd = f::read_vmd(bytes, w);
+  ASSERT_TRUE(vmd.ok());
+  const std::size_t frames = 145;
+  const detail::ShellMeter meter(s, vmd.value(), frames, 2);
+  const int tip = s.find("左人指３"), head = s.find("頭");
+  ASSERT_GE(tip, 0);
+  ASSERT_GE(head, 0);
+  const std::vector<int> plan = meter.pose_plan({tip, head, -1});
+  // The tip, its finger and the hand it hangs from (unkeyed in the dance) at least; far fewer
+  // than the model's bones.
+  EXPECT_GE(plan.size(), 4u);
+  EXPECT_LT(plan.size(), s.bones.size() / 4);
+  EXPECT_EQ(std::count(plan.begin(), plan.end(), tip), 1);
+  EXPECT_EQ(std::count(plan.begin(), plan.end(), head), 1);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::size_t differ = 0, touched = 0;
+  WorldPose whole, part;
+  for (std::size_t fr = 0; fr < frames; ++fr) {
+    meter.reference_pose(fr, whole);
+    part.position.assign(s.bones.size(), Vec3::Constant(nan));
+    part.rotation.assign(s.bones.size(), Quat(nan, nan, nan, nan));
+    meter.reference_bones(fr, plan, part);
+    for (std::size_t b = 0; b < s.bones.size(); ++b) {
+      const bool in_plan = std::find(plan.begin(), plan.end(), static_cast<int>(b)) != plan.end();
+      if (!in_plan) {
+        touched += !std::isnan(part.position[b].x()) || !std::isnan(part.rotation[b].w());
+        continue;
+      }
+      differ += std::memcmp(whole.position[b].data(), part.position[b].data(), 3 * sizeof(double)) != 0;
+      differ += std::memcmp(whole.rotation[b].coeffs().data(), part.rotation[b].coeffs().data(),
+                            4 * sizeof(double)) != 0;
+    }
+  }
+  EXPECT_EQ(differ, 0u);
+  EXPECT_EQ(touched, 0u);
 }
 
 // summarize's p99 (counting the errors' bit patterns) is the value a sorted copy has at rank
