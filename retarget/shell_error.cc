@@ -63,7 +63,11 @@ ShellMeter::ShellMeter(const MmdSkeleton& model, const VmdPlayer& player, std::s
                        std::size_t workers)
     : model_(model), frames_(frames), bones_(model.bones.size()) {
   dist_.resize(bones_);
-  for (std::size_t b = 0; b < bones_; ++b) dist_[b] = shell_distance(model, static_cast<int>(b));
+  parent_.resize(bones_);
+  for (std::size_t b = 0; b < bones_; ++b) {
+    dist_[b] = shell_distance(model, static_cast<int>(b));
+    parent_[b] = model.bones[b].parent;
+  }
   for (std::size_t w = 0; w < std::max<std::size_t>(1, workers); ++w)
     scratch_.push_back(std::make_unique<Scratch>(model));
   // The candidates for rigid: what the evaluator leaves at identity and rest offset.
@@ -116,7 +120,7 @@ bool ShellMeter::play_reference(const VmdPlayer& player, std::vector<std::uint8_
       ref_rot_[f * stored_ + column_[b]] = s.pose.rotation[b];
     }
     for (int b : rigid_) {
-      const int p = model_.bones[b].parent;
+      const int p = parent_[b];
       Quat rot;
       Vec3 pos;
       rigid_pose(s.pose.rotation[p], s.pose.position[p], offset_[b], rot, pos);
@@ -144,7 +148,7 @@ void ShellMeter::reference_pose(std::size_t frame, WorldPose& out) const {
     out.rotation[b] = rot[column_[b]];
   }
   for (int b : rigid_) {
-    const int p = model_.bones[b].parent;
+    const int p = parent_[b];
     rigid_pose(out.rotation[p], out.position[p], offset_[b], out.rotation[b], out.position[b]);
   }
 }
@@ -155,7 +159,7 @@ std::vector<int> ShellMeter::pose_plan(const std::vector<int>& wanted) const {
     if (b < 0 || b >= static_cast<int>(bones_)) continue;
     need[b] = 1;
     // A rigid bone is rebuilt from its parent (a rigid bone's parent is a bone of the model).
-    for (int j = b; column_[j] < 0; j = model_.bones[j].parent) need[model_.bones[j].parent] = 1;
+    for (int j = b; column_[j] < 0; j = parent_[j]) need[parent_[j]] = 1;
   }
   std::vector<int> plan;
   for (std::size_t b = 0; b < bones_; ++b)
@@ -176,7 +180,7 @@ void ShellMeter::reference_bones(std::size_t frame, const std::vector<int>& plan
       out.position[b] = pos[c];
       out.rotation[b] = rot[c];
     } else {
-      const int p = model_.bones[b].parent;
+      const int p = parent_[b];
       rigid_pose(out.rotation[p], out.position[p], offset_[b], out.rotation[b], out.position[b]);
     }
   }

@@ -110,6 +110,7 @@ class ShellMeter {
   // stored: on hatsune_miku 76 of its 122 bones, 37 MB of the 5-minute dance's 60 MB reference
   // (perfume_x9.bvh, 8775 frames x 56 bytes a bone).
   std::vector<int> rigid_;
+  std::vector<int> parent_;     // per bone: its parent (the model's, held compact for the rigid loops)
   std::vector<Vec3> offset_;    // per bone: rest - parent rest, units
   std::vector<int> column_;     // per bone: its column in ref_pos_ / ref_rot_, -1 for rigid
   std::size_t stored_ = 0;      // bones stored per frame
