@@ -182,9 +182,10 @@ formats::VmdMotion reduce_keys(const RetargetResult& dense, const MmdSkeleton& m
 
 // The same, given the dense VMD itself: `dense_vmd` must be `sections` with the bone keys
 // to_vmd(dense, model) followed by options.fixed_keys (what the converter writes with --keys
-// dense). It is taken as the reference as it is, not built again (a 5-minute dance's is 25 MB),
-// and dense.track's poses (rotation, translation) are freed once read: frames, bones and keyed
-// stay (the 5-minute dance's poses are 13 MB, its 26 keyed bones).
+// dense). It is taken as the reference as it is, not built again (a 5-minute dance's is 25 MB;
+// its bone keys are freed once the shell check's player holds them), and dense.track's poses
+// (rotation, translation) are freed once read: frames, bones and keyed stay (the 5-minute
+// dance's poses are 13 MB, its 26 keyed bones).
 formats::VmdMotion reduce_dense_vmd(RetargetResult& dense, const MmdSkeleton& model,
                                     const ReductionOptions& options, ReductionReport& report,
                                     formats::VmdMotion&& dense_vmd);
