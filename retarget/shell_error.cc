@@ -57,12 +57,19 @@ void ShellMeter::for_frames(const std::vector<std::uint8_t>* which, Fn&& fn) con
 
 ShellMeter::ShellMeter(const MmdSkeleton& model, const formats::VmdMotion& reference,
                        std::size_t frames, std::size_t workers)
+    : ShellMeter(model, VmdPlayer(reference, model), frames, workers) {}
+
+ShellMeter::ShellMeter(const MmdSkeleton& model, const VmdPlayer& player, std::size_t frames,
+                       std::size_t workers)
     : model_(model), frames_(frames), bones_(model.bones.size()) {
   dist_.resize(bones_);
-  for (std::size_t b = 0; b < bones_; ++b) dist_[b] = shell_distance(model, static_cast<int>(b));
+  parent_.resize(bones_);
+  for (std::size_t b = 0; b < bones_; ++b) {
+    dist_[b] = shell_distance(model, static_cast<int>(b));
+    parent_[b] = model.bones[b].parent;
+  }
   for (std::size_t w = 0; w < std::max<std::size_t>(1, workers); ++w)
     scratch_.push_back(std::make_unique<Scratch>(model));
-  const VmdPlayer player(reference, model);
   // The candidates for rigid: what the evaluator leaves at identity and rest offset.
   const int n = static_cast<int>(bones_);
   std::vector<std::uint8_t> in_ik(bones_, 0);
@@ -113,7 +120,7 @@ bool ShellMeter::play_reference(const VmdPlayer& player, std::vector<std::uint8_
       ref_rot_[f * stored_ + column_[b]] = s.pose.rotation[b];
     }
     for (int b : rigid_) {
-      const int p = model_.bones[b].parent;
+      const int p = parent_[b];
       Quat rot;
       Vec3 pos;
       rigid_pose(s.pose.rotation[p], s.pose.position[p], offset_[b], rot, pos);
@@ -141,8 +148,41 @@ void ShellMeter::reference_pose(std::size_t frame, WorldPose& out) const {
     out.rotation[b] = rot[column_[b]];
   }
   for (int b : rigid_) {
-    const int p = model_.bones[b].parent;
+    const int p = parent_[b];
     rigid_pose(out.rotation[p], out.position[p], offset_[b], out.rotation[b], out.position[b]);
+  }
+}
+
+std::vector<int> ShellMeter::pose_plan(const std::vector<int>& wanted) const {
+  std::vector<std::uint8_t> need(bones_, 0);
+  for (int b : wanted) {
+    if (b < 0 || b >= static_cast<int>(bones_)) continue;
+    need[b] = 1;
+    // A rigid bone is rebuilt from its parent (a rigid bone's parent is a bone of the model).
+    for (int j = b; column_[j] < 0; j = parent_[j]) need[parent_[j]] = 1;
+  }
+  std::vector<int> plan;
+  for (std::size_t b = 0; b < bones_; ++b)
+    if (need[b] && column_[b] >= 0) plan.push_back(static_cast<int>(b));
+  for (int b : rigid_)
+    if (need[b]) plan.push_back(b);
+  return plan;
+}
+
+void ShellMeter::reference_bones(std::size_t frame, const std::vector<int>& plan,
+                                 WorldPose& out) const {
+  if (out.position.size() < bones_) out.position.resize(bones_);
+  if (out.rotation.size() < bones_) out.rotation.resize(bones_);
+  const Vec3* pos = ref_pos_.data() + frame * stored_;
+  const Quat* rot = ref_rot_.data() + frame * stored_;
+  for (int b : plan) {
+    if (const int c = column_[b]; c >= 0) {
+      out.position[b] = pos[c];
+      out.rotation[b] = rot[c];
+    } else {
+      const int p = parent_[b];
+      rigid_pose(out.rotation[p], out.position[p], offset_[b], out.rotation[b], out.position[b]);
+    }
   }
 }
 

@@ -52,6 +52,10 @@ class ShellMeter {
  public:
   ShellMeter(const MmdSkeleton& model, const formats::VmdMotion& reference, std::size_t frames,
              std::size_t workers);
+  // The same with the reference's player given (its keys need not be held: the key reduction
+  // frees the dense VMD's, 25 MB of the 5-minute dance, before its poses are played).
+  ShellMeter(const MmdSkeleton& model, const VmdPlayer& reference, std::size_t frames,
+             std::size_t workers);
   ~ShellMeter();
   ShellMeter(const ShellMeter&) = delete;
   ShellMeter& operator=(const ShellMeter&) = delete;
@@ -70,6 +74,14 @@ class ShellMeter {
   // The reference's model-space pose of every bone at a frame, as MmdEvaluator gave it (bit for
   // bit). `out` is resized to the bone count (no allocation once it is).
   void reference_pose(std::size_t frame, WorldPose& out) const;
+  // The bones reference_bones places so that those of `wanted` hold their reference poses: the
+  // wanted ones and, for a rigid one, its rigid ancestors up to a stored bone; the stored ones
+  // first, then the rigid ones parents first.
+  std::vector<int> pose_plan(const std::vector<int>& wanted) const;
+  // reference_pose for the bones of a plan (pose_plan) only, bit for bit the same; the other bones
+  // of `out` are left as they are (it is resized to the bone count when smaller). The key
+  // reduction places a track's representative points from the few bones they need.
+  void reference_bones(std::size_t frame, const std::vector<int>& plan, WorldPose& out) const;
   // How many bones are rebuilt from their parents rather than stored (see rigid_ below).
   std::size_t rigid_bones() const { return rigid_.size(); }
   // Shell point k (0..5: -x, +x, -y, +y, -z, +z at the shell distance) of a bone in a pose.
@@ -98,6 +110,7 @@ class ShellMeter {
   // stored: on hatsune_miku 76 of its 122 bones, 37 MB of the 5-minute dance's 60 MB reference
   // (perfume_x9.bvh, 8775 frames x 56 bytes a bone).
   std::vector<int> rigid_;
+  std::vector<int> parent_;     // per bone: its parent (the model's, held compact for the rigid loops)
   std::vector<Vec3> offset_;    // per bone: rest - parent rest, units
   std::vector<int> column_;     // per bone: its column in ref_pos_ / ref_rot_, -1 for rigid
   std::size_t stored_ = 0;      // bones stored per frame
