@@ -134,26 +134,40 @@ double best_hinge_angle(const Vec3& u2, const Vec3& want) {
   return score(kKneeMax) >= score(-kPi) ? kKneeMax : -kPi;
 }
 
+// The turn about the source's thigh direction `a` (radians, in (-pi, pi]) that takes the
+// thigh's own twist (the source thigh's rotation, `source_twist`) to the one putting the knee's
+// hinge plane on the source's bend plane (thigh a, shin b), and how much that plane is worth
+// trusting at this frame alone: 0 up to a 1-degree bend, 1 from 6 degrees (on a straighter leg
+// the plane is noise).
+struct KneeTwist {
+  double angle = 0;   // radians about a
+  double weight = 0;  // 0..1
+};
+KneeTwist bend_plane_twist(const Leg& leg, const Vec3& a, const Vec3& b, const Quat& source_twist) {
+  const double want_bend = std::atan2(a.cross(b).norm(), a.dot(b));  // radians
+  const double wgt = std::clamp((want_bend - 0.0175) / 0.0875, 0.0, 1.0);
+  if (wgt <= 0) return {};
+  const Quat own = swing_to(source_twist, leg.u1, a);
+  const double theta = hinge_angle(leg.u1, leg.u2, a.dot(b));
+  const Vec3 v2 = Quat(Eigen::AngleAxisd(theta, Vec3::UnitX())) * leg.u2;
+  const Quat turn = (frame_align(leg.u1, v2, a, b) * own.conjugate()).normalized();  // about a
+  return {2 * std::atan2(turn.vec().dot(a), turn.w()), wgt};
+}
+
 // Thigh and shin of the model along the source's thigh and shin (unit a, b), with the knee a
 // pure hinge about X (the only knee MMD's IK keeps):
-// 1. the thigh along a, its twist putting the knee's hinge plane on the source's bend plane
-//    where the source's knee is bent (blended in from 1 to 6 degrees; on a straighter leg that
-//    plane is noise) and taken from the source thigh's own rotation below that;
+// 1. the thigh along a, its twist the source thigh's own turned by `twist` (radians about a:
+//    plan_knee_twist's, which puts the knee's hinge plane on the source's bend plane where the
+//    source's knee is bent);
 // 2. the knee angle that brings the shin closest to b (exact when the model can make the
 //    source's bend; MMD stops the knee at -0.5 degrees, and real models' rest knees are kinked,
 //    so a straight or hyper-extended source leg is out of reach);
 // 3. the whole leg swung so its hip->ankle line is l1 a + l2 b, the source's directions on the
 //    model's lengths: that changes nothing when step 2 was exact and otherwise shares what is
 //    left between thigh and shin instead of leaving it all on the shin.
-LegPose solve_leg(const Leg& leg, const Vec3& a, const Vec3& b, const Quat& source_twist) {
+LegPose solve_leg(const Leg& leg, const Vec3& a, const Vec3& b, const Quat& source_twist, double twist) {
   Quat thigh = swing_to(source_twist, leg.u1, a);
-  const double want_bend = std::atan2(a.cross(b).norm(), a.dot(b));  // radians
-  const double wgt = std::clamp((want_bend - 0.0175) / 0.0875, 0.0, 1.0);
-  if (wgt > 0) {
-    const double theta = hinge_angle(leg.u1, leg.u2, a.dot(b));
-    const Vec3 v2 = Quat(Eigen::AngleAxisd(theta, Vec3::UnitX())) * leg.u2;
-    thigh = thigh.slerp(wgt, frame_align(leg.u1, v2, a, b)).normalized();
-  }
+  if (twist != 0) thigh = (Quat(Eigen::AngleAxisd(twist, a)) * thigh).normalized();
   const double theta = best_hinge_angle(leg.u2, thigh.conjugate() * b);
   const Quat knee_local(Eigen::AngleAxisd(theta, Vec3::UnitX()));
   const Vec3 reach_model = leg.thigh_length * leg.u1 + leg.shin_length * (knee_local * leg.u2);
@@ -1014,6 +1028,7 @@ struct Plan {
   std::vector<int> order;               // model bones, parents first
   std::vector<int> ik_bones;            // model bones with an IK chain (keyed on their targets)
   IkAncestry ancestry;                  // the bones whose effective rotations key_ik_bones reads
+  std::vector<double> knee_twist;       // frames x legs: solve_leg's thigh twist (plan_knee_twist)
 };
 
 // The model bones the solve writes: the mapped ones, the root mover and グルーブ.
@@ -1024,6 +1039,61 @@ std::vector<std::uint8_t> mapped_bones(const Plan& p, std::size_t nb) {
   for (const Leg& l : p.legs) is_mapped[l.thigh] = is_mapped[l.knee] = 1;
   if (p.hips.t_hips >= 0 && p.hips.s_hips >= 0) is_mapped[p.hips.t_hips] = 1;
   return is_mapped;
+}
+
+// ---- Stage 4 (before the solve): each knee's hinge plane over the take ----
+// The thigh twist solve_leg gives each leg, per frame x leg (radians about the source's thigh
+// direction, from the source thigh's own twist): bend_plane_twist's where the frame's own bend
+// makes its plane trustworthy (weight 1, from 6 degrees), and elsewhere, by how little the
+// frame trusts its own, what the frames around it agree on (the mean over a Gaussian window,
+// sigma kTwistSigma, of their unit twist vectors, each weighted by its trust), the resulting
+// vector's angle scaled by its length. With the frame's own weight alone the thigh turned as
+// fast as the knee bent: Perfume's nearly straight legs bend up to 17 degrees backwards for
+// seconds, the hinge plane then turned half round, and entering or leaving such a stretch (bends
+// of 1 to 6 degrees) the thigh turned some 30 degrees per degree of bend, leaving the hinge
+// plane up to 125 degrees off the source's bend plane (legs 1.9 degrees off in follow mode on
+// the default skeleton, where the hinge allows 0.9). The surrounding frames count only as far
+// as their plane agrees with the frame's own (the cosine between them, none past 90 degrees),
+// the more so the more the frame trusts its own: a brief backward bend inside a stride (Xia's
+// at each heel strike, 3 to 5 frames) keeps its own plane rather than the stride's.
+constexpr double kTwistSigma = 0.2;  // seconds
+std::vector<double> plan_knee_twist(const SourceWorld& sw, const std::vector<Leg>& legs, double fps) {
+  const std::size_t frames = sw.frames.size(), nl = legs.size();
+  std::vector<KneeTwist> own(frames * nl);
+  for (std::size_t f = 0; f < frames; ++f) {
+    const WorldFrame& w = sw.frames[f];
+    for (std::size_t i = 0; i < nl; ++i) {
+      const Leg& leg = legs[i];
+      const Quat source_twist = (w.rotation[leg.s_thigh] * sw.rest_inverse[leg.s_thigh] * leg.align_thigh).normalized();
+      own[f * nl + i] = bend_plane_twist(leg, (w.position[leg.s_knee] - w.position[leg.s_thigh]).normalized(),
+                                         (w.position[leg.s_ankle] - w.position[leg.s_knee]).normalized(), source_twist);
+    }
+  }
+  const double sigma = kTwistSigma * fps;  // frames
+  const auto r = static_cast<std::ptrdiff_t>(std::ceil(3 * sigma));
+  const auto n = static_cast<std::ptrdiff_t>(frames);
+  auto unit = [](double angle) { return Eigen::Vector2d(std::cos(angle), std::sin(angle)); };
+  std::vector<double> twist(frames * nl, 0.0);
+  for (std::size_t i = 0; i < nl; ++i) {
+    for (std::ptrdiff_t f = 0; f < n; ++f) {
+      const KneeTwist& k = own[f * nl + i];
+      Eigen::Vector2d around = Eigen::Vector2d::Zero();
+      double total = 0;
+      for (std::ptrdiff_t g = std::max<std::ptrdiff_t>(0, f - r); g <= std::min(n - 1, f + r); ++g) {
+        const double d = static_cast<double>(g - f);
+        const double gauss = std::exp(-0.5 * d * d / (sigma * sigma));
+        const KneeTwist& kg = own[g * nl + i];
+        around += gauss * kg.weight * unit(kg.angle);
+        total += gauss;
+      }
+      around /= total;
+      const double agree = around.norm() > 1e-9 ? std::max(0.0, unit(k.angle).dot(around.normalized())) : 1.0;
+      const Eigen::Vector2d u = k.weight * unit(k.angle) + (1 - k.weight) * (1 - k.weight * (1 - agree)) * around;
+      const double length = u.norm();
+      twist[f * nl + i] = length > 1e-9 ? std::atan2(u.y(), u.x()) * std::min(1.0, length) : 0.0;
+    }
+  }
+  return twist;
 }
 
 // ---- Stage 5 (used by stage 4): contact and where a planted ankle goes ----
@@ -1138,7 +1208,8 @@ class FrameSolver {
       const Leg& leg = p_.legs[i];
       by_direction[i] = solve_leg(leg, (w.position[leg.s_knee] - w.position[leg.s_thigh]).normalized(),
                                   (w.position[leg.s_ankle] - w.position[leg.s_knee]).normalized(),
-                                  (delta(f, leg.s_thigh) * leg.align_thigh).normalized());
+                                  (delta(f, leg.s_thigh) * leg.align_thigh).normalized(),
+                                  p_.knee_twist[f * p_.legs.size() + i]);
       fp.mapped_rot[leg.thigh] = by_direction[i].thigh;
       fp.mapped_rot[leg.knee] = by_direction[i].knee;
     }
@@ -1429,6 +1500,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   p.legs = plan_legs(src, tgt, sw, out);
   p.hips = plan_hips(src, tgt, sw, out);
   p.spine = plan_spine(src, tgt, sw, p.hips.t_hips, p.hips.s_hips, out);
+  p.knee_twist = plan_knee_twist(sw, p.legs, motion.fps);
   p.ground = measure_ground(src, tgt, sw, options, p.hips.t_hips, p.segments, p.legs, out);
   p.scale = out.scale;
   p.is_mapped = mapped_bones(p, nb);

@@ -27,7 +27,8 @@
 //  - The stages, in retarget.cc in this order, each under a "---- Stage N" comment:
 //    1 source_world (the source's world poses and facing), 2 plan_segments, plan_legs,
 //    plan_hips, plan_spine (the plan: which model bone follows which source joints),
-//    3 measure_ground (scale, floors, root bones), 4 FrameSolver (the per-frame solve),
+//    3 measure_ground (scale, floors, root bones), 4 plan_knee_twist (each knee's hinge plane
+//    over the take) and FrameSolver (the per-frame solve),
 //    5 plan_planting with plan_body_offset (planting.h: plant mode's body offset and ankle goals),
 //    6 finish_keys (key signs, the floor, IK keys). retarget() calls them in that order.
 #pragma once

@@ -505,9 +505,6 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 // the issue's closing note; remove an entry once the bound holds.
 const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
-      {"perfume_A_test__default_skeleton/plant.右", 4.38},
-      {"perfume_A_test__default_skeleton/follow.右", 1.95},
-      {"perfume_A_test__sample_model_pmx20/follow.右", 4.5},
       {"perfume_A_test__sample_model_pmx20/slide", 1.14},
       {"bn1_walk_happy_001__hatsune_miku_pmx20/slide", 1.1},
       {"xia_neutral_01_000__default_skeleton/slide", 1.13},
@@ -526,6 +523,32 @@ double bound_for(const std::string& key, double issue_bound, double measured) {
   return it->second;
 }
 
+// Diagnosis (ODORU_LEG_DEBUG set): per leg the worst frames of each mode, with each bone's
+// error, the source's and the model's knee bend and the angle between their bend planes.
+void leg_debug(const std::string& case_key, const LegBones& leg, const Converted& plant, const Converted& follow,
+               const std::vector<std::pair<std::size_t, std::size_t>>& frames) {
+  for (const Converted* c : {&follow, &plant}) {
+    struct Row { double err; std::size_t fr; double e1, e2, sb, mb, plane; };
+    std::vector<Row> rows;
+    for (auto [fr, sf] : frames) {
+      const BvhWorld w = bvh_fk(c->bvh, sf);
+      const WorldPose& m = c->played[fr];
+      const Eigen::Vector3d s1 = to_model_axes(w.pos[leg.thigh->source_end] - w.pos[leg.thigh->source]);
+      const Eigen::Vector3d s2 = to_model_axes(w.pos[leg.shin->source_end] - w.pos[leg.shin->source]);
+      const Eigen::Vector3d t1 = m.position[leg.thigh->target_end] - m.position[leg.thigh->target];
+      const Eigen::Vector3d t2 = m.position[leg.shin->target_end] - m.position[leg.shin->target];
+      const double e1 = angle_between(s1, t1), e2 = angle_between(s2, t2);
+      rows.push_back({std::max(e1, e2), fr, e1, e2, angle_between(s1, s2), angle_between(t1, t2),
+                      angle_between(s1.cross(s2), t1.cross(t2))});
+    }
+    std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.err > b.err; });
+    for (std::size_t k = 0; k < std::min<std::size_t>(rows.size(), 8); ++k)
+      std::printf("    %s %s %s frame %zu: thigh %.3f shin %.3f; bend source %.3f model %.3f, planes %.1f deg\n",
+                  case_key.c_str(), c == &follow ? "follow" : "plant", leg.side.c_str(), rows[k].fr, rows[k].e1,
+                  rows[k].e2, rows[k].sb, rows[k].mb, rows[k].plane);
+  }
+}
+
 void check_legs(const std::string& case_key, const Converted& plant, const Converted& follow,
                 const std::vector<std::pair<std::size_t, std::size_t>>& frames) {
   const std::vector<LegBones> legs = leg_pairs(plant);
@@ -540,6 +563,7 @@ void check_legs(const std::string& case_key, const Converted& plant, const Conve
                 "(bound %.3f, max %.3f) deg\n", legs[i].side.c_str(), kink, p_plant, b_plant,
                 *std::max_element(a_plant[i].begin(), a_plant[i].end()), p_follow, b_follow,
                 *std::max_element(a_follow[i].begin(), a_follow[i].end()));
+    if (std::getenv("ODORU_LEG_DEBUG")) leg_debug(case_key, legs[i], plant, follow, frames);
     EXPECT_LE(p_plant, bound_for(case_key + "/plant." + legs[i].side, b_plant, p_plant)) << legs[i].side << " leg, plant";
     EXPECT_LE(p_follow, bound_for(case_key + "/follow." + legs[i].side, b_follow, p_follow))
         << legs[i].side << " leg, follow";
