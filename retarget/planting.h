@@ -56,8 +56,10 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
 // along and are slow only at the frame they turn):
 // - horizontally, while feet are down, the body moves so that they move as the source's feet
 //   do: velocities, not places (where a foot lands is the model's own); each frame the offset
-//   changes by the weighted mean of (source step - model step), and what that leaves of each
-//   foot's own step is carried as that foot's drift, which its leg takes up. A foot standing on
+//   changes by the weighted mean of (source step - model step), each foot weighted by the less
+//   of its weights at the step's two frames (a landing's first step is still the swing's), and
+//   what that leaves of each foot's own step is carried as that foot's drift, which its leg
+//   takes up. A foot standing on
 //   its toe (pivot) moves its toe as the source's toe: the feet's lengths differ, and a heel
 //   lifting off on the ankle's step alone swings the model's longer toe forward (Xia on
 //   hatsune_miku: toes sliding 3.6 times the source's);

@@ -957,12 +957,11 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const st
     // reach down to kHover over its place (reach: a foot left above its goal by a straight leg
     // swings with the body), and no lower than keeps every foot from sinking (floor: a foot on
     // its toe may lower its heel for that).
-    double total = 0, lack = -std::numeric_limits<double>::max();
+    double lack = -std::numeric_limits<double>::max();
     double floor = -std::numeric_limits<double>::max(), reach = std::numeric_limits<double>::max();
     bool near_floor = false;
     for (std::size_t i = 0; i < legs; ++i) {
       const FootSample& x = at(f, i);
-      total += weight[f * legs + i];
       if (x.contact > 0) {
         lack = std::max(lack, x.planted.y() - x.by_direction.y());
         floor = std::max(floor, lowest(x) - x.by_direction.y());
@@ -983,14 +982,21 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const st
       const Vec3 roll = 0.5 * (x.pivot + p.pivot) * ((x.source_foot - p.source_foot) - (x.model_foot - p.model_foot));
       return horizontal((x.planted - p.planted) + roll - (x.by_direction - p.by_direction));
     };
+    // A foot's step from the frame before counts as far as it stood at both ends: the last
+    // frame of a swing into a landing is still the swing, the model's foot landing where its
+    // own leg puts it (counted as a standing step, Xia's right foot landing at 0.7 m/s moved the
+    // body 0.17 units in one frame, and the left foot, standing on its toe, slid 0.12 for it).
+    auto held = [&](std::size_t i) { return f > 0 ? std::min(weight[f * legs + i], weight[(f - 1) * legs + i]) : 0.0; };
     Vec3 step = Vec3::Zero();
-    if (f > 0 && total > 0) {
-      for (std::size_t i = 0; i < legs; ++i) step += weight[f * legs + i] * (own_step(i) + relax * drift[i]);
-      step /= total;
+    double held_total = 0;
+    for (std::size_t i = 0; i < legs; ++i) held_total += held(i);
+    if (held_total > 0) {
+      for (std::size_t i = 0; i < legs; ++i) step += held(i) * (own_step(i) + relax * drift[i]);
+      step /= held_total;
     }
     raw[f] = (f > 0 ? raw[f - 1] : Vec3::Zero()) + step;
     for (std::size_t i = 0; i < legs; ++i) {
-      if (f == 0 || weight[f * legs + i] <= 0) drift[i] = Vec3::Zero();
+      if (held(i) <= 0) drift[i] = Vec3::Zero();
       else drift[i] += own_step(i) - step;
       const double d = drift[i].norm();
       if (d > max_drift) drift[i] *= max_drift / d;  // the foot slides by the rest
