@@ -979,7 +979,8 @@ void plan_body_offset(std::size_t legs, std::size_t frames, double fps, const st
     auto own_step = [&](std::size_t i) {
       const FootSample& x = at(f, i);
       const FootSample& p = at(f - 1, i);
-      const Vec3 roll = 0.5 * (x.pivot + p.pivot) * ((x.source_foot - p.source_foot) - (x.model_foot - p.model_foot));
+      const double on_toe = 0.5 * (std::max(x.pivot, x.toe_anchor) + std::max(p.pivot, p.toe_anchor));
+      const Vec3 roll = on_toe * ((x.source_foot - p.source_foot) - (x.model_foot - p.model_foot));
       return horizontal((x.planted - p.planted) + roll - (x.by_direction - p.by_direction));
     };
     // A foot's step from the frame before counts as far as it stood at both ends: the last
@@ -1144,6 +1145,21 @@ struct ContactRule {
     if (leg.s_toe < 0) return 0;
     const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
     return std::clamp(lift / 0.02, 0.0, 1.0);
+  }
+  // How much the source's toe rather than its ankle is the foot's still point at frame f, 0..1,
+  // from their horizontal speeds (over the frames either side): 0 while the toe moves as fast
+  // as the ankle or faster, 1 with the toe still and the ankle moving (the foot rolling over
+  // its toe before the heel has risen 2 cm: Bandai's happy walk, ankle 0.3 leg lengths/s over a
+  // toe at 0.08). Speeds under 0.05 m/s count as 0.05, so a still foot's noise does not swing it.
+  double toe_anchor(const Leg& leg, std::size_t f) const {
+    if (leg.s_toe < 0) return 0;
+    const std::size_t a = f > 0 ? f - 1 : f, b = std::min(f + 1, frames->size() - 1);
+    if (a == b) return 0;
+    auto flat = [](Vec3 v) { v.y() = 0; return v.norm(); };
+    const double per = fps / static_cast<double>(b - a);
+    const double ankle = flat((*frames)[b].position[leg.s_ankle] - (*frames)[a].position[leg.s_ankle]) * per;
+    const double toe = flat((*frames)[b].position[leg.s_toe] - (*frames)[a].position[leg.s_toe]) * per;
+    return std::clamp((ankle - toe) / std::max(ankle, 0.05), 0.0, 1.0);
   }
   Vec3 planted_ankle(const Leg& leg, const WorldFrame& w) const {
     const Vec3& sa = w.position[leg.s_ankle];
@@ -1449,6 +1465,7 @@ void plan_planting(const FrameSolver& solver, const SourceWorld& sw, const Plan&
         const Segment& fs = p.segments[leg.foot_segment];
         x.source_foot = fs_scale * (w.position[fs.source_end >= 0 ? fs.source_end : fs.source] - sa);
         x.pivot = contact.pivot(leg, w);
+        x.toe_anchor = contact.toe_anchor(leg, f);
         x.standing_y = p.ground.t_toe_y + leg.model_ankle_height;
       }
     }
