@@ -1146,11 +1146,13 @@ struct ContactRule {
     const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
     return std::clamp(lift / 0.02, 0.0, 1.0);
   }
-  // How much the source's toe rather than its ankle is the foot's still point at frame f, 0..1,
-  // from their horizontal speeds (over the frames either side): 0 while the toe moves as fast
-  // as the ankle or faster, 1 with the toe still and the ankle moving (the foot rolling over
-  // its toe before the heel has risen 2 cm: Bandai's happy walk, ankle 0.3 leg lengths/s over a
-  // toe at 0.08). Speeds under 0.05 m/s count as 0.05, so a still foot's noise does not swing it.
+  // Where along the source's foot (0 its ankle, 1 its toe) its still point is at frame f, from
+  // the two's horizontal speeds over the frames either side: ankle / (ankle + toe), 1 with the
+  // toe still and the ankle moving (the foot rolling over its toe before the heel has risen
+  // 2 cm: Bandai's happy walk, ankle 0.3 leg lengths/s over a toe at 0.08), 0 the other way
+  // (a heel strike), 0.5 with both still. The planner moves that point of the model's foot as
+  // the source's: a foot standing flat while it turns a little (Xia's, toes at 0.02 leg
+  // lengths/s) then keeps its toe nearer the source's than its ankle alone did.
   double toe_anchor(const Leg& leg, std::size_t f) const {
     if (leg.s_toe < 0) return 0;
     const std::size_t a = f > 0 ? f - 1 : f, b = std::min(f + 1, frames->size() - 1);
@@ -1159,7 +1161,7 @@ struct ContactRule {
     const double per = fps / static_cast<double>(b - a);
     const double ankle = flat((*frames)[b].position[leg.s_ankle] - (*frames)[a].position[leg.s_ankle]) * per;
     const double toe = flat((*frames)[b].position[leg.s_toe] - (*frames)[a].position[leg.s_toe]) * per;
-    return std::clamp((ankle - toe) / std::max(ankle, 0.05), 0.0, 1.0);
+    return ankle + toe > 1e-9 ? ankle / (ankle + toe) : 0.5;
   }
   Vec3 planted_ankle(const Leg& leg, const WorldFrame& w) const {
     const Vec3& sa = w.position[leg.s_ankle];

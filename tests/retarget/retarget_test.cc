@@ -506,9 +506,7 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
       {"perfume_A_test__sample_model_pmx20/slide", 1.14},
-      {"xia_neutral_01_000__default_skeleton/slide", 1.13},
       {"xia_neutral_01_000__hatsune_miku_pmx20/slide", 1.23},
-      {"xia_neutral_01_000__sample_model_pmx20/slide", 1.26},
   };
   return m;
 }
