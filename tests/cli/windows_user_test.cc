@@ -314,15 +314,17 @@ TEST(DropBatch, ManyFilesEndWithASummaryTable) {
   EXPECT_EQ(r.exit_code, 1) << r.output;  // one file failed
   const std::string table = r.output.substr(r.output.find("\nfile "));
   // Column widths in terminal cells (a kanji or kana is two): file 10 ("踊り10.bvh"), result 6,
-  // output 10, keys 4; two spaces between columns. dance.bvh on the default skeleton: 428 keys,
-  // max error 0.0341 units (the key-reduction figures; 429 before the key reduction counted a
-  // following child's subtree at 0.6 of its reach, 434 and 0.0346 before plant mode's
-  // standing rule, toe pivot and 0.1 s body low-pass, 451 and 0.0350 before issue 11 first
-  // changed the planting, 452 before the reduction's compensation, key_reduction.h step 2b).
+  // output 10, keys 4; two spaces between columns. dance.bvh on the default skeleton: 474 keys,
+  // max error 0.0334 units (the key-reduction figures; 428 and 0.0341 before plant mode moved a
+  // standing foot's still point along the foot by its ankle's and toe's speeds, 429 before the
+  // key reduction counted a following child's subtree at 0.6 of its reach, 434 and 0.0346
+  // before plant mode's standing rule, toe pivot and 0.1 s body low-pass, 451 and 0.0350 before
+  // issue 11 first changed the planting, 452 before the reduction's compensation,
+  // key_reduction.h step 2b).
   std::string expected = "\nfile        result  output      keys  error (units)\n";
   for (int i = 0; i < kFiles; ++i) {
     const std::string n = std::to_string(i), pad = i < 10 ? "   " : "  ";
-    expected += "踊り" + n + ".bvh" + pad + "ok      踊り" + n + ".vmd" + pad + "428   0.0341\n";
+    expected += "踊り" + n + ".bvh" + pad + "ok      踊り" + n + ".vmd" + pad + "474   0.0334\n";
   }
   expected += "broken.bvh  FAILED  -           -     -\n";
   expected += "12 of 13 conversions written, 1 failed\n";
