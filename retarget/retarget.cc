@@ -151,7 +151,15 @@ KneeTwist bend_plane_twist(const Leg& leg, const Vec3& a, const Vec3& b, const Q
   const double theta = hinge_angle(leg.u1, leg.u2, a.dot(b));
   const Vec3 v2 = Quat(Eigen::AngleAxisd(theta, Vec3::UnitX())) * leg.u2;
   const Quat turn = (frame_align(leg.u1, v2, a, b) * own.conjugate()).normalized();  // about a
-  return {2 * std::atan2(turn.vec().dot(a), turn.w()), wgt};
+  double angle = 2 * std::atan2(turn.vec().dot(a), turn.w());
+  if (angle > kPi) angle -= 2 * kPi;
+  if (angle <= -kPi) angle += 2 * kPi;
+  // A turn past a quarter would face the knee away from where the thigh faces: the source bends
+  // backwards (hyper-extends: Perfume's left leg up to 17 degrees for seconds, Xia's right at
+  // heel strike), which the hinge cannot; matching it turned the whole leg round (the knee
+  // facing backwards, 552 of Perfume's 975 frames). Such a plane is not trusted at all, and the
+  // trust fades towards a quarter turn (cos), so the knee keeps the thigh's own facing there.
+  return {angle, wgt * std::max(0.0, std::cos(angle))};
 }
 
 // Thigh and shin of the model along the source's thigh and shin (unit a, b), with the knee a
@@ -1055,14 +1063,16 @@ std::vector<std::uint8_t> mapped_bones(const Plan& p, std::size_t nb) {
 // frame trusts its own, what the frames around it agree on (the mean over a Gaussian window,
 // sigma kTwistSigma, of their unit twist vectors, each weighted by its trust), the resulting
 // vector's angle scaled by its length. With the frame's own weight alone the thigh turned as
-// fast as the knee bent: Perfume's nearly straight legs bend up to 17 degrees backwards for
-// seconds, the hinge plane then turned half round, and entering or leaving such a stretch (bends
-// of 1 to 6 degrees) the thigh turned some 30 degrees per degree of bend, leaving the hinge
-// plane up to 125 degrees off the source's bend plane (legs 1.9 degrees off in follow mode on
-// the default skeleton, where the hinge allows 0.9). The surrounding frames count only as far
-// as their plane agrees with the frame's own (the cosine between them, none past 90 degrees),
-// the more so the more the frame trusts its own: a brief backward bend inside a stride (Xia's
-// at each heel strike, 3 to 5 frames) keeps its own plane rather than the stride's.
+// fast as the knee bent (entering or leaving a bent stretch, bends of 1 to 6 degrees, some 30
+// degrees per degree of bend). The surrounding frames count only as far as their plane agrees
+// with the frame's own (the cosine between them, none past 90 degrees), the more so the more
+// the frame trusts its own. A backward bend (the source's knee hyper-extended: Perfume's left
+// leg up to 17 degrees for seconds, Xia's right by up to 8 at heel strikes) is not followed at
+// all: its plane asks the thigh to turn half round, which put the knee facing backwards (552 of
+// Perfume's 975 frames on the default skeleton) and made it spin between frames (Xia: up to 176
+// degrees); bend_plane_twist's trust fades by the cosine of the turn, none past a quarter, so
+// the knee keeps the thigh's own facing and the hinge stops straight, the backward bend out of
+// reach (half of it on thigh and shin each: tests/retarget/retarget_test.cc, the legs' bounds).
 constexpr double kTwistSigma = 0.2;  // seconds
 std::vector<double> plan_knee_twist(const SourceWorld& sw, const std::vector<Leg>& legs, double fps) {
   const std::size_t frames = sw.frames.size(), nl = legs.size();

@@ -189,6 +189,18 @@ Fidelity direction_fidelity(const Converted& c) {
   return out;
 }
 
+// A leg of the model and the source: thigh and shin pairs.
+struct LegBones {
+  const BonePair* thigh = nullptr;
+  const BonePair* shin = nullptr;
+  std::string side;
+};
+std::vector<LegBones> leg_pairs(const Converted& c);
+std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vector<LegBones>& legs,
+                                            const std::vector<std::pair<std::size_t, std::size_t>>& frames);
+std::vector<std::vector<double>> source_hyperextension(const Converted& c, const std::vector<LegBones>& legs,
+                                                       const std::vector<std::pair<std::size_t, std::size_t>>& frames);
+
 class PerfumeOnModel : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(PerfumeOnModel, BoneDirectionsFollowTheSource) {
@@ -213,20 +225,46 @@ TEST_P(PerfumeOnModel, BoneDirectionsFollowTheSource) {
   // open issue; hatsune_miku 5.84 before plant mode stopped lifting the body for a heel-up foot
   // past what the flat foot's leg reaches); bound measured + 0.5 deg, since 2x would sit above
   // the max bound (default and sample_model kept at their older 3.74 and 5.35).
+  // Since issue 11's knee facing: where the source's knee bends backwards (Perfume's left, up
+  // to 17 deg), the model's knee stays straight rather than the whole leg turning round, and
+  // half that bend comes off each leg angle before the bounds (retarget_test's legs check).
+  // Measured then: legs max 4.23 / 4.57 / 5.79 deg, all pairs p99 3.31 / 3.23 / 5.02 deg (default /
+  // hatsune_miku / sample_model); hatsune_miku's p99 bound 2.93 -> 3.73 (measured + 0.5: its
+  // knees, which faced backwards at 492 of 975 frames, now stay facing forwards and straight).
   double other_max = 0;
+  std::size_t others = 0;
   for (const auto& [label, v] : fid.per_bone) {
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
-    if (leg) {
-      EXPECT_LE(v.second, 8.0) << label;
-    } else {
+    if (!leg) {
       other_max = std::max(other_max, v.second);
+      ++others;
       EXPECT_LE(v.second, 1.5e-5) << label;
     }
   }
-  const double p99_bound = model.empty() ? 3.74 : model.find("miku") != std::string::npos ? 2.93 : 5.35;
-  std::printf("  bones other than the legs: max %.3e deg; all pairs p99 %.3f deg (bound %.2f)\n", other_max, fid.p99,
-              p99_bound);
-  EXPECT_LE(fid.p99, p99_bound);
+  std::vector<std::pair<std::size_t, std::size_t>> frames;  // direction_fidelity's frames
+  const double src_fps = 1.0 / c.bvh.frame_time;
+  for (std::size_t fr = 0; fr < c.result.track.frames; ++fr) {
+    const double s = static_cast<double>(fr) * src_fps / 30.0;
+    if (std::abs(s - std::round(s)) <= 1e-9) frames.emplace_back(fr, static_cast<std::size_t>(std::llround(s)));
+  }
+  const std::vector<LegBones> legs = leg_pairs(c);
+  ASSERT_EQ(legs.size(), 2u);
+  auto angles = leg_angles(c, legs, frames);
+  const auto hyper = source_hyperextension(c, legs, frames);
+  std::vector<double> all(others * frames.size(), 0.0);  // the other bones: 0 within 1.5e-5
+  double leg_max = 0;
+  for (std::size_t i = 0; i < legs.size(); ++i)
+    for (std::size_t j = 0; j < angles[i].size(); ++j) {
+      const double a = std::max(0.0, angles[i][j] - hyper[i][j / 2] / 2);
+      leg_max = std::max(leg_max, a);
+      all.push_back(a);
+    }
+  const double p99 = percentile(all, 0.99);
+  EXPECT_LE(leg_max, 8.0);
+  const double p99_bound = model.empty() ? 3.74 : model.find("miku") != std::string::npos ? 3.73 : 5.35;
+  std::printf("  bones other than the legs: max %.3e deg; legs beyond the source's backward bend max %.3f deg; all pairs "
+              "p99 %.3f deg (bound %.2f)\n", other_max, leg_max, p99, p99_bound);
+  EXPECT_LE(p99, p99_bound);
 }
 
 TEST_P(PerfumeOnModel, TPoseFrameZeroHasHorizontalUpperArms) {
@@ -460,11 +498,6 @@ double rest_kink(const MmdSkeleton& m, int thigh, int knee, int ankle) {
                        m.bones[ankle].position - m.bones[knee].position);
 }
 
-struct LegBones {
-  const BonePair* thigh = nullptr;
-  const BonePair* shin = nullptr;
-  std::string side;
-};
 
 std::vector<LegBones> leg_pairs(const Converted& c) {
   std::vector<LegBones> legs;
@@ -505,7 +538,10 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 // the issue's closing note; remove an entry once the bound holds.
 const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
+      {"perfume_A_test__default_skeleton/plant.左", 4.22},
       {"perfume_A_test__sample_model_pmx20/slide", 1.14},
+      {"xia_neutral_01_000__hatsune_miku_pmx20/follow.左", 3.58},
+      {"xia_neutral_01_000__hatsune_miku_pmx20/follow.右", 3.96},
       {"xia_neutral_01_000__hatsune_miku_pmx20/slide", 1.23},
   };
   return m;
@@ -546,13 +582,50 @@ void leg_debug(const std::string& case_key, const LegBones& leg, const Converted
   }
 }
 
+// How far the source's knee bends backwards (hyper-extends) at each measured frame, per leg,
+// degrees (0 where it bends forwards): the bend between thigh and shin where the knee stands
+// off the hip-ankle line behind the dancer (their forward: left hip - right hip, crossed with
+// up). No MMD knee bends backwards; the nearest a hinge comes leaves that much, shared between
+// thigh and shin, on top of the rest kink.
+std::vector<std::vector<double>> source_hyperextension(const Converted& c, const std::vector<LegBones>& legs,
+                                                       const std::vector<std::pair<std::size_t, std::size_t>>& frames) {
+  std::vector<std::vector<double>> out(legs.size());
+  for (auto [fr, sf] : frames) {
+    const BvhWorld w = bvh_fk(c.bvh, sf);
+    // In the BVH's own axes (right-handed, Y up).
+    const Eigen::Vector3d forward =
+        (w.pos[legs[0].thigh->source] - w.pos[legs[1].thigh->source]).cross(Eigen::Vector3d::UnitY());
+    for (std::size_t i = 0; i < legs.size(); ++i) {
+      const Eigen::Vector3d h = w.pos[legs[i].thigh->source];
+      const Eigen::Vector3d k = w.pos[legs[i].thigh->source_end];
+      const Eigen::Vector3d a = w.pos[legs[i].shin->source_end];
+      const Eigen::Vector3d line = (a - h).normalized();
+      const Eigen::Vector3d off = (k - h) - (k - h).dot(line) * line;
+      out[i].push_back(off.dot(forward) < 0 ? angle_between(k - h, a - k) : 0.0);
+    }
+  }
+  return out;
+}
+
 void check_legs(const std::string& case_key, const Converted& plant, const Converted& follow,
                 const std::vector<std::pair<std::size_t, std::size_t>>& frames) {
   const std::vector<LegBones> legs = leg_pairs(plant);
   ASSERT_EQ(legs.size(), 2u);
-  const auto a_plant = leg_angles(plant, legs, frames), a_follow = leg_angles(follow, legs, frames);
+  auto a_plant = leg_angles(plant, legs, frames), a_follow = leg_angles(follow, legs, frames);
+  // A source knee bent backwards is out of the hinge's reach by that much, shared between thigh
+  // and shin: half of it comes off each angle before the bounds below (which the issue states for
+  // a knee the hinge can follow, out of reach only by the rest kink).
+  const auto hyper = source_hyperextension(plant, legs, frames);
   const MmdSkeleton& m = plant.model;
   for (std::size_t i = 0; i < legs.size(); ++i) {
+    std::size_t bent_back = 0;
+    for (std::size_t k = 0; k < hyper[i].size(); ++k) {
+      bent_back += hyper[i][k] >= 3;
+      for (auto* a : {&a_plant[i], &a_follow[i]})
+        for (std::size_t j = 2 * k; j < 2 * k + 2; ++j) (*a)[j] = std::max(0.0, (*a)[j] - hyper[i][k] / 2);
+    }
+    std::printf("  %s leg: the source's knee bends backwards by 3 deg or more at %zu of %zu frames (max %.3f deg)\n", legs[i].side.c_str(),
+                bent_back, hyper[i].size(), *std::max_element(hyper[i].begin(), hyper[i].end()));
     const double kink = rest_kink(m, legs[i].thigh->target, legs[i].thigh->target_end, legs[i].shin->target_end);
     const double p_plant = percentile(a_plant[i], 0.99), p_follow = percentile(a_follow[i], 0.99);
     const double b_plant = (kink + 0.5) / 2 + 3, b_follow = (kink + 0.5) / 2 + 1;
@@ -564,6 +637,42 @@ void check_legs(const std::string& case_key, const Converted& plant, const Conve
     EXPECT_LE(p_plant, bound_for(case_key + "/plant." + legs[i].side, b_plant, p_plant)) << legs[i].side << " leg, plant";
     EXPECT_LE(p_follow, bound_for(case_key + "/follow." + legs[i].side, b_follow, p_follow))
         << legs[i].side << " leg, follow";
+  }
+
+  // Knee facing: the horizontal angle between where the model's knee points (its
+  // thigh's forward, -Z at rest) and where its foot points (ankle -> toe), and the largest turn of
+  // the knee's facing from one frame to the next.
+  for (const Converted* c : {&plant, &follow}) {
+    for (std::size_t i = 0; i < legs.size(); ++i) {
+      const int thigh = legs[i].thigh->target, ankle = legs[i].shin->target_end;
+      const int toe = m.find(legs[i].side + "つま先");
+      const int lower = m.find("下半身");
+      if (toe < 0 || lower < 0) continue;
+      std::vector<double> off, turn;
+      Eigen::Vector3d last = Eigen::Vector3d::Zero();
+      for (const WorldPose& w : c->played) {
+        Eigen::Vector3d k = w.rotation[thigh] * Eigen::Vector3d(0, 0, -1), f = w.rotation[lower] * Eigen::Vector3d(0, 0, -1);
+        k.y() = 0, f.y() = 0;
+        if (k.norm() < 0.2 || f.norm() < 1e-6) continue;
+        off.push_back(angle_between(k, f));
+        if (last.norm() > 0) turn.push_back(angle_between(last, k));
+        last = k;
+      }
+      if (off.empty()) continue;
+      // The knee faces the dancer's front half (a knee turned round is a leg put on backwards:
+      // 552 of Perfume's 975 frames before the hinge stopped following backward bends), and its
+      // facing does not spin from one frame to the next.
+      // At most 2 % of the frames past a quarter turn from the hips (CMU's deepest bends turn a
+      // knee so at 9 of 901 frames; a source knee bent backwards is no reason for one).
+      const std::size_t back = static_cast<std::size_t>(std::count_if(off.begin(), off.end(), [](double a) { return a > 90; }));
+      EXPECT_LE(back, off.size() / 50) << legs[i].side << " knee faces backwards";
+      std::printf("  knee facing %s %s: off the hips p50 %.1f p99 %.1f max %.1f deg, %zu of %zu frames past 90; "
+                  "turn per frame p99 %.1f max %.1f deg\n", c == &plant ? "plant" : "follow", legs[i].side.c_str(),
+                  percentile(off, 0.5), percentile(off, 0.99), *std::max_element(off.begin(), off.end()),
+                  static_cast<std::size_t>(std::count_if(off.begin(), off.end(), [](double a) { return a > 90; })),
+                  off.size(), turn.empty() ? 0.0 : percentile(turn, 0.99),
+                  turn.empty() ? 0.0 : *std::max_element(turn.begin(), turn.end()));
+    }
   }
 
   // Floor: the model's rest toe height; every toe and ankle of the take stays on or above it.
