@@ -333,15 +333,20 @@ TEST(shell_error, a_rotation_moves_the_shell_by_its_chord) {
   EXPECT_EQ(measure_shell_error(s, ref, ref, 4).max_error, 0.0);
 }
 
+// samples/dance.vmd (8 bones keyed over frames 0..144), for the shell meter's tests.
+f::Result<f::VmdMotion> read_dance_vmd() {
+  const auto bytes = odoru::test::slurp(odoru::test::source_dir() / "samples" / "dance.vmd");
+  f::Warnings w;
+  return f::read_vmd(bytes, w);
+}
+
 // The shell meter rebuilds the reference's rigid bones (unkeyed FK: fingers, hair, skirt) from
 // their parents instead of storing them: the rebuilt poses must be the evaluator's, bit for bit,
 // so a motion measured against itself errs by exactly 0 at every bone and frame.
 TEST(shell_error, rigid_bones_are_rebuilt_bit_for_bit) {
   ODORU_REAL_FILE(pmx, "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
   const MmdSkeleton s = test::load_model(pmx.filename().string());
-  const auto bytes = odoru::test::slurp(odoru::test::source_dir() / "samples" / "dance.vmd");
-  f::Warnings w;
-  auto vmd = f::read_vmd(bytes, w);
+  auto vmd = read_dance_vmd();
   ASSERT_TRUE(vmd.ok());
   const std::size_t frames = 145;  // the dance's keys run 0..144
   const detail::ShellMeter meter(s, vmd.value(), frames, 2);
@@ -376,9 +381,7 @@ TEST(shell_error, rigid_bones_are_rebuilt_bit_for_bit) {
 TEST(shell_error, a_plan_places_its_bones_as_the_whole_pose_does) {
   ODORU_REAL_FILE(pmx, "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
   const MmdSkeleton s = test::load_model(pmx.filename().string());
-  const auto bytes = odoru::test::slurp(odoru::test::source_dir() / "samples" / "dance.vmd");
-  f::Warnings w;
-  auto vmd = f::read_vmd(bytes, w);
+  auto vmd = read_dance_vmd();
   ASSERT_TRUE(vmd.ok());
   const std::size_t frames = 145;
   const detail::ShellMeter meter(s, vmd.value(), frames, 2);
