@@ -192,14 +192,26 @@ formats::Result<GlobalAlignment> align_takes(const r::Skeleton& natural_skel, co
   g.done = true;
   const std::vector<r::Role> roles = common_roles(natural_skel, styled_skel);
   const int n = static_cast<int>(natural.frames), m = static_cast<int>(styled.frames);
-  // DTW keeps n x m doubles: the factor drops until that is at most 3000 x 3000 (72 MB).
+  // DTW keeps the cells of its band (step 5b's slope-limited DTW 17 bytes each): the factor drops
+  // until they are at most 9 million (153 MB); without a band, every pair of frames. A 5-minute
+  // pair (9000 frames at 30 fps) keeps x4 with a 1 s band (36,000 rows of 242 cells).
+  auto cells = [&](int f) {
+    const double rows = dbl(uz(n - 1) * uz(f) + 1), cols = dbl(uz(m - 1) * uz(f) + 1);
+    if (o.global_band_seconds <= 0) return rows * cols;
+    const double slope = rows > 1 ? (cols - 1) / (rows - 1) : 0.0;
+    const double band = std::max(o.global_band_seconds * natural.fps * f, 1.0 + std::max(0.0, slope - 1.0));
+    return rows * std::min(cols, 2 * band + 2);
+  };
   int factor = std::max(1, o.global_upsample);
-  while (factor > 1 && dbl(uz(n - 1) * uz(factor) + 1) * dbl(uz(m - 1) * uz(factor) + 1) > 9e6) --factor;
+  while (factor > 1 && cells(factor) > 9e6) --factor;
   g.factor = factor;
-  if (dbl(uz(n)) * dbl(uz(m)) > 9e6)
+  if (cells(1) > 9e6)
     return learn_error(fmt::format("the takes are too long to align ({} x {} frames at 30 fps; the alignment keeps "
-                                   "one number per pair of frames, at most 3000 x 3000): cut them to the same passage",
-                                   n, m));
+                                   "one number per pair of frames{}, at most 9 million): cut them to the same passage",
+                                   n, m,
+                                   o.global_band_seconds > 0
+                                       ? fmt::format(" within {} s of each other", o.global_band_seconds)
+                                       : std::string()));
   const Eigen::MatrixXd a = upsample_cubic(role_pose_features(natural_skel, natural, roles), factor);
   const Eigen::MatrixXd b = upsample_cubic(role_pose_features(styled_skel, styled, roles), factor);
   DtwOptions dopt;

@@ -796,8 +796,9 @@ TEST(LearnData, TooLittleOverlapSaysSo) {
   EXPECT_NE(e.error().what.find("not the same content"), std::string::npos) << e.error().what;
 }
 
-// Takes too long for the alignment's n x m table (3001 x 3002 frames, over 3000 x 3000): refused
-// before anything is allocated for it.
+// Takes too long for the alignment's table: without a band (every pair of frames), 3001 x 3002
+// frames are over its 9 million cells and refused before anything is allocated for it. (With the
+// default 1 s band they align: learn_test's LongTakesAlignWithinTheBand.)
 TEST(LearnData, TooLongToAlignSaysSo) {
   const test::LoadedTake natural = test::load_bvh_take(test::source_dir() / "samples" / "natural.bvh");
   ASSERT_TRUE(natural.ok);
@@ -807,9 +808,11 @@ TEST(LearnData, TooLongToAlignSaysSo) {
     return apply_time_warp(natural.motion, t);
   };
   LearnOptions o;
+  o.global_band_seconds = 0;  // no band
   auto e = learn_style(natural.skeleton, looped(3001), natural.skeleton, looped(3002), o);
   ASSERT_FALSE(e.ok());
   EXPECT_NE(e.error().what.find("3001 x 3002"), std::string::npos) << e.error().what;
+  EXPECT_NE(e.error().what.find("at most 9 million"), std::string::npos) << e.error().what;
 }
 
 }  // namespace

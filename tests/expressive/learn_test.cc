@@ -194,6 +194,32 @@ TEST(Learn, ErrorsSayWhatIsWrong) {
   EXPECT_NE(e3.error().what.find("happy.bvh"), std::string::npos) << e3.error().what;
 }
 
+// A take played over and over, to `frames` frames (the root keeps each copy's own positions).
+r::Motion tiled(const r::Motion& m, std::size_t frames) {
+  r::Motion out = m;
+  out.resize(frames, m.joints);
+  for (std::size_t f = 0; f < frames; ++f)
+    for (std::size_t j = 0; j < m.joints; ++j) {
+      out.rotation(f, j) = m.rotation(f % m.frames, j);
+      out.root_position(f, j) = m.root_position(f % m.frames, j);
+    }
+  return out;
+}
+
+// Step 0 keeps only its band's cells: a pair of 2-minute takes (3600 frames, 13 million pairs of
+// frames, which the full matrix refused past 9 million) aligns at the full x4 (14,397 rows of 242
+// cells), and the same take against itself is aligned frame for frame.
+TEST(Learn, LongTakesAlignWithinTheBand) {
+  const Pair& p = ground_truth();
+  ASSERT_TRUE(p.natural.ok);
+  const r::Motion long_take = tiled(p.natural.motion, 3600);
+  const auto g = align_takes(p.natural.skeleton, long_take, p.natural.skeleton, long_take, options_for(p));
+  ASSERT_TRUE(g.ok()) << g.error().what;
+  EXPECT_EQ(g.value().factor, 4);
+  EXPECT_NEAR(g.value().speed_ratio, 1.0, 1e-9);
+  EXPECT_NEAR(g.value().cost, 0.0, 1e-9);
+}
+
 // The stall rule on a hand-made path: a's sample 5 holds b for 40 steps.
 TEST(Learn, StallRuleCutsLongRuns) {
   std::vector<std::pair<int, int>> path;
