@@ -17,6 +17,38 @@ std::pair<Eigen::Index, Eigen::Index> band_of(Eigen::Index i, Eigen::Index m, do
           std::min<Eigen::Index>(m - 1, static_cast<Eigen::Index>(std::floor(centre + band)))};
 }
 
+// The band's storage: row i holds its columns lo[i]..hi[i] at i * width (the widest row's
+// width); a cell outside reads as infinite (unreachable), as one did when every row was stored.
+struct BandRows {
+  std::vector<Eigen::Index> lo, hi;
+  Eigen::Index width = 1;
+  BandRows(Eigen::Index n, Eigen::Index m, double slope, double band)
+      : lo(static_cast<std::size_t>(n)), hi(static_cast<std::size_t>(n)) {
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const auto [j0, j1] = band_of(i, m, slope, band);
+      lo[static_cast<std::size_t>(i)] = j0, hi[static_cast<std::size_t>(i)] = j1;
+      width = std::max(width, j1 - j0 + 1);
+    }
+  }
+  Eigen::Index first(Eigen::Index i) const { return lo[static_cast<std::size_t>(i)]; }
+  Eigen::Index last(Eigen::Index i) const { return hi[static_cast<std::size_t>(i)]; }
+  bool inside(Eigen::Index i, Eigen::Index j) const { return j >= first(i) && j <= last(i); }
+  std::size_t index(Eigen::Index i, Eigen::Index j) const {
+    return static_cast<std::size_t>(i * width + (j - first(i)));
+  }
+  std::size_t cells() const { return static_cast<std::size_t>(static_cast<Eigen::Index>(lo.size()) * width); }
+};
+
+// The Euclidean distance between two rows of d features, summed in feature order (as Eigen's
+// row norm sums them: the same costs, bit for bit).
+double row_distance(const double* x, const double* y, Eigen::Index d) {
+  double sum = 0;
+  for (Eigen::Index k = 0; k < d; ++k) sum += (x[k] - y[k]) * (x[k] - y[k]);
+  return std::sqrt(sum);
+}
+
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
 // DtwOptions::slope_limited. Local costs are kept for the band's cells (a step passes through a
 // neighbour's), and each cell remembers the step that reached it, so the path is read back
 // without comparing sums. Only the band is stored (row i: its columns lo[i]..hi[i]); a cell
@@ -25,20 +57,10 @@ DtwResult dtw_slope_limited(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, 
   DtwResult out;
   const Eigen::Index n = a.rows(), m = b.rows();
   const double inf = std::numeric_limits<double>::infinity();
-  std::vector<Eigen::Index> lo(static_cast<std::size_t>(n)), hi(static_cast<std::size_t>(n));
-  Eigen::Index width = 1;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const auto [j0, j1] = band_of(i, m, slope, band);
-    lo[static_cast<std::size_t>(i)] = j0, hi[static_cast<std::size_t>(i)] = j1;
-    width = std::max(width, j1 - j0 + 1);
-  }
-  auto inside = [&](Eigen::Index i, Eigen::Index j) {
-    return j >= lo[static_cast<std::size_t>(i)] && j <= hi[static_cast<std::size_t>(i)];
-  };
-  auto idx = [&](Eigen::Index i, Eigen::Index j) {
-    return static_cast<std::size_t>(i * width + (j - lo[static_cast<std::size_t>(i)]));
-  };
-  const std::size_t cells = static_cast<std::size_t>(n * width);
+  const BandRows band_rows(n, m, slope, band);
+  auto inside = [&](Eigen::Index i, Eigen::Index j) { return band_rows.inside(i, j); };
+  auto idx = [&](Eigen::Index i, Eigen::Index j) { return band_rows.index(i, j); };
+  const std::size_t cells = band_rows.cells();
   std::vector<double> local(cells, inf), acc(cells, inf);
   std::vector<std::uint8_t> step(cells, 0);  // 0 diagonal, 1 through (i, j-1), 2 through (i-1, j)
   auto cost_at = [&](Eigen::Index i, Eigen::Index j) { return inside(i, j) ? local[idx(i, j)] : inf; };
@@ -47,21 +69,14 @@ DtwResult dtw_slope_limited(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, 
   // over two rows, which learn's step 5b runs 30 times per pair (far faster under the
   // sanitizers than the strided row expressions).
   const Eigen::Index d = a.cols();
-  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> ra = a, rb = b;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double* x = ra.data() + i * d;
-    for (Eigen::Index j = lo[static_cast<std::size_t>(i)]; j <= hi[static_cast<std::size_t>(i)]; ++j) {
-      const double* y = rb.data() + j * d;
-      double sum = 0;
-      for (Eigen::Index k = 0; k < d; ++k) sum += (x[k] - y[k]) * (x[k] - y[k]);
-      local[idx(i, j)] = std::sqrt(sum);
-    }
-  }
+  const RowMajor ra = a, rb = b;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = band_rows.first(i); j <= band_rows.last(i); ++j)
+      local[idx(i, j)] = row_distance(ra.data() + i * d, rb.data() + j * d, d);
   if (!inside(0, 0) || !inside(n - 1, m - 1)) return out;
   acc[idx(0, 0)] = 2 * local[idx(0, 0)];
   for (Eigen::Index i = 1; i < n; ++i) {
-    for (Eigen::Index j = std::max<Eigen::Index>(lo[static_cast<std::size_t>(i)], 1);
-         j <= hi[static_cast<std::size_t>(i)]; ++j) {
+    for (Eigen::Index j = std::max<Eigen::Index>(band_rows.first(i), 1); j <= band_rows.last(i); ++j) {
       const double c = local[idx(i, j)];
       double best = acc_at(i - 1, j - 1) + 2 * c;
       std::uint8_t how = 0;
@@ -107,37 +122,24 @@ DtwResult dtw(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const DtwOptio
   // (A single frame against several has no path with slope 1/2..2: its far corner stays
   // unreached there.)
   if (options.slope_limited) return dtw_slope_limited(a, b, slope, band);
-  // Only the band is stored (row i: its columns lo[i]..hi[i]); a cell outside it reads as
-  // infinite, as it did when every row was stored whole. Rows made contiguous once, and each
-  // distance summed in feature order as Eigen's row norm did: the same costs, bit for bit.
+  // Only the band is stored (BandRows), rows read contiguously, distances as Eigen's row norm.
   const double inf = std::numeric_limits<double>::infinity();
-  std::vector<Eigen::Index> lo(static_cast<std::size_t>(n)), hi(static_cast<std::size_t>(n));
-  Eigen::Index width = 1;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const auto [j0, j1] = band_of(i, m, slope, band);
-    lo[static_cast<std::size_t>(i)] = j0, hi[static_cast<std::size_t>(i)] = j1;
-    width = std::max(width, j1 - j0 + 1);
-  }
-  std::vector<double> acc(static_cast<std::size_t>(n * width), inf);  // accumulated cost
+  const BandRows band_rows(n, m, slope, band);
+  std::vector<double> acc(band_rows.cells(), inf);  // accumulated cost
   auto at = [&](Eigen::Index i, Eigen::Index j) -> double {
-    const auto r = static_cast<std::size_t>(i);
-    return j >= lo[r] && j <= hi[r] ? acc[static_cast<std::size_t>(i * width + j - lo[r])] : inf;
+    return band_rows.inside(i, j) ? acc[band_rows.index(i, j)] : inf;
   };
   const Eigen::Index d = a.cols();
-  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> ra = a, rb = b;
+  const RowMajor ra = a, rb = b;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const double* x = ra.data() + i * d;
-    const Eigen::Index j0 = lo[static_cast<std::size_t>(i)], j1 = hi[static_cast<std::size_t>(i)];
-    double* row = acc.data() + i * width - j0;
+    const Eigen::Index j0 = band_rows.first(i), j1 = band_rows.last(i);
+    double* row = acc.data() + band_rows.index(i, j0);  // row[j - j0] is cell (i, j)
     for (Eigen::Index j = j0; j <= j1; ++j) {
-      const double* y = rb.data() + j * d;
-      double sum = 0;
-      for (Eigen::Index k = 0; k < d; ++k) sum += (x[k] - y[k]) * (x[k] - y[k]);
       double best = (i == 0 && j == 0) ? 0.0 : inf;
       if (i > 0) best = std::min(best, at(i - 1, j));
-      if (j > 0) best = std::min(best, j - 1 >= j0 ? row[j - 1] : inf);
+      if (j > 0) best = std::min(best, j - 1 >= j0 ? row[j - 1 - j0] : inf);
       if (i > 0 && j > 0) best = std::min(best, at(i - 1, j - 1));
-      row[j] = best + std::sqrt(sum);
+      row[j - j0] = best + row_distance(ra.data() + i * d, rb.data() + j * d, d);
     }
   }
   if (!std::isfinite(at(n - 1, m - 1))) return out;
