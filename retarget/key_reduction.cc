@@ -1423,6 +1423,65 @@ formats::VmdMotion reduce_dense_vmd(RetargetResult& dense, const MmdSkeleton& mo
 
 namespace {
 
+// The model's IK links: with IK on, the chain's solve overrides most of a link's keyed rotation.
+std::vector<std::uint8_t> ik_links(const MmdSkeleton& model) {
+  std::vector<std::uint8_t> is_link(model.bones.size(), 0);
+  for (const MmdBone& bone : model.bones) {
+    if (!bone.ik) continue;
+    for (const IkLink& l : bone.ik->links)
+      if (l.bone >= 0 && l.bone < static_cast<int>(model.bones.size())) is_link[l.bone] = 1;
+  }
+  return is_link;
+}
+
+// A round's measurement (step 5): the candidate streamed into its player a bone at a time (its
+// keys are not held whole while measured; the VMD's are written once, after the last round),
+// played at the frames `which` flags (all when null), errors per (frame, bone).
+void measure_candidate(const std::vector<Track>& tracks, const MmdSkeleton& model,
+                       const std::vector<formats::BoneKey>& fixed_keys,
+                       const std::vector<formats::ShowIkKey>& show_ik, const ShellMeter& meter,
+                       const std::vector<std::uint8_t>* which, std::vector<float>& errors) {
+  VmdPlayer candidate(model);
+  std::vector<formats::BoneKey> keys;
+  for (const Track& t : tracks) {
+    keys.clear();
+    write_track(t, model, keys);
+    candidate.add_keys(keys);
+  }
+  candidate.add_keys(fixed_keys);
+  candidate.finish(show_ik);
+  meter.measure(candidate, which, errors);
+}
+
+// The VMD of the last round into `out` and the report's figures from its measurement.
+void write_result(const std::vector<Track>& tracks, const MmdSkeleton& model, const ReductionOptions& options,
+                  const std::vector<int>& levels, const ShellError& measured, formats::VmdMotion& out,
+                  ReductionReport& report) {
+  const std::size_t frames = levels.size();
+  const bool grid = valid_grid(options.grid);
+  // The VMD of the last round, sized to its keys (71,571 for the 5-minute dance, 8 MB).
+  std::size_t keys = options.fixed_keys.size();
+  for (const Track& t : tracks)
+    keys += static_cast<std::size_t>(
+        std::count_if(t.is_key.begin(), t.is_key.end(), [](std::uint8_t k) { return k != 0; }));
+  out.bones.reserve(keys);
+  for (const Track& t : tracks) write_track(t, model, out.bones);
+  out.bones.insert(out.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
+  report.keys_after = out.bones.size();
+  report.max_error = measured.max_error;
+  report.p99_error = measured.p99_error;
+  report.worst_bone = measured.worst_bone_name;
+  report.worst_frame = measured.worst_frame;
+  if (grid && !out.bones.empty()) {
+    std::size_t on = 0;
+    for (const formats::BoneKey& k : out.bones) {
+      const int l = k.frame < frames ? levels[k.frame] : grid_level(*options.grid, k.frame);
+      if (l >= 0 && l <= 2) ++on;
+    }
+    report.on_quarter_beat = static_cast<double>(on) / static_cast<double>(out.bones.size());
+  }
+}
+
 // reduce_keys with the dense VMD given; `release`: the dense track, whose poses are freed once
 // the bones' tracks hold them (a 5-minute dance's are 13 MB: the 26 bones it keys).
 formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
@@ -1451,12 +1510,7 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   // hinge angle follows from the hip-ankle distance; a thigh keeps only its swivel about the
   // hip-ankle line, an ankle its twist): their budgets start wider and the measurement narrows
   // them where the solved leg strays.
-  std::vector<std::uint8_t> is_link(model.bones.size(), 0);
-  for (const MmdBone& bone : model.bones) {
-    if (!bone.ik) continue;
-    for (const IkLink& l : bone.ik->links)
-      if (l.bone >= 0 && l.bone < static_cast<int>(model.bones.size())) is_link[l.bone] = 1;
-  }
+  const std::vector<std::uint8_t> is_link = ik_links(model);
   // Tracks of the keyed bones.
   const auto moved = influence(model);
   std::vector<double> dist(model.bones.size());
@@ -1515,20 +1569,8 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   // figures are those of the VMD returned, every frame of it.
   std::vector<std::uint8_t> remeasure(frames, 1);
   for (int pass = 1;; ++pass) {
-    // The candidate streamed into its player a bone at a time (its keys are not held whole
-    // while measured; the VMD's are written once, after the last round).
-    {
-      VmdPlayer candidate(model);
-      std::vector<formats::BoneKey> keys;
-      for (const Track& t : tracks) {
-        keys.clear();
-        write_track(t, model, keys);
-        candidate.add_keys(keys);
-      }
-      candidate.add_keys(options.fixed_keys);
-      candidate.finish(out.show_ik);
-      meter.measure(candidate, pass == 1 ? nullptr : &remeasure, errors);
-    }
+    measure_candidate(tracks, model, options.fixed_keys, out.show_ik, meter, pass == 1 ? nullptr : &remeasure,
+                      errors);
     measured = meter.summarize(errors);
     report.passes = pass;
     // Two limits: every error within the tolerance, and 99 % of them within kP99Share of it;
@@ -1558,27 +1600,7 @@ formats::VmdMotion reduce(const RetargetResult& dense, const MmdSkeleton& model,
   lattices.reset();
   owned_meter.reset();
   std::vector<float>().swap(errors);
-  // The VMD of the last round, sized to its keys (71,571 for the 5-minute dance, 8 MB).
-  std::size_t keys = options.fixed_keys.size();
-  for (const Track& t : tracks)
-    keys += static_cast<std::size_t>(
-        std::count_if(t.is_key.begin(), t.is_key.end(), [](std::uint8_t k) { return k != 0; }));
-  out.bones.reserve(keys);
-  for (const Track& t : tracks) write_track(t, model, out.bones);
-  out.bones.insert(out.bones.end(), options.fixed_keys.begin(), options.fixed_keys.end());
-  report.keys_after = out.bones.size();
-  report.max_error = measured.max_error;
-  report.p99_error = measured.p99_error;
-  report.worst_bone = measured.worst_bone_name;
-  report.worst_frame = measured.worst_frame;
-  if (grid && !out.bones.empty()) {
-    std::size_t on = 0;
-    for (const formats::BoneKey& k : out.bones) {
-      const int l = k.frame < frames ? levels[k.frame] : grid_level(*options.grid, k.frame);
-      if (l >= 0 && l <= 2) ++on;
-    }
-    report.on_quarter_beat = static_cast<double>(on) / static_cast<double>(out.bones.size());
-  }
+  write_result(tracks, model, options, levels, measured, out, report);
   return out;
 }
 
