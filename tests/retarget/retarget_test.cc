@@ -607,6 +607,36 @@ std::vector<std::vector<double>> source_hyperextension(const Converted& c, const
   return out;
 }
 
+// Knee facing: the horizontal angle between where the model's knee points (its thigh's forward,
+// -Z at rest) and the hips' front (下半身's -Z), and the facing's turn from one frame to the next
+// (printed). At most 2 % of the frames past a quarter turn from the hips: a knee turned round is
+// a leg put on backwards (552 of Perfume's 975 frames before the hinge stopped following
+// backward bends); CMU's deepest bends turn a knee so at 9 of 901 frames.
+void check_knee_facing(const Converted& c, const char* mode, const std::vector<LegBones>& legs) {
+  const int lower = c.model.find("下半身");
+  if (lower < 0) return;
+  for (const LegBones& leg : legs) {
+    const int thigh = leg.thigh->target;
+    std::vector<double> off, turn;
+    Eigen::Vector3d last = Eigen::Vector3d::Zero();
+    for (const WorldPose& w : c.played) {
+      Eigen::Vector3d k = w.rotation[thigh] * Eigen::Vector3d(0, 0, -1), f = w.rotation[lower] * Eigen::Vector3d(0, 0, -1);
+      k.y() = 0, f.y() = 0;
+      if (k.norm() < 0.2 || f.norm() < 1e-6) continue;  // a thigh raised level: no facing to read
+      off.push_back(angle_between(k, f));
+      if (last.norm() > 0) turn.push_back(angle_between(last, k));
+      last = k;
+    }
+    if (off.empty()) continue;
+    const std::size_t back = static_cast<std::size_t>(std::count_if(off.begin(), off.end(), [](double a) { return a > 90; }));
+    std::printf("  knee facing %s %s: off the hips p50 %.1f p99 %.1f max %.1f deg, %zu of %zu frames past 90; "
+                "turn per frame p99 %.1f max %.1f deg\n", mode, leg.side.c_str(), percentile(off, 0.5),
+                percentile(off, 0.99), *std::max_element(off.begin(), off.end()), back, off.size(),
+                turn.empty() ? 0.0 : percentile(turn, 0.99), turn.empty() ? 0.0 : *std::max_element(turn.begin(), turn.end()));
+    EXPECT_LE(back, off.size() / 50) << leg.side << " knee faces backwards";
+  }
+}
+
 void check_legs(const std::string& case_key, const Converted& plant, const Converted& follow,
                 const std::vector<std::pair<std::size_t, std::size_t>>& frames) {
   const std::vector<LegBones> legs = leg_pairs(plant);
@@ -639,41 +669,7 @@ void check_legs(const std::string& case_key, const Converted& plant, const Conve
         << legs[i].side << " leg, follow";
   }
 
-  // Knee facing: the horizontal angle between where the model's knee points (its
-  // thigh's forward, -Z at rest) and where its foot points (ankle -> toe), and the largest turn of
-  // the knee's facing from one frame to the next.
-  for (const Converted* c : {&plant, &follow}) {
-    for (std::size_t i = 0; i < legs.size(); ++i) {
-      const int thigh = legs[i].thigh->target, ankle = legs[i].shin->target_end;
-      const int toe = m.find(legs[i].side + "つま先");
-      const int lower = m.find("下半身");
-      if (toe < 0 || lower < 0) continue;
-      std::vector<double> off, turn;
-      Eigen::Vector3d last = Eigen::Vector3d::Zero();
-      for (const WorldPose& w : c->played) {
-        Eigen::Vector3d k = w.rotation[thigh] * Eigen::Vector3d(0, 0, -1), f = w.rotation[lower] * Eigen::Vector3d(0, 0, -1);
-        k.y() = 0, f.y() = 0;
-        if (k.norm() < 0.2 || f.norm() < 1e-6) continue;
-        off.push_back(angle_between(k, f));
-        if (last.norm() > 0) turn.push_back(angle_between(last, k));
-        last = k;
-      }
-      if (off.empty()) continue;
-      // The knee faces the dancer's front half (a knee turned round is a leg put on backwards:
-      // 552 of Perfume's 975 frames before the hinge stopped following backward bends), and its
-      // facing does not spin from one frame to the next.
-      // At most 2 % of the frames past a quarter turn from the hips (CMU's deepest bends turn a
-      // knee so at 9 of 901 frames; a source knee bent backwards is no reason for one).
-      const std::size_t back = static_cast<std::size_t>(std::count_if(off.begin(), off.end(), [](double a) { return a > 90; }));
-      EXPECT_LE(back, off.size() / 50) << legs[i].side << " knee faces backwards";
-      std::printf("  knee facing %s %s: off the hips p50 %.1f p99 %.1f max %.1f deg, %zu of %zu frames past 90; "
-                  "turn per frame p99 %.1f max %.1f deg\n", c == &plant ? "plant" : "follow", legs[i].side.c_str(),
-                  percentile(off, 0.5), percentile(off, 0.99), *std::max_element(off.begin(), off.end()),
-                  static_cast<std::size_t>(std::count_if(off.begin(), off.end(), [](double a) { return a > 90; })),
-                  off.size(), turn.empty() ? 0.0 : percentile(turn, 0.99),
-                  turn.empty() ? 0.0 : *std::max_element(turn.begin(), turn.end()));
-    }
-  }
+  for (const Converted* c : {&plant, &follow}) check_knee_facing(*c, c == &plant ? "plant" : "follow", legs);
 
   // Floor: the model's rest toe height; every toe and ankle of the take stays on or above it.
   const Skeleton& sk = plant.source.skeleton;
