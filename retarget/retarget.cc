@@ -1090,6 +1090,9 @@ std::vector<double> plan_knee_twist(const SourceWorld& sw, const std::vector<Leg
   const auto r = static_cast<std::ptrdiff_t>(std::ceil(3 * sigma));
   const auto n = static_cast<std::ptrdiff_t>(frames);
   auto unit = [](double angle) { return Eigen::Vector2d(std::cos(angle), std::sin(angle)); };
+  std::vector<double> gauss(static_cast<std::size_t>(r + 1));  // by distance in frames
+  for (std::ptrdiff_t d = 0; d <= r; ++d)
+    gauss[static_cast<std::size_t>(d)] = std::exp(-0.5 * static_cast<double>(d * d) / (sigma * sigma));
   std::vector<double> twist(frames * nl, 0.0);
   for (std::size_t i = 0; i < nl; ++i) {
     for (std::ptrdiff_t f = 0; f < n; ++f) {
@@ -1097,11 +1100,10 @@ std::vector<double> plan_knee_twist(const SourceWorld& sw, const std::vector<Leg
       Eigen::Vector2d around = Eigen::Vector2d::Zero();
       double total = 0;
       for (std::ptrdiff_t g = std::max<std::ptrdiff_t>(0, f - r); g <= std::min(n - 1, f + r); ++g) {
-        const double d = static_cast<double>(g - f);
-        const double gauss = std::exp(-0.5 * d * d / (sigma * sigma));
+        const double w = gauss[static_cast<std::size_t>(std::abs(g - f))];
         const KneeTwist& kg = own[g * nl + i];
-        around += gauss * kg.weight * unit(kg.angle);
-        total += gauss;
+        around += w * kg.weight * unit(kg.angle);
+        total += w;
       }
       around /= total;
       const double agree = around.norm() > 1e-9 ? std::max(0.0, unit(k.angle).dot(around.normalized())) : 1.0;
