@@ -556,14 +556,23 @@ double bound_for(const std::string& key, double issue_bound, double measured) {
   return it->second;
 }
 
-// Diagnosis (ODORU_LEG_DEBUG set): per leg the worst frames of each mode, with each bone's
-// error, the source's and the model's knee bend and the angle between their bend planes.
+// Diagnosis (ODORU_LEG_DEBUG set): per leg the worst frames of each mode (by the larger of the
+// bone errors less half the source's backward bend, as the bounds count them), with each bone's
+// error, the source's and the model's knee bend, the angle between their bend planes, and where
+// each knee points off its hips' front.
 void leg_debug(const std::string& case_key, const LegBones& leg, const Converted& plant, const Converted& follow,
-               const std::vector<std::pair<std::size_t, std::size_t>>& frames) {
+               const std::vector<std::pair<std::size_t, std::size_t>>& frames, const std::vector<double>& hyper,
+               const std::vector<LegBones>& legs) {
+  const int lower = plant.model.find("下半身");
+  auto flat_angle = [](Eigen::Vector3d x, Eigen::Vector3d y) {
+    x.y() = 0, y.y() = 0;
+    return x.norm() < 1e-9 || y.norm() < 1e-9 ? 0.0 : angle_between(x, y);
+  };
   for (const Converted* c : {&follow, &plant}) {
-    struct Row { double err; std::size_t fr; double e1, e2, sb, mb, plane; };
+    struct Row { double err; std::size_t fr; double e1, e2, sb, mb, plane, back, s_face, t_face; };
     std::vector<Row> rows;
-    for (auto [fr, sf] : frames) {
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      const auto [fr, sf] = frames[k];
       const BvhWorld w = bvh_fk(c->bvh, sf);
       const WorldPose& m = c->played[fr];
       const Eigen::Vector3d s1 = to_model_axes(w.pos[leg.thigh->source_end] - w.pos[leg.thigh->source]);
@@ -571,14 +580,23 @@ void leg_debug(const std::string& case_key, const LegBones& leg, const Converted
       const Eigen::Vector3d t1 = m.position[leg.thigh->target_end] - m.position[leg.thigh->target];
       const Eigen::Vector3d t2 = m.position[leg.shin->target_end] - m.position[leg.shin->target];
       const double e1 = angle_between(s1, t1), e2 = angle_between(s2, t2);
-      rows.push_back({std::max(e1, e2), fr, e1, e2, angle_between(s1, s2), angle_between(t1, t2),
-                      angle_between(s1.cross(s2), t1.cross(t2))});
+      // Where each knee points, horizontally off its hips' front: the source's (its knee's
+      // offset from the hip-ankle line; BVH axes, front (L - R) x up) and the model's (thigh -Z
+      // against 下半身 -Z).
+      const Eigen::Vector3d h = w.pos[leg.thigh->source], kn = w.pos[leg.thigh->source_end], an = w.pos[leg.shin->source_end];
+      const Eigen::Vector3d line = (an - h).normalized(), off = (kn - h) - (kn - h).dot(line) * line;
+      const Eigen::Vector3d front = (w.pos[legs[0].thigh->source] - w.pos[legs[1].thigh->source]).cross(Eigen::Vector3d::UnitY());
+      const double t_face = lower < 0 ? 0.0 : flat_angle(m.rotation[leg.thigh->target] * Eigen::Vector3d(0, 0, -1),
+                                                        m.rotation[lower] * Eigen::Vector3d(0, 0, -1));
+      rows.push_back({std::max(e1, e2) - hyper[k] / 2, fr, e1, e2, angle_between(s1, s2), angle_between(t1, t2),
+                      angle_between(s1.cross(s2), t1.cross(t2)), hyper[k], flat_angle(off, front), t_face});
     }
     std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.err > b.err; });
     for (std::size_t k = 0; k < std::min<std::size_t>(rows.size(), 8); ++k)
-      std::printf("    %s %s %s frame %zu: thigh %.3f shin %.3f; bend source %.3f model %.3f, planes %.1f deg\n",
-                  case_key.c_str(), c == &follow ? "follow" : "plant", leg.side.c_str(), rows[k].fr, rows[k].e1,
-                  rows[k].e2, rows[k].sb, rows[k].mb, rows[k].plane);
+      std::printf("    %s %s %s frame %zu: thigh %.3f shin %.3f (backward bend %.3f); bend source %.3f model %.3f, "
+                  "planes %.1f deg; knee off the hips: source %.1f model %.1f deg\n", case_key.c_str(),
+                  c == &follow ? "follow" : "plant", leg.side.c_str(), rows[k].fr, rows[k].e1, rows[k].e2,
+                  rows[k].back, rows[k].sb, rows[k].mb, rows[k].plane, rows[k].s_face, rows[k].t_face);
   }
 }
 
@@ -663,7 +681,7 @@ void check_legs(const std::string& case_key, const Converted& plant, const Conve
                 "(bound %.3f, max %.3f) deg\n", legs[i].side.c_str(), kink, p_plant, b_plant,
                 *std::max_element(a_plant[i].begin(), a_plant[i].end()), p_follow, b_follow,
                 *std::max_element(a_follow[i].begin(), a_follow[i].end()));
-    if (std::getenv("ODORU_LEG_DEBUG")) leg_debug(case_key, legs[i], plant, follow, frames);
+    if (std::getenv("ODORU_LEG_DEBUG")) leg_debug(case_key, legs[i], plant, follow, frames, hyper[i], legs);
     EXPECT_LE(p_plant, bound_for(case_key + "/plant." + legs[i].side, b_plant, p_plant)) << legs[i].side << " leg, plant";
     EXPECT_LE(p_follow, bound_for(case_key + "/follow." + legs[i].side, b_follow, p_follow))
         << legs[i].side << " leg, follow";
