@@ -234,6 +234,10 @@ int analyze_file(const fs::path& in, const AnalyzeOptions& o) {
         {"bpm_confidence", tempo.confidence},
         {"beat_offset", tempo.beat_offset},
         {"beat_source", beats.source},
+        // The grid the style's segments were snapped to and cut at (the song's, --bpm's or the
+        // motion's when trusted): what convert's report calls bpm; null without a grid.
+        {"grid_bpm", beats.grid ? nlohmann::json(beats.grid->bpm) : nlohmann::json(nullptr)},
+        {"grid_offset", beats.grid ? nlohmann::json(beats.grid->offset) : nlohmann::json(nullptr)},
         {"beats", beats.grid && beats.grid->measured() ? beats.grid->beats : std::vector<double>{}},
         {"song_offset_seconds", beats.song_offset_seconds},
         {"tempo_trusted", trust.trusted},

@@ -283,7 +283,9 @@ struct Analyze : Command {
     cmd->add_flag("--json", options.json,
                   "Print JSON: fps, frames, segments ([first, last] frames), letters, "
                   "weight_effort (deg/frame per frame), knee_angle and knee_angle_after (left, "
-                  "right: degrees per frame), bpm, bpm_confidence, beat_offset (frames)");
+                  "right: degrees per frame), bpm, bpm_confidence, beat_offset (frames): the motion's own tempo "
+                  "estimate; beat_source (song, given, motion, none), grid_bpm and grid_offset (frames): "
+                  "the grid the segments were snapped to (null without one), beats (the song's beat frames)");
     cmd->add_option("--svg", svg, "Write the plot (W with boundaries; knee angles) as SVG here");
     cmd->add_flag("--force", options.force, "Overwrite the SVG if it exists");
   }

@@ -492,6 +492,15 @@ TEST(Analyze, JsonAndSvg) {
   EXPECT_EQ(j["knee_angle"]["left"].size(), 241u);
   EXPECT_EQ(j["knee_angle"]["right"].size(), 241u);
   EXPECT_NEAR(j["bpm"].get<double>(), 120.0, 1.0);
+  // The motion's tempo is trusted on natural.bvh, so it is the grid; --bpm gives another, which
+  // the grid then is while bpm stays the motion's own estimate.
+  EXPECT_EQ(j["beat_source"], "motion");
+  EXPECT_NEAR(j["grid_bpm"].get<double>(), 120.0, 1.0);
+  const json given = json::parse(odoru("analyze " + bvh + " --json --bpm 128 --offset 3").output);
+  EXPECT_EQ(given["beat_source"], "given");
+  EXPECT_EQ(given["grid_bpm"], 128.0);
+  EXPECT_EQ(given["grid_offset"], 3.0);
+  EXPECT_NEAR(given["bpm"].get<double>(), 120.0, 1.0);
   std::ifstream in(dir / "plot.svg");
   const std::string svg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
