@@ -376,7 +376,8 @@ f::Result<Converted> convert_bvh(f::BvhMotion& bvh, const fs::path& in, const ex
   }
   c.vmd = rt::to_vmd(c.result, target);
   c.source_line = tr(msg::kSourceBvh, f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
-                     source.motion.fps, source.unit, source.height, c.map.convention);
+                     source.motion.fps, source.unit, source.height,
+                     c.map.prefix.empty() ? c.map.convention : tr(msg::kNamesAfterPrefix, c.map.convention, c.map.prefix));
   c.source_line += calibration + dancer_warnings(source);
   return c;
 }

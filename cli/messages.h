@@ -88,6 +88,8 @@ inline constexpr Text kMustThreads{"a whole number from 0 (all cores) to 64", "0
 // convert: what was read and written.
 inline constexpr Text kSourceBvh{"{}: {} joints, {} frames at {:.4g} fps, units {} ({:.3f} m tall), bone names: {}\n",
                                  "{}: 関節 {} 個、{} フレーム（{:.4g} fps）、単位 {}（身長 {:.3f} m）、ボーン名: {}\n"};
+inline constexpr Text kNamesAfterPrefix{"{} (after the prefix every joint shares, \"{}\")",
+                                       "{}（全関節に共通の接頭辞「{}」を除いて）"};
 inline constexpr Text kSourceVmd{"{}: VMD, {} bone keys, frames 0-{}\n", "{}: VMD、ボーンキー {} 個、フレーム 0-{}\n"};
 inline constexpr Text kMapped{"  mapped:{}\n", "  対応付け:{}\n"};
 inline constexpr Text kIgnored{"  ignored (no role; their motion reaches the model through their children):{}\n",

@@ -167,6 +167,24 @@ Role guess(std::string_view raw) {
   return R::kNone;
 }
 
+// The start every joint's name shares, up to and including its last separator ('_', ':', '|',
+// ' ', '.', '-'), leaving every name something after it; empty when there is none (or one joint).
+std::string shared_prefix(const Skeleton& s) {
+  if (s.joints.size() < 2) return {};
+  std::string_view common = s.joints[0].name;
+  for (const Joint& j : s.joints) {
+    std::size_t n = 0;
+    while (n < common.size() && n < j.name.size() && common[n] == j.name[n]) ++n;
+    common = common.substr(0, n);
+  }
+  const std::size_t cut = common.find_last_of("_:| .-");
+  if (cut == std::string_view::npos) return {};
+  common = common.substr(0, cut + 1);
+  for (const Joint& j : s.joints)
+    if (j.name.size() <= common.size()) return {};
+  return std::string(common);
+}
+
 std::optional<Role> target_role(std::string_view target) {
   if (lower(target) == "none") return Role::kNone;
   if (auto r = role_from_name(target)) return r;
@@ -252,20 +270,33 @@ MapReport assign_roles(Skeleton& s, const std::vector<MapEntry>& user) {
     decided[j] = true;
   }
 
+  // The names compared: each joint's without a known prefix (strip_prefix), and, when every
+  // joint's name starts with the same word ending in a separator ("Character1_Hips",
+  // "Character1_LeftUpLeg": MotionBuilder's HumanIK characters; "Armature|Hips"), also without
+  // that: whichever a convention knows more of.
+  const std::string shared = shared_prefix(s);
+  std::vector<std::string> names(s.joints.size()), unprefixed(s.joints.size());
+  for (std::size_t i = 0; i < s.joints.size(); ++i) {
+    names[i] = lower(strip_prefix(s.joints[i].name));
+    unprefixed[i] = lower(strip_prefix(std::string_view(s.joints[i].name).substr(shared.size())));
+  }
   // The convention that knows the most joint names wins.
   const Convention* best = nullptr;
   std::size_t best_hits = 0;
-  for (const Convention& c : conventions()) {
-    std::size_t hits = 0;
-    for (const Joint& j : s.joints) {
-      const std::string n = lower(strip_prefix(j.name));
-      for (const Entry& e : c.entries) hits += lower(e.name) == n;
-    }
-    if (hits > best_hits) {
-      best_hits = hits;
-      best = &c;
+  for (const auto* list : {&names, &unprefixed}) {
+    if (list == &unprefixed && shared.empty()) break;
+    for (const Convention& c : conventions()) {
+      std::size_t hits = 0;
+      for (const std::string& n : *list)
+        for (const Entry& e : c.entries) hits += lower(e.name) == n;
+      if (hits > best_hits) {
+        best_hits = hits;
+        best = &c;
+        report.prefix = list == &unprefixed ? shared : std::string();
+      }
     }
   }
+  if (!report.prefix.empty()) names = unprefixed;
   auto role_taken = [&](Role r) {
     return r != Role::kNone &&
            std::any_of(s.joints.begin(), s.joints.end(), [&](const Joint& j) { return j.role == r; });
@@ -274,7 +305,7 @@ MapReport assign_roles(Skeleton& s, const std::vector<MapEntry>& user) {
     report.convention = best->id;
     for (std::size_t i = 0; i < s.joints.size(); ++i) {
       if (decided[i]) continue;
-      const std::string n = lower(strip_prefix(s.joints[i].name));
+      const std::string& n = names[i];
       for (const Entry& e : best->entries) {
         if (lower(e.name) == n) {
           if (!role_taken(e.role)) s.joints[i].role = e.role;
@@ -288,7 +319,7 @@ MapReport assign_roles(Skeleton& s, const std::vector<MapEntry>& user) {
   }
   for (std::size_t i = 0; i < s.joints.size(); ++i) {
     if (decided[i]) continue;
-    const Role r = guess(s.joints[i].name);
+    const Role r = guess(std::string_view(s.joints[i].name).substr(report.prefix.size()));
     if (!role_taken(r)) s.joints[i].role = r;
   }
   // Hips fallback: the first joint with children on both legs' side, else the first root.

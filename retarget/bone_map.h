@@ -27,13 +27,16 @@ formats::Result<std::vector<MapEntry>> parse_bone_map(std::string_view text);
 
 struct MapReport {
   std::string convention;  // "perfume", "cmu-biovision", "motionbuilder", ... or "guessed"
+  std::string prefix;      // what every joint's name starts with, set aside to match ("Character1_")
   std::vector<std::pair<std::string, Role>> mapped;  // joint name -> role
   std::vector<std::string> ignored;                  // joints with no role
   std::vector<std::string> problems;                 // user-map names that match nothing, ...
 };
 
 // Sets Joint::role on every joint of `s`. User entries win; then the best-matching built-in
-// table; then the guesser for roles still free.
+// table (names compared case-insensitively without a known prefix such as "mixamorig:", or
+// without the start every joint's name shares, "Character1_", where a table knows more of them
+// so); then the guesser for roles still free.
 MapReport assign_roles(Skeleton& s, const std::vector<MapEntry>& user = {});
 
 // The role an MMD standard bone name has ("左腕" -> leftUpperArm), or kNone.

@@ -882,6 +882,23 @@ TEST(ConvertNotADancer, NoHumanoidIsAnErrorListingWhatWasFoundAndPointingToMap) 
   EXPECT_NE(r.output.find("--map"), std::string::npos) << r.output;
 }
 
+// A HumanIK character's names ("Character1_Hips", ...) map as MotionBuilder's, and the summary
+// says the prefix was set aside, in both languages.
+TEST(ConvertNotADancer, NamesSharingAPrefixAreMatchedWithoutIt) {
+  auto j = body(true);
+  for (auto& joint : j) std::get<0>(joint) = "Character1_" + std::get<0>(joint);
+  CliRun r = convert_text("prefixed", tiny_bvh(j, 5), {{"LC_ALL", "C"}});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("bone names: motionbuilder (after the prefix every joint shares, \"Character1_\")"),
+            std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("Character1_LeftArm=leftUpperArm"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("Character1_LeftShoulder=leftShoulder"), std::string::npos) << r.output;
+  r = convert_text("prefixed-ja", tiny_bvh(j, 5), kJa);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("ボーン名: motionbuilder（全関節に共通の接頭辞「Character1_」を除いて）"), std::string::npos)
+      << r.output;
+}
+
 TEST(ConvertNotADancer, ZeroFramesIsAnError) {
   CliRun r = convert_text("zero-frames", tiny_bvh(body(true), 0), {{"LC_ALL", "C"}});
   EXPECT_EQ(r.exit_code, 1);

@@ -942,6 +942,74 @@ std::string case_name(const ::testing::TestParamInfo<FamilyCase>& info) {
 
 INSTANTIATE_TEST_SUITE_P(RealFiles, FamilyOnModel, ::testing::ValuesIn(every_family_on_every_model()), case_name);
 
+// Names every joint of a character shares the start of (MotionBuilder's HumanIK characters:
+// "Character1_Hips", "Character1_LeftUpLeg"; Maya's "Armature|..."): the convention is matched
+// on what follows. HumanIK's LeftShoulder is the clavicle and LeftArm the upper arm
+// (MotionBuilder's table); before, no table knew the prefixed names and the guesser left
+// LeftShoulder, LeftArm, LeftLeg and Spine unmapped (a dancer with no upper arms: refused).
+TEST(BoneMap, NamesSharingAPrefixMatchTheirConvention) {
+  Skeleton s;
+  auto add = [&](const char* name, int parent) {
+    s.joints.push_back({std::string("Character1_") + name, parent, Vec3(0, 0.1, 0), Role::kNone, std::nullopt, false});
+    return static_cast<int>(s.joints.size()) - 1;
+  };
+  const int hips = add("Hips", -1), spine = add("Spine", hips), spine1 = add("Spine1", spine);
+  const int neck = add("Neck", spine1);
+  add("Head", neck);
+  for (const char* side : {"Left", "Right"}) {
+    const std::string n = side;
+    const int sh = add((n + "Shoulder").c_str(), spine1), arm = add((n + "Arm").c_str(), sh);
+    add((n + "Hand").c_str(), add((n + "ForeArm").c_str(), arm));
+    const int up = add((n + "UpLeg").c_str(), hips), leg = add((n + "Leg").c_str(), up);
+    add((n + "ToeBase").c_str(), add((n + "Foot").c_str(), leg));
+  }
+  const MapReport r = assign_roles(s);
+  EXPECT_EQ(r.convention, "motionbuilder");
+  EXPECT_EQ(r.prefix, "Character1_");
+  for (const auto& [name, role] : std::vector<std::pair<std::string, Role>>{
+           {"Hips", Role::kHips}, {"Spine", Role::kSpine}, {"Spine1", Role::kChest}, {"Neck", Role::kNeck},
+           {"Head", Role::kHead}, {"LeftShoulder", Role::kLeftShoulder}, {"LeftArm", Role::kLeftUpperArm},
+           {"LeftForeArm", Role::kLeftLowerArm}, {"LeftHand", Role::kLeftHand}, {"RightArm", Role::kRightUpperArm},
+           {"LeftUpLeg", Role::kLeftUpperLeg}, {"LeftLeg", Role::kLeftLowerLeg}, {"RightFoot", Role::kRightFoot},
+           {"RightToeBase", Role::kRightToes}}) {
+    const int j = s.find("Character1_" + name);
+    ASSERT_GE(j, 0) << name;
+    EXPECT_EQ(s.joints[j].role, role) << name;
+  }
+  EXPECT_TRUE(r.ignored.empty());
+  // A table that knows the whole names keeps them: VRoid's all start "J_Bip_", which is part of
+  // its names (J_Bip_C_Hips), not a prefix to set aside.
+  Skeleton v;
+  for (const char* name : {"J_Bip_C_Hips", "J_Bip_C_Spine", "J_Bip_C_Chest", "J_Bip_L_UpperArm", "J_Bip_R_UpperArm"})
+    v.joints.push_back({name, v.joints.empty() ? -1 : 0, Vec3(0, 0.1, 0), Role::kNone, std::nullopt, false});
+  const MapReport rv = assign_roles(v);
+  EXPECT_EQ(rv.convention, "vroid");
+  EXPECT_EQ(rv.prefix, "");
+  EXPECT_EQ(v.joints[3].role, Role::kLeftUpperArm);
+}
+
+// The same on a real capture: CMU's joints renamed "Character1_..." map as the file's own names.
+TEST(BoneMap, APrefixedRealCaptureMapsAsItsOwnNames) {
+  ODORU_REAL_FILE(path, "bvh/cmu_94_01_stefang.bvh");
+  f::Warnings w;
+  auto bvh = f::read_bvh(odoru::test::slurp(path), w);
+  ASSERT_TRUE(bvh.ok());
+  BvhSource plain = bvh_to_canonical(bvh.value());
+  BvhSource prefixed = plain;
+  for (Joint& j : prefixed.skeleton.joints) j.name = "Character1_" + j.name;
+  const MapReport a = assign_roles(plain.skeleton), b = assign_roles(prefixed.skeleton);
+  EXPECT_EQ(b.convention, a.convention);
+  EXPECT_EQ(b.prefix, "Character1_");
+  ASSERT_EQ(a.mapped.size(), b.mapped.size());
+  for (std::size_t i = 0; i < a.mapped.size(); ++i) {
+    EXPECT_EQ("Character1_" + a.mapped[i].first, b.mapped[i].first);
+    EXPECT_EQ(a.mapped[i].second, b.mapped[i].second);
+  }
+  std::printf("  cmu_94_01_stefang.bvh renamed Character1_*: %zu joints mapped (%s), as unprefixed\n", b.mapped.size(),
+              b.convention.c_str());
+  EXPECT_GE(a.mapped.size(), 20u);
+}
+
 // The calibration T-pose the files are known to open with (MANIFEST.tsv: Perfume's frame 0), and
 // none where the take starts in the dance: this cgspeed file's frames 0-2 differ by a tenth of a
 // degree per channel (its first lines, read by eye), so it has none, whatever issue 11 says of
