@@ -151,7 +151,11 @@ Role guess(std::string_view raw) {
   if (n.find("right") != std::string::npos || n.rfind("r_", 0) == 0 || n.ends_with("_r") ||
       n.ends_with(".r"))
     side = 2;
-  auto has = [&](std::string_view w) { return n.find(w) != std::string::npos; };
+  // Words are looked for with the separators taken out ("upper_arm.L", "Upper Arm": upperarm).
+  std::string joined;
+  for (char ch : n)
+    if (ch != '_' && ch != '-' && ch != '.' && ch != ' ') joined += ch;
+  auto has = [&](std::string_view w) { return joined.find(w) != std::string::npos; };
   auto pick = [&](Role l, Role r) { return side == 1 ? l : side == 2 ? r : Role::kNone; };
   if (has("forearm") || has("elbow") || has("lowerarm")) return pick(R::kLeftLowerArm, R::kRightLowerArm);
   if (has("upperarm")) return pick(R::kLeftUpperArm, R::kRightUpperArm);
@@ -165,6 +169,52 @@ Role guess(std::string_view raw) {
   if (side == 0 && n == "head") return R::kHead;
   if (side == 0 && n == "neck") return R::kNeck;
   return R::kNone;
+}
+
+// Roles the guesser leaves for the skeleton's shape to decide, on joints no table knows:
+//  - a sided "shoulder" is the clavicle where its child is the upper arm (Blender's
+//    "shoulder.L" over "upper_arm.L", Mixamo's), the upper arm where its child is the forearm
+//    (Perfume's and Biovision's LeftShoulder over LeftElbow);
+//  - the joints between the hips and the neck (or head), in order from the hips, are the
+//    spine, chest and upper chest while those are free ("spine", "spine.001", "spine.002").
+void guess_by_structure(Skeleton& s, const std::vector<bool>& decided) {
+  auto role_taken = [&](Role r) {
+    return std::any_of(s.joints.begin(), s.joints.end(), [&](const Joint& j) { return j.role == r; });
+  };
+  auto child_role = [&](std::size_t i, Role r) {
+    for (const Joint& c : s.joints)
+      if (c.parent == static_cast<int>(i) && c.role == r) return true;
+    return false;
+  };
+  for (std::size_t i = 0; i < s.joints.size(); ++i) {
+    if (decided[i] || s.joints[i].role != Role::kNone) continue;
+    const std::string n = lower(s.joints[i].name);
+    if (n.find("shoulder") == std::string::npos) continue;
+    for (int side = 0; side < 2; ++side) {
+      const Role clavicle = side == 0 ? R::kLeftShoulder : R::kRightShoulder;
+      const Role upper = side == 0 ? R::kLeftUpperArm : R::kRightUpperArm;
+      const Role fore = side == 0 ? R::kLeftLowerArm : R::kRightLowerArm;
+      if (child_role(i, upper) && !role_taken(clavicle)) s.joints[i].role = clavicle;
+      else if (child_role(i, fore) && !role_taken(upper)) s.joints[i].role = upper;
+    }
+  }
+  const int hips = s.find(Role::kHips);
+  int top = s.find(Role::kNeck);
+  if (top < 0) top = s.find(Role::kHead);
+  if (hips < 0 || top < 0) return;
+  std::vector<int> chain;  // from the top down to the hips (excluded)
+  int j = s.joints[top].parent;
+  for (std::size_t guard = 0; j >= 0 && j != hips && guard < s.joints.size(); ++guard, j = s.joints[j].parent)
+    chain.push_back(j);
+  if (j != hips) return;  // the neck does not hang from the hips
+  std::reverse(chain.begin(), chain.end());
+  std::size_t next = 0;
+  for (Role r : {R::kSpine, R::kChest, R::kUpperChest}) {
+    if (role_taken(r)) continue;
+    while (next < chain.size() && (decided[chain[next]] || s.joints[chain[next]].role != Role::kNone)) ++next;
+    if (next == chain.size()) break;
+    s.joints[chain[next++]].role = r;
+  }
 }
 
 // The start every joint's name shares, up to and including its last separator ('_', ':', '|',
@@ -322,6 +372,7 @@ MapReport assign_roles(Skeleton& s, const std::vector<MapEntry>& user) {
     const Role r = guess(std::string_view(s.joints[i].name).substr(report.prefix.size()));
     if (!role_taken(r)) s.joints[i].role = r;
   }
+  guess_by_structure(s, decided);
   // Hips fallback: the first joint with children on both legs' side, else the first root.
   if (s.find(Role::kHips) < 0) {
     for (std::size_t i = 0; i < s.joints.size(); ++i) {

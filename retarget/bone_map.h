@@ -36,7 +36,9 @@ struct MapReport {
 // Sets Joint::role on every joint of `s`. User entries win; then the best-matching built-in
 // table (names compared case-insensitively without a known prefix such as "mixamorig:", or
 // without the start every joint's name shares, "Character1_", where a table knows more of them
-// so); then the guesser for roles still free.
+// so); then the guesser for roles still free (limb words with a side, read across separators:
+// "upper_arm.L"; a sided shoulder by its child, the clavicle over an upper arm, the upper arm
+// over a forearm; the joints from the hips up to the neck as spine, chest, upper chest).
 MapReport assign_roles(Skeleton& s, const std::vector<MapEntry>& user = {});
 
 // The role an MMD standard bone name has ("左腕" -> leftUpperArm), or kNone.

@@ -1010,6 +1010,44 @@ TEST(BoneMap, APrefixedRealCaptureMapsAsItsOwnNames) {
   EXPECT_GE(a.mapped.size(), 20u);
 }
 
+// Names no table knows, Blender's (Rigify's deform bones: "DEF-thigh.L", "DEF-upper_arm.L",
+// "DEF-shoulder.L", "DEF-spine.001"): the guesser reads words across separators (upper_arm), a
+// sided shoulder over the upper arm is the clavicle, and the joints from the hips up to the neck
+// are spine, chest, upper chest. CMU's file renamed so maps every role as under its own names
+// (before: no upper arms, no spine, chest or shoulders).
+TEST(BoneMap, BlenderNamesAreGuessedFromWordsAndShape) {
+  ODORU_REAL_FILE(path, "bvh/cmu_94_01_stefang.bvh");
+  f::Warnings w;
+  auto bvh = f::read_bvh(odoru::test::slurp(path), w);
+  ASSERT_TRUE(bvh.ok());
+  BvhSource plain = bvh_to_canonical(bvh.value());
+  const std::map<std::string, std::string> blender = {
+      {"Hips", "hips"}, {"LHipJoint", "pelvis.L"}, {"RHipJoint", "pelvis.R"}, {"LeftHip", "thigh.L"},
+      {"RightHip", "thigh.R"}, {"LeftKnee", "shin.L"}, {"RightKnee", "shin.R"}, {"LeftAnkle", "foot.L"},
+      {"RightAnkle", "foot.R"}, {"LeftToe", "toe.L"}, {"RightToe", "toe.R"}, {"lowerback", "spine"},
+      {"Chest", "spine.001"}, {"Chest2", "spine.002"}, {"lowerneck", "neck"}, {"Neck", "neck.001"},
+      {"Head", "head"}, {"LeftCollar", "shoulder.L"}, {"RightCollar", "shoulder.R"},
+      {"LeftShoulder", "upper_arm.L"}, {"RightShoulder", "upper_arm.R"}, {"LeftElbow", "forearm.L"},
+      {"RightElbow", "forearm.R"}, {"LeftWrist", "hand.L"}, {"RightWrist", "hand.R"}, {"lhand", "palm.L"},
+      {"rhand", "palm.R"}, {"LFingers", "f_index.L"}, {"RFingers", "f_index.R"}, {"LThumb", "thumb.L"},
+      {"RThumb", "thumb.R"}};
+  BvhSource renamed = plain;
+  for (Joint& j : renamed.skeleton.joints) {
+    ASSERT_TRUE(blender.count(j.name)) << j.name;
+    j.name = "DEF-" + blender.at(j.name);
+  }
+  assign_roles(plain.skeleton);
+  assign_roles(renamed.skeleton);
+  std::size_t roles = 0;
+  for (std::size_t i = 0; i < plain.skeleton.joints.size(); ++i) {
+    EXPECT_EQ(renamed.skeleton.joints[i].role, plain.skeleton.joints[i].role)
+        << renamed.skeleton.joints[i].name << " against " << plain.skeleton.joints[i].name;
+    roles += plain.skeleton.joints[i].role != Role::kNone;
+  }
+  std::printf("  cmu_94_01_stefang.bvh in Blender's names (DEF-...): %zu roles, as under its own names\n", roles);
+  EXPECT_EQ(roles, 22u);
+}
+
 // The calibration T-pose the files are known to open with (MANIFEST.tsv: Perfume's frame 0), and
 // none where the take starts in the dance: this cgspeed file's frames 0-2 differ by a tenth of a
 // degree per channel (its first lines, read by eye), so it has none, whatever issue 11 says of
