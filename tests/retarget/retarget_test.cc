@@ -942,6 +942,14 @@ std::string case_name(const ::testing::TestParamInfo<FamilyCase>& info) {
 
 INSTANTIATE_TEST_SUITE_P(RealFiles, FamilyOnModel, ::testing::ValuesIn(every_family_on_every_model()), case_name);
 
+// A real BVH read into the canonical skeleton and motion (no roles yet); empty if unreadable.
+BvhSource canonical_of(const std::filesystem::path& path) {
+  f::Warnings w;
+  auto bvh = f::read_bvh(odoru::test::slurp(path), w);
+  EXPECT_TRUE(bvh.ok()) << path;
+  return bvh.ok() ? bvh_to_canonical(bvh.value()) : BvhSource{};
+}
+
 // Names every joint of a character shares the start of (MotionBuilder's HumanIK characters:
 // "Character1_Hips", "Character1_LeftUpLeg"; Maya's "Armature|..."): the convention is matched
 // on what follows. HumanIK's LeftShoulder is the clavicle and LeftArm the upper arm
@@ -991,10 +999,8 @@ TEST(BoneMap, NamesSharingAPrefixMatchTheirConvention) {
 // The same on a real capture: CMU's joints renamed "Character1_..." map as the file's own names.
 TEST(BoneMap, APrefixedRealCaptureMapsAsItsOwnNames) {
   ODORU_REAL_FILE(path, "bvh/cmu_94_01_stefang.bvh");
-  f::Warnings w;
-  auto bvh = f::read_bvh(odoru::test::slurp(path), w);
-  ASSERT_TRUE(bvh.ok());
-  BvhSource plain = bvh_to_canonical(bvh.value());
+  BvhSource plain = canonical_of(path);
+  ASSERT_FALSE(plain.skeleton.joints.empty());
   BvhSource prefixed = plain;
   for (Joint& j : prefixed.skeleton.joints) j.name = "Character1_" + j.name;
   const MapReport a = assign_roles(plain.skeleton), b = assign_roles(prefixed.skeleton);
@@ -1017,10 +1023,8 @@ TEST(BoneMap, APrefixedRealCaptureMapsAsItsOwnNames) {
 // (before: no upper arms, no spine, chest or shoulders).
 TEST(BoneMap, BlenderNamesAreGuessedFromWordsAndShape) {
   ODORU_REAL_FILE(path, "bvh/cmu_94_01_stefang.bvh");
-  f::Warnings w;
-  auto bvh = f::read_bvh(odoru::test::slurp(path), w);
-  ASSERT_TRUE(bvh.ok());
-  BvhSource plain = bvh_to_canonical(bvh.value());
+  BvhSource plain = canonical_of(path);
+  ASSERT_FALSE(plain.skeleton.joints.empty());
   const std::map<std::string, std::string> blender = {
       {"Hips", "hips"}, {"LHipJoint", "pelvis.L"}, {"RHipJoint", "pelvis.R"}, {"LeftHip", "thigh.L"},
       {"RightHip", "thigh.R"}, {"LeftKnee", "shin.L"}, {"RightKnee", "shin.R"}, {"LeftAnkle", "foot.L"},
