@@ -197,7 +197,16 @@ LegPose place_leg(const Leg& leg, const Vec3& hip, const Vec3& goal, const LegPo
   Quat thigh = swing_to(direction.thigh, reach_model, reach);
   const double plane = reach.normalized().cross(thigh_dir).norm();
   if (plane > 1e-4) {
-    const double wgt = std::clamp((plane - 0.01) / 0.05, 0.0, 1.0);
+    double wgt = std::clamp((plane - 0.01) / 0.05, 0.0, 1.0);
+    // Only as far as the model's own thigh stands off its hip-ankle line in the hinge's plane
+    // (the squared cosine): a rest kink across the hinge (hatsune_miku's 3.96 deg, 0.41 of it
+    // about the hinge axis) puts a straight leg's thigh off that line sideways, and aligning that
+    // with the source's bend turned the thigh up to 62 deg in a frame as the leg straightened at
+    // a heel strike (Bandai's walk: the knee's turn per frame p99 50-55 deg, 26-27 since).
+    const Vec3 rm = reach_model.normalized();
+    const Vec3 off = leg.u1 - leg.u1.dot(rm) * rm;
+    const double n2 = off.squaredNorm();
+    if (n2 > 1e-12) wgt *= (off.y() * off.y() + off.z() * off.z()) / n2;
     thigh = thigh.slerp(wgt, frame_align(reach_model, leg.u1, reach, thigh_dir)).normalized();
   }
   return {thigh, (thigh * knee_local).normalized()};
