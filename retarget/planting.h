@@ -20,7 +20,7 @@ struct FootSample {
   Vec3 source_foot = Vec3::Zero();   // the source's ankle -> toe, scaled as `planted`
   Vec3 model_foot = Vec3::Zero();    // the model's ankle -> toe as plant mode poses the foot
   double pivot = 0;          // 0..1: how much the source's foot stands on its toe rather than its heel
-  double toe_anchor = 0;     // 0..1: where along the source's foot (ankle 0, toe 1) its still point is (speeds)
+  double toe_anchor = 0;     // 0..1: where along the source's foot (ankle 0, toe 1) its still point is (speeds, heel up)
   double standing_y = 0;     // the model's ankle height standing flat (heel on the floor), MMD units
 };
 
@@ -61,10 +61,10 @@ void fill_between(std::vector<double>& v, const std::vector<std::uint8_t>& known
 //   of its weights at the step's two frames (a landing's first step is still the swing's), and
 //   what that leaves of each foot's own step is carried as that foot's drift, which its leg
 //   takes up. A foot standing on its toe (pivot, or toe_anchor: the source's toe still while
-//   its ankle moves) moves its toe as the source's toe (toe_anchor between 0 and 1: the point
-//   that far along the foot), since the feet's lengths differ, and a heel lifting off on the
-//   ankle's step alone swings the model's longer toe forward (Xia on hatsune_miku: toes
-//   sliding 3.6 times the source's);
+//   its ankle moves, or its heel rising) moves its toe as the source's toe (toe_anchor between
+//   0 and 1: the point that far along the foot), since the feet's lengths differ, and a heel
+//   lifting off on the ankle's step alone swings the model's longer toe forward (Xia on
+//   hatsune_miku: toes sliding 3.6 times the source's);
 // - the body also takes each standing foot's drift back, at the time constant kRelax (0.1 s), so
 //   the drift one stance leaves (a landing in double support) is not carried bent through the
 //   next; with both feet down it takes their mean, and only their difference stays in the legs,

@@ -1132,8 +1132,7 @@ struct ContactRule {
   double height_weight(const Leg& leg, const WorldFrame& w) const {
     const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
     double c = std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
-    if (leg.s_toe >= 0) c = std::max(c, std::clamp((0.04 - (w.position[leg.s_toe].y() - s_floor)) / 0.02, 0.0, 1.0));
-    return c;
+    return std::max(c, toe_down(leg, w));
   }
   // The foot's horizontal speed at frame f (m/s, over the frames either side): the slower of its
   // ankle and its toe, so a foot rolling on its toe or its heel counts as still.
@@ -1158,6 +1157,12 @@ struct ContactRule {
     const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
     return std::clamp(lift / 0.02, 0.0, 1.0);
   }
+  // How near the floor the source's toe is, 0..1: 1 within 2 cm, 0 from 4 cm (the toe's part
+  // of the height rule).
+  double toe_down(const Leg& leg, const WorldFrame& w) const {
+    if (leg.s_toe < 0) return 0;
+    return std::clamp((0.04 - (w.position[leg.s_toe].y() - s_floor)) / 0.02, 0.0, 1.0);
+  }
   // Where along the source's foot (0 its ankle, 1 its toe) its still point is at frame f, from
   // the two's horizontal speeds over the frames either side: ankle / (ankle + toe), 1 with the
   // toe still and the ankle moving (the foot rolling over its toe before the heel has risen
@@ -1165,15 +1170,26 @@ struct ContactRule {
   // (a heel strike), 0.5 with both still. The planner moves that point of the model's foot as
   // the source's: a foot standing flat while it turns a little (Xia's, toes at 0.02 leg
   // lengths/s) then keeps its toe nearer the source's than its ankle alone did.
+  // And a foot whose heel has begun to rise, its toe down, stands on its toe: fully once the
+  // ankle is kHeelUp over its standing height (pivot reaches 1 only at 2 cm). On a heel
+  // rising slowly the toe can move faster than the ankle (Xia, right foot, frames 49-55: the
+  // still point by the speeds 0.1-0.5), and the model's foot, 0.29 leg lengths on hatsune_miku
+  // against Xia's 0.16, turned as the source's about a point short of its toe, moved its toe
+  // 1.2-1.3 times the source's (1.11 over the take). Not for a flat foot: turned about its
+  // toe, the synthetic dance's mid-foot turn cost the key reduction 44 keys (474 -> 518).
+  static constexpr double kHeelUp = 0.01;  // metres
   double toe_anchor(const Leg& leg, std::size_t f) const {
     if (leg.s_toe < 0) return 0;
     const std::size_t a = f > 0 ? f - 1 : f, b = std::min(f + 1, frames->size() - 1);
     if (a == b) return 0;
+    const WorldFrame& w = (*frames)[f];
+    const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
+    const double on_toe = toe_down(leg, w) * std::clamp(lift / kHeelUp, 0.0, 1.0);
     auto flat = [](Vec3 v) { v.y() = 0; return v.norm(); };
     const double per = fps / static_cast<double>(b - a);
     const double ankle = flat((*frames)[b].position[leg.s_ankle] - (*frames)[a].position[leg.s_ankle]) * per;
     const double toe = flat((*frames)[b].position[leg.s_toe] - (*frames)[a].position[leg.s_toe]) * per;
-    return ankle + toe > 1e-9 ? ankle / (ankle + toe) : 0.5;
+    return std::max(on_toe, ankle + toe > 1e-9 ? ankle / (ankle + toe) : 0.5);
   }
   Vec3 planted_ankle(const Leg& leg, const WorldFrame& w) const {
     const Vec3& sa = w.position[leg.s_ankle];
@@ -1257,7 +1273,7 @@ class FrameSolver {
         if (leg.foot_segment >= 0) {
           const Segment& fs = p_.segments[leg.foot_segment];
           planting_.model_foot[f * p_.legs.size() + i] =
-              foot_rotation(leg, w, fp.mapped_rot[leg.ankle], contact_.weight(leg, f)) * fs.rest_dir;
+              foot_rotation(leg, w, fp.mapped_rot[leg.ankle], contact_.height_weight(leg, w)) * fs.rest_dir;
         }
       }
       return;
@@ -1371,7 +1387,13 @@ class FrameSolver {
   // and the toe where the source's toe is from its ankle (both scaled, the planted ankle's
   // way), so the foot does not slide as it rolls. Relative to the ankle: the ankle's goal is
   // not the source's scaled ankle wherever the body or the foot's drift moved it, and aiming at
-  // the source's toe there would swing the foot about. True when a leg moved (pose again).
+  // the source's toe there would swing the foot about. The foot is aimed by the height rule
+  // alone (ContactRule::height_weight), not by the standing weight: that one drops from 1 to 0
+  // within a frame as the source's foot speeds up to lift off, its toe still on the floor, and
+  // the foot swung back to the source's rotation then (the rest poses' pitches differ) threw
+  // the toe forward (Bandai's normal walk on hatsune_miku, toe-off: 0.47 units in a frame
+  // against the source's 0.17). The measuring pass aims it alike, so the planner's model_foot is
+  // the foot this pass poses. True when a leg moved (pose again).
   bool plant_feet(std::size_t f, const WorldFrame& w, const std::vector<LegPose>& by_direction,
                   FramePose& fp) const {
     bool moved = false;
@@ -1379,21 +1401,28 @@ class FrameSolver {
     for (std::size_t i = 0; i < legs.size(); ++i) {
       const Leg& leg = legs[i];
       const double wgt = planting_.planned ? planting_.stance[f * legs.size() + i] : contact_.weight(leg, f);
-      if (wgt <= 0) continue;
+      const double aim = contact_.height_weight(leg, w);
+      if (wgt <= 0) {
+        if (aim > 0) {
+          fp.mapped_rot[leg.ankle] = foot_rotation(leg, w, fp.mapped_rot[leg.ankle], aim);
+          moved = true;
+        }
+        continue;
+      }
       const Vec3 placed =
           p_.ground.root_mover >= 0 ? planting_.foot_goal[f * legs.size() + i] : contact_.planted_ankle(leg, w);
       const Vec3 goal = (1 - wgt) * fp.world_pos[leg.ankle] + wgt * placed;
       const LegPose lp = place_leg(leg, fp.world_pos[leg.thigh], goal, by_direction[i]);
       fp.mapped_rot[leg.thigh] = lp.thigh;
       fp.mapped_rot[leg.knee] = lp.knee;
-      fp.mapped_rot[leg.ankle] = foot_rotation(leg, w, fp.mapped_rot[leg.ankle], wgt);
+      fp.mapped_rot[leg.ankle] = foot_rotation(leg, w, fp.mapped_rot[leg.ankle], aim);
       moved = true;
     }
     return moved;
   }
 
   // The foot's world rotation in plant mode: `unaimed` (the source's rotation, stage 2) swung,
-  // by the contact weight `wgt`, so the foot points from the planted ankle at the source's toe
+  // by the weight `wgt` (0..1), so the foot points from the planted ankle at the source's toe
   // (both scaled), where the leg aims its toe.
   Quat foot_rotation(const Leg& leg, const WorldFrame& w, const Quat& unaimed, double wgt) const {
     if (leg.foot_segment < 0 || !leg.aim_toe || wgt <= 0) return unaimed;

@@ -539,10 +539,8 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
       {"perfume_A_test__default_skeleton/plant.左", 4.22},
-      {"perfume_A_test__sample_model_pmx20/slide", 1.14},
       {"xia_neutral_01_000__hatsune_miku_pmx20/follow.左", 3.58},
       {"xia_neutral_01_000__hatsune_miku_pmx20/follow.右", 3.96},
-      {"xia_neutral_01_000__hatsune_miku_pmx20/slide", 1.23},
   };
   return m;
 }
