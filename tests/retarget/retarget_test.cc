@@ -625,9 +625,10 @@ std::vector<std::vector<double>> source_hyperextension(const Converted& c, const
 
 // Knee facing: the horizontal angle between where the model's knee points (its thigh's forward,
 // -Z at rest) and the hips' front (下半身's -Z), and the facing's turn from one frame to the next
-// (printed). At most 2 % of the frames past a quarter turn from the hips: a knee turned round is
-// a leg put on backwards (552 of Perfume's 975 frames before the hinge stopped following
-// backward bends); CMU's deepest bends turn a knee so at 9 of 901 frames.
+// (printed). At most 2 % of the frames past a quarter turn from the hips, and the turn per frame
+// within 40 deg at p99 (below). A knee turned round is a leg put on backwards (552 of Perfume's
+// 975 frames before the hinge stopped following backward bends); CMU's deepest bends turn a knee
+// so at 9 of 901 frames.
 void check_knee_facing(const Converted& c, const char* mode, const std::vector<LegBones>& legs) {
   const int lower = c.model.find("下半身");
   if (lower < 0) return;
@@ -650,6 +651,10 @@ void check_knee_facing(const Converted& c, const char* mode, const std::vector<L
                 percentile(off, 0.99), *std::max_element(off.begin(), off.end()), back, off.size(),
                 turn.empty() ? 0.0 : percentile(turn, 0.99), turn.empty() ? 0.0 : *std::max_element(turn.begin(), turn.end()));
     EXPECT_LE(back, off.size() / 50) << leg.side << " knee faces backwards";
+    // Nor spins: a thigh turning its knee 50-62 deg from one frame to the next (hatsune_miku in
+    // plant mode at the heel strikes of Bandai's walk, before place_leg weighed the alignment by
+    // the model's own kink) is a visible snap; a walk's own turns stay within 27 deg, Xia's 34.
+    if (!turn.empty()) EXPECT_LE(percentile(turn, 0.99), 40.0) << leg.side << " knee spins";
   }
 }
 
