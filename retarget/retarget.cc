@@ -148,9 +148,15 @@ KneeTwist bend_plane_twist(const Leg& leg, const Vec3& a, const Vec3& b, const Q
   const double wgt = std::clamp((want_bend - 0.0175) / 0.0875, 0.0, 1.0);
   if (wgt <= 0) return {};
   const Quat own = swing_to(source_twist, leg.u1, a);
-  const double theta = hinge_angle(leg.u1, leg.u2, a.dot(b));
-  const Vec3 v2 = Quat(Eigen::AngleAxisd(theta, Vec3::UnitX())) * leg.u2;
-  const Quat turn = (frame_align(leg.u1, v2, a, b) * own.conjugate()).normalized();  // about a
+  // The hinge's own plane, on the side a bend swings the shin to (the thigh's direction turned
+  // about the hinge axis as a 29-degree bend would turn it), not the plane of the model's rest
+  // thigh and shin: a rest kink across the hinge (hatsune_miku's 3.96 deg, 0.41 of it about the
+  // hinge axis) makes that plane lie sideways on a straight leg, and matching it turned the thigh
+  // as far as the knee pointed 60-130 deg off the source's bend (Bandai's walk: the knee 39-44
+  // deg off the hips at p99, turning 27 deg a frame; 8-15 and 5-8 since). The kink then stays
+  // the model's own, as the legs' bounds allow ((kink + 0.5) / 2).
+  const Vec3 bend_side = Quat(Eigen::AngleAxisd(-0.5, Vec3::UnitX())) * leg.u1;
+  const Quat turn = (frame_align(leg.u1, bend_side, a, b) * own.conjugate()).normalized();  // about a
   double angle = 2 * std::atan2(turn.vec().dot(a), turn.w());
   if (angle > kPi) angle -= 2 * kPi;
   if (angle <= -kPi) angle += 2 * kPi;

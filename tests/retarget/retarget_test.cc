@@ -1205,9 +1205,13 @@ TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
   for (const auto& [label, deg] : worst) {
     std::printf("  %-28s max %7.3f deg\n", label.c_str(), deg);
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
-    // Legs today: max 0.000 deg (walk.vmd is made in place: its feet slide all along, none stands
-    // a whole kMinStance, so plant mode leaves every leg bone on the source's direction).
-    EXPECT_LE(deg, leg ? 1.0 : 0.05) << label;
+    // Legs: walk.vmd is made in place (its feet slide all along, none stands a whole kMinStance,
+    // so plant mode leaves every leg bone on the source's direction), and hatsune_miku's hinge
+    // faces where sample_model's knees bend, so what is left is miku's rest kink across its hinge
+    // (3.966 deg), shared between thigh and shin: max 2.016 deg, within the share (kink + 0.5) / 2
+    // = 2.233 the leg bounds allow. (Before the hinge faced the bend, 0.000: the thigh
+    // turned its kink into the source's plane, the knee pointing sideways.)
+    EXPECT_LE(deg, leg ? (3.966 + 0.5) / 2 : 0.05) << label;
   }
   std::printf("  %zu bones keyed by role, %zu with the ones carried over by name\n", mapped, keyed);
   EXPECT_GT(keyed, mapped + 10);
