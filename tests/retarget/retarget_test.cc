@@ -539,8 +539,8 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
       {"perfume_A_test__default_skeleton/plant.左", 4.22},
-      {"xia_neutral_01_000__hatsune_miku_pmx20/follow.左", 3.58},
-      {"xia_neutral_01_000__hatsune_miku_pmx20/follow.右", 3.96},
+      {"xia_neutral_01_000__hatsune_miku_pmx20/follow.左", 3.53},
+      {"xia_neutral_01_000__hatsune_miku_pmx20/follow.右", 3.87},
   };
   return m;
 }
