@@ -334,6 +334,18 @@ class Reducer {
   }
 
   int reach(Track& t, int a, int end) {
+    // The spans checked already from a, with their answers: each tier's candidates include the
+    // coarser tiers' and `end`, which the finer tiers' searches check again (a fifth of the
+    // checks of the 5-minute dance, which has no grid: every tier starts with (a, end)). A
+    // check depends only on the track and the span, which do not change here.
+    decided_.clear();
+    auto decide = [&](int b) {
+      for (const auto& [f, ok] : decided_)
+        if (f == b) return ok;
+      const bool ok = check(t, a, b, Effort::kDecide).ok;
+      decided_.emplace_back(b, ok);
+      return ok;
+    };
     for (int tier = 0; tier < 3; ++tier) {
       // Candidates of this tier and coarser, ascending, inside (a, end], `end` last: a slice of
       // the tier's frame list (every frame for the last tier), then `end`.
@@ -353,7 +365,7 @@ class Reducer {
         return list ? (*list)[first + static_cast<std::size_t>(i)] : a + 1 + i;
       };
       const int size = static_cast<int>(count) + 1;
-      auto ok = [&](int i) { return check(t, a, at(i), Effort::kDecide).ok; };
+      auto ok = [&](int i) { return decide(at(i)); };
       // Search from the candidate nearest the last span's length (spans of a bone are alike):
       // outwards exponentially, then by halves, for the last candidate that works.
       int guess = 0;
@@ -397,7 +409,7 @@ class Reducer {
           const int l = levels_[f];
           if (l >= 0 && l < levels_[far] && (pick < 0 || l < levels_[pick])) pick = f;
         }
-        if (pick >= 0 && check(t, a, pick, Effort::kDecide).ok) return pick;
+        if (pick >= 0 && decide(pick)) return pick;
       }
       return far;
     }
@@ -820,6 +832,7 @@ class Reducer {
   std::vector<int> quarter_, eighth_;    // frames of levels 0..2 and 0..3, ascending
   static constexpr int kFirstGuess = 4;  // frames: where a stretch's first search starts
   int last_span_ = kFirstGuess;          // frames: the span found last (where the search starts)
+  std::vector<std::pair<int, bool>> decided_;  // reach: (span end, within budget) checked from a
   std::vector<double> sub_p_, all_s_;
   std::array<bool, 4> fit_{};
   // optimize() scratch.
