@@ -428,7 +428,7 @@ class Reducer {
     // bounds the start slope at 127 and that error at about 1e-3 of the change.
     for (formats::Bezier& curve : t.curve[b])
       if (curve.x1 == 0 && curve.y1 > 0) curve.x1 = 1;
-    store_errors(t, a, b);
+    store_errors(t, a, b, /*prepared=*/true);  // check prepared (a, b); nothing changed since
   }
 
  public:
@@ -630,12 +630,14 @@ class Reducer {
     return out;
   }
 
-  // Bookkeeping errors of the final curves on (a, b) into t.error.
-  void store_errors(Track& t, int a, int b) {
+  // Bookkeeping errors of the final curves on (a, b) into t.error. `prepared`: the span's channel
+  // data are prepare's for (a, b) already, from the same key values.
+  void store_errors(Track& t, int a, int b, bool prepared = false) {
     const int n = b - a - 1;
     if (n <= 0) return;
-    prepare(t, a, b);
-    std::vector<double> s(n);
+    if (!prepared) prepare(t, a, b);
+    std::vector<double>& s = all_s_;
+    s.resize(n);
     for (int i = 0; i < n; ++i) s[i] = static_cast<double>(i + 1) / (b - a);
     for (int c = 0; c < 4; ++c) {
       w_[c].resize(n);
