@@ -479,11 +479,14 @@ class Reducer {
     return 2 * (std::sqrt(far) + e.norm() * t.cover);
   }
 
-  // Combined error (units) at interior sample i: translation plus rotation.
-  double combined(const Track& t, int i) const {
+  // Combined error (units) at interior sample i: translation plus rotation (the latter also
+  // into *rotation when given).
+  double combined(const Track& t, int i, double* rotation = nullptr) const {
     double sq = 0;
     for (int c = 0; c < 3; ++c) sq += channel_error(c, i) * channel_error(c, i);
-    return std::sqrt(sq) + rotation_error(t, i);
+    const double r = rotation_error(t, i);
+    if (rotation) *rotation = r;
+    return std::sqrt(sq) + r;
   }
 
   // Lower bound (units) on the worst error any curves could reach on the span: monotone curves
@@ -519,10 +522,13 @@ class Reducer {
     return lb;
   }
 
-  // The worst ratio of error to budget over the span with the current weights.
-  double worst_ratio(const Track& t, int a, int n) const {
+  // The worst ratio of error to budget over the span with the current weights; with
+  // `rotation`, each sample's rotation error goes there (resized to n).
+  double worst_ratio(const Track& t, int a, int n, std::vector<double>* rotation = nullptr) const {
+    if (rotation) rotation->resize(static_cast<std::size_t>(n));
     double r = 0;
-    for (int i = 0; i < n; ++i) r = std::max(r, combined(t, i) / budget(t, a + 1 + i));
+    for (int i = 0; i < n; ++i)
+      r = std::max(r, combined(t, i, rotation ? &(*rotation)[i] : nullptr) / budget(t, a + 1 + i));
     return r;
   }
 
@@ -579,7 +585,8 @@ class Reducer {
       return out;
     }
     linear_weights(a, b);
-    const double linear = worst_ratio(t, a, n);
+    // The rotation's errors on the straight line, kept: which channels to fit reads them again.
+    const double linear = worst_ratio(t, a, n, &linear_rotation_);
     out.ratio = linear;
     if (effort == Effort::kDecide && linear <= 1) {
       out.ok = true;
@@ -596,7 +603,7 @@ class Reducer {
       if (!fit_[c]) continue;
       double most = 0;
       for (int i = 0; i < n; ++i)
-        most = std::max(most, c < 3 ? std::abs(channel_error(c, i)) : rotation_error(t, i));
+        most = std::max(most, c < 3 ? std::abs(channel_error(c, i)) : linear_rotation_[i]);
       fit_[c] = most > (effort == Effort::kFinal ? kRefineAbove : kMinorShare * min_budget);
     }
     std::array<formats::Bezier, 4> coarse = out.curves;
@@ -835,6 +842,7 @@ class Reducer {
   static constexpr int kFirstGuess = 4;  // frames: where a stretch's first search starts
   int last_span_ = kFirstGuess;          // frames: the span found last (where the search starts)
   std::vector<std::pair<int, bool>> decided_;  // reach: (span end, within budget) checked from a
+  std::vector<double> linear_rotation_;  // check: rotation errors (units) on the straight line
   std::vector<double> sub_p_, all_s_;
   std::array<bool, 4> fit_{};
   // optimize() scratch.
