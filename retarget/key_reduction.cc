@@ -480,11 +480,13 @@ class Reducer {
   }
 
   // Combined error (units) at interior sample i: translation plus rotation (the latter also
-  // into *rotation when given).
-  double combined(const Track& t, int i, double* rotation = nullptr) const {
+  // into *rotation when given; taken from `known` when given, the rotation_error of the same
+  // weights).
+  double combined(const Track& t, int i, double* rotation = nullptr,
+                  const double* known = nullptr) const {
     double sq = 0;
     for (int c = 0; c < 3; ++c) sq += channel_error(c, i) * channel_error(c, i);
-    const double r = rotation_error(t, i);
+    const double r = known ? *known : rotation_error(t, i);
     if (rotation) *rotation = r;
     return std::sqrt(sq) + r;
   }
@@ -523,12 +525,16 @@ class Reducer {
   }
 
   // The worst ratio of error to budget over the span with the current weights; with
-  // `rotation`, each sample's rotation error goes there (resized to n).
-  double worst_ratio(const Track& t, int a, int n, std::vector<double>* rotation = nullptr) const {
+  // `rotation`, each sample's rotation error goes there (resized to n); with `known`, they are
+  // taken from there (the rotation's weights those they were computed with).
+  double worst_ratio(const Track& t, int a, int n, std::vector<double>* rotation = nullptr,
+                     const std::vector<double>* known = nullptr) const {
     if (rotation) rotation->resize(static_cast<std::size_t>(n));
     double r = 0;
     for (int i = 0; i < n; ++i)
-      r = std::max(r, combined(t, i, rotation ? &(*rotation)[i] : nullptr) / budget(t, a + 1 + i));
+      r = std::max(r, combined(t, i, rotation ? &(*rotation)[i] : nullptr,
+                               known ? &(*known)[i] : nullptr) /
+                          budget(t, a + 1 + i));
     return r;
   }
 
@@ -609,11 +615,14 @@ class Reducer {
     std::array<formats::Bezier, 4> coarse = out.curves;
     for (int c = 0; c < 4; ++c)
       if (fit_[c]) coarse[c] = fit_channel(c, prog[c], FitEffort::kCoarse);
-    double ratio = worst_ratio(t, a, n);
+    // A rotation not fitted keeps the straight line's weights, and so its errors.
+    const std::vector<double>* rotation_kept = fit_[3] ? nullptr : &linear_rotation_;
+    double ratio = worst_ratio(t, a, n, nullptr, rotation_kept);
     if (ratio > linear) {
-      // The line was better on the largest error (the fit minimises the squared one).
+      // The line was better on the largest error (the fit minimises the squared one): its
+      // weights again, and its ratio (worst_ratio of those weights).
       linear_weights(a, b);
-      ratio = worst_ratio(t, a, n);
+      ratio = linear;
       coarse = out.curves;
     }
     out.curves = coarse;
@@ -624,7 +633,7 @@ class Reducer {
       std::array<formats::Bezier, 4> fine = coarse;
       for (int c = 0; c < 4; ++c)
         if (fit_[c]) fine[c] = fit_channel(c, prog[c], FitEffort::kRefined);
-      const double fine_ratio = worst_ratio(t, a, n);
+      const double fine_ratio = worst_ratio(t, a, n, nullptr, rotation_kept);
       // Keep the refined curves unless they break a budget the coarse ones kept.
       if (fine_ratio <= 1 || fine_ratio <= ratio) {
         out.curves = fine;
