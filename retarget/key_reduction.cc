@@ -263,7 +263,7 @@ class Reducer {
     for (int f = 0; f < n; ++f) {
       if (!t.mandatory[f]) continue;
       t.is_key[f] = 1;
-      if (last >= 0) fill(t, last, f);
+      if (last >= 0) fill(t, last, f, /*errors=*/false);  // optimize below stores them
       last = f;
     }
     if (last >= 0) optimize(t, 0, last);
@@ -307,10 +307,13 @@ class Reducer {
     while (a > 0 && !t.is_key[a]) --a;
     points_.load(t, a, b);
     const std::array<formats::Bezier, 4> before = t.curve[b];
-    fill(t, a, b);
+    fill(t, a, b, /*errors=*/false);  // optimize stores them, or the line below
     bool split = false;
     for (int f = a + 1; f < b; ++f) split = split || t.is_key[f];
-    if (!split && t.curve[b] == before) return false;
+    if (!split && t.curve[b] == before) {
+      store_errors(t, a, b, /*prepared=*/true);  // one span: its final check prepared it last
+      return false;
+    }
     optimize(t, a, b);
     return true;
   }
@@ -321,14 +324,15 @@ class Reducer {
   // ones, then any frame (a frame's neighbour always works: a span of one frame is exact).
   // Between a reach found on the grid and 70 % of it, a frame of a coarser level is taken
   // instead when its span works too (keys on the beat where it costs nothing). Each accepted
-  // span gets its final (refined) curves and bookkeeping errors.
-  void fill(Track& t, int a, int end) {
+  // span gets its final (refined) curves, and its bookkeeping errors unless `errors` is false
+  // (the caller stores them: optimize() over the stretch stores every span's again).
+  void fill(Track& t, int a, int end, bool errors = true) {
     last_span_ = kFirstGuess;  // per stretch, so the answer does not depend on what ran before
     while (a < end) {
       const int b = reach(t, a, end);
       t.is_key[b] = 1;
       t.error[b] = 0;  // a key plays its own values
-      finish_span(t, a, b);
+      finish_span(t, a, b, errors);
       a = b;
     }
   }
@@ -418,8 +422,9 @@ class Reducer {
   }
 
   // The final curves of the span (a, b) (refined, kept only while within budget: the fit
-  // minimises the squared error, the budget is on the largest) and its bookkeeping errors.
-  void finish_span(Track& t, int a, int b) {
+  // minimises the squared error, the budget is on the largest) and, with `errors`, its
+  // bookkeeping errors.
+  void finish_span(Track& t, int a, int b, bool errors) {
     const SpanCheck c = check(t, a, b, Effort::kFinal);
     t.curve[b] = c.curves;
     // No vertical start (x1 = 0 with y1 > 0, a step such as a capture's T-pose frame 0 gets):
@@ -428,7 +433,7 @@ class Reducer {
     // bounds the start slope at 127 and that error at about 1e-3 of the change.
     for (formats::Bezier& curve : t.curve[b])
       if (curve.x1 == 0 && curve.y1 > 0) curve.x1 = 1;
-    store_errors(t, a, b, /*prepared=*/true);  // check prepared (a, b); nothing changed since
+    if (errors) store_errors(t, a, b, /*prepared=*/true);  // check prepared (a, b) last
   }
 
  public:
