@@ -329,6 +329,7 @@ class Reducer {
   void fill(Track& t, int a, int end, bool errors = true) {
     last_span_ = kFirstGuess;  // per stretch, so the answer does not depend on what ran before
     while (a < end) {
+      lined_a_ = -1;  // (a checked span of an earlier stretch or round is not this one's)
       const int b = reach(t, a, end);
       t.is_key[b] = 1;
       t.error[b] = 0;  // a key plays its own values
@@ -425,7 +426,9 @@ class Reducer {
   // minimises the squared error, the budget is on the largest) and, with `errors`, its
   // bookkeeping errors.
   void finish_span(Track& t, int a, int b, bool errors) {
-    const SpanCheck c = check(t, a, b, Effort::kFinal);
+    // The span checked last in reach (73 % of them on perfume_x9): its channel data and its
+    // straight line's errors stand.
+    const SpanCheck c = check(t, a, b, Effort::kFinal, lined_a_ == a && lined_b_ == b);
     t.curve[b] = c.curves;
     // No vertical start (x1 = 0 with y1 > 0, a step such as a capture's T-pose frame 0 gets):
     // players that solve x(u) = s only to a tolerance (three.js: |x error| < 1e-5, run even at
@@ -581,23 +584,34 @@ class Reducer {
   // Whether the span (a, b) meets the budget: the straight line first (enough to decide, but
   // the final curves are always fitted), the lower bound, the coarse fit, then the refined fit
   // when the coarse one misses by little (or always, for the final curves).
-  SpanCheck check(const Track& t, int a, int b, Effort effort) {
+  // `lined`: the span is the one checked last (lined_a_, lined_b_), nothing changed since: its
+  // channel data, its lower bound's pass and its straight line's errors are taken as they are.
+  SpanCheck check(const Track& t, int a, int b, Effort effort, bool lined = false) {
     SpanCheck out;
     const int n = b - a - 1;
     if (n <= 0) {
       out.ok = true;
       return out;
     }
-    prepare(t, a, b);
-    double max_budget = 0;
-    for (int i = 0; i < n; ++i) max_budget = std::max(max_budget, budget(t, a + 1 + i));
-    if (lower_bound(t, n) > max_budget) {
-      out.ratio = kInf;
-      return out;
+    double linear = lined_ratio_;
+    if (lined) {
+      linear_weights(a, b);
+    } else {
+      lined_a_ = -1;
+      prepare(t, a, b);
+      double max_budget = 0;
+      for (int i = 0; i < n; ++i) max_budget = std::max(max_budget, budget(t, a + 1 + i));
+      if (lower_bound(t, n) > max_budget) {
+        out.ratio = kInf;
+        return out;
+      }
+      linear_weights(a, b);
+      // The rotation's errors on the straight line, kept: which channels to fit reads them again.
+      linear = worst_ratio(t, a, n, &linear_rotation_);
+      lined_a_ = a;
+      lined_b_ = b;
+      lined_ratio_ = linear;
     }
-    linear_weights(a, b);
-    // The rotation's errors on the straight line, kept: which channels to fit reads them again.
-    const double linear = worst_ratio(t, a, n, &linear_rotation_);
     out.ratio = linear;
     if (effort == Effort::kDecide && linear <= 1) {
       out.ok = true;
@@ -857,6 +871,8 @@ class Reducer {
   int last_span_ = kFirstGuess;          // frames: the span found last (where the search starts)
   std::vector<std::pair<int, bool>> decided_;  // reach: (span end, within budget) checked from a
   std::vector<double> linear_rotation_;  // check: rotation errors (units) on the straight line
+  int lined_a_ = -1, lined_b_ = -1;      // check: the span they are of (-1: none)
+  double lined_ratio_ = 0;               // and its straight line's worst ratio
   std::vector<double> sub_p_, all_s_;
   std::array<bool, 4> fit_{};
   // optimize() scratch.
