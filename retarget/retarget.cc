@@ -1343,7 +1343,6 @@ class FrameSolver {
   // of 上半身2) is its effective rotation with the inherited part taken out, because MMD
   // multiplies it back in: effective = key * power(inherit parent's effective, ratio).
   void pose_pass(std::size_t f, FramePose& fp) const {
-    const std::size_t nb = tgt_.bones.size();
     for (int b : p_.order) {
       const MmdBone& bone = tgt_.bones[b];
       const int p = bone.parent;
