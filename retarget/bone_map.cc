@@ -178,9 +178,7 @@ Role guess(std::string_view raw) {
 //  - the joints between the hips and the neck (or head), in order from the hips, are the
 //    spine, chest and upper chest while those are free ("spine", "spine.001", "spine.002").
 void guess_by_structure(Skeleton& s, const std::vector<bool>& decided) {
-  auto role_taken = [&](Role r) {
-    return std::any_of(s.joints.begin(), s.joints.end(), [&](const Joint& j) { return j.role == r; });
-  };
+  auto role_taken = [&](Role r) { return s.find(r) >= 0; };  // r is never kNone here
   auto child_role = [&](std::size_t i, Role r) {
     for (const Joint& c : s.joints)
       if (c.parent == static_cast<int>(i) && c.role == r) return true;

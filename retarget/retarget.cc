@@ -1143,9 +1143,13 @@ struct ContactRule {
   double scale = 1;    // MMD units per source metre
   const std::vector<WorldFrame>* frames = nullptr;  // the source's world poses
   double fps = 30;
+  // How far the source's ankle is above its standing height, metres (negative below it).
+  double ankle_lift(const Leg& leg, const WorldFrame& w) const {
+    return w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;
+  }
   // The height rule alone, 0..1.
   double height_weight(const Leg& leg, const WorldFrame& w) const {
-    const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
+    const double lift = ankle_lift(leg, w);
     double c = std::clamp((0.08 - lift) / 0.06, 0.0, 1.0);
     return std::max(c, toe_down(leg, w));
   }
@@ -1169,7 +1173,7 @@ struct ContactRule {
   // standing height up to 2 cm above it (a heel lifting off, the toe still down).
   double pivot(const Leg& leg, const WorldFrame& w) const {
     if (leg.s_toe < 0) return 0;
-    const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
+    const double lift = ankle_lift(leg, w);
     return std::clamp(lift / 0.02, 0.0, 1.0);
   }
   // How near the floor the source's toe is, 0..1: 1 within 2 cm, 0 from 4 cm (the toe's part
@@ -1198,7 +1202,7 @@ struct ContactRule {
     const std::size_t a = f > 0 ? f - 1 : f, b = std::min(f + 1, frames->size() - 1);
     if (a == b) return 0;
     const WorldFrame& w = (*frames)[f];
-    const double lift = w.position[leg.s_ankle].y() - s_floor - leg.source_ankle_height;  // metres
+    const double lift = ankle_lift(leg, w);
     const double on_toe = toe_down(leg, w) * std::clamp(lift / kHeelUp, 0.0, 1.0);
     auto flat = [](Vec3 v) { v.y() = 0; return v.norm(); };
     const double per = fps / static_cast<double>(b - a);
@@ -1208,7 +1212,7 @@ struct ContactRule {
   }
   Vec3 planted_ankle(const Leg& leg, const WorldFrame& w) const {
     const Vec3& sa = w.position[leg.s_ankle];
-    const double lift = sa.y() - s_floor - leg.source_ankle_height;
+    const double lift = ankle_lift(leg, w);
     Vec3 placed = scale * sa;
     placed.y() = t_toe_y + leg.model_ankle_height + scale * lift;
     return placed;

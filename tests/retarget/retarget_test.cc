@@ -554,6 +554,14 @@ double bound_for(const std::string& key, double issue_bound, double measured) {
   return it->second;
 }
 
+// Where the model's knee points, horizontally (its thigh's forward, -Z at rest), and the hips'
+// front (下半身's -Z, `lower`), in a played pose.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> knee_and_hips_front(const WorldPose& w, int thigh, int lower) {
+  Eigen::Vector3d k = w.rotation[thigh] * Eigen::Vector3d(0, 0, -1), f = w.rotation[lower] * Eigen::Vector3d(0, 0, -1);
+  k.y() = 0, f.y() = 0;
+  return {k, f};
+}
+
 // Diagnosis (ODORU_LEG_DEBUG set): per leg the worst frames of each mode (by the larger of the
 // bone errors less half the source's backward bend, as the bounds count them), with each bone's
 // error, the source's and the model's knee bend, the angle between their bend planes, and where
@@ -584,8 +592,11 @@ void leg_debug(const std::string& case_key, const LegBones& leg, const Converted
       const Eigen::Vector3d h = w.pos[leg.thigh->source], kn = w.pos[leg.thigh->source_end], an = w.pos[leg.shin->source_end];
       const Eigen::Vector3d line = (an - h).normalized(), off = (kn - h) - (kn - h).dot(line) * line;
       const Eigen::Vector3d front = (w.pos[legs[0].thigh->source] - w.pos[legs[1].thigh->source]).cross(Eigen::Vector3d::UnitY());
-      const double t_face = lower < 0 ? 0.0 : flat_angle(m.rotation[leg.thigh->target] * Eigen::Vector3d(0, 0, -1),
-                                                        m.rotation[lower] * Eigen::Vector3d(0, 0, -1));
+      double t_face = 0;
+      if (lower >= 0) {
+        const auto [k, f] = knee_and_hips_front(m, leg.thigh->target, lower);
+        t_face = flat_angle(k, f);
+      }
       rows.push_back({std::max(e1, e2) - hyper[k] / 2, fr, e1, e2, angle_between(s1, s2), angle_between(t1, t2),
                       angle_between(s1.cross(s2), t1.cross(t2)), hyper[k], flat_angle(off, front), t_face});
     }
@@ -637,8 +648,7 @@ void check_knee_facing(const Converted& c, const char* mode, const std::vector<L
     std::vector<double> off, turn;
     Eigen::Vector3d last = Eigen::Vector3d::Zero();
     for (const WorldPose& w : c.played) {
-      Eigen::Vector3d k = w.rotation[thigh] * Eigen::Vector3d(0, 0, -1), f = w.rotation[lower] * Eigen::Vector3d(0, 0, -1);
-      k.y() = 0, f.y() = 0;
+      const auto [k, f] = knee_and_hips_front(w, thigh, lower);
       if (k.norm() < 0.2 || f.norm() < 1e-6) continue;  // a thigh raised level: no facing to read
       off.push_back(angle_between(k, f));
       if (last.norm() > 0) turn.push_back(angle_between(last, k));
@@ -652,8 +662,9 @@ void check_knee_facing(const Converted& c, const char* mode, const std::vector<L
                 turn.empty() ? 0.0 : percentile(turn, 0.99), turn.empty() ? 0.0 : *std::max_element(turn.begin(), turn.end()));
     EXPECT_LE(back, off.size() / 50) << leg.side << " knee faces backwards";
     // Nor spins: a thigh turning its knee 50-62 deg from one frame to the next (hatsune_miku in
-    // plant mode at the heel strikes of Bandai's walk, before place_leg weighed the alignment by
-    // the model's own kink) is a visible snap; a walk's own turns stay within 27 deg, Xia's 34.
+    // plant mode at the heel strikes of Bandai's walk) is a visible snap. Every case is within
+    // 22 deg now; without place_leg's weighting by the model's own kink Xia on hatsune_miku
+    // turns 48-50.
     if (!turn.empty()) EXPECT_LE(percentile(turn, 0.99), 40.0) << leg.side << " knee spins";
   }
 }
@@ -1202,6 +1213,8 @@ TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
       worst[p.label] = std::max(worst[p.label], angle);
     }
   }
+  // hatsune_miku's rest kink (3.966 deg), from its bones' rest positions.
+  const double kink = rest_kink(to, to.find("左足"), to.find("左ひざ"), to.find("左足首"));
   for (const auto& [label, deg] : worst) {
     std::printf("  %-28s max %7.3f deg\n", label.c_str(), deg);
     const bool leg = label.find("足 <-") != std::string::npos || label.find("ひざ <-") != std::string::npos;
@@ -1211,7 +1224,7 @@ TEST(VmdOntoAnotherModel, WalkFromSampleModelOntoMiku) {
     // (3.966 deg), shared between thigh and shin: max 2.016 deg, within the share (kink + 0.5) / 2
     // = 2.233 the issue's leg bounds allow. (Before the hinge faced the bend, 0.000: the thigh
     // turned its kink into the source's plane, the knee pointing sideways.)
-    EXPECT_LE(deg, leg ? (3.966 + 0.5) / 2 : 0.05) << label;
+    EXPECT_LE(deg, leg ? (kink + 0.5) / 2 : 0.05) << label;
   }
   std::printf("  %zu bones keyed by role, %zu with the ones carried over by name\n", mapped, keyed);
   EXPECT_GT(keyed, mapped + 10);
