@@ -538,7 +538,6 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 // the closing note; remove an entry once the bound holds.
 const std::map<std::string, double>& shortfalls() {
   static const std::map<std::string, double> m{
-      {"perfume_A_test__default_skeleton/plant.左", 4.22},
       {"xia_neutral_01_000__hatsune_miku_pmx20/follow.左", 3.53},
       {"xia_neutral_01_000__hatsune_miku_pmx20/follow.右", 3.87},
   };
