@@ -1482,14 +1482,17 @@ double solve_frames(const FrameSolver& solver, std::size_t frames, std::size_t b
 
 // ---- Stage 5: planting (plant mode with a root bone) ----
 // The most a standing leg is bent off the source's directions to keep its foot where the
-// source's is, in leg lengths (thigh + shin): 1 %, 0.094 units on a 9.4-unit leg. With both
+// source's is, in leg lengths (thigh + shin): 1.1 %, 0.103 units on a 9.4-unit leg. With both
 // feet down the body can only follow their mean, and what the two feet ask apart grows for as
 // long as both stay down (Perfume's long stances: 0.2 units a leg, the thigh 7 degrees off the
 // source's on sample_model); past this the foot slides instead. At 1.25 % Perfume's left leg on
 // the default skeleton, hyper-extended 17 degrees by the source, was bent 7 degrees forward to
-// hold its foot (p99 off the source 4.015 deg, the plant bound 3.860; 3.632 at 1 %), while the
-// feet's slide ratios moved by 0.010 at most (the largest 1.043 against the bound 1.05).
-constexpr double kMaxDrift = 0.010;
+// hold its foot (p99 off the source 4.015 deg, the plant bound 3.860; 3.809 at 1.1 %), while the
+// feet's slide ratios moved by 0.005 at most (the largest 1.044 against the bound 1.05). At 1 %
+// (3.632) three.js played the reduced VMD's knees 0.0014 units past the tolerance at two frames
+// where odoru's evaluator met it (ThreeJs.PlaysTheReducedVmd..., key_reduction_accept): the
+// runtimes' knee IK differ there, and the figure is not worth the disagreement.
+constexpr double kMaxDrift = 0.011;
 
 // A first pass of the solve with every leg bone on the source's direction records where each
 // model ankle then is; plan_body_offset turns that and the source's contacts into the body
