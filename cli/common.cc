@@ -86,6 +86,7 @@ f::Result<Take> load_take(const std::filesystem::path& in, const rt::MmdSkeleton
     if (!bvh.ok()) return bvh.error();
     rt::BvhSource source = rt::bvh_to_canonical(bvh.value());
     rt::assign_roles(source.skeleton);
+    rt::stand_upright(source);
     t.motion = rt::resample(source.skeleton, source.motion, 30.0);
     t.skeleton = std::move(source.skeleton);
     t.orders = expressive::bvh_euler_orders(bvh.value());

@@ -341,6 +341,7 @@ f::Result<Converted> convert_bvh(f::BvhMotion& bvh, const fs::path& in, const ex
   // joints and channels stay (the style reads their Euler orders).
   std::vector<double>().swap(bvh.values);
   c.map = rt::assign_roles(source.skeleton, user_map);
+  rt::stand_upright(source, o.up);
   if (auto problem = not_a_dancer(source, c.map)) return *problem;
   if (o.rest_frame && *o.rest_frame >= source.motion.frames) {
     return option_error(tr(msg::kRestFramePast, *o.rest_frame, source.motion.frames == 0 ? 0 : source.motion.frames - 1));
@@ -378,6 +379,7 @@ f::Result<Converted> convert_bvh(f::BvhMotion& bvh, const fs::path& in, const ex
   c.source_line = tr(msg::kSourceBvh, f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
                      source.motion.fps, source.unit, source.height,
                      c.map.prefix.empty() ? c.map.convention : tr(msg::kNamesAfterPrefix, c.map.convention, c.map.prefix));
+  if (source.up != "+Y") c.source_line += tr(msg::kUpTurned, source.up);
   c.source_line += calibration + dancer_warnings(source);
   return c;
 }

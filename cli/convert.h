@@ -35,6 +35,7 @@ struct ConvertOptions {
   bool keep_calibration_frame = false;  // --keep-calibration-frame: keep an opening T-pose as captured
   bool smooth = false;                  // --smooth: low-pass before dropping to 30 fps
   bool feet_follow = false;             // --feet follow (true) | plant (false, the default)
+  std::string up = "auto";              // --up: the BVH's up axis, auto (from the motion) or +Y, +Z, ...
   // Issue 14: threads the conversion's frames and bones are split across (0: the machine's);
   // the output is the same, byte for byte, whatever the count.
   std::size_t threads = 0;

@@ -204,7 +204,7 @@ struct Convert : Command {
   std::string in, out, map, source_model, report;
   long long rest_frame = -1;
   bool force = false, quiet = false, keep_calibration = false, smooth = false;
-  std::string feet;
+  std::string feet, up;
   SettingArgs setting_args;
   explicit Convert(CLI::App& app) {
     cmd = app.add_subcommand("convert", "Convert a BVH or VMD dance into a VMD for an MMD model (or odoru's default "
@@ -232,6 +232,11 @@ struct Convert : Command {
                     "plant (default): feet the dancer keeps still stay still on the model, legs bent for it; "
                     "follow: every leg bone as close to the dancer's direction as the knee hinge allows")
         ->check(CLI::IsMember({"plant", "follow"}));
+    cmd->add_option("--up", up,
+                    "BVH input: the axis the dancer stands along in the file. auto (default): from the motion "
+                    "(Z-up exports of 3ds Max or Blender are turned upright, their -Y front to MMD's front); "
+                    "+Y keeps the file's axes as BVH has them; +Z, -Z, +X, -X, -Y turn from that axis")
+        ->check(CLI::IsMember({"auto", "+Y", "+Z", "-Z", "+X", "-X", "-Y"}));
     cmd->add_option("--report", report, "Write the key reduction's report (JSON) here");
     cmd->add_flag("--force", force, "Overwrite the output (and report) if it exists");
     cmd->add_flag("-q,--quiet", quiet, "Print nothing but errors");
@@ -246,6 +251,7 @@ struct Convert : Command {
     o.keep_calibration_frame = keep_calibration;
     o.smooth = smooth;
     if (!feet.empty()) o.feet_follow = feet == "follow";
+    if (!up.empty()) o.up = up;
     if (!report.empty()) o.report = path_from_utf8(report);
     o.force = force;
     o.quiet = quiet;

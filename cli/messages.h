@@ -200,6 +200,8 @@ inline constexpr Text kNotADancer{
 inline constexpr Text kNothingMapped{" nothing", " なし"};
 inline constexpr Text kNoLegs{"  no legs in the capture (upper body only): the model's legs stay at rest\n",
                               "  キャプチャに脚がありません（上半身のみ）: モデルの脚は初期姿勢のままです\n"};
+inline constexpr Text kUpTurned{"  the dancer stands along the file's {} axis, not BVH's +Y (a Z-up exporter's axes): turned upright\n",
+                                "  ダンサーが BVH の +Y ではなくファイルの {} 軸に沿って立っています（Z 上向きの書き出し）: 立て直しました\n"};
 inline constexpr Text kBrokenShin{"  warning: {} looks broken: shin {:.2f} m against thigh {:.2f} m\n",
                                   "  警告: {} の長さがおかしいようです: すね {:.2f} m、もも {:.2f} m\n"};
 inline constexpr Text kBrokenToe{"  warning: {} looks broken: {:.2f} m from its ankle\n",

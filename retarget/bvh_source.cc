@@ -29,6 +29,58 @@ int position_axis(BvhChannel c) {
   }
 }
 
+// The figure's extent along Y (joints and End Sites) at frame 0, or in the rest pose when there
+// are no frames, in the skeleton's current units.
+double standing_height(const Skeleton& s, const Motion& m) {
+  const std::size_t n = s.joints.size();
+  Motion first;
+  first.fps = m.fps;
+  first.resize(1, n);
+  if (m.frames > 0) {
+    std::copy_n(m.rotations.begin(), n, first.rotations.begin());
+    std::copy_n(m.root_positions.begin(), n, first.root_positions.begin());
+  } else {
+    for (std::size_t j = 0; j < n; ++j) first.root_position(0, j) = s.joints[j].offset;
+  }
+  WorldFrame w;
+  forward_kinematics(s, first, 0, w);
+  double lo = std::numeric_limits<double>::max(), hi = -lo;
+  for (std::size_t j = 0; j < n; ++j) {
+    lo = std::min(lo, w.position[j].y());
+    hi = std::max(hi, w.position[j].y());
+    if (s.joints[j].end_site) {
+      const Vec3 e = w.position[j] + w.rotation[j] * *s.joints[j].end_site;
+      lo = std::min(lo, e.y());
+      hi = std::max(hi, e.y());
+    }
+  }
+  return n > 0 ? hi - lo : 0;
+}
+
+struct UnitChoice {
+  const char* name;
+  double metres;  // per file unit
+};
+// People are 1.0 to 2.3 m tall; the first unit that makes a figure of `height` (file units) so
+// wins, else it is scaled to 1.65 m.
+UnitChoice choose_unit(double height) {
+  const UnitChoice units[] = {{"cm", 0.01}, {"m", 1.0}, {"mm", 0.001}, {"inch", 0.0254}};
+  for (const UnitChoice& u : units) {
+    const double h = height * u.metres;
+    if (h >= 1.0 && h <= 2.3) return u;
+  }
+  return {"scaled", height > 0 ? 1.65 / height : 0.01};
+}
+
+// Every length of the skeleton and motion times k.
+void scale_lengths(Skeleton& s, Motion& m, double k) {
+  for (Joint& j : s.joints) {
+    j.offset *= k;
+    if (j.end_site) *j.end_site *= k;
+  }
+  for (Vec3& p : m.root_positions) p *= k;
+}
+
 }  // namespace
 
 BvhSource bvh_to_canonical(const formats::BvhMotion& bvh) {
@@ -80,54 +132,83 @@ BvhSource bvh_to_canonical(const formats::BvhMotion& bvh) {
   }
 
   // Height at frame 0 (or the rest pose when there are no frames), file units.
-  double lo = std::numeric_limits<double>::max(), hi = -lo;
-  {
-    WorldFrame w;
-    Motion first;
-    first.fps = raw.fps;
-    if (bvh.frame_count > 0) {
-      first.resize(1, n);
-      std::copy_n(raw.rotations.begin(), n, first.rotations.begin());
-      std::copy_n(raw.root_positions.begin(), n, first.root_positions.begin());
-    } else {
-      first.resize(1, n);
-      for (std::size_t j = 0; j < n; ++j) first.root_position(0, j) = s.joints[j].offset;
-    }
-    forward_kinematics(s, first, 0, w);
-    for (std::size_t j = 0; j < n; ++j) {
-      lo = std::min(lo, w.position[j].y());
-      hi = std::max(hi, w.position[j].y());
-      if (s.joints[j].end_site) {
-        const Vec3 e = w.position[j] + w.rotation[j] * *s.joints[j].end_site;
-        lo = std::min(lo, e.y());
-        hi = std::max(hi, e.y());
-      }
-    }
-  }
-  const double height = n > 0 ? hi - lo : 0;
-  struct Unit { const char* name; double metres; };
-  // People are 1.0 to 2.3 m tall; the first unit that makes this one so wins.
-  const Unit units[] = {{"cm", 0.01}, {"m", 1.0}, {"mm", 0.001}, {"inch", 0.0254}};
-  out.unit = "scaled";
-  out.metres_per_unit = height > 0 ? 1.65 / height : 0.01;
-  for (const Unit& u : units) {
-    const double h = height * u.metres;
-    if (h >= 1.0 && h <= 2.3) {
-      out.unit = u.name;
-      out.metres_per_unit = u.metres;
-      break;
-    }
-  }
-  const double k = out.metres_per_unit;
-  out.height = height * k;
-  for (Joint& j : s.joints) {
-    j.offset *= k;
-    if (j.end_site) *j.end_site *= k;
-  }
-  for (Vec3& p : raw.root_positions) p *= k;
+  const double height = n > 0 ? standing_height(s, raw) : 0;
+  const UnitChoice u = choose_unit(height);
+  out.unit = u.name;
+  out.metres_per_unit = u.metres;
+  out.height = height * u.metres;
+  scale_lengths(s, raw, u.metres);
   make_sign_continuous(raw);
   out.motion = std::move(raw);
   return out;
+}
+
+std::string stand_upright(BvhSource& source, std::string_view up_axis) {
+  Skeleton& s = source.skeleton;
+  Motion& m = source.motion;
+  source.up = "+Y";
+  struct Convention {
+    Vec3 axis;
+    const char* name;
+    Quat turn;  // takes `axis` to +Y
+    bool detected;  // found from the motion (a take upside down is more likely a headstand than -Y up)
+  };
+  const double quarter = 90 * kDegree;
+  const Convention conventions[] = {
+      {Vec3::UnitZ(), "+Z", Quat(Eigen::AngleAxisd(-quarter, Vec3::UnitX())), true},
+      {-Vec3::UnitZ(), "-Z", Quat(Eigen::AngleAxisd(quarter, Vec3::UnitX())), true},
+      {Vec3::UnitX(), "+X", Quat(Eigen::AngleAxisd(quarter, Vec3::UnitZ())), true},
+      {-Vec3::UnitX(), "-X", Quat(Eigen::AngleAxisd(-quarter, Vec3::UnitZ())), true},
+      {-Vec3::UnitY(), "-Y", Quat(Eigen::AngleAxisd(2 * quarter, Vec3::UnitZ())), false},
+  };
+  if (up_axis == "+Y") return {};
+  const Convention* chosen = nullptr;
+  if (up_axis != "auto") {
+    for (const Convention& c : conventions)
+      if (up_axis == c.name) chosen = &c;
+    if (!chosen) return {};
+  } else {
+    const int hips = s.find(Role::kHips);
+    int top = -1;
+    for (Role r : {Role::kHead, Role::kNeck, Role::kUpperChest, Role::kChest, Role::kSpine})
+      if ((top = s.find(r)) >= 0) break;
+    if (hips < 0 || top < 0 || m.frames == 0 || m.joints != s.joints.size()) return {};
+    const std::size_t step = std::max<std::size_t>(1, (m.frames + 1999) / 2000);
+    Vec3 sum = Vec3::Zero();
+    std::size_t count = 0;
+    WorldFrame w;
+    for (std::size_t f = 0; f < m.frames; f += step) {
+      forward_kinematics(s, m, f, w);
+      const Vec3 d = w.position[top] - w.position[hips];
+      if (!(d.norm() > 1e-9)) continue;
+      sum += d.normalized();
+      ++count;
+    }
+    if (count == 0) return {};
+    const Vec3 mean = sum / static_cast<double>(count);
+    if (!(mean.norm() >= 0.5) || mean.normalized().y() >= std::cos(60 * kDegree)) return {};
+    for (const Convention& c : conventions)
+      if (c.detected && mean.normalized().dot(c.axis) >= std::cos(30 * kDegree)) chosen = &c;
+    if (!chosen) return {};
+  }
+  const Convention& c = *chosen;
+  for (std::size_t j = 0; j < s.joints.size(); ++j) {
+    if (s.joints[j].parent >= 0) continue;
+    s.joints[j].offset = c.turn * s.joints[j].offset;
+    for (std::size_t f = 0; f < m.frames; ++f) {
+      m.rotation(f, j) = (c.turn * m.rotation(f, j)).normalized();
+      m.root_position(f, j) = c.turn * m.root_position(f, j);
+    }
+  }
+  // The units again, now that the standing height is along Y (in file units: / metres_per_unit).
+  const double height = standing_height(s, m) / source.metres_per_unit;
+  const UnitChoice u = choose_unit(height);
+  scale_lengths(s, m, u.metres / source.metres_per_unit);
+  source.unit = u.name;
+  source.metres_per_unit = u.metres;
+  source.height = height * u.metres;
+  source.up = c.name;
+  return c.name;
 }
 
 }  // namespace odoru::retarget

@@ -800,7 +800,9 @@ TEST(Preview, WritesASelfContainedPageWithBothTakes) {
 
 // A BVH of `joints` ("NAME PARENT X Y Z" with the parent's index, -1 for the root; cm), 3
 // rotation channels each (6 on the root), `frames` frames of zeros but the root's height.
-std::string tiny_bvh(const std::vector<std::tuple<std::string, int, double, double, double>>& joints, int frames) {
+// The root stands `height` file units up along channel `up_channel` (1: Yposition, BVH's up).
+std::string tiny_bvh(const std::vector<std::tuple<std::string, int, double, double, double>>& joints, int frames,
+                     int up_channel = 1) {
   std::string text = "HIERARCHY\n";
   std::vector<int> depth;
   std::size_t channels = 0;
@@ -824,19 +826,20 @@ std::string tiny_bvh(const std::vector<std::tuple<std::string, int, double, doub
   }
   text += "MOTION\nFrames: " + std::to_string(frames) + "\nFrame Time: 0.0333333\n";
   for (int f = 0; f < frames; ++f) {
-    for (std::size_t c = 0; c < channels; ++c) text += c == 1 ? "90 " : "0 ";
+    for (std::size_t c = 0; c < channels; ++c) text += c == static_cast<std::size_t>(up_channel) ? "90 " : "0 ";
     text += "\n";
   }
   return text;
 }
 
-CliRun convert_text(const std::string& name, const std::string& bvh, const odoru::test::Environment& env) {
+CliRun convert_text(const std::string& name, const std::string& bvh, const odoru::test::Environment& env,
+                    const std::string& more = "") {
   const fs::path dir = temp_dir(name);
   {
     std::ofstream out(dir / "in.bvh", std::ios::binary);
     out << bvh;
   }
-  return odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense", env);
+  return odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense" + more, env);
 }
 
 // Japanese: the locale (Linux) and ODORU_LANG (the Windows build under Wine, whose UI language
@@ -897,6 +900,39 @@ TEST(ConvertNotADancer, NamesSharingAPrefixAreMatchedWithoutIt) {
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("ボーン名: motionbuilder（全関節に共通の接頭辞「Character1_」を除いて）"), std::string::npos)
       << r.output;
+}
+
+// A capture written with Z up (3ds Max's and Blender's axes: every offset (x, y, z) of the Y-up
+// figure at (x, -z, y), the root 90 cm up along Z): turned upright and said so, the scale the
+// Y-up figure's (read from its height); --up +Y keeps the file's axes (the figure lies: its
+// height along Y is its depth, and it is scaled as a 1.65 m figure would be).
+TEST(ConvertNotADancer, AZUpCaptureIsTurnedUprightAndSaysSo) {
+  auto scale_of = [](const std::string& out) {
+    const auto at = out.find(" units/m");
+    const auto from = out.rfind("scale ", at);
+    return at == std::string::npos || from == std::string::npos ? 0.0 : std::atof(out.c_str() + from + 6);
+  };
+  const CliRun y = convert_text("y-up", tiny_bvh(body(true), 5), {{"LC_ALL", "C"}});
+  ASSERT_EQ(y.exit_code, 0) << y.output;
+  EXPECT_EQ(y.output.find("turned upright"), std::string::npos) << y.output;
+  auto j = body(true);
+  for (auto& joint : j) {
+    auto& [name, parent, x, yy, z] = joint;
+    const double up = yy;
+    yy = -z;
+    z = up;
+  }
+  CliRun r = convert_text("z-up", tiny_bvh(j, 5, 2), {{"LC_ALL", "C"}});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("the dancer stands along the file's +Z axis, not BVH's +Y"), std::string::npos) << r.output;
+  EXPECT_GT(scale_of(y.output), 0);
+  EXPECT_NEAR(scale_of(r.output), scale_of(y.output), 0.002 * scale_of(y.output)) << r.output;
+  r = convert_text("z-up-ja", tiny_bvh(j, 5, 2), kJa);
+  EXPECT_NE(r.output.find("ファイルの +Z 軸に沿って立っています"), std::string::npos) << r.output;
+  r = convert_text("z-up-kept", tiny_bvh(j, 5, 2), {{"LC_ALL", "C"}}, " --up +Y");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.find("turned upright"), std::string::npos) << r.output;
+  EXPECT_GT(std::abs(scale_of(r.output) - scale_of(y.output)), 0.05 * scale_of(y.output)) << r.output;
 }
 
 TEST(ConvertNotADancer, ZeroFramesIsAnError) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <map>
 #include <string>
 #include <vector>
@@ -105,6 +106,7 @@ Converted convert(const std::filesystem::path& bvh_path, const std::string& mode
   c.bvh = bvh.value();
   c.source = bvh_to_canonical(c.bvh);
   assign_roles(c.source.skeleton);
+  stand_upright(c.source);  // as convert does (a no-op on a Y-up file)
   if (hold_calibration)
     hold_first_dance_frame(c.source.motion, find_calibration_frames(c.source.skeleton, c.source.motion).count);
   const Motion at30 = resample(c.source.skeleton, c.source.motion, 30.0);
@@ -1063,6 +1065,72 @@ TEST(BoneMap, BlenderNamesAreGuessedFromWordsAndShape) {
   }
   std::printf("  cmu_94_01_stefang.bvh in Blender's names (DEF-...): %zu roles, as under its own names\n", roles);
   EXPECT_EQ(roles, 22u);
+}
+
+// The same capture as a Z-up exporter (3ds Max, Blender) writes it: every length and rotation
+// turned by +90 degrees about X, so up is +Z and the dancer's front -Y. Exact, channel by
+// channel: the turn U takes X to X, Y to Z and Z to -Y, so a joint's U R U^-1 is its own Euler
+// channels about the turned axes (Xrotation a -> Xrotation a, Yrotation a -> Zrotation a,
+// Zrotation a -> Yrotation -a), positions (x, y, z) -> (x, -z, y).
+f::BvhMotion written_z_up(const f::BvhMotion& m) {
+  f::BvhMotion z = m;
+  auto turn = [](const f::Vec3d& v) { return f::Vec3d{v[0], -v[2], v[1]}; };
+  const std::size_t width = m.channel_count();
+  for (f::BvhJoint& j : z.joints) {
+    j.offset = turn(j.offset);
+    j.end_site = turn(j.end_site);
+    for (std::size_t c = 0; c < j.channels.size(); ++c) {
+      f::BvhChannel& ch = j.channels[c];
+      const f::BvhChannel was = ch;
+      bool negate = false;
+      switch (was) {
+        case f::BvhChannel::kYrotation: ch = f::BvhChannel::kZrotation; break;
+        case f::BvhChannel::kZrotation: ch = f::BvhChannel::kYrotation; negate = true; break;
+        case f::BvhChannel::kYposition: ch = f::BvhChannel::kZposition; break;
+        case f::BvhChannel::kZposition: ch = f::BvhChannel::kYposition; negate = true; break;
+        default: break;
+      }
+      if (!negate) continue;
+      for (std::size_t fr = 0; fr < m.frame_count; ++fr) z.values[fr * width + j.first_channel + c] *= -1;
+    }
+  }
+  return z;
+}
+
+// A capture written with Z up (issue 11's families, as such exporters write them) converts as
+// the same capture written with BVH's Y up: found and turned upright (stand_upright), so on the
+// model every bone keeps the direction the Y-up file's own FK gives it (before: the dancer lay on
+// the floor, the scale read from the lying figure's height, 1.63 against 12.25 units/m for
+// Perfume). Perfume (cm, a T-pose rest) and the Bandai walk (Maya joint orient: no standing rest
+// pose, so the reference comes from the motion in both) on the default skeleton.
+TEST(UpAxis, AZUpCaptureConvertsAsItsYUpSelf) {
+  for (const char* file : {"perfume_A_test.bvh", "bn1_walk_normal_001.bvh"}) {
+    ODORU_REAL_FILE(path, std::string("bvh/") + file);
+    const Converted upright = convert(path, "", true, false, true, false);
+    const std::filesystem::path z_path = std::filesystem::path(::testing::TempDir()) / (std::string("z_up_") + file);
+    {
+      std::ofstream out(z_path, std::ios::binary);
+      out << f::write_bvh(written_z_up(upright.bvh));
+    }
+    Converted z = convert(z_path, "", true, false, true, false);
+    EXPECT_EQ(z.source.up, "+Z") << file;
+    EXPECT_EQ(z.source.unit, upright.source.unit) << file;
+    EXPECT_NEAR(z.source.height, upright.source.height, 1e-6) << file;
+    // The scale is the hip-height ratio on the reference pose: Perfume's Y-up file has its T-pose
+    // rest for it, the Z-up one (its rest lying) the motion's frame closest to standing: 0.2 %.
+    EXPECT_NEAR(z.result.scale, upright.result.scale, 0.005 * upright.result.scale) << file;
+    // Measured against the Y-up file's FK (the independent reference: the dancer as BVH's axes
+    // have it), as FamilyOnModel measures every family.
+    z.bvh = upright.bvh;
+    const Fidelity a = direction_fidelity(upright), b = direction_fidelity(z);
+    std::printf("  %s written Z-up: turned from %s, %s, %.3f m, scale %.3f units/m (Y-up file: %.3f); bone directions "
+                "p99 %.4f max %.4f deg (Y-up file: %.4f / %.4f)\n",
+                file, z.source.up.c_str(), z.source.unit.c_str(), z.source.height, z.result.scale, upright.result.scale,
+                b.p99, b.max, a.p99, a.max);
+    EXPECT_LE(b.p99, a.p99 + 0.05) << file;
+    EXPECT_LE(b.max, std::max(3.0, a.max + 0.1)) << file;
+    std::filesystem::remove(z_path);
+  }
 }
 
 // The calibration T-pose the files are known to open with (MANIFEST.tsv: Perfume's frame 0), and
