@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <optional>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -157,6 +158,34 @@ int main(int argc, char** argv) {
     std::printf("  %-14s %5zu %5zu %6zu %5.2f\n", model.bones[keyed[i]].name.c_str(), shown[i].keys,
                 shown[i].off_grid, together,
                 static_cast<double>(together) / static_cast<double>(std::max<std::size_t>(shown[i].keys, 1)));
+  }
+
+  // 4. How far the 1/4-beat grid alone can carry the dance: every bone keyed on every 1/4 beat
+  // (forced), the reduction adding keys only where a span between two grid keys still errs past
+  // the tolerance. Those added keys are off the grid in any reduction that keeps the grid's keys,
+  // and fewer grid keys leave longer spans, which need more: so the share printed is about the
+  // most any reduction at this tolerance can have on 1/4 beats.
+  std::printf("\n4. every bone keyed on every 1/4 beat, keys added only where the tolerance needs them\n");
+  for (double tol : {kShown, 0.05}) {
+    rt::ReductionOptions o;
+    o.grid = grid;
+    o.tolerance = tol;
+    for (std::size_t fr = 0; fr < dense.track.frames; ++fr) {
+      const int level = rt::grid_level(grid, static_cast<std::uint32_t>(fr));
+      if (level >= 0 && level <= 2) o.forced_frames.push_back(static_cast<std::uint32_t>(fr));
+    }
+    rt::ReductionReport r;
+    const f::VmdMotion m = rt::reduce_keys(dense, model, o, r);
+    const std::size_t off = off_grid(m, grid, model, -1);
+    std::printf("  tolerance %.3f: %zu keys, %zu off the 1/4-beat grid (%.1f%% on), max %.4f\n", tol, r.keys_after, off,
+                100.0 * (1.0 - static_cast<double>(off) / static_cast<double>(r.keys_after)), r.max_error);
+    std::map<std::string, std::size_t> by_bone;
+    for (const f::BoneKey& k : m.bones) {
+      const int l = rt::grid_level(grid, k.frame);
+      if (l < 0 || l > 2) ++by_bone[f::text::cp932_to_utf8(f::text::until_nul(k.name))];
+    }
+    for (const auto& [name, n] : by_bone) std::printf("    %s %zu", name.c_str(), n);
+    if (!by_bone.empty()) std::printf("\n");
   }
   return 0;
 }
