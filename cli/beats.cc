@@ -18,6 +18,8 @@ f::Result<ex::SongAnalysis> load_song(const std::filesystem::path& file) {
   auto bytes = f::read_file(file);
   if (!bytes.ok()) return bytes.error();
   auto song = f::read_song(bytes.value());
+  if (!song.ok() && f::looks_like_mp3(bytes.value()) && !f::reads_mp3())
+    return f::Diagnostic{tr(msg::kSongMp3NotRead, f::song_formats()), "audio", 0, 0, f::Problem::kOption};
   if (!song.ok()) return song.error();
   ex::SongAnalysis a = ex::analyze_song(song.value());
   if (a.beats.size() < 2) return f::Diagnostic{tr(msg::kSongNoBeat, a.seconds), "audio", 0, 0, f::Problem::kOption};

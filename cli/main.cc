@@ -73,9 +73,9 @@ struct SettingArgs {
                                     "song's median) to 1.5 (6 dB over)")
                         ->check(kStrength));
     opt("song", cmd->add_option("--song", song,
-                                "The song (WAV; FLAC, Ogg where the build reads them): keys go on its beats (tempo changes "
-                                "followed) and segments are cut at its bars; the motion is aligned to it unless --offset "
-                                "gives the frame (30 fps) where the song starts"));
+                                "The song (WAV, FLAC, Ogg Vorbis/Opus; MP3 in the Linux build): keys go on its beats "
+                                "(tempo changes followed) and segments are cut at its bars; the motion is aligned to it "
+                                "unless --offset gives the frame (30 fps) where the song starts"));
     opt("part", cmd->add_option("--part", part,
                                 "Body part whose Weight Effort cuts the dance into beats: paper (the right "
                                 "leg's hip, knee and ankle, as the paper), auto (the part with the strongest "
@@ -149,8 +149,9 @@ struct FilterArgs {
     cmd->add_option("--offset", offset,
                     "Frame (30 fps) of the first beat (default 0 with --bpm); with --song, the frame where the song starts "
                     "(default: found by aligning the motion to the song)");
-    cmd->add_option("--song", song, "The song (WAV, FLAC, Ogg): beats, tempo and energy from it, as convert --song (preview: also "
-                                   "played in time by the page, linked by relative path)");
+    cmd->add_option("--song", song,
+                    "The song (WAV, FLAC, Ogg; MP3 in the Linux build): beats, tempo and energy from it, as convert "
+                    "--song (preview: also played in time by the page, linked by relative path)");
   }
   void apply(cli::AnalyzeOptions& o) const {
     if (!model.empty()) o.model = path_from_utf8(model);

@@ -328,6 +328,11 @@ inline constexpr Text kLearnTimingNoneCloser{
     "  タイミングは適用しません: 候補 {} 個（交互 2 通り、全区間 A、全区間 B、0.5-3 フレーム）のどれも、全身の DTW "
     "でナチュラルのタイミングをスタイル付きへ直線からのずれ {:.3f} フレームより近づけません（最良で {:.3f}、"
     "膝で測ったずれで {:.3f}）\n"};
+// The Windows build's libsndfile has no MP3 codec (.ci/windows-audio): an MP3 song is named as
+// such, with what the build reads ({}: e.g. "wav, aiff, flac, ogg").
+inline constexpr Text kSongMp3NotRead{
+    "MP3 is not read by this build of odoru (it reads {}): convert the song to FLAC, Ogg or WAV",
+    "この odoru は MP3 を読めません（読めるのは {}）: 曲を FLAC、Ogg か WAV に変換してください"};
 }  // namespace msg
 
 }  // namespace odoru::cli

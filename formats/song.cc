@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
+#include <utility>
 
 namespace odoru::formats {
 namespace {
@@ -44,6 +46,45 @@ sf_count_t mem_read(void* out, sf_count_t count, void* user) {
 sf_count_t mem_write(const void*, sf_count_t, void*) { return 0; }  // read only
 sf_count_t mem_tell(void* user) { return static_cast<MemoryFile*>(user)->at; }
 
+// The file libsndfile writes (write_song), in memory: it seeks back to finish a header, so a
+// write lands at `at` and grows the bytes only past their end.
+struct MemoryOut {
+  std::vector<std::uint8_t> bytes;
+  sf_count_t at = 0;
+};
+
+sf_count_t out_length(void* user) { return static_cast<sf_count_t>(static_cast<MemoryOut*>(user)->bytes.size()); }
+
+sf_count_t out_seek(sf_count_t offset, int whence, void* user) {
+  auto* m = static_cast<MemoryOut*>(user);
+  const auto size = static_cast<sf_count_t>(m->bytes.size());
+  sf_count_t to = offset;
+  if (whence == SEEK_CUR) to = m->at + offset;
+  if (whence == SEEK_END) to = size + offset;
+  m->at = std::clamp<sf_count_t>(to, 0, size);
+  return m->at;
+}
+
+sf_count_t out_read(void* out, sf_count_t count, void* user) {
+  auto* m = static_cast<MemoryOut*>(user);
+  const sf_count_t n = std::clamp<sf_count_t>(count, 0, static_cast<sf_count_t>(m->bytes.size()) - m->at);
+  if (n > 0) std::memcpy(out, m->bytes.data() + m->at, static_cast<std::size_t>(n));
+  m->at += n;
+  return n;
+}
+
+sf_count_t out_write(const void* data, sf_count_t count, void* user) {
+  auto* m = static_cast<MemoryOut*>(user);
+  if (count <= 0) return 0;
+  const auto end = static_cast<std::size_t>(m->at + count);
+  if (end > m->bytes.size()) m->bytes.resize(end);
+  std::memcpy(m->bytes.data() + m->at, data, static_cast<std::size_t>(count));
+  m->at += count;
+  return count;
+}
+
+sf_count_t out_tell(void* user) { return static_cast<MemoryOut*>(user)->at; }
+
 void put16(std::vector<std::uint8_t>& v, unsigned x) {
   v.push_back(static_cast<std::uint8_t>(x & 0xff));
   v.push_back(static_cast<std::uint8_t>((x >> 8) & 0xff));
@@ -61,6 +102,9 @@ Result<Song> read_song(std::span<const std::uint8_t> bytes) {
   SF_VIRTUAL_IO io{mem_length, mem_seek, mem_read, mem_write, mem_tell};
   SF_INFO info{};
   SNDFILE* sf = sf_open_virtual(&io, SFM_READ, &info, &file);
+  if (!sf && looks_like_mp3(bytes) && !reads_mp3())
+    return audio_error(fmt::format("an MP3 file, which this build does not read (it reads {})", song_formats()),
+                       Problem::kNotThisFormat);
   if (!sf)
     return audio_error(fmt::format("not a song this build reads ({}): {}", song_formats(), sf_strerror(nullptr)),
                        Problem::kNotThisFormat);
@@ -128,19 +172,62 @@ std::vector<std::uint8_t> write_wav16(std::span<const float> samples, int sample
   return v;
 }
 
+Result<std::vector<std::uint8_t>> write_song(std::span<const float> samples, int sample_rate, SongEncoding encoding) {
+  SF_INFO info{};
+  info.samplerate = sample_rate;
+  info.channels = 1;
+  switch (encoding) {
+    case SongEncoding::kFlac16: info.format = SF_FORMAT_FLAC | SF_FORMAT_PCM_16; break;
+    case SongEncoding::kOggVorbis: info.format = SF_FORMAT_OGG | SF_FORMAT_VORBIS; break;
+    case SongEncoding::kOggOpus: info.format = SF_FORMAT_OGG | SF_FORMAT_OPUS; break;
+    case SongEncoding::kMp3: info.format = SF_FORMAT_MPEG | SF_FORMAT_MPEG_LAYER_III; break;
+  }
+  MemoryOut file;
+  SF_VIRTUAL_IO io{out_length, out_seek, out_read, out_write, out_tell};
+  SNDFILE* sf = sf_open_virtual(&io, SFM_WRITE, &info, &file);
+  if (!sf) return audio_error(fmt::format("this build cannot write it: {}", sf_strerror(nullptr)));
+  // Blocks of 4096 frames: libsndfile hands each write to libvorbis whole, whose pre-extrapolation
+  // takes a copy of its buffer on the stack (alloca), 4 bytes a sample: a 24 s song at 24 kHz in
+  // one write is 2.3 MB, past the 1 MB stack of a Windows thread.
+  constexpr std::size_t kBlock = 4096;
+  std::string error;
+  std::vector<float> block;
+  for (std::size_t at = 0; at < samples.size() && error.empty(); at += kBlock) {
+    block.assign(samples.begin() + static_cast<std::ptrdiff_t>(at),
+                 samples.begin() + static_cast<std::ptrdiff_t>(std::min(samples.size(), at + kBlock)));
+    for (float& v : block) v = std::clamp(v, -1.0f, 1.0f);
+    const auto n = static_cast<sf_count_t>(block.size());
+    if (sf_writef_float(sf, block.data(), n) != n) error = sf_strerror(sf);
+  }
+  if (sf_close(sf) != 0 && error.empty()) return audio_error("the encoder did not finish the file");
+  if (!error.empty()) return audio_error(fmt::format("the encoder refused the samples: {}", error));
+  return std::move(file.bytes);
+}
+
+bool looks_like_mp3(std::span<const std::uint8_t> b) {
+  if (b.size() >= 3 && b[0] == 'I' && b[1] == 'D' && b[2] == '3') return true;
+  // A frame header: 11 sync bits, a version other than the reserved 01, layer bits 01 (Layer III).
+  return b.size() >= 2 && b[0] == 0xff && (b[1] & 0xe0) == 0xe0 && (b[1] & 0x18) != 0x08 && (b[1] & 0x06) == 0x02;
+}
+
+bool reads_mp3() { return song_formats().find("mp3") != std::string::npos; }
+
 std::string song_formats() {
+  // libsndfile's list of the containers it was built with (sorted by name; a codec left out of
+  // the build drops its container: FLAC, OGG, MPEG), named as songs' files are named.
   int count = 0;
   sf_command(nullptr, SFC_GET_FORMAT_MAJOR_COUNT, &count, sizeof count);
-  std::string out;
+  std::vector<int> majors;
   for (int i = 0; i < count; ++i) {
     SF_FORMAT_INFO fi{};
     fi.format = i;
-    if (sf_command(nullptr, SFC_GET_FORMAT_MAJOR, &fi, sizeof fi) != 0 || !fi.extension) continue;
-    const std::string ext = fi.extension;
-    if (ext != "wav" && ext != "aiff" && ext != "flac" && ext != "oga" && ext != "ogg") continue;
-    if (out.find(ext) != std::string::npos) continue;
-    out += (out.empty() ? "" : ", ") + ext;
+    if (sf_command(nullptr, SFC_GET_FORMAT_MAJOR, &fi, sizeof fi) == 0) majors.push_back(fi.format & SF_FORMAT_TYPEMASK);
   }
+  const std::pair<int, const char*> named[] = {
+      {SF_FORMAT_WAV, "wav"}, {SF_FORMAT_AIFF, "aiff"}, {SF_FORMAT_FLAC, "flac"}, {SF_FORMAT_OGG, "ogg"}, {SF_FORMAT_MPEG, "mp3"}};
+  std::string out;
+  for (const auto& [format, name] : named)
+    if (std::find(majors.begin(), majors.end(), format) != majors.end()) out += (out.empty() ? "" : ", ") + std::string(name);
   return out.empty() ? std::string("wav") : out;
 }
 
