@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -15,6 +16,7 @@
 #include <tuple>
 #include <vector>
 
+#include "formats/song.h"
 #include "formats/text.h"
 #include "formats/vmd.h"
 #include "retarget/mmd_eval.h"
@@ -508,6 +510,75 @@ TEST(Analyze, JsonAndSvg) {
   EXPECT_NE(svg.find("knee angle (deg, 180 = straight)"), std::string::npos);
   EXPECT_NE(svg.find("<polyline"), std::string::npos);
   EXPECT_NE(svg.find("</svg>"), std::string::npos);
+}
+
+// analyze --song with the song in FLAC, Ogg Vorbis, Ogg Opus and (Linux build) MP3, on both builds
+// (the Windows one reads them through the codecs .ci/windows-audio builds; one it cannot read
+// fails here): 120 BPM clicks from 0.25 s for 10 s (24 kHz, a decaying 1.5 kHz tone each), the
+// song starting at frame 0 (--offset 0), give the song's grid: 120 BPM and the beats at
+// 30 x (0.25 + 0.5 k) frames, each within 0.6 frames (20 ms, the song tests' bound). The Windows
+// build has no MP3 codec: an MP3 (20 silent frames made by hand, as in song_test) is refused
+// with a message that says so, in English and Japanese.
+TEST(Analyze, SongInFlacOggAndMp3) {
+  constexpr int kRate = 24000;
+  std::vector<float> clicks(static_cast<std::size_t>(10 * kRate), 0.0f);
+  std::vector<double> truth;  // beat frames at 30 fps
+  for (int k = 0; 0.25 + 0.5 * k < 9.8; ++k) {
+    truth.push_back(30 * (0.25 + 0.5 * k));
+    const auto at = static_cast<std::size_t>(std::lround((0.25 + 0.5 * k) * kRate));
+    for (std::size_t i = 0; i < kRate / 10 && at + i < clicks.size(); ++i) {
+      const double u = static_cast<double>(i) / kRate;
+      clicks[at + i] += static_cast<float>(0.6 * std::exp(-u / 0.015) * std::sin(2 * 3.14159265358979 * 1500 * u));
+    }
+  }
+  const fs::path dir = temp_dir("song");
+  const std::string bvh = quote(u8(odoru::test::source_dir() / "samples" / "natural.bvh"));
+  using E = odoru::formats::SongEncoding;
+  std::vector<std::pair<const char*, E>> files = {{"click.flac", E::kFlac16}, {"click.ogg", E::kOggVorbis},
+                                                  {"click.opus", E::kOggOpus}};
+#ifndef _WIN32
+  files.push_back({"click.mp3", E::kMp3});
+#endif
+  for (const auto& [name, encoding] : files) {
+    SCOPED_TRACE(name);
+    const auto bytes = odoru::formats::write_song(clicks, kRate, encoding);
+    ASSERT_TRUE(bytes.ok()) << bytes.error().what;
+    std::ofstream(dir / name, std::ios::binary)
+        .write(reinterpret_cast<const char*>(bytes.value().data()), static_cast<std::streamsize>(bytes.value().size()));
+    const CliRun r = odoru("analyze " + bvh + " --json --offset 0 --song " + quote(u8(dir / name)));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json j = json::parse(r.output);
+    EXPECT_EQ(j["beat_source"], "song");
+    EXPECT_NEAR(j["grid_bpm"].get<double>(), 120.0, 0.5);
+    const auto beats = j["beats"].get<std::vector<double>>();
+    double worst = 0;
+    for (double t : truth) {
+      double nearest = 1e9;
+      for (double b : beats) nearest = std::min(nearest, std::abs(b - t));
+      worst = std::max(worst, nearest);
+    }
+    std::printf("  %s: %zu bytes, %.2f BPM, %zu beats, worst %.2f frames from the clicks\n", name, bytes.value().size(),
+                j["grid_bpm"].get<double>(), beats.size(), worst);
+    EXPECT_LE(worst, 0.6);
+  }
+#ifdef _WIN32
+  std::vector<std::uint8_t> mp3;
+  for (int k = 0; k < 20; ++k) {
+    const std::size_t at = mp3.size();
+    mp3.resize(at + 417, 0);
+    mp3[at] = 0xff, mp3[at + 1] = 0xfb, mp3[at + 2] = 0x90, mp3[at + 3] = 0xc0;
+  }
+  const std::string song = u8(dir / "click.mp3");
+  std::ofstream(song, std::ios::binary).write(reinterpret_cast<const char*>(mp3.data()), static_cast<std::streamsize>(mp3.size()));
+  const CliRun en = odoru("analyze " + bvh + " --json --offset 0 --song " + quote(song), {{"ODORU_LANG", "en"}});
+  EXPECT_EQ(en.exit_code, 1);
+  EXPECT_EQ(en.output, "error: " + song + ": audio at byte 0: MP3 is not read by this build of odoru (it reads wav, "
+                       "aiff, flac, ogg): convert the song to FLAC, Ogg or WAV\n");
+  const CliRun ja = odoru("analyze " + bvh + " --json --offset 0 --song " + quote(song), {{"ODORU_LANG", "ja"}});
+  EXPECT_EQ(ja.exit_code, 1);
+  EXPECT_EQ(ja.output, "エラー: " + song + ": この odoru は MP3 を読めません（読めるのは wav, aiff, flac, ogg）: 曲を FLAC、"
+                       "Ogg か WAV に変換してください\n");
+#endif
 }
 
 }  // namespace

@@ -23,6 +23,7 @@ odoru_gtest(sha256_test sha256_test.cc)
 target_link_libraries(sha256_test PRIVATE odoru::expressive)
 
 # Issue 12, the song: synthetic click/drum songs (steady, tempo change, swing, verse/chorus) read
-# through libsndfile; beats, tempo, alignment of a synthetic dance, bar cuts, --strength auto.
+# through libsndfile (WAV; a click song in FLAC, Ogg Vorbis/Opus and MP3 too: both builds must
+# read all but MP3); beats, tempo, alignment of a synthetic dance, bar cuts, --strength auto.
 odoru_gtest(song_test song_test.cc)
 target_link_libraries(song_test PRIVATE odoru::expressive)

@@ -1,8 +1,9 @@
 // Issue 12: the song. Synthetic songs made here (clicks and drums at known beat times: a steady
-// tempo, a tempo change, a swing, a quiet verse and a loud chorus), written as WAV bytes and read
-// back through libsndfile as a user's file would be; their beats and tempos against the times
-// they were made with; a synthetic dance made on those beats with a known offset, recovered;
-// segments cut at a bar; --strength auto's mapping; the reader on bad bytes.
+// tempo, a tempo change, a swing, a quiet verse and a loud chorus), written as WAV bytes (a click
+// song also as FLAC, Ogg Vorbis, Ogg Opus and, in the Linux build, MP3) and read back through
+// libsndfile as a user's file would be; their beats and tempos against the times they were made
+// with; what each build reads; a synthetic dance made on those beats with a known offset,
+// recovered; segments cut at a bar; --strength auto's mapping; the reader on bad bytes.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -34,14 +35,15 @@ std::vector<double> beat_times(double bpm, double seconds, double start, double 
   return t;
 }
 
-// A drum hit at `t`: a decaying tone (kick: 60 Hz, snare/click: noise + 1.8 kHz), `gain` full scale.
-void hit(std::vector<float>& s, double t, double gain, bool low, std::mt19937& rng) {
+// A drum hit at `t`: a decaying tone (kick: 60 Hz, snare/click: noise + 1.8 kHz), `gain` full scale,
+// into samples at `rate` Hz.
+void hit(std::vector<float>& s, double t, double gain, bool low, std::mt19937& rng, int rate) {
   std::normal_distribution<double> noise(0, 1);
-  const auto i0 = static_cast<long>(std::lround(t * kRate));
-  for (long i = 0; i < kRate / 8; ++i) {
+  const auto i0 = static_cast<long>(std::lround(t * rate));
+  for (long i = 0; i < rate / 8; ++i) {
     const long at = i0 + i;
     if (at < 0 || at >= static_cast<long>(s.size())) break;
-    const double u = static_cast<double>(i) / kRate;
+    const double u = static_cast<double>(i) / rate;
     const double env = std::exp(-u / (low ? 0.04 : 0.015));
     const double v = low ? std::sin(2 * kPi * 60 * u) : 0.5 * noise(rng) + 0.5 * std::sin(2 * kPi * 1800 * u);
     s[static_cast<std::size_t>(at)] += static_cast<float>(gain * env * v);
@@ -50,11 +52,12 @@ void hit(std::vector<float>& s, double t, double gain, bool low, std::mt19937& r
 
 enum class Groove { kClick, kDrums, kSwing };
 
-// A song on `beats`: clicks on every beat, or drums (kick 1 and 3, snare 2 and 4, a softer hat
-// on every eighth; swung: the off-beat hat at 2/3 of the beat). Quiet noise under it all.
-formats::Song make_song(const std::vector<double>& beats, double seconds, Groove g, double gain = 0.5,
-                        double loud_from = 1e9, double loud_gain = 0.5) {
-  std::vector<float> s(static_cast<std::size_t>(seconds * kRate), 0.0f);
+// The samples of a song on `beats` at `rate` Hz: clicks on every beat, or drums (kick 1 and 3,
+// snare 2 and 4, a softer hat on every eighth; swung: the off-beat hat at 2/3 of the beat).
+// Quiet noise under it all.
+std::vector<float> song_samples(const std::vector<double>& beats, double seconds, Groove g, double gain = 0.5,
+                                double loud_from = 1e9, double loud_gain = 0.5, int rate = kRate) {
+  std::vector<float> s(static_cast<std::size_t>(seconds * rate), 0.0f);
   std::mt19937 rng(7);
   std::normal_distribution<double> floor_noise(0, 0.003);
   for (float& v : s) v = static_cast<float>(floor_noise(rng));
@@ -62,15 +65,21 @@ formats::Song make_song(const std::vector<double>& beats, double seconds, Groove
     const double a = beats[k] >= loud_from ? loud_gain : gain;
     const double next = k + 1 < beats.size() ? beats[k + 1] : beats[k] + (beats[k] - beats[k - 1]);
     if (g == Groove::kClick) {
-      hit(s, beats[k], a, false, rng);
+      hit(s, beats[k], a, false, rng, rate);
       continue;
     }
-    hit(s, beats[k], a, k % 2 == 0, rng);
-    hit(s, beats[k], 0.25 * a, false, rng);
+    hit(s, beats[k], a, k % 2 == 0, rng, rate);
+    hit(s, beats[k], 0.25 * a, false, rng, rate);
     const double off = g == Groove::kSwing ? 2.0 / 3 : 0.5;
-    hit(s, beats[k] + off * (next - beats[k]), 0.25 * a, false, rng);
+    hit(s, beats[k] + off * (next - beats[k]), 0.25 * a, false, rng, rate);
   }
-  // Through the WAV writer and libsndfile, as a user's file.
+  return s;
+}
+
+// The song on `beats` (song_samples) through the WAV writer and libsndfile, as a user's file.
+formats::Song make_song(const std::vector<double>& beats, double seconds, Groove g, double gain = 0.5,
+                        double loud_from = 1e9, double loud_gain = 0.5) {
+  const std::vector<float> s = song_samples(beats, seconds, g, gain, loud_from, loud_gain);
   const std::vector<std::uint8_t> wav = formats::write_wav16(s, kRate);
   auto song = formats::read_song(wav);
   EXPECT_TRUE(song.ok()) << (song.ok() ? "" : song.error().what);
@@ -99,6 +108,12 @@ BeatCheck check_beats(const std::vector<double>& truth, const std::vector<double
   for (double t : got)
     if (t >= 1 && t <= seconds - 1 && nearest(truth, t) > 0.06) ++c.extra;
   return c;
+}
+
+std::string fmt_bpm(double bpm) {
+  char b[32];
+  std::snprintf(b, sizeof b, " %.2f", bpm);
+  return b;
 }
 
 struct Case {
@@ -133,6 +148,102 @@ TEST(song_test, synthetic_songs_beats_and_tempo) {
     ASSERT_EQ(a.sections.size(), c.bpms.size()) << c.name;
     for (std::size_t i = 0; i < c.bpms.size(); ++i) EXPECT_NEAR(a.sections[i].bpm, c.bpms[i], 0.5) << c.name;
   }
+}
+
+// One song of a case, read from a file of `bytes` bytes: its beats and tempos against the case's.
+void expect_beats(const Case& c, const char* format, const formats::Song& song, std::size_t bytes) {
+  const SongAnalysis a = analyze_song(song);
+  const BeatCheck bc = check_beats(c.beats, a.beats, c.seconds);
+  std::string tempos;
+  for (const auto& sec : a.sections) tempos += fmt_bpm(sec.bpm);
+  std::printf("  %-22s %-10s %7zu bytes: %zu beats found (%zu made), worst %.1f ms, missed %d, extra %d; sections:%s\n",
+              c.name, format, bytes, a.beats.size(), c.beats.size(), 1000 * bc.worst, bc.missed, bc.extra, tempos.c_str());
+  EXPECT_LE(bc.worst, 0.020);
+  EXPECT_EQ(bc.missed, 0);
+  EXPECT_EQ(bc.extra, 0);
+  ASSERT_EQ(a.sections.size(), c.bpms.size());
+  for (std::size_t i = 0; i < c.bpms.size(); ++i) EXPECT_NEAR(a.sections[i].bpm, c.bpms[i], 0.5);
+}
+
+// The formats a user's song comes in besides WAV: FLAC, Ogg Vorbis, Ogg Opus and, in the Linux
+// build, MP3 (Debian's libsndfile has mpg123 and lame; the Windows build's has not), encoded by
+// libsndfile from the samples of the 128 BPM click song above and read back through
+// read_song as a user's file is: the beats and tempo it was made on, within the WAV cases'
+// bounds (20 ms, 0.5 BPM). Each build must read each of them: the Windows build reads them
+// through the codecs .ci/windows-audio builds, and one missing fails here, it does not skip.
+// 24 kHz, a rate Opus takes (8, 12, 16, 24, 48 kHz); the same samples in WAV are the reference
+// row. FLAC is lossless: its samples are the ones odoru's own WAV writer gives, within one 16-bit
+// step.
+TEST(song_test, flac_ogg_opus_mp3_songs_beats_and_tempo) {
+  constexpr int kCodecRate = 24000;
+  struct Encoding {
+    const char* name;
+    formats::SongEncoding encoding;
+  };
+  std::vector<Encoding> encodings = {{"FLAC", formats::SongEncoding::kFlac16},
+                                     {"Ogg Vorbis", formats::SongEncoding::kOggVorbis},
+                                     {"Ogg Opus", formats::SongEncoding::kOggOpus}};
+#ifndef _WIN32
+  encodings.push_back({"MP3", formats::SongEncoding::kMp3});
+#endif
+  const Case c = cases()[0];  // 128 BPM clicks, 24 s
+  const std::vector<float> samples = song_samples(c.beats, c.seconds, c.groove, 0.5, 1e9, 0.5, kCodecRate);
+  const std::vector<std::uint8_t> wav_bytes = formats::write_wav16(samples, kCodecRate);
+  const auto wav = formats::read_song(wav_bytes);
+  ASSERT_TRUE(wav.ok());
+  expect_beats(c, "WAV", wav.value(), wav_bytes.size());  // the reference: the same samples in WAV
+  for (const Encoding& e : encodings) {
+    SCOPED_TRACE(std::string(c.name) + ", " + e.name);
+    const auto bytes = formats::write_song(samples, kCodecRate, e.encoding);
+    ASSERT_TRUE(bytes.ok()) << bytes.error().what;
+    const auto song = formats::read_song(bytes.value());
+    ASSERT_TRUE(song.ok()) << song.error().what;
+    EXPECT_EQ(song.value().sample_rate, kCodecRate);
+    EXPECT_EQ(song.value().channels, 1);
+    ASSERT_EQ(song.value().samples.size(), samples.size());  // every codec's delay is taken off
+    if (e.encoding == formats::SongEncoding::kFlac16) {
+      float worst = 0;
+      for (std::size_t i = 0; i < samples.size(); ++i)
+        worst = std::max(worst, std::abs(song.value().samples[i] - wav.value().samples[i]));
+      EXPECT_LE(worst, 1.01f / 32768) << "FLAC against odoru's WAV of the same samples";
+    }
+    expect_beats(c, e.name, song.value(), bytes.value().size());
+  }
+}
+
+// What each build reads, from libsndfile's own list of formats (a codec missing from the build
+// drops its container from the list): FLAC and Ogg everywhere, MP3 in the Linux build only.
+// An MP3 the build cannot read is named as one. The MP3 here is made by hand: 20 silent frames
+// of MPEG-1 Layer III, 128 kbit/s, 44.1 kHz, mono (header FF FB 90 C0; 144 x 128000 / 44100 =
+// 417 bytes a frame, no padding; zero side information, so no audio data): 20 x 1152 = 23040
+// samples of silence where MP3 is read.
+TEST(song_test, formats_each_build_reads_and_mp3) {
+  std::vector<std::uint8_t> mp3;
+  for (int k = 0; k < 20; ++k) {
+    const std::size_t at = mp3.size();
+    mp3.resize(at + 417, 0);
+    mp3[at] = 0xff, mp3[at + 1] = 0xfb, mp3[at + 2] = 0x90, mp3[at + 3] = 0xc0;
+  }
+  EXPECT_TRUE(formats::looks_like_mp3(mp3));
+  EXPECT_FALSE(formats::looks_like_mp3(formats::write_wav16(std::vector<float>(100, 0.0f), kRate)));
+  const auto song = formats::read_song(mp3);
+#ifdef _WIN32
+  EXPECT_EQ(formats::song_formats(), "wav, aiff, flac, ogg");
+  EXPECT_FALSE(formats::reads_mp3());
+  ASSERT_FALSE(song.ok());
+  EXPECT_EQ(song.error().what, "an MP3 file, which this build does not read (it reads wav, aiff, flac, ogg)");
+  EXPECT_EQ(song.error().problem, formats::Problem::kNotThisFormat);
+  EXPECT_FALSE(formats::write_song(std::vector<float>(2400, 0.0f), 24000, formats::SongEncoding::kMp3).ok());
+#else
+  EXPECT_EQ(formats::song_formats(), "wav, aiff, flac, ogg, mp3");
+  EXPECT_TRUE(formats::reads_mp3());
+  ASSERT_TRUE(song.ok()) << song.error().what;
+  EXPECT_EQ(song.value().sample_rate, 44100);
+  EXPECT_EQ(song.value().channels, 1);
+  ASSERT_EQ(song.value().samples.size(), 20u * 1152);
+  EXPECT_EQ(*std::max_element(song.value().samples.begin(), song.value().samples.end()), 0.0f);
+  EXPECT_EQ(*std::min_element(song.value().samples.begin(), song.value().samples.end()), 0.0f);
+#endif
 }
 
 // A dance on given beat times (motion seconds): the knees bend and straighten once a beat,
