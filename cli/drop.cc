@@ -194,12 +194,14 @@ void write_drop_previews(const std::vector<fs::path>& motions, const std::vector
 }
 
 // Issue 12: the audio a drop pairs with a dance.
-bool is_song(const std::string& lower_ext) { return lower_ext == ".wav" || lower_ext == ".ogg" || lower_ext == ".flac"; }
+bool is_song(const std::string& lower_ext) {
+  return lower_ext == ".wav" || lower_ext == ".ogg" || lower_ext == ".flac" || lower_ext == ".opus";
+}
 
-// A song with the dance's name beside it (dance.bvh + dance.wav / .ogg / .flac), or none.
+// A song with the dance's name beside it (dance.bvh + dance.wav / .ogg / .flac / .opus), or none.
 fs::path song_beside(const fs::path& motion) {
   std::error_code ec;
-  for (const char* ext : {".wav", ".ogg", ".flac", ".WAV", ".OGG", ".FLAC"}) {
+  for (const char* ext : {".wav", ".ogg", ".flac", ".opus", ".WAV", ".OGG", ".FLAC", ".OPUS"}) {
     fs::path p = motion;
     p.replace_extension(ext);
     if (fs::is_regular_file(p, ec)) return p;

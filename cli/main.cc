@@ -387,7 +387,7 @@ int run(const std::vector<std::string>& args) {
   app.allow_windows_style_options(false);
   app.footer("Drag and drop: `odoru FILE...` with no subcommand turns each BVH or VMD dance into "
              "<name>_happy.vmd beside it (a BVH also into <name>.vmd, the plain conversion); a "
-             ".pmx or .pmd among the files is the target model; a .wav, .ogg or .flac among them (or one with a "
+             ".pmx or .pmd among the files is the target model; a .wav, .ogg, .flac or .opus among them (or one with a "
              "dance's name beside it) is the song the keys go on the beats of. Settings (style, strength, part, "
              "bpm, offset, keys, tolerance, ik, model, lang, threads, song) come from odoru.toml beside the "
              "executable and in the current folder; `odoru config` shows them. "

@@ -268,6 +268,18 @@ TEST(song_accept_test, a_drop_pairs_the_song_beside_the_dance) {
   const auto dropped = odoru::test::slurp(dir / "natural_happy.vmd");
   EXPECT_EQ(dropped, odoru::test::slurp(dir / "with.vmd"));
   EXPECT_NE(dropped, odoru::test::slurp(dir / "without.vmd"));
+  // The same song as FLAC beside the dance (a user's lossless copy): paired the same way, and
+  // since FLAC keeps the WAV's 16-bit samples, the same VMD.
+  auto wav = f::read_song(odoru::test::slurp(dir / "natural.wav"));
+  ASSERT_TRUE(wav.ok());
+  auto flac = f::write_song(wav.value().samples, static_cast<int>(wav.value().sample_rate), f::SongEncoding::kFlac16);
+  ASSERT_TRUE(flac.ok());
+  fs::remove(dir / "natural.wav");
+  fs::remove(dir / "natural_happy.vmd");
+  fs::remove(dir / "natural.vmd");
+  write_bytes(dir / "natural.flac", flac.value());
+  ASSERT_EQ(drop_files({dir / "natural.bvh"}, settings.value()), 0);
+  EXPECT_EQ(odoru::test::slurp(dir / "natural_happy.vmd"), dropped);
 }
 
 // analyze --svg --song: the song's panel with one beat line per beat of the song inside the take
