@@ -54,7 +54,7 @@ const CLI::Validator kStrength(
 
 // The settings convert and config take from the command line, over odoru.toml's (cli/settings.h).
 struct SettingArgs {
-  std::string style, part, keys, ik, model, lang, strength = "1", song;
+  std::string style, part, keys, ik, model, lang, strength = "1", song, feet, up;
   double bpm = 0, offset = 0, tolerance = 0;
   unsigned threads = 0;
   std::vector<std::pair<std::string, CLI::Option*>> given;  // setting name -> its option
@@ -106,6 +106,15 @@ struct SettingArgs {
                     ->check(CLI::IsMember({"en", "ja"})));
     opt("threads", cmd->add_option("--threads", threads, cli::tr(cli::msg::kHelpThreads))
                        ->check(CLI::Range(0u, 64u)));
+    opt("feet", cmd->add_option("--feet", feet,
+                                "plant (default): feet the dancer keeps still stay still on the model, legs bent for it; "
+                                "follow: every leg bone as close to the dancer's direction as the knee hinge allows")
+                    ->check(CLI::IsMember({"plant", "follow"})));
+    opt("up", cmd->add_option("--up", up,
+                              "BVH input: the axis the dancer stands along in the file. auto (default): from the motion "
+                              "(Z-up exports of 3ds Max or Blender are turned upright, their -Y front to MMD's front); "
+                              "+Y keeps the file's axes as BVH has them; +Z, -Z, +X, -X, -Y turn from that axis")
+                  ->check(CLI::IsMember({"auto", "+Y", "+Z", "-Z", "+X", "-X", "-Y"})));
   }
 
   // The options given override the settings; each is then marked as from the command line.
@@ -129,6 +138,8 @@ struct SettingArgs {
       if (name == "model") c.model = path_from_utf8(model);
       if (name == "lang") s.lang = *cli::lang_from_name(lang);
       if (name == "threads") s.threads = threads;
+      if (name == "feet") c.feet_follow = feet == "follow";
+      if (name == "up") c.up = up;
     }
   }
 };
@@ -205,7 +216,6 @@ struct Convert : Command {
   std::string in, out, map, source_model, report;
   long long rest_frame = -1;
   bool force = false, quiet = false, keep_calibration = false, smooth = false;
-  std::string feet, up;
   SettingArgs setting_args;
   explicit Convert(CLI::App& app) {
     cmd = app.add_subcommand("convert", "Convert a BVH or VMD dance into a VMD for an MMD model (or odoru's default "
@@ -229,15 +239,6 @@ struct Convert : Command {
     cmd->add_flag("--smooth", smooth,
                   "BVH input: low-pass the capture (Gaussian, sigma half a 30 fps frame) before dropping "
                   "from 40/60/120 fps to 30; by default each 30 fps frame is the pose at its own instant");
-    cmd->add_option("--feet", feet,
-                    "plant (default): feet the dancer keeps still stay still on the model, legs bent for it; "
-                    "follow: every leg bone as close to the dancer's direction as the knee hinge allows")
-        ->check(CLI::IsMember({"plant", "follow"}));
-    cmd->add_option("--up", up,
-                    "BVH input: the axis the dancer stands along in the file. auto (default): from the motion "
-                    "(Z-up exports of 3ds Max or Blender are turned upright, their -Y front to MMD's front); "
-                    "+Y keeps the file's axes as BVH has them; +Z, -Z, +X, -X, -Y turn from that axis")
-        ->check(CLI::IsMember({"auto", "+Y", "+Z", "-Z", "+X", "-X", "-Y"}));
     cmd->add_option("--report", report, "Write the key reduction's report (JSON) here");
     cmd->add_flag("--force", force, "Overwrite the output (and report) if it exists");
     cmd->add_flag("-q,--quiet", quiet, "Print nothing but errors");
@@ -251,8 +252,6 @@ struct Convert : Command {
     if (rest_frame >= 0) o.rest_frame = static_cast<std::size_t>(rest_frame);
     o.keep_calibration_frame = keep_calibration;
     o.smooth = smooth;
-    if (!feet.empty()) o.feet_follow = feet == "follow";
-    if (!up.empty()) o.up = up;
     if (!report.empty()) o.report = path_from_utf8(report);
     o.force = force;
     o.quiet = quiet;
@@ -389,7 +388,7 @@ int run(const std::vector<std::string>& args) {
              "<name>_happy.vmd beside it (a BVH also into <name>.vmd, the plain conversion); a "
              ".pmx or .pmd among the files is the target model; a .wav, .ogg, .flac or .opus among them (or one with a "
              "dance's name beside it) is the song the keys go on the beats of. Settings (style, strength, part, "
-             "bpm, offset, keys, tolerance, ik, model, lang, threads, song) come from odoru.toml beside the "
+             "bpm, offset, keys, tolerance, ik, model, lang, threads, preview, song, feet, up) come from odoru.toml beside the "
              "executable and in the current folder; `odoru config` shows them. "
              "Existing files are never overwritten: a new name gets \" (2)\". "
              "Exit codes: 0 all done, 1 some files failed, 2 usage or settings error.");

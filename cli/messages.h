@@ -78,6 +78,9 @@ inline constexpr Text kMustPart{"\"paper\", \"auto\", \"legs\", \"arms\" or \"tr
                                 "\"paper\"、\"auto\"、\"legs\"、\"arms\"、\"trunk\" のどれか"};
 inline constexpr Text kMustBpm{"a number from 20 to 400", "20 から 400 の数"};
 inline constexpr Text kMustOffset{"a number (frames at 30 fps)", "数（30 fps のフレーム）"};
+inline constexpr Text kMustFeet{"\"plant\" or \"follow\"", "\"plant\" か \"follow\""};
+inline constexpr Text kMustUp{"\"auto\", \"+Y\", \"+Z\", \"-Z\", \"+X\", \"-X\" or \"-Y\"",
+                              "\"auto\"、\"+Y\"、\"+Z\"、\"-Z\"、\"+X\"、\"-X\" か \"-Y\""};
 inline constexpr Text kMustKeys{"\"beat\" or \"dense\"", "\"beat\" か \"dense\""};
 inline constexpr Text kMustTolerance{"a positive number (MMD units)", "正の数（MMD の単位）"};
 inline constexpr Text kMustBool{"true or false", "true か false"};

@@ -151,6 +151,14 @@ f::Result<f::Done> read_settings_file(const fs::path& toml_file, Origin origin, 
     s.preview = v;
     return true;
   });
+  read.operator()<std::string>("feet", msg::kMustFeet, [&](const std::string& v) {
+    c.feet_follow = v == "follow";
+    return v == "plant" || v == "follow";
+  });
+  read.operator()<std::string>("up", msg::kMustUp, [&](const std::string& v) {
+    c.up = v;
+    return std::find(kUpAxes.begin(), kUpAxes.end(), v) != kUpAxes.end();
+  });
   if (error) return *error;
   return f::Done{};
 }
@@ -190,6 +198,8 @@ std::string describe_settings(const Settings& s) {
     if (key == "model") return c.model.empty() ? tr(msg::kUnset) : fmt::format("\"{}\"", f::path_utf8(c.model));
     if (key == "lang") return s.lang == Lang::kJa ? "\"ja\"" : "\"en\"";
     if (key == "preview") return s.preview ? "true" : "false";
+    if (key == "feet") return c.feet_follow ? "\"follow\"" : "\"plant\"";
+    if (key == "up") return fmt::format("\"{}\"", c.up);
     return fmt::format("{}", s.threads);
   };
   std::string out = tr(msg::kConfigHead);

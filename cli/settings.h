@@ -16,6 +16,8 @@
 //   threads = 0          # files converted at once in a drop, else threads in a conversion; 0: one per core
 //   preview = true       # a drop also writes <stem>_preview.html beside the outputs (odoru preview)
 //   song = "song.wav"    # the song (WAV/FLAC/Ogg) the keys go on the beats of (issue 12)
+//   feet = "plant"       # or "follow" (convert --feet)
+//   up = "auto"          # a BVH's up axis: auto, "+Y" (the file's), "+Z", "-Z", "+X", "-X", "-Y" (convert --up)
 #pragma once
 
 #include <array>
@@ -31,8 +33,11 @@ namespace odoru::cli {
 
 enum class Origin { kDefault, kExeToml, kCwdToml, kCommandLine };
 
-inline constexpr std::array<std::string_view, 13> kSettingNames = {
-    "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads", "preview", "song"};
+inline constexpr std::array<std::string_view, 15> kSettingNames = {
+    "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads", "preview", "song",
+    "feet", "up"};
+// The values `up` (convert --up) takes.
+inline constexpr std::array<std::string_view, 7> kUpAxes = {"auto", "+Y", "+Z", "-Z", "+X", "-X", "-Y"};
 
 struct Settings {
   ConvertOptions convert;  // style, strength, part, bpm, offset, keys, tolerance, ik, model

@@ -718,8 +718,10 @@ TEST(DragAndDrop, SettingsFromOdoruTomlBesideTheExecutable) {
   for (const auto& [toml, message] : std::vector<std::pair<std::string, std::string>>{
            {"ik = 3\n", "\"ik\" must be true or false"},
            {"style = 5\n", "\"style\" must be a string"},
+           {"feet = \"float\"\n", "\"feet\" must be \"plant\" or \"follow\""},
+           {"up = \"Z\"\n", "\"up\" must be \"auto\", \"+Y\", \"+Z\", \"-Z\", \"+X\", \"-X\" or \"-Y\""},
            {"speed = 2\n", "unknown setting \"speed\" (known: style, strength, part, bpm, offset, keys, "
-                           "tolerance, ik, model, lang, threads, preview, song)"}}) {
+                           "tolerance, ik, model, lang, threads, preview, song, feet, up)"}}) {
     std::ofstream(dir / "odoru.toml") << toml;
     r = drop({dir / "dance.bvh"});
     EXPECT_EQ(r.exit_code, 2) << toml;
@@ -1004,6 +1006,43 @@ TEST(ConvertNotADancer, AZUpCaptureIsTurnedUprightAndSaysSo) {
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output.find("turned upright"), std::string::npos) << r.output;
   EXPECT_GT(std::abs(scale_of(r.output) - scale_of(y.output)), 0.05 * scale_of(y.output)) << r.output;
+}
+
+// A drop has no command line: --feet and --up come from odoru.toml as well. feet = "follow"
+// gives the drop the VMD `convert --feet follow` writes (and not the planted one); up = "+Y"
+// keeps a Z-up capture's axes as `convert --up +Y` does (no turn said).
+TEST(DragAndDrop, FeetAndUpFromOdoruToml) {
+  const fs::path dir = temp_dir("drop-feet-up");
+  const fs::path exe = copy_of_odoru(dir);
+  fs::copy_file(odoru::test::source_dir() / "samples" / "dance.bvh", dir / "dance.bvh");
+  auto drop = [&](const fs::path& file) { return odoru::test::run_program(exe, {u8(file)}, {{"LC_ALL", "C"}}); };
+  std::ofstream(dir / "odoru.toml") << "style = \"none\"\nfeet = \"follow\"\n";
+  odoru::test::ProcessResult r = drop(dir / "dance.bvh");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(dir / "dance.vmd")) << r.output;
+  const std::string in = quote(u8(dir / "dance.bvh"));
+  ASSERT_EQ(odoru("convert " + in + " -o " + quote(u8(dir / "follow.vmd")) + " --feet follow").exit_code, 0);
+  ASSERT_EQ(odoru("convert " + in + " -o " + quote(u8(dir / "plant.vmd"))).exit_code, 0);
+  const auto dropped = odoru::test::slurp(dir / "dance.vmd");
+  EXPECT_EQ(dropped, odoru::test::slurp(dir / "follow.vmd"));
+  EXPECT_NE(dropped, odoru::test::slurp(dir / "plant.vmd"));
+  // A Z-up figure (body() with every offset (x, y, z) at (x, -z, y), the root 90 up along Z).
+  auto j = body(true);
+  for (auto& joint : j) {
+    auto& [name, parent, x, y, z] = joint;
+    const double up = y;
+    y = -z;
+    z = up;
+  }
+  std::ofstream(dir / "lying.bvh", std::ios::binary) << tiny_bvh(j, 5, 2);
+  std::ofstream(dir / "odoru.toml") << "style = \"none\"\nup = \"+Y\"\n";
+  r = drop(dir / "lying.bvh");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.find("turned upright"), std::string::npos) << r.output;
+  std::ofstream(dir / "odoru.toml") << "style = \"none\"\n";
+  r = drop(dir / "lying.bvh");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("turned upright"), std::string::npos) << r.output;
 }
 
 TEST(ConvertNotADancer, ZeroFramesIsAnError) {

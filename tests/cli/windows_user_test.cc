@@ -284,7 +284,9 @@ TEST(Settings, ConfigSaysWhereEachSettingComesFrom) {
       "  lang       = \"en\"                     # the system's language\n"
       "  threads    = 0                        # default\n"
       "  preview    = false                    # default\n"
-      "  song       = (unset)                  # default\n";
+      "  song       = (unset)                  # default\n"
+      "  feet       = \"plant\"                  # default\n"
+      "  up         = \"auto\"                   # default\n";
   EXPECT_EQ(r.output, expected);
   // In Japanese.
   const odoru::test::ProcessResult ja = odoru::test::run_program(exe, {"config"}, kJapanese, work);
