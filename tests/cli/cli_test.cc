@@ -975,6 +975,19 @@ TEST(ConvertNotADancer, NamesSharingAPrefixAreMatchedWithoutIt) {
       << r.output;
 }
 
+// body(true) as a Z-up exporter writes it: every offset (x, y, z) at (x, -z, y), the root 90 cm
+// up along Z (its Zposition channel), 5 frames.
+std::string z_up_figure() {
+  auto j = body(true);
+  for (auto& joint : j) {
+    auto& [name, parent, x, y, z] = joint;
+    const double up = y;
+    y = -z;
+    z = up;
+  }
+  return tiny_bvh(j, 5, 2);
+}
+
 // A capture written with Z up (3ds Max's and Blender's axes: every offset (x, y, z) of the Y-up
 // figure at (x, -z, y), the root 90 cm up along Z): turned upright and said so, the scale the
 // Y-up figure's (read from its height); --up +Y keeps the file's axes (the figure lies: its
@@ -988,21 +1001,15 @@ TEST(ConvertNotADancer, AZUpCaptureIsTurnedUprightAndSaysSo) {
   const CliRun y = convert_text("y-up", tiny_bvh(body(true), 5), {{"LC_ALL", "C"}});
   ASSERT_EQ(y.exit_code, 0) << y.output;
   EXPECT_EQ(y.output.find("turned upright"), std::string::npos) << y.output;
-  auto j = body(true);
-  for (auto& joint : j) {
-    auto& [name, parent, x, yy, z] = joint;
-    const double up = yy;
-    yy = -z;
-    z = up;
-  }
-  CliRun r = convert_text("z-up", tiny_bvh(j, 5, 2), {{"LC_ALL", "C"}});
+  const std::string z_up = z_up_figure();
+  CliRun r = convert_text("z-up", z_up, {{"LC_ALL", "C"}});
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("the dancer stands along the file's +Z axis, not BVH's +Y"), std::string::npos) << r.output;
   EXPECT_GT(scale_of(y.output), 0);
   EXPECT_NEAR(scale_of(r.output), scale_of(y.output), 0.002 * scale_of(y.output)) << r.output;
-  r = convert_text("z-up-ja", tiny_bvh(j, 5, 2), kJa);
+  r = convert_text("z-up-ja", z_up, kJa);
   EXPECT_NE(r.output.find("ファイルの +Z 軸に沿って立っています"), std::string::npos) << r.output;
-  r = convert_text("z-up-kept", tiny_bvh(j, 5, 2), {{"LC_ALL", "C"}}, " --up +Y");
+  r = convert_text("z-up-kept", z_up, {{"LC_ALL", "C"}}, " --up +Y");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output.find("turned upright"), std::string::npos) << r.output;
   EXPECT_GT(std::abs(scale_of(r.output) - scale_of(y.output)), 0.05 * scale_of(y.output)) << r.output;
@@ -1026,15 +1033,7 @@ TEST(DragAndDrop, FeetAndUpFromOdoruToml) {
   const auto dropped = odoru::test::slurp(dir / "dance.vmd");
   EXPECT_EQ(dropped, odoru::test::slurp(dir / "follow.vmd"));
   EXPECT_NE(dropped, odoru::test::slurp(dir / "plant.vmd"));
-  // A Z-up figure (body() with every offset (x, y, z) at (x, -z, y), the root 90 up along Z).
-  auto j = body(true);
-  for (auto& joint : j) {
-    auto& [name, parent, x, y, z] = joint;
-    const double up = y;
-    y = -z;
-    z = up;
-  }
-  std::ofstream(dir / "lying.bvh", std::ios::binary) << tiny_bvh(j, 5, 2);
+  std::ofstream(dir / "lying.bvh", std::ios::binary) << z_up_figure();
   std::ofstream(dir / "odoru.toml") << "style = \"none\"\nup = \"+Y\"\n";
   r = drop(dir / "lying.bvh");
   ASSERT_EQ(r.exit_code, 0) << r.output;
