@@ -23,6 +23,7 @@
 #include "cli/preview.h"
 #include "cli/rewrite.h"
 #include "cli/settings.h"
+#include "retarget/bvh_source.h"
 #include "formats/file_io.h"
 
 #ifdef _WIN32
@@ -114,7 +115,7 @@ struct SettingArgs {
                               "BVH input: the axis the dancer stands along in the file. auto (default): from the motion "
                               "(Z-up exports of 3ds Max or Blender are turned upright, their -Y front to MMD's front); "
                               "+Y keeps the file's axes as BVH has them; +Z, -Z, +X, -X, -Y turn from that axis")
-                  ->check(CLI::IsMember({"auto", "+Y", "+Z", "-Z", "+X", "-X", "-Y"})));
+                  ->check(CLI::IsMember(std::vector<std::string>(odoru::retarget::kUpAxes.begin(), odoru::retarget::kUpAxes.end()))));
   }
 
   // The options given override the settings; each is then marked as from the command line.

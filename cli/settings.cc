@@ -11,6 +11,7 @@
 #include <type_traits>
 
 #include "formats/file_io.h"
+#include "retarget/bvh_source.h"
 
 namespace odoru::cli {
 namespace f = odoru::formats;
@@ -157,7 +158,7 @@ f::Result<f::Done> read_settings_file(const fs::path& toml_file, Origin origin, 
   });
   read.operator()<std::string>("up", msg::kMustUp, [&](const std::string& v) {
     c.up = v;
-    return std::find(kUpAxes.begin(), kUpAxes.end(), v) != kUpAxes.end();
+    return std::find(retarget::kUpAxes.begin(), retarget::kUpAxes.end(), v) != retarget::kUpAxes.end();
   });
   if (error) return *error;
   return f::Done{};

@@ -36,8 +36,6 @@ enum class Origin { kDefault, kExeToml, kCwdToml, kCommandLine };
 inline constexpr std::array<std::string_view, 15> kSettingNames = {
     "style", "strength", "part", "bpm", "offset", "keys", "tolerance", "ik", "model", "lang", "threads", "preview", "song",
     "feet", "up"};
-// The values `up` (convert --up) takes.
-inline constexpr std::array<std::string_view, 7> kUpAxes = {"auto", "+Y", "+Z", "-Z", "+X", "-X", "-Y"};
 
 struct Settings {
   ConvertOptions convert;  // style, strength, part, bpm, offset, keys, tolerance, ik, model

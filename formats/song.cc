@@ -16,17 +16,22 @@ Diagnostic audio_error(std::string what, Problem problem = Problem::kOther) {
   return {std::move(what), "audio", 0, 0, problem};
 }
 
-// libsndfile reads through these from the bytes in memory (no temporary file, no path encoding).
+// libsndfile reads and writes through these, on bytes in memory (no temporary file, no path
+// encoding). Reading: `bytes` is the file. Writing (write_song): the file grows in `written`;
+// libsndfile seeks back to finish a header, so a write lands at `at` and grows the bytes only past
+// their end.
 struct MemoryFile {
   std::span<const std::uint8_t> bytes;
+  std::vector<std::uint8_t>* written = nullptr;  // null: read only
   sf_count_t at = 0;
+  std::span<const std::uint8_t> view() const { return written ? std::span<const std::uint8_t>(*written) : bytes; }
 };
 
-sf_count_t mem_length(void* user) { return static_cast<sf_count_t>(static_cast<MemoryFile*>(user)->bytes.size()); }
+sf_count_t mem_length(void* user) { return static_cast<sf_count_t>(static_cast<MemoryFile*>(user)->view().size()); }
 
 sf_count_t mem_seek(sf_count_t offset, int whence, void* user) {
   auto* m = static_cast<MemoryFile*>(user);
-  const auto size = static_cast<sf_count_t>(m->bytes.size());
+  const auto size = static_cast<sf_count_t>(m->view().size());
   sf_count_t to = offset;
   if (whence == SEEK_CUR) to = m->at + offset;
   if (whence == SEEK_END) to = size + offset;
@@ -36,54 +41,24 @@ sf_count_t mem_seek(sf_count_t offset, int whence, void* user) {
 
 sf_count_t mem_read(void* out, sf_count_t count, void* user) {
   auto* m = static_cast<MemoryFile*>(user);
-  const auto size = static_cast<sf_count_t>(m->bytes.size());
-  const sf_count_t n = std::clamp<sf_count_t>(count, 0, size - m->at);
-  if (n > 0) std::memcpy(out, m->bytes.data() + m->at, static_cast<std::size_t>(n));
+  const std::span<const std::uint8_t> v = m->view();
+  const sf_count_t n = std::clamp<sf_count_t>(count, 0, static_cast<sf_count_t>(v.size()) - m->at);
+  if (n > 0) std::memcpy(out, v.data() + m->at, static_cast<std::size_t>(n));
   m->at += n;
   return n;
 }
 
-sf_count_t mem_write(const void*, sf_count_t, void*) { return 0; }  // read only
-sf_count_t mem_tell(void* user) { return static_cast<MemoryFile*>(user)->at; }
-
-// The file libsndfile writes (write_song), in memory: it seeks back to finish a header, so a
-// write lands at `at` and grows the bytes only past their end.
-struct MemoryOut {
-  std::vector<std::uint8_t> bytes;
-  sf_count_t at = 0;
-};
-
-sf_count_t out_length(void* user) { return static_cast<sf_count_t>(static_cast<MemoryOut*>(user)->bytes.size()); }
-
-sf_count_t out_seek(sf_count_t offset, int whence, void* user) {
-  auto* m = static_cast<MemoryOut*>(user);
-  const auto size = static_cast<sf_count_t>(m->bytes.size());
-  sf_count_t to = offset;
-  if (whence == SEEK_CUR) to = m->at + offset;
-  if (whence == SEEK_END) to = size + offset;
-  m->at = std::clamp<sf_count_t>(to, 0, size);
-  return m->at;
-}
-
-sf_count_t out_read(void* out, sf_count_t count, void* user) {
-  auto* m = static_cast<MemoryOut*>(user);
-  const sf_count_t n = std::clamp<sf_count_t>(count, 0, static_cast<sf_count_t>(m->bytes.size()) - m->at);
-  if (n > 0) std::memcpy(out, m->bytes.data() + m->at, static_cast<std::size_t>(n));
-  m->at += n;
-  return n;
-}
-
-sf_count_t out_write(const void* data, sf_count_t count, void* user) {
-  auto* m = static_cast<MemoryOut*>(user);
-  if (count <= 0) return 0;
+sf_count_t mem_write(const void* data, sf_count_t count, void* user) {
+  auto* m = static_cast<MemoryFile*>(user);
+  if (!m->written || count <= 0) return 0;
   const auto end = static_cast<std::size_t>(m->at + count);
-  if (end > m->bytes.size()) m->bytes.resize(end);
-  std::memcpy(m->bytes.data() + m->at, data, static_cast<std::size_t>(count));
+  if (end > m->written->size()) m->written->resize(end);
+  std::memcpy(m->written->data() + m->at, data, static_cast<std::size_t>(count));
   m->at += count;
   return count;
 }
 
-sf_count_t out_tell(void* user) { return static_cast<MemoryOut*>(user)->at; }
+sf_count_t mem_tell(void* user) { return static_cast<MemoryFile*>(user)->at; }
 
 void put16(std::vector<std::uint8_t>& v, unsigned x) {
   v.push_back(static_cast<std::uint8_t>(x & 0xff));
@@ -98,7 +73,7 @@ void put32(std::vector<std::uint8_t>& v, std::uint32_t x) {
 
 Result<Song> read_song(std::span<const std::uint8_t> bytes) {
   if (bytes.empty()) return audio_error("the file is empty", Problem::kNotThisFormat);
-  MemoryFile file{bytes, 0};
+  MemoryFile file{bytes};
   SF_VIRTUAL_IO io{mem_length, mem_seek, mem_read, mem_write, mem_tell};
   SF_INFO info{};
   SNDFILE* sf = sf_open_virtual(&io, SFM_READ, &info, &file);
@@ -182,8 +157,9 @@ Result<std::vector<std::uint8_t>> write_song(std::span<const float> samples, int
     case SongEncoding::kOggOpus: info.format = SF_FORMAT_OGG | SF_FORMAT_OPUS; break;
     case SongEncoding::kMp3: info.format = SF_FORMAT_MPEG | SF_FORMAT_MPEG_LAYER_III; break;
   }
-  MemoryOut file;
-  SF_VIRTUAL_IO io{out_length, out_seek, out_read, out_write, out_tell};
+  std::vector<std::uint8_t> written;
+  MemoryFile file{{}, &written};
+  SF_VIRTUAL_IO io{mem_length, mem_seek, mem_read, mem_write, mem_tell};
   SNDFILE* sf = sf_open_virtual(&io, SFM_WRITE, &info, &file);
   if (!sf) return audio_error(fmt::format("this build cannot write it: {}", sf_strerror(nullptr)));
   // Blocks of 4096 frames: libsndfile hands each write to libvorbis whole, whose pre-extrapolation
@@ -201,7 +177,7 @@ Result<std::vector<std::uint8_t>> write_song(std::span<const float> samples, int
   }
   if (sf_close(sf) != 0 && error.empty()) return audio_error("the encoder did not finish the file");
   if (!error.empty()) return audio_error(fmt::format("the encoder refused the samples: {}", error));
-  return std::move(file.bytes);
+  return written;
 }
 
 bool looks_like_mp3(std::span<const std::uint8_t> b) {

@@ -143,7 +143,7 @@ BvhSource bvh_to_canonical(const formats::BvhMotion& bvh) {
   return out;
 }
 
-std::string stand_upright(BvhSource& source, std::string_view up_axis) {
+void stand_upright(BvhSource& source, std::string_view up_axis) {
   Skeleton& s = source.skeleton;
   Motion& m = source.motion;
   source.up = "+Y";
@@ -161,18 +161,18 @@ std::string stand_upright(BvhSource& source, std::string_view up_axis) {
       {-Vec3::UnitX(), "-X", Quat(Eigen::AngleAxisd(-quarter, Vec3::UnitZ())), true},
       {-Vec3::UnitY(), "-Y", Quat(Eigen::AngleAxisd(2 * quarter, Vec3::UnitZ())), false},
   };
-  if (up_axis == "+Y") return {};
+  if (up_axis == "+Y") return;
   const Convention* chosen = nullptr;
   if (up_axis != "auto") {
     for (const Convention& c : conventions)
       if (up_axis == c.name) chosen = &c;
-    if (!chosen) return {};
+    if (!chosen) return;
   } else {
     const int hips = s.find(Role::kHips);
     int top = -1;
     for (Role r : {Role::kHead, Role::kNeck, Role::kUpperChest, Role::kChest, Role::kSpine})
       if ((top = s.find(r)) >= 0) break;
-    if (hips < 0 || top < 0 || m.frames == 0 || m.joints != s.joints.size()) return {};
+    if (hips < 0 || top < 0 || m.frames == 0 || m.joints != s.joints.size()) return;
     const std::size_t step = std::max<std::size_t>(1, (m.frames + 1999) / 2000);
     Vec3 sum = Vec3::Zero();
     std::size_t count = 0;
@@ -184,12 +184,12 @@ std::string stand_upright(BvhSource& source, std::string_view up_axis) {
       sum += d.normalized();
       ++count;
     }
-    if (count == 0) return {};
+    if (count == 0) return;
     const Vec3 mean = sum / static_cast<double>(count);
-    if (!(mean.norm() >= 0.5) || mean.normalized().y() >= std::cos(60 * kDegree)) return {};
+    if (!(mean.norm() >= 0.5) || mean.normalized().y() >= std::cos(60 * kDegree)) return;
     for (const Convention& c : conventions)
       if (c.detected && mean.normalized().dot(c.axis) >= std::cos(30 * kDegree)) chosen = &c;
-    if (!chosen) return {};
+    if (!chosen) return;
   }
   const Convention& c = *chosen;
   for (std::size_t j = 0; j < s.joints.size(); ++j) {
@@ -208,7 +208,6 @@ std::string stand_upright(BvhSource& source, std::string_view up_axis) {
   source.metres_per_unit = u.metres;
   source.height = height * u.metres;
   source.up = c.name;
-  return c.name;
 }
 
 }  // namespace odoru::retarget

@@ -11,6 +11,7 @@
 //   assign_roles: it reads the spine) finds the dancer's up from the motion and turns the world.
 #pragma once
 
+#include <array>
 #include <string>
 #include <string_view>
 
@@ -43,9 +44,11 @@ BvhSource bvh_to_canonical(const formats::BvhMotion& bvh);
 // rotations stay the file's (so does the style's reading of their Euler channels); a rest pose
 // written in the other axes then is no standing pose, and the retarget aligns on the motion's
 // frame closest to standing as for any such file. The units are then decided again from the
-// standing height (bvh_to_canonical read it along the file's Y). Returns the axis turned from
-// ("+Z", ...), empty when the take already stands along +Y or no axis is clear (also written to
-// source.up). Needs the hips and one spine joint mapped; otherwise does nothing.
-std::string stand_upright(BvhSource& source, std::string_view up_axis = "auto");
+// standing height (bvh_to_canonical read it along the file's Y). source.up says the axis turned
+// from ("+Z", ...), "+Y" when the take already stands along +Y or no axis is clear. Needs the
+// hips and one spine joint mapped; otherwise does nothing.
+void stand_upright(BvhSource& source, std::string_view up_axis = "auto");
+// The values up_axis takes (convert --up, `up =` in odoru.toml).
+inline constexpr std::array<std::string_view, 7> kUpAxes = {"auto", "+Y", "+Z", "-Z", "+X", "-X", "-Y"};
 
 }  // namespace odoru::retarget
