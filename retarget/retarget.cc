@@ -138,12 +138,14 @@ double best_hinge_angle(const Vec3& u2, const Vec3& want) {
 // thigh's own twist (the source thigh's rotation, `source_twist`) to the one putting the knee's
 // hinge plane on the source's bend plane (thigh a, shin b), and how much that plane is worth
 // trusting at this frame alone: 0 up to a 1-degree bend, 1 from 6 degrees (on a straighter leg
-// the plane is noise).
+// the plane is noise). `sideways` (--feet follow): a plane up to a quarter turn from the thigh's
+// own facing is trusted as much as one straight ahead (see the end).
 struct KneeTwist {
   double angle = 0;   // radians about a
   double weight = 0;  // 0..1
 };
-KneeTwist bend_plane_twist(const Leg& leg, const Vec3& a, const Vec3& b, const Quat& source_twist) {
+KneeTwist bend_plane_twist(const Leg& leg, const Vec3& a, const Vec3& b, const Quat& source_twist,
+                           bool sideways) {
   const double want_bend = std::atan2(a.cross(b).norm(), a.dot(b));  // radians
   const double wgt = std::clamp((want_bend - 0.0175) / 0.0875, 0.0, 1.0);
   if (wgt <= 0) return {};
@@ -165,6 +167,17 @@ KneeTwist bend_plane_twist(const Leg& leg, const Vec3& a, const Vec3& b, const Q
   // heel strike), which the hinge cannot; matching it turned the whole leg round (the knee
   // facing backwards, 552 of Perfume's 975 frames). Such a plane is not trusted at all, and the
   // trust fades towards a quarter turn (cos), so the knee keeps the thigh's own facing there.
+  // In follow mode (leg directions as close as the hinge allows) a plane up to a quarter turn
+  // sideways is followed in full, the trust fading only from 90 to 115 degrees: Xia's knees bend
+  // 3-3.8 degrees towards the side (83-89 degrees off the hips' front) across hatsune_miku's rest
+  // kink, and with the knee kept ahead thigh+shin stayed (kink + sideways bend) / 2 off, p99
+  // 3.36 / 3.68 degrees against the bound's 3.23; followed, 3.04 / 3.06, the knee facing 62
+  // degrees off the hips at p99 there (CMU's deep bends: 88) and turning up to 39 degrees a frame
+  // on a leg bent 3 degrees. Fading from 60 or 45 degrees instead: 3.17 / 3.39, 3.23 / 3.47.
+  if (sideways) {
+    constexpr double kFull = kPi / 2, kNone = 2.0;  // radians off the thigh's own facing
+    return {angle, wgt * std::clamp((kNone - std::abs(angle)) / (kNone - kFull), 0.0, 1.0)};
+  }
   return {angle, wgt * std::max(0.0, std::cos(angle))};
 }
 
@@ -1081,7 +1094,8 @@ std::vector<std::uint8_t> mapped_bones(const Plan& p, std::size_t nb) {
 // fast as the knee bent (entering or leaving a bent stretch, bends of 1 to 6 degrees, some 30
 // degrees per degree of bend). The surrounding frames count only as far as their plane agrees
 // with the frame's own (the cosine between them, none past 90 degrees), the more so the more
-// the frame trusts its own. A backward bend (the source's knee hyper-extended: Perfume's left
+// the frame trusts its own (`sideways`: follow mode trusts a plane to the side as well,
+// bend_plane_twist). A backward bend (the source's knee hyper-extended: Perfume's left
 // leg up to 17 degrees for seconds, Xia's right by up to 8 at heel strikes) is not followed at
 // all: its plane asks the thigh to turn half round, which put the knee facing backwards (552 of
 // Perfume's 975 frames on the default skeleton) and made it spin between frames (Xia: up to 176
@@ -1089,7 +1103,8 @@ std::vector<std::uint8_t> mapped_bones(const Plan& p, std::size_t nb) {
 // the knee keeps the thigh's own facing and the hinge stops straight, the backward bend out of
 // reach (half of it on thigh and shin each: tests/retarget/retarget_test.cc, the legs' bounds).
 constexpr double kTwistSigma = 0.2;  // seconds
-std::vector<double> plan_knee_twist(const SourceWorld& sw, const std::vector<Leg>& legs, double fps) {
+std::vector<double> plan_knee_twist(const SourceWorld& sw, const std::vector<Leg>& legs, double fps,
+                                    bool sideways) {
   const std::size_t frames = sw.frames.size(), nl = legs.size();
   std::vector<KneeTwist> own(frames * nl);
   for (std::size_t f = 0; f < frames; ++f) {
@@ -1098,7 +1113,8 @@ std::vector<double> plan_knee_twist(const SourceWorld& sw, const std::vector<Leg
       const Leg& leg = legs[i];
       const Quat source_twist = (w.rotation[leg.s_thigh] * sw.rest_inverse[leg.s_thigh] * leg.align_thigh).normalized();
       own[f * nl + i] = bend_plane_twist(leg, (w.position[leg.s_knee] - w.position[leg.s_thigh]).normalized(),
-                                         (w.position[leg.s_ankle] - w.position[leg.s_knee]).normalized(), source_twist);
+                                         (w.position[leg.s_ankle] - w.position[leg.s_knee]).normalized(), source_twist,
+                                         sideways);
     }
   }
   const double sigma = kTwistSigma * fps;  // frames
@@ -1590,7 +1606,7 @@ RetargetResult retarget(const Skeleton& src, const Motion& motion, const MmdSkel
   p.legs = plan_legs(src, tgt, sw, out);
   p.hips = plan_hips(src, tgt, sw, out);
   p.spine = plan_spine(src, tgt, sw, p.hips.t_hips, p.hips.s_hips, out);
-  p.knee_twist = plan_knee_twist(sw, p.legs, motion.fps);
+  p.knee_twist = plan_knee_twist(sw, p.legs, motion.fps, /*sideways=*/!options.plant_feet);
   p.ground = measure_ground(src, tgt, sw, options, p.hips.t_hips, p.segments, p.legs, out);
   p.scale = out.scale;
   p.is_mapped = mapped_bones(p, nb);

@@ -539,10 +539,7 @@ std::vector<std::vector<double>> leg_angles(const Converted& c, const std::vecto
 // plant.左, plant.右, follow.左, follow.右 (p99, degrees), slide (toe speed ratio). Reported in
 // the closing note; remove an entry once the bound holds.
 const std::map<std::string, double>& shortfalls() {
-  static const std::map<std::string, double> m{
-      {"xia_neutral_01_000__hatsune_miku_pmx20/follow.左", 3.53},
-      {"xia_neutral_01_000__hatsune_miku_pmx20/follow.右", 3.87},
-  };
+  static const std::map<std::string, double> m{};  // none: every case meets the bounds
   return m;
 }
 
