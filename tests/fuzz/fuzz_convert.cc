@@ -1,5 +1,6 @@
 // libFuzzer harness for the whole conversion (issue 11): BVH bytes through `odoru convert` onto
-// the default skeleton, with style none and happy and keys on a 120 BPM beat grid. Any bytes
+// the default skeleton, with style none and happy and keys on a 120 BPM beat grid (style none
+// with --feet follow, happy with the default plant, so both leg modes are fuzzed). Any bytes
 // must give a written VMD or an error, never a crash or a hang; a VMD that is written must read
 // back, with every key's position and rotation finite (a finding aborts).
 #include <unistd.h>
@@ -66,6 +67,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const char* style : {"none", "happy"}) {
     odoru::cli::ConvertOptions o;
     o.style = style;
+    o.feet_follow = std::string(style) == "none";
     o.bpm = 120;
     o.force = true;
     o.quiet = true;
