@@ -29,21 +29,21 @@ int position_axis(BvhChannel c) {
   }
 }
 
-// The figure's extent along Y (joints and End Sites) at frame 0, or in the rest pose when there
+// The figure's extent along Y (joints and End Sites) at frame `f`, or in the rest pose when there
 // are no frames, in the skeleton's current units.
-double standing_height(const Skeleton& s, const Motion& m) {
+double vertical_extent(const Skeleton& s, const Motion& m, std::size_t f) {
   const std::size_t n = s.joints.size();
-  Motion first;
-  first.fps = m.fps;
-  first.resize(1, n);
-  if (m.frames > 0) {
-    std::copy_n(m.rotations.begin(), n, first.rotations.begin());
-    std::copy_n(m.root_positions.begin(), n, first.root_positions.begin());
+  Motion one;
+  one.fps = m.fps;
+  one.resize(1, n);
+  if (f < m.frames) {
+    std::copy_n(m.rotations.begin() + static_cast<std::ptrdiff_t>(f * n), n, one.rotations.begin());
+    std::copy_n(m.root_positions.begin() + static_cast<std::ptrdiff_t>(f * n), n, one.root_positions.begin());
   } else {
-    for (std::size_t j = 0; j < n; ++j) first.root_position(0, j) = s.joints[j].offset;
+    for (std::size_t j = 0; j < n; ++j) one.root_position(0, j) = s.joints[j].offset;
   }
   WorldFrame w;
-  forward_kinematics(s, first, 0, w);
+  forward_kinematics(s, one, 0, w);
   double lo = std::numeric_limits<double>::max(), hi = -lo;
   for (std::size_t j = 0; j < n; ++j) {
     lo = std::min(lo, w.position[j].y());
@@ -70,6 +70,32 @@ UnitChoice choose_unit(double height) {
     if (h >= 1.0 && h <= 2.3) return u;
   }
   return {"scaled", height > 0 ? 1.65 / height : 0.01};
+}
+
+struct Units {
+  UnitChoice unit;
+  double height = 0;       // file units: the figure's height the unit was chosen on
+  bool from_take = false;  // the take's median height, not frame 0's
+};
+// The file's units from the figure's standing height (file units): frame 0's, as most takes open
+// standing (a calibration T-pose, a dancer's first pose); when no unit fits that one (a take that
+// opens lying, kneeling or curled up: 0.3-0.9 m in any unit), the median height over up to 101
+// frames spread across the take, when a unit fits it (a dancer who stands for half the take). A
+// figure no unit fits either way is scaled from frame 0's height, as before. `per_length`: file
+// units per unit of the skeleton's lengths as they are (1 before they are scaled).
+Units decide_units(const Skeleton& s, const Motion& m, double per_length = 1.0) {
+  const double first = vertical_extent(s, m, 0) * per_length;
+  Units out{choose_unit(first), first};
+  if (std::string_view(out.unit.name) != "scaled" || m.frames < 2) return out;
+  const std::size_t samples = std::min<std::size_t>(m.frames, 101);
+  std::vector<double> heights(samples);
+  for (std::size_t i = 0; i < samples; ++i)
+    heights[i] = vertical_extent(s, m, i * (m.frames - 1) / (samples - 1)) * per_length;
+  std::nth_element(heights.begin(), heights.begin() + static_cast<std::ptrdiff_t>(samples / 2), heights.end());
+  const double typical = heights[samples / 2];
+  const UnitChoice u = choose_unit(typical);
+  if (std::string_view(u.name) != "scaled") out = {u, typical, true};
+  return out;
 }
 
 // Every length of the skeleton and motion times k.
@@ -131,13 +157,14 @@ BvhSource bvh_to_canonical(const formats::BvhMotion& bvh) {
     joint.animated_offset = bj.parent >= 0 && has_position[j];
   }
 
-  // Height at frame 0 (or the rest pose when there are no frames), file units.
-  const double height = n > 0 ? standing_height(s, raw) : 0;
-  const UnitChoice u = choose_unit(height);
-  out.unit = u.name;
-  out.metres_per_unit = u.metres;
-  out.height = height * u.metres;
-  scale_lengths(s, raw, u.metres);
+  // Height at frame 0 (or the rest pose when there are no frames; a take opening lying down:
+  // decide_units), file units.
+  const Units units = n > 0 ? decide_units(s, raw) : Units{choose_unit(0), 0};
+  out.unit = units.unit.name;
+  out.metres_per_unit = units.unit.metres;
+  out.height = units.height * units.unit.metres;
+  out.units_from_take = units.from_take;
+  scale_lengths(s, raw, units.unit.metres);
   make_sign_continuous(raw);
   out.motion = std::move(raw);
   return out;
@@ -201,12 +228,13 @@ void stand_upright(BvhSource& source, std::string_view up_axis) {
     }
   }
   // The units again, now that the standing height is along Y (in file units: / metres_per_unit).
-  const double height = standing_height(s, m) / source.metres_per_unit;
-  const UnitChoice u = choose_unit(height);
-  scale_lengths(s, m, u.metres / source.metres_per_unit);
-  source.unit = u.name;
-  source.metres_per_unit = u.metres;
-  source.height = height * u.metres;
+  // (The skeleton is in metres by now: its heights / metres_per_unit are in file units.)
+  const Units units = decide_units(s, m, 1.0 / source.metres_per_unit);
+  scale_lengths(s, m, units.unit.metres / source.metres_per_unit);
+  source.unit = units.unit.name;
+  source.metres_per_unit = units.unit.metres;
+  source.height = units.height * units.unit.metres;
+  source.units_from_take = units.from_take;
   source.up = c.name;
 }
 

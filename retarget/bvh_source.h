@@ -4,8 +4,9 @@
 //   (degrees), as quaternions made sign-continuous (so ±360° jumps vanish).
 // - Translations: root position channels; a non-root joint's position channels replace its
 //   OFFSET (Bandai Namco, Vicon), so those joints carry a per-frame translation.
-// - Units: detected from the standing height at frame 0 (the file's units are cm, m, mm, inches
-//   or, failing all, scaled so the figure is 1.65 m tall); the choice is reported.
+// - Units: detected from the standing height at frame 0, or from the take's median height when
+//   no unit fits frame 0 (a take opening lying down); the file's units are cm, m, mm, inches or,
+//   failing all, scaled so the figure is 1.65 m tall; the choice is reported.
 // - Up: BVH's world is Y up, but exporters from Z-up tools (3ds Max, Blender, Unreal) can write
 //   their own axes, and such a take converted as it is lies on the floor. stand_upright (after
 //   assign_roles: it reads the spine) finds the dancer's up from the motion and turns the world.
@@ -25,7 +26,8 @@ struct BvhSource {
   Motion motion;      // at 1 / frame_time fps
   double metres_per_unit = 0.01;
   std::string unit;   // "cm", "m", "mm", "inch", "scaled"
-  double height = 0;  // metres, frame 0, joints and End Sites
+  double height = 0;  // metres, frame 0 (or the take's median), joints and End Sites
+  bool units_from_take = false;  // no unit fitted frame 0's height: the median's decided
   std::string up = "+Y";  // the file's axis the dancer stood along (stand_upright), "+Y" as BVH's
 };
 

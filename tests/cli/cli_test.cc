@@ -1015,6 +1015,41 @@ TEST(ConvertNotADancer, AZUpCaptureIsTurnedUprightAndSaysSo) {
   EXPECT_GT(std::abs(scale_of(r.output) - scale_of(y.output)), 0.05 * scale_of(y.output)) << r.output;
 }
 
+// A take that opens lying face up (its first 2 of 6 frames: the root turned a quarter about X,
+// 15 cm over the floor): frame 0's height fits no unit, so the units come from the take's median
+// pose, said in both languages, and the scale is the standing figure's (before: "scaled", the
+// lying figure's 0.2 m read as 1.65 m).
+TEST(ConvertNotADancer, ATakeOpeningLyingDownTakesItsUnitsFromTheTake) {
+  auto scale_of = [](const std::string& out) {
+    const auto at = out.find(" units/m");
+    const auto from = out.rfind("scale ", at);
+    return at == std::string::npos || from == std::string::npos ? 0.0 : std::atof(out.c_str() + from + 6);
+  };
+  std::string standing = tiny_bvh(body(true), 6);
+  const CliRun y = convert_text("standing", standing, {{"LC_ALL", "C"}});
+  ASSERT_EQ(y.exit_code, 0) << y.output;
+  EXPECT_EQ(y.output.find("no standing pose"), std::string::npos) << y.output;
+  // Root channels: Xposition Yposition Zposition Zrotation Xrotation Yrotation.
+  std::string lying = standing;
+  std::size_t at = lying.find("Frame Time:");
+  ASSERT_NE(at, std::string::npos);
+  for (int f = 0; f < 2; ++f) {
+    at = lying.find('\n', at) + 1;
+    lying.replace(at, std::string("0 90 0 0 0 ").size(), "0 15 0 0 90 ");
+  }
+  CliRun r = convert_text("lying", lying, {{"LC_ALL", "C"}});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("units cm"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("frame 0 is no standing pose (the figure lies or crouches): the units come from the take's "
+                          "median height"),
+            std::string::npos)
+      << r.output;
+  EXPECT_GT(scale_of(y.output), 0);
+  EXPECT_NEAR(scale_of(r.output), scale_of(y.output), 0.002 * scale_of(y.output)) << r.output;
+  r = convert_text("lying-ja", lying, kJa);
+  EXPECT_NE(r.output.find("単位はテイク全体の身長の中央値から決めました"), std::string::npos) << r.output;
+}
+
 // A drop has no command line: --feet and --up come from odoru.toml as well. feet = "follow"
 // gives the drop the VMD `convert --feet follow` writes (and not the planted one); up = "+Y"
 // keeps a Z-up capture's axes as `convert --up +Y` does (no turn said).

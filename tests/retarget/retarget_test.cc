@@ -1130,6 +1130,51 @@ TEST(UpAxis, AZUpCaptureConvertsAsItsYUpSelf) {
   }
 }
 
+// A take that opens lying on the floor (a dance that starts from the ground): frame 0's height
+// fits no unit (Perfume's T-pose turned face up is 0.2-0.4 m tall in cm, inches, m or mm), so the
+// units come from the take's median height, where the dancer stands: the file's own cm, and the
+// height within 10 % of the standing file's frame 0 (the median pose bends its knees). (Before:
+// "scaled", 1.65 m, so every length 4.3x too long. A take lying all along has no standing height
+// to read at all: printed, not asserted.)
+TEST(Units, ATakeOpeningLyingDownKeepsTheFilesUnits) {
+  ODORU_REAL_FILE(path, "bvh/perfume_A_test.bvh");
+  const auto bytes = odoru::test::slurp(path);
+  f::Warnings w;
+  auto read = f::read_bvh(bytes, w);
+  ASSERT_TRUE(read.ok());
+  const f::BvhMotion standing = read.value();
+  const BvhSource as_is = bvh_to_canonical(standing);
+  ASSERT_EQ(as_is.unit, "cm");
+  // The root's rotation channels (Yrotation Xrotation Zrotation) set to a quarter turn about X,
+  // the hips 15 cm over the floor: lying face up.
+  auto lying_until = [&](std::size_t frames) {
+    f::BvhMotion m = standing;
+    const f::BvhJoint& root = m.joints[0];
+    const std::size_t width = m.channel_count();
+    for (std::size_t fr = 0; fr < frames; ++fr)
+      for (std::size_t c = 0; c < root.channels.size(); ++c) {
+        double& v = m.values[fr * width + root.first_channel + c];
+        switch (root.channels[c]) {
+          case f::BvhChannel::kXrotation: v = 90; break;
+          case f::BvhChannel::kYrotation: case f::BvhChannel::kZrotation: v = 0; break;
+          case f::BvhChannel::kYposition: v = 15; break;
+          default: break;
+        }
+      }
+    return bvh_to_canonical(m);
+  };
+  const BvhSource opening = lying_until(standing.frame_count / 4);
+  const BvhSource all = lying_until(standing.frame_count);
+  std::printf("  Perfume A opening lying for a quarter of the take: %s, %.3f m (standing at frame 0: %s, %.3f m); "
+              "lying all along: %s, %.3f m\n", opening.unit.c_str(), opening.height, as_is.unit.c_str(), as_is.height,
+              all.unit.c_str(), all.height);
+  EXPECT_EQ(opening.unit, "cm");
+  EXPECT_TRUE(opening.units_from_take);
+  EXPECT_FALSE(as_is.units_from_take);
+  EXPECT_NEAR(opening.metres_per_unit, 0.01, 1e-12);
+  EXPECT_NEAR(opening.height, as_is.height, 0.1 * as_is.height);
+}
+
 // The calibration T-pose the files are known to open with (MANIFEST.tsv: Perfume's frame 0), and
 // none where the take starts in the dance: this cgspeed file's frames 0-2 differ by a tenth of a
 // degree per channel (its first lines, read by eye), so it has none, whatever issue 11 says of
