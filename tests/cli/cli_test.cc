@@ -975,6 +975,13 @@ TEST(ConvertNotADancer, NamesSharingAPrefixAreMatchedWithoutIt) {
       << r.output;
 }
 
+// The scale convert's summary reports ("scale S units/m"), 0 when it says none.
+double scale_of(const std::string& out) {
+  const auto at = out.find(" units/m");
+  const auto from = out.rfind("scale ", at);
+  return at == std::string::npos || from == std::string::npos ? 0.0 : std::atof(out.c_str() + from + 6);
+}
+
 // body(true) as a Z-up exporter writes it: every offset (x, y, z) at (x, -z, y), the root 90 cm
 // up along Z (its Zposition channel), 5 frames.
 std::string z_up_figure() {
@@ -993,11 +1000,6 @@ std::string z_up_figure() {
 // Y-up figure's (read from its height); --up +Y keeps the file's axes (the figure lies: its
 // height along Y is its depth, and it is scaled as a 1.65 m figure would be).
 TEST(ConvertNotADancer, AZUpCaptureIsTurnedUprightAndSaysSo) {
-  auto scale_of = [](const std::string& out) {
-    const auto at = out.find(" units/m");
-    const auto from = out.rfind("scale ", at);
-    return at == std::string::npos || from == std::string::npos ? 0.0 : std::atof(out.c_str() + from + 6);
-  };
   const CliRun y = convert_text("y-up", tiny_bvh(body(true), 5), {{"LC_ALL", "C"}});
   ASSERT_EQ(y.exit_code, 0) << y.output;
   EXPECT_EQ(y.output.find("turned upright"), std::string::npos) << y.output;
@@ -1020,11 +1022,6 @@ TEST(ConvertNotADancer, AZUpCaptureIsTurnedUprightAndSaysSo) {
 // pose, said in both languages, and the scale is the standing figure's (before: "scaled", the
 // lying figure's 0.2 m read as 1.65 m).
 TEST(ConvertNotADancer, ATakeOpeningLyingDownTakesItsUnitsFromTheTake) {
-  auto scale_of = [](const std::string& out) {
-    const auto at = out.find(" units/m");
-    const auto from = out.rfind("scale ", at);
-    return at == std::string::npos || from == std::string::npos ? 0.0 : std::atof(out.c_str() + from + 6);
-  };
   std::string standing = tiny_bvh(body(true), 6);
   const CliRun y = convert_text("standing", standing, {{"LC_ALL", "C"}});
   ASSERT_EQ(y.exit_code, 0) << y.output;
