@@ -33,17 +33,16 @@ int position_axis(BvhChannel c) {
 // are no frames, in the skeleton's current units.
 double vertical_extent(const Skeleton& s, const Motion& m, std::size_t f) {
   const std::size_t n = s.joints.size();
-  Motion one;
-  one.fps = m.fps;
-  one.resize(1, n);
-  if (f < m.frames) {
-    std::copy_n(m.rotations.begin() + static_cast<std::ptrdiff_t>(f * n), n, one.rotations.begin());
-    std::copy_n(m.root_positions.begin() + static_cast<std::ptrdiff_t>(f * n), n, one.root_positions.begin());
-  } else {
-    for (std::size_t j = 0; j < n; ++j) one.root_position(0, j) = s.joints[j].offset;
-  }
   WorldFrame w;
-  forward_kinematics(s, one, 0, w);
+  if (f < m.frames) {
+    forward_kinematics(s, m, f, w);
+  } else {
+    Motion rest;  // the offsets as the root positions, no rotation
+    rest.fps = m.fps;
+    rest.resize(1, n);
+    for (std::size_t j = 0; j < n; ++j) rest.root_position(0, j) = s.joints[j].offset;
+    forward_kinematics(s, rest, 0, w);
+  }
   double lo = std::numeric_limits<double>::max(), hi = -lo;
   for (std::size_t j = 0; j < n; ++j) {
     lo = std::min(lo, w.position[j].y());

@@ -661,8 +661,8 @@ void check_knee_facing(const Converted& c, const char* mode, const std::vector<L
     EXPECT_LE(back, off.size() / 50) << leg.side << " knee faces backwards";
     // Nor spins: a thigh turning its knee 50-62 deg from one frame to the next (hatsune_miku in
     // plant mode at the heel strikes of Bandai's walk) is a visible snap. Every case is within
-    // 22 deg now; without place_leg's weighting by the model's own kink Xia on hatsune_miku
-    // turns 48-50.
+    // 35 deg but Xia's in follow mode (39: its knees bent 3 deg to the side are followed there);
+    // without place_leg's weighting by the model's own kink Xia on hatsune_miku turns 48-50.
     if (!turn.empty()) EXPECT_LE(percentile(turn, 0.99), 40.0) << leg.side << " knee spins";
   }
 }
