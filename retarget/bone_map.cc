@@ -105,6 +105,51 @@ const std::vector<Convention>& conventions() {
                              {"J_Bip_{X}_LowerArm", lower_arm}, {"J_Bip_{X}_Hand", hand},
                              {"J_Bip_{X}_UpperLeg", upper_leg}, {"J_Bip_{X}_LowerLeg", lower_leg},
                              {"J_Bip_{X}_Foot", foot}, {"J_Bip_{X}_ToeBase", toes}}))});
+    // SMPL / SMPL-X (AIST++ and the other research dance sets, converted to BVH): the joints are
+    // named by where they sit, so L_Hip is the thigh, L_Shoulder the upper arm, L_Foot the toes
+    // (the ankle is L_Ankle); L_Hand is the palm past the wrist. Both spellings: SMPL's
+    // "L_Knee" and SMPL-X's "left_knee".
+    c.push_back({"smpl",
+                 join({{"Pelvis", R::kHips}, {"Spine1", R::kSpine}, {"Spine2", R::kChest},
+                       {"Spine3", R::kUpperChest}, {"Neck", R::kNeck}, {"Head", R::kHead},
+                       {"Jaw", R::kNone}, {"Root", R::kNone}},
+                      sided({{"{X}_Hip", upper_leg}, {"{X}_Knee", lower_leg}, {"{X}_Ankle", foot},
+                             {"{X}_Foot", toes}, {"{X}_Collar", shoulder}, {"{X}_Shoulder", upper_arm},
+                             {"{X}_Elbow", lower_arm}, {"{X}_Wrist", hand}, {"{X}_Hand", none},
+                             {"{S}_hip", upper_leg}, {"{S}_knee", lower_leg}, {"{S}_ankle", foot},
+                             {"{S}_foot", toes}, {"{S}_collar", shoulder}, {"{S}_shoulder", upper_arm},
+                             {"{S}_elbow", lower_arm}, {"{S}_wrist", hand}, {"{S}_hand", none}}))});
+    // 3ds Max Biped ("Bip01 L Thigh"; the "Bip01 " is set aside by strip_prefix; some exporters
+    // write "_" for the spaces). Bip01 itself is the root the Pelvis hangs from.
+    c.push_back({"3dsmax-biped",
+                 join({{"Bip01", R::kNone}, {"Bip001", R::kNone}, {"Pelvis", R::kHips},
+                       {"Spine", R::kSpine}, {"Spine1", R::kChest}, {"Spine2", R::kUpperChest},
+                       {"Spine3", R::kNone}, {"Neck", R::kNeck}, {"Neck1", R::kNone}, {"Head", R::kHead}},
+                      sided({{"{X} Clavicle", shoulder}, {"{X} UpperArm", upper_arm},
+                             {"{X} Forearm", lower_arm}, {"{X} Hand", hand}, {"{X} Thigh", upper_leg},
+                             {"{X} Calf", lower_leg}, {"{X} Foot", foot}, {"{X} Toe0", toes},
+                             {"{X}_Clavicle", shoulder}, {"{X}_UpperArm", upper_arm},
+                             {"{X}_Forearm", lower_arm}, {"{X}_Hand", hand}, {"{X}_Thigh", upper_leg},
+                             {"{X}_Calf", lower_leg}, {"{X}_Foot", foot}, {"{X}_Toe0", toes}}))});
+    // OptiTrack Motive's own segment names (its BVH export without "MotionBuilder Names"; the
+    // skeleton's name before them, "Skeleton_LThigh", is a shared prefix): Ab is the abdomen,
+    // LUArm / LFArm the upper arm and forearm.
+    c.push_back({"optitrack",
+                 join({{"Hip", R::kHips}, {"Ab", R::kSpine}, {"Chest", R::kChest},
+                       {"Neck", R::kNeck}, {"Head", R::kHead}},
+                      sided({{"{X}Shoulder", shoulder}, {"{X}UArm", upper_arm}, {"{X}FArm", lower_arm},
+                             {"{X}Hand", hand}, {"{X}Thigh", upper_leg}, {"{X}Shin", lower_leg},
+                             {"{X}Foot", foot}, {"{X}Toe", toes}}))});
+    // Unreal Engine's mannequin (UE4: spine_01-03; UE5: spine_01-05, neck_01-02): ball_l is the
+    // toes.
+    c.push_back({"unreal",
+                 join({{"root", R::kNone}, {"pelvis", R::kHips}, {"spine_01", R::kSpine},
+                       {"spine_02", R::kChest}, {"spine_03", R::kUpperChest}, {"spine_04", R::kNone},
+                       {"spine_05", R::kNone}, {"neck_01", R::kNeck}, {"neck_02", R::kNone},
+                       {"head", R::kHead}},
+                      sided({{"clavicle_{s}", shoulder}, {"upperarm_{s}", upper_arm},
+                             {"lowerarm_{s}", lower_arm}, {"hand_{s}", hand}, {"thigh_{s}", upper_leg},
+                             {"calf_{s}", lower_leg}, {"foot_{s}", foot}, {"ball_{s}", toes}}))});
     // The VRM / Unity humanoid names themselves.
     std::vector<Entry> vrm;
     for (std::size_t i = 1; i < kRoleCount; ++i)
@@ -128,7 +173,8 @@ std::string lower(std::string_view s) {
 
 // "mixamorig:LeftArm" -> "LeftArm"; "Character1_LeftArm" stays (no known prefix).
 std::string_view strip_prefix(std::string_view name) {
-  for (std::string_view p : {"mixamorig:", "mixamorig_", "mixamorig1:", "Bip01 ", "Bip001 "}) {
+  for (std::string_view p : {"mixamorig:", "mixamorig_", "mixamorig1:", "Bip01 ", "Bip001 ", "Bip01_",
+                             "Bip001_", "m_avg_", "f_avg_"}) {
     if (name.substr(0, p.size()) == p) return name.substr(p.size());
   }
   const auto colon = name.rfind(':');  // namespaces from Maya/MotionBuilder: "rig:Hips"
@@ -143,14 +189,22 @@ constexpr std::array<std::string_view, kRoleCount> kMmdNames = {
 // Guess a role from words in the name, for joints no table knows. Conservative: only the
 // unambiguous limb words with a clear side.
 Role guess(std::string_view raw) {
-  const std::string n = lower(strip_prefix(raw));
+  const std::string_view bare = strip_prefix(raw);
+  const std::string n = lower(bare);
+  // The side: a word ("Left", "right"), a letter set apart at either end ("L_Thigh", "thigh.L",
+  // "L Thigh", "Thigh-R"), or a capital letter before a capitalised word ("LThigh", "RUArm").
+  auto lettered = [&](char c) {
+    const auto sep = [](char x) { return x == '_' || x == '.' || x == ' ' || x == '-'; };
+    const std::size_t k = n.size();
+    if (k >= 2 && n[0] == c && sep(n[1])) return true;
+    if (k >= 2 && n[k - 1] == c && sep(n[k - 2])) return true;
+    return bare.size() >= 3 && std::tolower(static_cast<unsigned char>(bare[0])) == c &&
+           std::isupper(static_cast<unsigned char>(bare[0])) &&
+           std::isupper(static_cast<unsigned char>(bare[1]));
+  };
   int side = 0;  // 1 left, 2 right
-  if (n.find("left") != std::string::npos || n.rfind("l_", 0) == 0 || n.ends_with("_l") ||
-      n.ends_with(".l"))
-    side = 1;
-  if (n.find("right") != std::string::npos || n.rfind("r_", 0) == 0 || n.ends_with("_r") ||
-      n.ends_with(".r"))
-    side = 2;
+  if (n.find("left") != std::string::npos || lettered('l')) side = 1;
+  if (n.find("right") != std::string::npos || lettered('r')) side = 2;
   // Words are looked for with the separators taken out ("upper_arm.L", "Upper Arm": upperarm).
   std::string joined;
   for (char ch : n)
@@ -164,10 +218,11 @@ Role guess(std::string_view raw) {
   if (has("thigh") || has("upleg") || has("upperleg")) return pick(R::kLeftUpperLeg, R::kRightUpperLeg);
   if (has("knee") || has("shin") || has("calf") || has("lowerleg")) return pick(R::kLeftLowerLeg, R::kRightLowerLeg);
   if (has("ankle") || has("foot")) return pick(R::kLeftFoot, R::kRightFoot);
-  if (has("toe")) return pick(R::kLeftToes, R::kRightToes);
+  if (has("toe") || has("ball")) return pick(R::kLeftToes, R::kRightToes);
   if (side == 0 && (n == "pelvis" || n == "hips" || n == "hip")) return R::kHips;
   if (side == 0 && n == "head") return R::kHead;
-  if (side == 0 && n == "neck") return R::kNeck;
+  // The first of a numbered neck ("neck_01", "Neck1"): the neck.
+  if (side == 0 && (n == "neck" || joined == "neck01" || joined == "neck1")) return R::kNeck;
   return R::kNone;
 }
 

@@ -975,6 +975,117 @@ TEST(ConvertNotADancer, NamesSharingAPrefixAreMatchedWithoutIt) {
       << r.output;
 }
 
+// A BVH's text with its joints renamed (ROOT/JOINT lines; the names may hold spaces).
+std::string renamed_joints(std::string text, const std::map<std::string, std::string>& names) {
+  std::string out;
+  std::size_t at = 0;
+  while (at < text.size()) {
+    std::size_t end = text.find('\n', at);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(at, end - at);
+    at = end + 1;
+    const std::size_t kw = line.find_first_not_of(" \t");
+    for (const char* key : {"ROOT ", "JOINT "}) {
+      if (kw == std::string::npos || line.compare(kw, std::strlen(key), key) != 0) continue;
+      std::string name = line.substr(kw + std::strlen(key));
+      while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
+      const auto it = names.find(name);
+      if (it != names.end()) line = line.substr(0, kw + std::strlen(key)) + it->second;
+    }
+    out += line + "\n";
+    if (line.rfind("MOTION", 0) == 0) {
+      out += text.substr(std::min(at, text.size()));
+      break;
+    }
+  }
+  return out;
+}
+
+// CMU's take under the names other capture systems give the same joints (SMPL's, as AIST++'s
+// dances are converted; 3ds Max Biped's, with spaces; OptiTrack Motive's; Unreal's mannequin's),
+// each joint named by what the system means by it: convert writes the very VMD it writes for
+// the file's own names, and names the system it recognised. Before, SMPL's converted without
+// legs, Biped's was refused, OptiTrack's lost its arms and Unreal's its neck and toes.
+TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
+  ODORU_REAL_FILE(path, "bvh/cmu_94_01_stefang.bvh");
+  std::string text;
+  {
+    const auto bytes = odoru::test::slurp(path);
+    text.assign(bytes.begin(), bytes.end());
+  }
+  using Names = std::map<std::string, std::string>;
+  // The sided joints, {S} Left/Right, {X} L/R, {s} l/r.
+  auto sided = [](std::vector<std::pair<std::string, std::string>> pattern) {
+    Names n;
+    for (int side = 0; side < 2; ++side)
+      for (auto [from, to] : pattern) {
+        for (auto* str : {&from, &to})
+          for (const auto& [k, v] : {std::pair<std::string, std::string>{"{S}", side ? "Right" : "Left"},
+                                     {"{X}", side ? "R" : "L"}, {"{s}", side ? "r" : "l"}})
+            for (std::size_t at; (at = str->find(k)) != std::string::npos;) str->replace(at, k.size(), v);
+        n[from] = to;
+      }
+    return n;
+  };
+  auto with = [](Names a, const Names& b) {
+    a.insert(b.begin(), b.end());
+    return a;
+  };
+  const std::vector<std::tuple<std::string, std::string, Names>> systems = {
+      {"smpl", "smpl",
+       with({{"Hips", "Pelvis"}, {"lowerback", "Spine1"}, {"Chest", "Spine2"}, {"Chest2", "Spine3"},
+             {"lowerneck", "Neck"}, {"Neck", "Neck1"}},
+            sided({{"{S}Hip", "{X}_Hip"}, {"{S}Knee", "{X}_Knee"}, {"{S}Ankle", "{X}_Ankle"},
+                   {"{S}Toe", "{X}_Foot"}, {"{S}Collar", "{X}_Collar"}, {"{S}Shoulder", "{X}_Shoulder"},
+                   {"{S}Elbow", "{X}_Elbow"}, {"{S}Wrist", "{X}_Wrist"}, {"{s}hand", "{X}_Hand"}}))},
+      {"biped", "3dsmax-biped",
+       with({{"Hips", "Bip01 Pelvis"}, {"lowerback", "Bip01 Spine"}, {"Chest", "Bip01 Spine1"},
+             {"Chest2", "Bip01 Spine2"}, {"lowerneck", "Bip01 Neck"}, {"Neck", "Bip01 Neck1"},
+             {"Head", "Bip01 Head"}},
+            sided({{"{S}Hip", "Bip01 {X} Thigh"}, {"{S}Knee", "Bip01 {X} Calf"}, {"{S}Ankle", "Bip01 {X} Foot"},
+                   {"{S}Toe", "Bip01 {X} Toe0"}, {"{S}Collar", "Bip01 {X} Clavicle"},
+                   {"{S}Shoulder", "Bip01 {X} UpperArm"}, {"{S}Elbow", "Bip01 {X} Forearm"},
+                   {"{S}Wrist", "Bip01 {X} Hand"}, {"{s}hand", "Bip01 {X} Finger0"},
+                   {"{X}Fingers", "Bip01 {X} Finger1"}, {"{X}Thumb", "Bip01 {X} Finger2"}}))},
+      {"optitrack", "optitrack",
+       with({{"Hips", "Hip"}, {"lowerback", "Ab"}, {"lowerneck", "Neck"}, {"Neck", "Neck2"}},
+            sided({{"{S}Hip", "{X}Thigh"}, {"{S}Knee", "{X}Shin"}, {"{S}Ankle", "{X}Foot"}, {"{S}Toe", "{X}Toe"},
+                   {"{S}Collar", "{X}Shoulder"}, {"{S}Shoulder", "{X}UArm"}, {"{S}Elbow", "{X}FArm"},
+                   {"{S}Wrist", "{X}Hand"}}))},
+      {"unreal", "unreal",
+       with({{"Hips", "pelvis"}, {"lowerback", "spine_01"}, {"Chest", "spine_02"}, {"Chest2", "spine_03"},
+             {"lowerneck", "neck_01"}, {"Neck", "neck_02"}, {"Head", "head"}},
+            sided({{"{S}Hip", "thigh_{s}"}, {"{S}Knee", "calf_{s}"}, {"{S}Ankle", "foot_{s}"}, {"{S}Toe", "ball_{s}"},
+                   {"{S}Collar", "clavicle_{s}"}, {"{S}Shoulder", "upperarm_{s}"}, {"{S}Elbow", "lowerarm_{s}"},
+                   {"{S}Wrist", "hand_{s}"}}))}};
+  // Converted as a user would (--keys dense: every frame's pose, the reduction adds nothing here).
+  auto convert = [](const std::string& name, const std::string& bvh, std::vector<std::uint8_t>& vmd) {
+    const fs::path dir = temp_dir(name);
+    {
+      std::ofstream out(dir / "in.bvh", std::ios::binary);
+      out << bvh;
+    }
+    CliRun r = odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense",
+                     {{"LC_ALL", "C"}});
+    if (r.exit_code == 0) vmd = bytes_of(dir / "out.vmd");
+    return r;
+  };
+  std::vector<std::uint8_t> own_vmd;
+  const CliRun own = convert("family-cmu", text, own_vmd);
+  ASSERT_EQ(own.exit_code, 0) << own.output;
+  ASSERT_GT(own_vmd.size(), 100000u);
+  for (const auto& [id, convention, names] : systems) {
+    const std::string renamed = renamed_joints(text, names);
+    ASSERT_NE(renamed, text) << id;
+    std::vector<std::uint8_t> vmd;
+    const CliRun r = convert("family-" + id, renamed, vmd);
+    ASSERT_EQ(r.exit_code, 0) << id << ": " << r.output;
+    EXPECT_NE(r.output.find("bone names: " + convention), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("not mapped"), std::string::npos) << r.output;
+    EXPECT_TRUE(vmd == own_vmd) << id << ": " << r.output;
+  }
+}
+
 // The scale convert's summary reports ("scale S units/m"), 0 when it says none.
 double scale_of(const std::string& out) {
   const auto at = out.find(" units/m");

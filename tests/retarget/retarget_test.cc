@@ -1064,6 +1064,144 @@ TEST(BoneMap, BlenderNamesAreGuessedFromWordsAndShape) {
   EXPECT_EQ(roles, 22u);
 }
 
+// Capture systems whose names no table knew, each skeleton as the system documents it (names and
+// parents): SMPL's 24 joints (AIST++ and the other research dance sets, in both SMPL's "L_Knee"
+// and SMPL-X's "left_knee" spelling), 3ds Max Biped ("Bip01 L Thigh", thighs hanging from the
+// spine), OptiTrack Motive's own names (LUArm, LFArm; also behind its skeleton's name) and
+// Unreal's UE4 mannequin (ball_l the toes). Each joint's role is the one its system means. Before:
+// SMPL's thighs unmapped (L_Hip: a dance without legs, converted without a word but a note),
+// Biped refused (no limbs), OptiTrack's arms and Unreal's neck and toes unmapped.
+struct FamilyJoint {
+  const char* name;
+  const char* parent;  // "" for the root
+  Role role;
+};
+struct NamedFamily {
+  const char* convention;
+  std::vector<FamilyJoint> joints;
+};
+
+std::vector<NamedFamily> documented_families() {
+  using R = Role;
+  std::vector<NamedFamily> v;
+  v.push_back({"smpl",
+               {{"Pelvis", "", R::kHips}, {"L_Hip", "Pelvis", R::kLeftUpperLeg},
+                {"R_Hip", "Pelvis", R::kRightUpperLeg}, {"Spine1", "Pelvis", R::kSpine},
+                {"L_Knee", "L_Hip", R::kLeftLowerLeg}, {"R_Knee", "R_Hip", R::kRightLowerLeg},
+                {"Spine2", "Spine1", R::kChest}, {"L_Ankle", "L_Knee", R::kLeftFoot},
+                {"R_Ankle", "R_Knee", R::kRightFoot}, {"Spine3", "Spine2", R::kUpperChest},
+                {"L_Foot", "L_Ankle", R::kLeftToes}, {"R_Foot", "R_Ankle", R::kRightToes},
+                {"Neck", "Spine3", R::kNeck}, {"L_Collar", "Spine3", R::kLeftShoulder},
+                {"R_Collar", "Spine3", R::kRightShoulder}, {"Head", "Neck", R::kHead},
+                {"L_Shoulder", "L_Collar", R::kLeftUpperArm}, {"R_Shoulder", "R_Collar", R::kRightUpperArm},
+                {"L_Elbow", "L_Shoulder", R::kLeftLowerArm}, {"R_Elbow", "R_Shoulder", R::kRightLowerArm},
+                {"L_Wrist", "L_Elbow", R::kLeftHand}, {"R_Wrist", "R_Elbow", R::kRightHand},
+                {"L_Hand", "L_Wrist", R::kNone}, {"R_Hand", "R_Wrist", R::kNone}}});
+  v.push_back({"smpl",
+               {{"pelvis", "", R::kHips}, {"left_hip", "pelvis", R::kLeftUpperLeg},
+                {"right_hip", "pelvis", R::kRightUpperLeg}, {"spine1", "pelvis", R::kSpine},
+                {"left_knee", "left_hip", R::kLeftLowerLeg}, {"right_knee", "right_hip", R::kRightLowerLeg},
+                {"spine2", "spine1", R::kChest}, {"left_ankle", "left_knee", R::kLeftFoot},
+                {"right_ankle", "right_knee", R::kRightFoot}, {"spine3", "spine2", R::kUpperChest},
+                {"left_foot", "left_ankle", R::kLeftToes}, {"right_foot", "right_ankle", R::kRightToes},
+                {"neck", "spine3", R::kNeck}, {"left_collar", "spine3", R::kLeftShoulder},
+                {"right_collar", "spine3", R::kRightShoulder}, {"head", "neck", R::kHead},
+                {"jaw", "head", R::kNone},
+                {"left_shoulder", "left_collar", R::kLeftUpperArm},
+                {"right_shoulder", "right_collar", R::kRightUpperArm},
+                {"left_elbow", "left_shoulder", R::kLeftLowerArm}, {"right_elbow", "right_shoulder", R::kRightLowerArm},
+                {"left_wrist", "left_elbow", R::kLeftHand}, {"right_wrist", "right_elbow", R::kRightHand}}});
+  v.push_back({"3dsmax-biped",
+               {{"Bip01", "", R::kNone}, {"Bip01 Pelvis", "Bip01", R::kHips},
+                {"Bip01 Spine", "Bip01 Pelvis", R::kSpine}, {"Bip01 L Thigh", "Bip01 Spine", R::kLeftUpperLeg},
+                {"Bip01 L Calf", "Bip01 L Thigh", R::kLeftLowerLeg}, {"Bip01 L Foot", "Bip01 L Calf", R::kLeftFoot},
+                {"Bip01 L Toe0", "Bip01 L Foot", R::kLeftToes}, {"Bip01 R Thigh", "Bip01 Spine", R::kRightUpperLeg},
+                {"Bip01 R Calf", "Bip01 R Thigh", R::kRightLowerLeg}, {"Bip01 R Foot", "Bip01 R Calf", R::kRightFoot},
+                {"Bip01 R Toe0", "Bip01 R Foot", R::kRightToes}, {"Bip01 Spine1", "Bip01 Spine", R::kChest},
+                {"Bip01 Spine2", "Bip01 Spine1", R::kUpperChest}, {"Bip01 Neck", "Bip01 Spine2", R::kNeck},
+                {"Bip01 Head", "Bip01 Neck", R::kHead}, {"Bip01 L Clavicle", "Bip01 Neck", R::kLeftShoulder},
+                {"Bip01 L UpperArm", "Bip01 L Clavicle", R::kLeftUpperArm},
+                {"Bip01 L Forearm", "Bip01 L UpperArm", R::kLeftLowerArm},
+                {"Bip01 L Hand", "Bip01 L Forearm", R::kLeftHand}, {"Bip01 L Finger0", "Bip01 L Hand", R::kNone},
+                {"Bip01 R Clavicle", "Bip01 Neck", R::kRightShoulder},
+                {"Bip01 R UpperArm", "Bip01 R Clavicle", R::kRightUpperArm},
+                {"Bip01 R Forearm", "Bip01 R UpperArm", R::kRightLowerArm},
+                {"Bip01 R Hand", "Bip01 R Forearm", R::kRightHand}}});
+  std::vector<FamilyJoint> motive = {
+      {"Hip", "", R::kHips}, {"Ab", "Hip", R::kSpine}, {"Chest", "Ab", R::kChest}, {"Neck", "Chest", R::kNeck},
+      {"Head", "Neck", R::kHead}, {"LShoulder", "Chest", R::kLeftShoulder}, {"LUArm", "LShoulder", R::kLeftUpperArm},
+      {"LFArm", "LUArm", R::kLeftLowerArm}, {"LHand", "LFArm", R::kLeftHand},
+      {"RShoulder", "Chest", R::kRightShoulder}, {"RUArm", "RShoulder", R::kRightUpperArm},
+      {"RFArm", "RUArm", R::kRightLowerArm}, {"RHand", "RFArm", R::kRightHand}, {"LThigh", "Hip", R::kLeftUpperLeg},
+      {"LShin", "LThigh", R::kLeftLowerLeg}, {"LFoot", "LShin", R::kLeftFoot}, {"LToe", "LFoot", R::kLeftToes},
+      {"RThigh", "Hip", R::kRightUpperLeg}, {"RShin", "RThigh", R::kRightLowerLeg}, {"RFoot", "RShin", R::kRightFoot},
+      {"RToe", "RFoot", R::kRightToes}};
+  v.push_back({"optitrack", motive});
+  v.push_back({"unreal",
+               {{"root", "", R::kNone}, {"pelvis", "root", R::kHips}, {"spine_01", "pelvis", R::kSpine},
+                {"spine_02", "spine_01", R::kChest}, {"spine_03", "spine_02", R::kUpperChest},
+                {"clavicle_l", "spine_03", R::kLeftShoulder}, {"upperarm_l", "clavicle_l", R::kLeftUpperArm},
+                {"lowerarm_l", "upperarm_l", R::kLeftLowerArm}, {"hand_l", "lowerarm_l", R::kLeftHand},
+                {"clavicle_r", "spine_03", R::kRightShoulder}, {"upperarm_r", "clavicle_r", R::kRightUpperArm},
+                {"lowerarm_r", "upperarm_r", R::kRightLowerArm}, {"hand_r", "lowerarm_r", R::kRightHand},
+                {"neck_01", "spine_03", R::kNeck}, {"head", "neck_01", R::kHead},
+                {"thigh_l", "pelvis", R::kLeftUpperLeg}, {"calf_l", "thigh_l", R::kLeftLowerLeg},
+                {"foot_l", "calf_l", R::kLeftFoot}, {"ball_l", "foot_l", R::kLeftToes},
+                {"thigh_r", "pelvis", R::kRightUpperLeg}, {"calf_r", "thigh_r", R::kRightLowerLeg},
+                {"foot_r", "calf_r", R::kRightFoot}, {"ball_r", "foot_r", R::kRightToes}}});
+  return v;
+}
+
+Skeleton skeleton_of(const std::vector<FamilyJoint>& joints, const std::string& prefix = "") {
+  Skeleton s;
+  for (const FamilyJoint& j : joints) {
+    const int parent = *j.parent ? s.find(prefix + j.parent) : -1;
+    EXPECT_TRUE(!*j.parent || parent >= 0) << j.name;
+    s.joints.push_back({prefix + j.name, parent, Vec3(0, 0.1, 0), Role::kNone, std::nullopt, false});
+  }
+  return s;
+}
+
+TEST(BoneMap, OtherCaptureSystemsMapByWhatTheirNamesMean) {
+  for (const NamedFamily& fam : documented_families()) {
+    for (const std::string prefix : {"", "Skeleton1_"}) {
+      Skeleton s = skeleton_of(fam.joints, prefix);
+      const MapReport r = assign_roles(s);
+      EXPECT_EQ(r.convention, fam.convention) << fam.joints[0].name << " prefix " << prefix;
+      EXPECT_EQ(r.prefix, prefix) << fam.convention;
+      for (std::size_t i = 0; i < fam.joints.size(); ++i)
+        EXPECT_EQ(s.joints[i].role, fam.joints[i].role)
+            << fam.convention << ": " << s.joints[i].name << " is " << role_name(s.joints[i].role);
+    }
+  }
+}
+
+// Joints no table knows still get their side from a letter set apart or a capital before a
+// capitalised word, and a numbered neck is the neck: "L Thigh", "thigh-R", "LShin", "RUpperArm",
+// "Neck_01". A capital pair that is no side ("LHipJoint" has no limb word) gets no role.
+TEST(BoneMap, TheGuesserReadsSidesFromLettersAndCapitals) {
+  Skeleton s;
+  auto add = [&](const char* name, int parent) {
+    s.joints.push_back({name, parent, Vec3(0, 0.1, 0), Role::kNone, std::nullopt, false});
+    return static_cast<int>(s.joints.size()) - 1;
+  };
+  const int hips = add("Waist", -1);
+  const int lt = add("L Thigh", hips), rt = add("thigh-R", hips);
+  const int ls = add("LShin", lt), rs = add("R.shin", rt);
+  add("LHipJoint", hips);
+  const int torso = add("Torso", hips), neck = add("Neck_01", torso);
+  const int la = add("LUpperArm", torso), ra = add("RUpperArm", torso);
+  assign_roles(s);
+  EXPECT_EQ(s.joints[lt].role, Role::kLeftUpperLeg);
+  EXPECT_EQ(s.joints[rt].role, Role::kRightUpperLeg);
+  EXPECT_EQ(s.joints[ls].role, Role::kLeftLowerLeg);
+  EXPECT_EQ(s.joints[rs].role, Role::kRightLowerLeg);
+  EXPECT_EQ(s.joints[neck].role, Role::kNeck);
+  EXPECT_EQ(s.joints[la].role, Role::kLeftUpperArm);
+  EXPECT_EQ(s.joints[ra].role, Role::kRightUpperArm);
+  EXPECT_EQ(s.joints[s.find("LHipJoint")].role, Role::kNone);
+}
+
 // The same capture as a Z-up exporter (3ds Max, Blender) writes it: every length and rotation
 // turned by +90 degrees about X, so up is +Z and the dancer's front -Y. Exact, channel by
 // channel: the turn U takes X to X, Y to Z and Z to -Y, so a joint's U R U^-1 is its own Euler
