@@ -591,6 +591,30 @@ SourceWorld source_world(const Skeleton& src, const Motion& motion, const Retarg
 int role_bone(const MmdSkeleton& tgt, Role r) { return tgt.find(mmd_name(r)); }
 
 // ---- Stage 2: the plan of segments (which model bone follows which source joints) ----
+// Where a bone with no end role (a hand, the head) points to when its first child or End Site
+// sits on the joint itself (CMU's lhand and Xia's LeftFingerBase, both at offset zero): the
+// first joint below it, breadth first, away from it at rest, a thumb only when nothing else is
+// (the hand's line runs to the fingers). -1 when end_point's rule finds a direction, or nothing
+// does. Before, such a hand had no direction to follow and kept its own rest offset from the
+// forearm: CMU's and Xia's hands bent 29-61 degrees from the dancer's at the wrist, every frame.
+int far_descendant(const Skeleton& s, const WorldFrame& rest, int joint) {
+  if (!degenerate(end_point(s, rest, joint, -1) - rest.position[joint])) return -1;
+  int thumb = -1;
+  std::vector<int> queue{joint};
+  for (std::size_t i = 0; i < queue.size(); ++i) {
+    for (std::size_t c = 0; c < s.joints.size(); ++c) {
+      if (s.joints[c].parent != queue[i]) continue;
+      queue.push_back(static_cast<int>(c));
+      if (degenerate(rest.position[c] - rest.position[joint])) continue;
+      std::string name = s.joints[c].name;
+      for (char& ch : name) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      if (name.find("thumb") == std::string::npos) return static_cast<int>(c);
+      if (thumb < 0) thumb = static_cast<int>(c);
+    }
+  }
+  return thumb;
+}
+
 // Generic bones (arms, neck, head; feet and hands follow rotations): each a Segment, and a
 // BonePair for every bone matched by direction.
 std::vector<Segment> plan_segments(const Skeleton& src, const MmdSkeleton& tgt, const SourceWorld& sw,
@@ -618,6 +642,8 @@ std::vector<Segment> plan_segments(const Skeleton& src, const MmdSkeleton& tgt, 
       seg.target_end = tbone(*end_role);
       seg.source_end = src.find(*end_role);
       if (seg.target_end < 0 || seg.source_end < 0) seg.target_end = seg.source_end = -1;
+    } else if (!rest_delta) {
+      seg.source_end = far_descendant(src, sw.rest, s);
     }
     if (seg.target_end < 0 && degenerate(Vec3(tgt.tail_position(t) - tgt.bones[t].position))) {
       // No tail (sample models' 手首): measure toward the middle finger, else the first child.

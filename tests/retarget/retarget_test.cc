@@ -1545,3 +1545,80 @@ TEST(VmdOntoItsOwnModel, WalkThroughTheCanonicalMotionPlaysTheSame) {
 
 }  // namespace
 }  // namespace odoru::retarget
+namespace odoru::retarget {
+namespace {
+
+// The hands point where the dancer's do: the model's 手首 line (to its tail, or its middle finger
+// when it has none) against the source hand's, from the wrist to the first joint or End Site off
+// it, fingers before a thumb (found here by its own walk over the BVH: CMU's lhand and Xia's
+// LeftFingerBase sit on the wrist at offset zero, the fingers past them). Frames where the source
+// turns by more than 30 deg in a frame (Perfume's calibration jump) are left out; a take whose
+// hands have nothing off the wrist (Bandai Namco's zero End Sites) has no hand line to follow.
+// Before (the hand kept its own rest offset from the forearm when its first child sat on the
+// wrist): CMU 47-61 deg every frame, Xia 29-43.
+TEST_P(FamilyOnModel, HandsPointWhereTheDancersHandsPoint) {
+  const FamilyCase fc = GetParam();
+  ODORU_REAL_FILE(path, std::string("bvh/") + fc.bvh);
+  if (*fc.model) {
+    ODORU_REAL_FILE(m, std::string("mmd/") + fc.model);
+  }
+  const Converted c = convert(path, fc.model, true, true);
+  const Skeleton& sk = c.source.skeleton;
+  // The source hand's far point at frame w, or the wrist itself when nothing is off it.
+  auto hand_tip = [&](const BvhWorld& w, int wrist) -> Eigen::Vector3d {
+    std::vector<int> queue{wrist};
+    Eigen::Vector3d thumb = w.pos[wrist];
+    for (std::size_t i = 0; i < queue.size(); ++i) {
+      const f::BvhJoint& j = c.bvh.joints[queue[i]];
+      if (queue[i] == wrist && j.has_end_site) {
+        const Eigen::Vector3d e = w.pos[wrist] + w.rot[wrist] * Eigen::Vector3d(j.end_site[0], j.end_site[1], j.end_site[2]);
+        if ((e - w.pos[wrist]).norm() > 1e-6) return e;
+      }
+      for (std::size_t k = 0; k < c.bvh.joints.size(); ++k) {
+        if (c.bvh.joints[k].parent != queue[i]) continue;
+        queue.push_back(static_cast<int>(k));
+        if ((w.pos[k] - w.pos[wrist]).norm() <= 1e-6) continue;
+        if (c.bvh.joints[k].name.find("humb") == std::string::npos) return w.pos[k];
+        if ((thumb - w.pos[wrist]).norm() <= 1e-6) thumb = w.pos[k];
+      }
+    }
+    return thumb;
+  };
+  std::size_t hands = 0;
+  for (int side = 0; side < 2; ++side) {
+    const int sw = sk.find(side ? Role::kRightHand : Role::kLeftHand);
+    const int tw = c.model.find(side ? "右手首" : "左手首");
+    if (sw < 0 || tw < 0) continue;
+    std::vector<double> off;
+    for (std::size_t fr = 0; fr < c.played.size(); ++fr) {
+      const double s = static_cast<double>(fr) / (30.0 * c.bvh.frame_time);
+      if (std::abs(s - std::round(s)) > 0.02) continue;
+      const auto sf = static_cast<std::size_t>(std::llround(s));
+      if (sf >= c.bvh.frame_count) continue;
+      const BvhWorld w = bvh_fk(c.bvh, sf);
+      const Eigen::Vector3d ds = to_model_axes(hand_tip(w, sw) - w.pos[sw]);
+      if (ds.norm() < 1e-9) break;  // nothing off the wrist: no line to follow
+      bool jump = false;
+      for (std::size_t n : {sf - 1, sf + 1}) {
+        if (sf == 0 && n == sf - 1) continue;
+        if (n >= c.bvh.frame_count) continue;
+        const BvhWorld wn = bvh_fk(c.bvh, n);
+        jump = jump || angle_between(ds, to_model_axes(hand_tip(wn, sw) - wn.pos[sw])) > 30;
+      }
+      if (jump) continue;
+      const WorldPose& m = c.played[fr];
+      off.push_back(angle_between(ds, model_point(c.model, m, tw, -1) - m.position[tw]));
+    }
+    if (off.empty()) continue;
+    ++hands;
+    std::printf("  %s hand: off the dancer's p99 %.3f max %.3f deg over %zu frames\n", side ? "right" : "left",
+                percentile(off, 0.99), percentile(off, 1.0), off.size());
+    EXPECT_LE(percentile(off, 0.99), 1.0) << (side ? "right" : "left");
+    EXPECT_LE(percentile(off, 1.0), 3.0) << (side ? "right" : "left");
+  }
+  const std::string b = fc.bvh;
+  if (c.model.find("左手首") >= 0 && b.find("bn1_") == std::string::npos) EXPECT_EQ(hands, 2u);
+}
+
+}  // namespace
+}  // namespace odoru::retarget
