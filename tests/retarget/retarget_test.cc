@@ -1617,7 +1617,9 @@ TEST_P(FamilyOnModel, HandsPointWhereTheDancersHandsPoint) {
     EXPECT_LE(percentile(off, 1.0), 3.0) << (side ? "right" : "left");
   }
   const std::string b = fc.bvh;
-  if (c.model.find("左手首") >= 0 && b.find("bn1_") == std::string::npos) EXPECT_EQ(hands, 2u);
+  if (c.model.find("左手首") >= 0 && b.find("bn1_") == std::string::npos) {
+    EXPECT_EQ(hands, 2u);
+  }
 }
 
 }  // namespace
