@@ -379,6 +379,7 @@ f::Result<Converted> convert_bvh(f::BvhMotion& bvh, const fs::path& in, const ex
   c.source_line = tr(msg::kSourceBvh, f::path_utf8(in), source.skeleton.joints.size(), source.motion.frames,
                      source.motion.fps, source.unit, source.height,
                      c.map.prefix.empty() ? c.map.convention : tr(msg::kNamesAfterPrefix, c.map.convention, c.map.prefix));
+  if (bvh.names_shift_jis) c.source_line += tr(msg::kNamesShiftJis, bvh.names_shift_jis);
   if (source.units_from_take) c.source_line += tr(msg::kUnitsFromTake);
   if (source.up != "+Y") c.source_line += tr(msg::kUpTurned, source.up);
   c.source_line += calibration + dancer_warnings(source);

@@ -205,6 +205,8 @@ inline constexpr Text kNoLegs{"  no legs in the capture (upper body only): the m
                               "  キャプチャに脚がありません（上半身のみ）: モデルの脚は初期姿勢のままです\n"};
 inline constexpr Text kUnitsFromTake{"  frame 0 is no standing pose (the figure lies or crouches): the units come from the take's median height\n",
                                     "  フレーム 0 は立ち姿勢ではありません（寝ているかしゃがんでいます）: 単位はテイク全体の身長の中央値から決めました\n"};
+inline constexpr Text kNamesShiftJis{"  {} joint names are not UTF-8: read as Shift-JIS (CP932), as Japanese tools write them\n",
+                                    "  関節名 {} 個が UTF-8 ではないため、日本語のツールが書く Shift-JIS (CP932) として読みました\n"};
 inline constexpr Text kUpTurned{"  the dancer stands along the file's {} axis, not BVH's +Y (a Z-up exporter's axes): turned upright\n",
                                 "  ダンサーが BVH の +Y ではなくファイルの {} 軸に沿って立っています（Z 上向きの書き出し）: 立て直しました\n"};
 inline constexpr Text kBrokenShin{"  warning: {} looks broken: shin {:.2f} m against thigh {:.2f} m\n",

@@ -10,6 +10,8 @@
 #include <optional>
 #include <vector>
 #include <system_error>
+
+#include "formats/text.h"
 #include <thread>
 #include <unordered_map>
 #include <utility>
@@ -171,6 +173,19 @@ class Reader {
     warnings_.push_back(diagnostic(at, std::move(what)));
   }
 
+  // A joint name as UTF-8: as it is when it is UTF-8; else read as Shift-JIS (CP932), as
+  // Japanese tools write names (下半身, 左ひざ), and counted in names_shift_jis (the program says
+  // it in the user's language); bytes neither reads become U+FFFD. Before, such names stayed raw
+  // bytes: no table knew them, and the messages quoting them were not UTF-8.
+  std::string decoded_name(std::string_view raw) {
+    if (text::is_valid_utf8(raw)) return std::string(raw);
+    ++m_.names_shift_jis;
+    bool invalid = false;
+    std::string name =
+        text::cp932_to_utf8(text::Bytes(reinterpret_cast<const std::uint8_t*>(raw.data()), raw.size()), &invalid);
+    return invalid ? text::repair_utf8(raw) : name;
+  }
+
   static std::string found(const Token& t) {
     return t.text.empty() ? std::string("the end of the file") : quote(t.text);
   }
@@ -317,11 +332,11 @@ class Reader {
     if (name.empty())
       return fail(name_at,
                   fmt::format("expected a joint name after {} on the same line", keyword.text));
-    const std::string context = fmt::format("after {} {}", keyword.text, name);
+    BvhJoint j;
+    j.name = decoded_name(name);
+    const std::string context = fmt::format("after {} {}", keyword.text, j.name);
     if (!brace && !expect("{", context)) return false;
 
-    BvhJoint j;
-    j.name.assign(name);
     j.parent = parent;
     Token t = next();
     if (t.text != "OFFSET")

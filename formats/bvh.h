@@ -79,6 +79,8 @@ struct BvhMotion {
   // frame_count x channel_count() values, row-major (frame f, channel c at f * channel_count()
   // + c), exactly as parsed: degrees for rotations, file units for positions.
   std::vector<double> values;
+  // Joint names that were not UTF-8, read as Shift-JIS (CP932) into `name` (Japanese tools').
+  std::size_t names_shift_jis = 0;
 
   std::size_t channel_count() const;   // values per frame: sum of the joints' channel counts
   std::size_t end_site_count() const;  // joints with an End Site

@@ -1002,10 +1002,13 @@ std::string renamed_joints(std::string text, const std::map<std::string, std::st
 }
 
 // CMU's take under the names other capture systems give the same joints (SMPL's, as AIST++'s
-// dances are converted; 3ds Max Biped's, with spaces; OptiTrack Motive's; Unreal's mannequin's),
-// each joint named by what the system means by it: convert writes the very VMD it writes for
-// the file's own names, and names the system it recognised. Before, SMPL's converted without
-// legs, Biped's was refused, OptiTrack's lost its arms and Unreal's its neck and toes.
+// dances are converted; 3ds Max Biped's, with spaces; OptiTrack Motive's; Unreal's mannequin's;
+// MMD's own Japanese names in Shift-JIS, as Japanese tools write them), each joint named by what
+// the system means by it: convert writes the very VMD it writes for the file's own names, and
+// names the system it recognised (and, in both languages, that the names were Shift-JIS).
+// Before, SMPL's converted without legs, Biped's and the Shift-JIS one were refused (no
+// humanoid; the message quoted raw Shift-JIS bytes), OptiTrack's lost its arms and Unreal's its
+// neck and toes.
 TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
   ODORU_REAL_FILE(path, "bvh/cmu_94_01_stefang.bvh");
   std::string text;
@@ -1021,7 +1024,8 @@ TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
       for (auto [from, to] : pattern) {
         for (auto* str : {&from, &to})
           for (const auto& [k, v] : {std::pair<std::string, std::string>{"{S}", side ? "Right" : "Left"},
-                                     {"{X}", side ? "R" : "L"}, {"{s}", side ? "r" : "l"}})
+                                     {"{X}", side ? "R" : "L"}, {"{s}", side ? "r" : "l"},
+                                     {"{J}", side ? "右" : "左"}})
             for (std::size_t at; (at = str->find(k)) != std::string::npos;) str->replace(at, k.size(), v);
         n[from] = to;
       }
@@ -1057,7 +1061,14 @@ TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
              {"lowerneck", "neck_01"}, {"Neck", "neck_02"}, {"Head", "head"}},
             sided({{"{S}Hip", "thigh_{s}"}, {"{S}Knee", "calf_{s}"}, {"{S}Ankle", "foot_{s}"}, {"{S}Toe", "ball_{s}"},
                    {"{S}Collar", "clavicle_{s}"}, {"{S}Shoulder", "upperarm_{s}"}, {"{S}Elbow", "lowerarm_{s}"},
-                   {"{S}Wrist", "hand_{s}"}}))}};
+                   {"{S}Wrist", "hand_{s}"}}))},
+      // MMD's own names, as a Japanese tool writes them: in Shift-JIS (encoded below).
+      {"mmd-shift-jis", "mmd",
+       with({{"Hips", "下半身"}, {"lowerback", "上半身"}, {"Chest", "上半身2"}, {"Chest2", "上半身3"},
+             {"lowerneck", "首"}, {"Head", "頭"}},
+            sided({{"{S}Hip", "{J}足"}, {"{S}Knee", "{J}ひざ"}, {"{S}Ankle", "{J}足首"}, {"{S}Toe", "{J}つま先"},
+                   {"{S}Collar", "{J}肩"}, {"{S}Shoulder", "{J}腕"}, {"{S}Elbow", "{J}ひじ"},
+                   {"{S}Wrist", "{J}手首"}}))}};
   // Converted as a user would (--keys dense: every frame's pose, the reduction adds nothing here).
   auto convert = [](const std::string& name, const std::string& bvh, std::vector<std::uint8_t>& vmd) {
     const fs::path dir = temp_dir(name);
@@ -1075,14 +1086,33 @@ TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
   ASSERT_EQ(own.exit_code, 0) << own.output;
   ASSERT_GT(own_vmd.size(), 100000u);
   for (const auto& [id, convention, names] : systems) {
-    const std::string renamed = renamed_joints(text, names);
+    std::string renamed = renamed_joints(text, names);
     ASSERT_NE(renamed, text) << id;
+    const bool shift_jis = id == "mmd-shift-jis";
+    if (shift_jis) {
+      const auto cp932 = odoru::formats::text::utf8_to_cp932(renamed);
+      ASSERT_TRUE(cp932.lossless);
+      renamed = cp932.bytes;
+      ASSERT_FALSE(odoru::formats::text::is_valid_utf8(renamed));
+    }
     std::vector<std::uint8_t> vmd;
     const CliRun r = convert("family-" + id, renamed, vmd);
     ASSERT_EQ(r.exit_code, 0) << id << ": " << r.output;
     EXPECT_NE(r.output.find("bone names: " + convention), std::string::npos) << r.output;
     EXPECT_EQ(r.output.find("not mapped"), std::string::npos) << r.output;
     EXPECT_TRUE(vmd == own_vmd) << id << ": " << r.output;
+    if (shift_jis) {
+      EXPECT_NE(r.output.find("22 joint names are not UTF-8: read as Shift-JIS (CP932)"), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find("下半身=hips"), std::string::npos) << r.output;
+      const fs::path dir = temp_dir("family-ja");
+      {
+        std::ofstream out(dir / "in.bvh", std::ios::binary);
+        out << renamed;
+      }
+      const CliRun ja = odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense", kJa);
+      EXPECT_NE(ja.output.find("関節名 22 個が UTF-8 ではないため、日本語のツールが書く Shift-JIS (CP932) として読みました"),
+                std::string::npos) << ja.output;
+    }
   }
 }
 

@@ -423,6 +423,55 @@ TEST(BvhReader, NameIsTheRestOfTheLineAndABraceMayShareIt) {
   expect_round_trip(r.value());
 }
 
+// Japanese tools write joint names in Shift-JIS (CP932): they are read into UTF-8 and counted
+// (the cli says so); a UTF-8 name stays as it is (not counted), and bytes neither encoding reads
+// become U+FFFD. Bytes written out by hand: 下半身 = 89 BA 94 BC 90 67, 左ひざ = 8D B6 82 D0 82 B4.
+// Before, the names stayed raw bytes (not UTF-8: no bone table could know them).
+TEST(BvhReader, ShiftJisJointNamesAreReadAsUtf8) {
+  const std::string text = lines({
+      "HIERARCHY",
+      "ROOT \x89\xBA\x94\xBC\x90\x67",
+      "{",
+      "OFFSET 0 0 0",
+      "CHANNELS 3 Xrotation Yrotation Zrotation",
+      "JOINT \x8D\xB6\x82\xD0\x82\xB4",
+      "{",
+      "OFFSET 0 -1 0",
+      "CHANNELS 3 Xrotation Yrotation Zrotation",
+      "}",
+      "JOINT \xE5\x8F\xB3\xE3\x81\xB2\xE3\x81\x96",  // 右ひざ in UTF-8
+      "{",
+      "OFFSET 0 -1 0",
+      "CHANNELS 3 Xrotation Yrotation Zrotation",
+      "}",
+      "JOINT bad\x81",  // a lone CP932 lead byte at the end: neither encoding
+      "{",
+      "OFFSET 0 -1 0",
+      "CHANNELS 3 Xrotation Yrotation Zrotation",
+      "}",
+      "}",
+      "MOTION",
+      "Frames: 0",
+      "Frame Time: 1",
+  });
+  Warnings warnings;
+  auto r = read(text, warnings);
+  ASSERT_TRUE(r.ok()) << describe(r.error());
+  ASSERT_EQ(r.value().joints.size(), 4u);
+  EXPECT_EQ(r.value().joints[0].name, "\xE4\xB8\x8B\xE5\x8D\x8A\xE8\xBA\xAB");  // 下半身
+  EXPECT_EQ(r.value().joints[1].name, "\xE5\xB7\xA6\xE3\x81\xB2\xE3\x81\x96");  // 左ひざ
+  EXPECT_EQ(r.value().joints[2].name, "\xE5\x8F\xB3\xE3\x81\xB2\xE3\x81\x96");  // 右ひざ, as written
+  EXPECT_EQ(r.value().joints[3].name, "bad\xEF\xBF\xBD");
+  EXPECT_EQ(r.value().names_shift_jis, 3u);
+  EXPECT_TRUE(warnings.empty());
+  Warnings w2;
+  auto plain = read(lines({"HIERARCHY", "ROOT Hips", "{", "OFFSET 0 0 0", "CHANNELS 3 Xrotation Yrotation Zrotation",
+                           "}", "MOTION", "Frames: 0", "Frame Time: 1"}),
+                    w2);
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(plain.value().names_shift_jis, 0u);
+}
+
 TEST(BvhReader, AWholeFileOnOneLine) {
   const std::string text =
       "HIERARCHY ROOT a { OFFSET 0 0 0 CHANNELS 3 Xrotation Yrotation Zrotation End Site { OFFSET "
