@@ -23,6 +23,13 @@ constexpr std::string_view kChannelNames[6] = {"Xposition", "Yposition", "Zposit
                                                "Xrotation", "Yrotation", "Zrotation"};
 
 // BVH whitespace. Other control bytes are not separators: they make a token unreadable.
+// The largest value a BVH number may have in size: file units or degrees (1000 km in mm, 2.8
+// million turns). Beyond it a value is damage, not a capture (a tracking glitch written as
+// 1e300): read as it is, one such position made every length and speed of the take meaningless
+// (Weight Effort, the floor, the error measure: a conversion 132 cm off, said only in its error).
+constexpr double kMaxValue = 1e9;
+inline bool in_range(double v) { return std::abs(v) <= kMaxValue; }  // false for NaN too
+
 constexpr bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
 
 std::optional<BvhChannel> channel_from_name(std::string_view s) {
@@ -72,7 +79,7 @@ std::string quote(std::string_view s) {
 }
 
 // The frame lines of a large file are read in chunks, one per core, when the file is regular:
-// every line that holds values holds exactly one frame's worth, every token a finite number.
+// every line that holds values holds exactly one frame's worth, every token a number in range.
 // That is checked as the chunks are read; anything else (a short line, a bad token, values after
 // the last frame) and the parallel pass is thrown away and the one-thread loop reads the file
 // again, with its exact messages. The numbers are parsed by the same parse_number either way,
@@ -112,7 +119,7 @@ void read_chunk(Chunk& chunk, std::size_t channels, double* out, std::size_t roo
     if (p == last) break;
     double v;
     const char* e = parse_number(p, last, v);
-    if (e == nullptr || (e != last && !is_space(*e)) || !std::isfinite(v)) {
+    if (e == nullptr || (e != last && !is_space(*e)) || !in_range(v)) {
       chunk.clean = false;
       return;
     }
@@ -232,9 +239,9 @@ class Reader {
     if (!t.text.empty()) {
       const char* last = t.at + t.text.size();
       const char* e = parse_number(t.at, last, out);
-      if (e == last && std::isfinite(out)) return true;
+      if (e == last && in_range(out)) return true;
     }
-    return fail(t.at, fmt::format("expected {} (a finite number), found {}", what, found(t)));
+    return fail(t.at, fmt::format("expected {} (a finite number, at most 1e9 in size), found {}", what, found(t)));
   }
 
   // A whole number token ("213", "+6"). Reports negative, fractional and too-large values.
@@ -577,10 +584,10 @@ class Reader {
       if (got == total || p == end) break;
       double v;
       const char* e = parse_number(p, end, v);
-      if (e == nullptr || (e != end && !is_space(*e)) || !std::isfinite(v)) {
+      if (e == nullptr || (e != end && !is_space(*e)) || !in_range(v)) {
         const char* t = p;
         while (t != end && !is_space(*t)) ++t;
-        return fail(p, fmt::format("expected a finite number for {}, found {}",
+        return fail(p, fmt::format("expected a finite number (at most 1e9 in size) for {}, found {}",
                                    describe_value(got, channels),
                                    quote(std::string_view(p, static_cast<std::size_t>(t - p)))));
       }

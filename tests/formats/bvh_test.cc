@@ -588,11 +588,20 @@ TEST(BvhReaderError, FrameTimeLine) {
 
 TEST(BvhReaderError, ValueThatIsNotANumber) {
   expect_error(small_with(20, "10 11 12 13 abc 15 16 17 18"), 20, "MOTION",
-               "expected a finite number for frame 1, value 5 of 9 (joint 'Hips' Xrotation), "
+               "expected a finite number (at most 1e9 in size) for frame 1, value 5 of 9 (joint 'Hips' Xrotation), "
                "found 'abc'");
   expect_error(small_with(19, "1 2 3 4 5 6 7 8 nan"), 19, "MOTION", "found 'nan'");
   expect_error(small_with(19, "1 2 3 4 5 6 7 8 -inf"), 19, "MOTION", "found '-inf'");
   expect_error(small_with(19, "1 2 3 4 5 6 7 8 1e400"), 19, "MOTION", "found '1e400'");
+  // A glitch written as a huge number is damage (see kMaxValue); 1e9 itself is still read.
+  expect_error(small_with(19, "1e300 2 3 4 5 6 7 8 9"), 19, "MOTION", "found '1e300'");
+  expect_error(small_with(19, "1 2 3 4 5 6 7 8 -1.5e9"), 19, "MOTION", "found '-1.5e9'");
+  {
+    Warnings w;
+    auto r = read(small_with(19, "1e9 2 3 4 5 6 7 8 -1e9"), w);
+    ASSERT_TRUE(r.ok()) << describe(r.error());
+    EXPECT_EQ(r.value().values.front(), 1e9);
+  }
   expect_error(small_with(19, "1 2 3 1.5x 5 6 7 8 9"), 19, "MOTION", "found '1.5x'");
   expect_error(small_with(19, "1 2 3 1,5 5 6 7 8 9"), 19, "MOTION", "found '1,5'");
   expect_error(small_with(19, "1 2 3 +-4 5 6 7 8 9"), 19, "MOTION", "found '+-4'");
@@ -799,21 +808,23 @@ TEST(BvhWriter, ShortestNumbersReadBackBitForBit) {
   auto r = read(small(), warnings);
   ASSERT_TRUE(r.ok());
   BvhMotion m = r.value();
+  // Values a reader takes (at most 1e9 in size: beyond is damage, bvh.cc kMaxValue), with the
+  // spellings that are hard to write shortest: subnormals, 17 significant digits, -0.
   const double tricky[] = {0.1 + 0.2,
                            1.0 / 3.0,
                            5e-324,
                            2.2250738585072014e-308,
-                           1.7976931348623157e308,
+                           999999999.99999988,
                            -1.31542e-47,
                            83.315683,
                            -0.0,
-                           1e21,
-                           123456789012345680.0,
+                           1e9,
+                           123456789.01234568,
                            0.0083333,
-                           9007199254740993.0,
+                           900719925.4740993,
                            -1e-7,
                            3.5527136788005009e-15,
-                           1e16,
+                           -1e9,
                            1e-5,
                            100,
                            0.025};
