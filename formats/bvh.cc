@@ -520,10 +520,10 @@ class Reader {
       const char* cut = std::max(first, p_ + bytes / n * k);
       cut = std::find(cut, end_, '\n');
       if (cut == end_) break;
-      chunks.push_back({first, cut + 1});
+      chunks.push_back({first, cut + 1, {}});
       first = cut + 1;
     }
-    if (first != end_) chunks.push_back({first, end_});
+    if (first != end_) chunks.push_back({first, end_, {}});
     if (chunks.size() < 2) return false;
     double* const out = keep_values_ ? m_.values.data() : nullptr;
     std::vector<std::thread> workers;

@@ -73,7 +73,10 @@ const std::optional<Pipeline>& pipeline() {
     auto model = odoru::bench::read_pmx_model(data_dir() / "mmd/MMD-Blender__blender_mmd_tools__hatsune_miku.pmx");
     auto happy = ex::builtin_style("happy");
     if (!take || !model || !happy) return std::nullopt;
-    Pipeline out{std::move(*take), std::move(*model), *happy};
+    Pipeline out{};
+    out.take = std::move(*take);
+    out.model = std::move(*model);
+    out.happy = *happy;
     // As cli/beats.cc: a grid only from a trusted tempo (this take's is not: "tempo unclear",
     // keys placed freely), the estimate still sets the style's beat.
     out.tempo = ex::check_tempo(out.take.source.skeleton, out.take.at30);

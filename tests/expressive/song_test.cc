@@ -318,7 +318,9 @@ TEST(song_test, segments_cut_at_one_bar) {
   for (const Segment& s : cut) {
     has155 = has155 || s.first == 155;
     EXPECT_LE(s.length(), 60) << s.first << ".." << s.last;                 // <= a bar of frames
-    if (s.first > 0) EXPECT_EQ((s.first - 5) % 15, 0) << s.first;            // every cut on a beat
+    if (s.first > 0) {
+      EXPECT_EQ((s.first - 5) % 15, 0) << s.first;  // every cut on a beat
+    }
   }
   EXPECT_TRUE(has155);
   EXPECT_EQ(cut.front().first, 0);
@@ -401,13 +403,17 @@ TEST(song_test, reader_survives_bad_bytes) {
   for (std::size_t cut : {std::size_t{0}, std::size_t{4}, std::size_t{12}, std::size_t{40}, std::size_t{44}, std::size_t{45}, wav.size() / 2}) {
     std::vector<std::uint8_t> part(wav.begin(), wav.begin() + static_cast<long>(cut));
     auto s = formats::read_song(part);
-    if (s.ok()) EXPECT_LE(s.value().samples.size(), tone.size());
+    if (s.ok()) {
+      EXPECT_LE(s.value().samples.size(), tone.size());
+    }
   }
   for (int trial = 0; trial < 200; ++trial) {
     std::vector<std::uint8_t> bad = wav;
     for (int k = 0; k < 4; ++k) bad[rng() % 64] = static_cast<std::uint8_t>(rng());
     auto s = formats::read_song(bad);
-    if (s.ok()) EXPECT_LE(s.value().seconds(), formats::kMaxSongSeconds);
+    if (s.ok()) {
+      EXPECT_LE(s.value().seconds(), formats::kMaxSongSeconds);
+    }
   }
   // A header announcing an absurd length is refused before allocating: sample rate 1000 Hz and
   // a data size of 4 GB -> 2e9 samples = 555 hours.
@@ -415,7 +421,9 @@ TEST(song_test, reader_survives_bad_bytes) {
   huge[40] = huge[41] = huge[42] = huge[43] = 0xff;
   huge[4] = huge[5] = huge[6] = huge[7] = 0xff;
   auto h = formats::read_song(huge);
-  if (h.ok()) EXPECT_LE(h.value().samples.size(), tone.size());
+  if (h.ok()) {
+    EXPECT_LE(h.value().samples.size(), tone.size());
+  }
 }
 
 }  // namespace

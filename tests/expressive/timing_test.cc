@@ -612,7 +612,7 @@ TEST(timing_test, banded_dtw_equals_the_full_matrix_recursion) {
   // the whole matrix. Bands from the narrowest that connects the corners to none at all.
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1, 1);
-  for (const auto [n, m] : {std::pair{40, 40}, std::pair{37, 52}, std::pair{60, 31}}) {
+  for (const auto& [n, m] : {std::pair{40, 40}, std::pair{37, 52}, std::pair{60, 31}}) {
     const Eigen::MatrixXd a = Eigen::MatrixXd::NullaryExpr(n, 3, [&] { return u(rng); });
     const Eigen::MatrixXd b = Eigen::MatrixXd::NullaryExpr(m, 3, [&] { return u(rng); });
     const double slope = static_cast<double>(m - 1) / (n - 1);
@@ -625,7 +625,9 @@ TEST(timing_test, banded_dtw_equals_the_full_matrix_recursion) {
       double along = 0;
       for (const auto& [i, j] : r.path) {
         along += (a.row(i) - b.row(j)).norm();
-        if (used >= 0) EXPECT_LE(std::abs(j - i * slope), used + 1e-9);
+        if (used >= 0) {
+          EXPECT_LE(std::abs(j - i * slope), used + 1e-9);
+        }
       }
       EXPECT_NEAR(along, r.cost, 1e-9);
     }

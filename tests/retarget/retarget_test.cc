@@ -592,8 +592,8 @@ void leg_debug(const std::string& case_key, const LegBones& leg, const Converted
       const Eigen::Vector3d front = (w.pos[legs[0].thigh->source] - w.pos[legs[1].thigh->source]).cross(Eigen::Vector3d::UnitY());
       double t_face = 0;
       if (lower >= 0) {
-        const auto [k, f] = knee_and_hips_front(m, leg.thigh->target, lower);
-        t_face = flat_angle(k, f);
+        const auto [knee_dir, hips_front] = knee_and_hips_front(m, leg.thigh->target, lower);
+        t_face = flat_angle(knee_dir, hips_front);
       }
       rows.push_back({std::max(e1, e2) - hyper[k] / 2, fr, e1, e2, angle_between(s1, s2), angle_between(t1, t2),
                       angle_between(s1.cross(s2), t1.cross(t2)), hyper[k], flat_angle(off, front), t_face});
@@ -663,7 +663,9 @@ void check_knee_facing(const Converted& c, const char* mode, const std::vector<L
     // plant mode at the heel strikes of Bandai's walk) is a visible snap. Every case is within
     // 35 deg but Xia's in follow mode (39: its knees bent 3 deg to the side are followed there);
     // without place_leg's weighting by the model's own kink Xia on hatsune_miku turns 48-50.
-    if (!turn.empty()) EXPECT_LE(percentile(turn, 0.99), 40.0) << leg.side << " knee spins";
+    if (!turn.empty()) {
+      EXPECT_LE(percentile(turn, 0.99), 40.0) << leg.side << " knee spins";
+    }
   }
 }
 
