@@ -456,10 +456,14 @@ std::string summary(const Converted& c, const Keys& k, const fs::path& out, cons
   } else if (!o.dense_keys) {
     const rt::ReductionReport& red = k.reduction;
     s += fmt::format("  {}\n", k.tempo_line);
-    s += tr(msg::kKeysLine, red.keys_before, red.keys_after,
-            red.keys_before ? 100.0 * static_cast<double>(red.keys_after) / static_cast<double>(red.keys_before) : 0.0,
-            100 * red.on_quarter_beat, red.max_error, red.max_error * 8, red.worst_bone, red.worst_frame, red.p99_error,
-            o.tolerance);
+    const double kept =
+        red.keys_before ? 100.0 * static_cast<double>(red.keys_after) / static_cast<double>(red.keys_before) : 0.0;
+    // No bone errs at all (a one-frame take, a motion that holds still): no place to name.
+    if (red.worst_bone.empty() && red.max_error == 0)
+      s += tr(msg::kKeysLineExact, red.keys_before, red.keys_after, kept, 100 * red.on_quarter_beat);
+    else
+      s += tr(msg::kKeysLine, red.keys_before, red.keys_after, kept, 100 * red.on_quarter_beat, red.max_error,
+              red.max_error * 8, red.worst_bone, red.worst_frame, red.p99_error, o.tolerance);
   }
   return s;
 }

@@ -119,6 +119,8 @@ inline constexpr Text kTempoEstimated{"tempo {:.2f} BPM (estimated from the moti
                                       "テンポ {:.2f} BPM（動きから推定、確信度 {:.2f}）、最初の拍はフレーム {:.2f}"};
 inline constexpr Text kTempoNone{"tempo: none found in the motion; keys placed freely",
                                  "テンポ: 動きから見つかりません。キーは拍に合わせずに置きます"};
+inline constexpr Text kKeysLineExact{"  keys {} -> {} ({:.1f} %), {:.0f} % on quarter beats; no error: every frame plays as converted\n",
+                                     "  キー {} -> {}（{:.1f} %）、{:.0f} % が 4 分の 1 拍の上; 誤差なし: 全フレームが変換のとおりに再生されます\n"};
 inline constexpr Text kKeysLine{"  keys {} -> {} ({:.1f} %), {:.0f} % on quarter beats; error max {:.4f} units "
                                 "({:.2f} cm) at {} frame {}, p99 {:.4f} units (tolerance {:.3f})\n",
                                 "  キー {} -> {}（{:.1f} %）、{:.0f} % が 4 分の 1 拍の上; 誤差 最大 {:.4f} 単位"

@@ -1225,6 +1225,24 @@ TEST(ConvertNotADancer, ZeroFramesIsAnError) {
   EXPECT_NE(r.output.find("キャプチャにフレームがありません"), std::string::npos) << r.output;
 }
 
+// One frame (a pose, not a dance): converted with beat keys, every key kept and nothing to err,
+// which the keys line says as such (before: "error max 0.0000 units (0.00 cm) at  frame 0").
+TEST(ConvertNotADancer, OneFrameIsAPoseWithNoError) {
+  for (const auto& [name, env, said] :
+       {std::tuple{"one-frame", odoru::test::Environment{{"LC_ALL", "C"}}, "no error: every frame plays as converted"},
+        std::tuple{"one-frame-ja", kJa, "誤差なし: 全フレームが変換のとおりに再生されます"}}) {
+    const fs::path dir = temp_dir(name);
+    {
+      std::ofstream out(dir / "in.bvh", std::ios::binary);
+      out << tiny_bvh(body(true), 1);
+    }
+    const CliRun r = odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")), env);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find(said), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find(" at  frame"), std::string::npos) << r.output;
+  }
+}
+
 TEST(ConvertNotADancer, UpperBodyOnlyConvertsWithTheLegsAtRestAndSaysSo) {
   CliRun r = convert_text("no-legs", tiny_bvh(body(false), 5), {{"LC_ALL", "C"}});
   EXPECT_EQ(r.exit_code, 0) << r.output;
