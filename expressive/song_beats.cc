@@ -92,6 +92,15 @@ std::vector<double> onset_strength(const std::vector<double>& x, double rate) {
   return out;
 }
 
+// See local_tempo: the comb 1.5 times faster than the best counts as fitting as well from this
+// share of the best's (170 BPM drums: 0.98).
+constexpr double kTernarySlack = 0.95;
+// A beat track whose onsets are as strong halfway between its beats as on them (confidence under
+// this) is tracked again at twice the tempo, and kept when that is the surer track: a click at
+// 185 BPM (the prior, centred on 120, halves every tempo above 170 that the comb cannot tell from
+// its half: a click track never can) had confidence 0.00 at 92.5.
+constexpr double kHalvedBelow = 0.1;
+
 double tempo_prior(double bpm) {
   const double o = std::log2(bpm / 120.0);
   return std::exp(-0.5 * o * o);
@@ -120,19 +129,31 @@ double local_tempo(const std::vector<double>& o, long centre, const SongOptions&
     const double t = lag - static_cast<double>(i);
     return ((1 - t) * rho[static_cast<std::size_t>(i)] + t * rho[static_cast<std::size_t>(i + 1)]) / rho[0];
   };
-  double best = 0, best_score = -1e300;
-  for (double bpm = opt.min_bpm; bpm <= opt.max_bpm + 1e-9; bpm += 0.25) {
+  // The comb: the mean correlation at the first (up to) four multiples of the beat period; -1
+  // when no tooth fits the window.
+  auto comb = [&](double bpm) {
     const double period = 60 * kOnsetRate / bpm;
     const int teeth = std::min(4, static_cast<int>(std::floor(static_cast<double>(max_lag - 1) / period)));
-    if (teeth < 1) continue;
+    if (teeth < 1) return -1.0;
     double c = 0;
     for (int k = 1; k <= teeth; ++k) c += at(k * period);
-    const double score = c / teeth * tempo_prior(bpm);
+    return c / teeth;
+  };
+  double best = 0, best_score = -1e300;
+  for (double bpm = opt.min_bpm; bpm <= opt.max_bpm + 1e-9; bpm += 0.25) {
+    const double c = comb(bpm);
+    if (c < -0.5) continue;
+    const double score = c * tempo_prior(bpm);
     if (score > best_score) {
       best_score = score;
       best = bpm;
     }
   }
+  // A reading at 2/3 of the pulse (drums with hats on the eighths at 170 BPM read as 113: its
+  // comb's teeth fall on every third eighth, all onsets, and the prior favours the slower): when
+  // the comb 1.5 times faster fits as well (within kTernarySlack, no prior), that is the pulse.
+  if (best > 0 && best * 1.5 <= opt.max_bpm + 1e-9 && comb(best * 1.5) >= kTernarySlack * comb(best))
+    best *= 1.5;
   return best;
 }
 
@@ -258,6 +279,20 @@ SongAnalysis analyze_song(const formats::Song& song, const SongOptions& options)
   const auto step = static_cast<std::size_t>(kOnsetRate);
   std::vector<double> tempos;
   for (std::size_t c = 0; c < o.size(); c += step) tempos.push_back(local_tempo(o, static_cast<long>(c), options));
+  // One metrical level for the whole song: a second whose tempo is twice or half the song's
+  // median (within 4 %) is folded onto it (185 BPM drums read 92.5 in some seconds and 185 in
+  // others, which tracked as a false tempo change 92.5 -> 188).
+  {
+    std::vector<double> positive;
+    for (double t : tempos)
+      if (t > 0) positive.push_back(t);
+    const double m = median(positive);
+    for (double& t : tempos) {
+      if (!(t > 0 && m > 0)) continue;
+      if (std::abs(t / m - 2) < 0.08) t /= 2;
+      else if (std::abs(t / m - 0.5) < 0.02) t *= 2;
+    }
+  }
   std::vector<double> smooth(tempos.size());
   for (std::size_t i = 0; i < tempos.size(); ++i) {
     std::vector<double> w;
@@ -265,26 +300,42 @@ SongAnalysis analyze_song(const formats::Song& song, const SongOptions& options)
       if (tempos[k] > 0) w.push_back(tempos[k]);
     smooth[i] = w.empty() ? 120.0 : median(w);
   }
-  std::vector<double> period(o.size());
-  for (std::size_t t = 0; t < o.size(); ++t) period[t] = 60 * kOnsetRate / smooth[std::min(t / step, smooth.size() - 1)];
-  std::vector<double> beats = track_beats(o, period);
+  // Steps 3 and 6: the beats at `factor` times the local tempos, and the track's confidence (the
+  // onset strength on the beats against halfway between them).
+  auto track = [&](double factor, double& confidence) {
+    std::vector<double> period(o.size());
+    for (std::size_t t = 0; t < o.size(); ++t)
+      period[t] = 60 * kOnsetRate / (factor * smooth[std::min(t / step, smooth.size() - 1)]);
+    std::vector<double> beats = track_beats(o, period);
+    double on = 0, mid = 0;
+    auto read = [&](double hopf) {
+      const auto i = static_cast<std::size_t>(std::clamp(std::lround(hopf), 0L, static_cast<long>(o.size()) - 1));
+      return o[i];
+    };
+    for (std::size_t i = 0; i + 1 < beats.size(); ++i) {
+      on += read(beats[i]);
+      mid += read(0.5 * (beats[i] + beats[i + 1]));
+    }
+    confidence = on > 0 ? std::clamp(1 - mid / on, 0.0, 1.0) : 0.0;
+    return beats;
+  };
+  double confidence = 0;
+  std::vector<double> beats = track(1, confidence);
   if (beats.size() < 2) return a;
+  if (confidence < kHalvedBelow && 2 * *std::max_element(smooth.begin(), smooth.end()) <= options.max_bpm + 1e-9) {
+    double doubled_confidence = 0;
+    std::vector<double> doubled = track(2, doubled_confidence);
+    if (doubled.size() >= 2 && doubled_confidence > confidence) {
+      beats = std::move(doubled);
+      confidence = doubled_confidence;
+    }
+  }
   for (double b : beats) a.beats.push_back(b / kOnsetRate);
   std::vector<double> tempo;
   for (std::size_t i = 1; i < a.beats.size(); ++i) tempo.push_back(60 / (a.beats[i] - a.beats[i - 1]));
   a.bpm = median(tempo);
   a.sections = tempo_sections(a.beats);
-  // Confidence: the onset strength on the beats against halfway between them.
-  double on = 0, mid = 0;
-  auto read = [&](double hopf) {
-    const auto i = static_cast<std::size_t>(std::clamp(std::lround(hopf), 0L, static_cast<long>(o.size()) - 1));
-    return o[i];
-  };
-  for (std::size_t i = 0; i + 1 < beats.size(); ++i) {
-    on += read(beats[i]);
-    mid += read(0.5 * (beats[i] + beats[i + 1]));
-  }
-  a.confidence = on > 0 ? std::clamp(1 - mid / on, 0.0, 1.0) : 0.0;
+  a.confidence = confidence;
   return a;
 }
 

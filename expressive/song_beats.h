@@ -9,11 +9,15 @@
 //  2. Local tempo, every second: the onset curve's autocorrelation over the 8 s around it, a comb
 //     over 1..4 beats times a prior in log2(BPM) (a Gaussian of 1 octave about 120 BPM, the
 //     usual dance-music pulse, which settles B against B/2 and 2B), best BPM in 60-200 on a
-//     0.25 BPM grid, then median-filtered over 5 s so a tempo change moves the period in a step.
+//     0.25 BPM grid; 1.5 B instead when its comb alone fits as well (a 2/3 reading: hats on the
+//     eighths); each second folded onto the song's median octave (x2, x1/2), then
+//     median-filtered over 5 s so a tempo change moves the period in a step.
 //  3. Beats: dynamic programming (a beat is rewarded by its onset strength and charged by the
 //     squared log ratio of its distance to the previous beat over the local period), traced back
 //     from the best end; each beat then moved to the onset curve's peak within an eighth of a beat
-//     (parabolic interpolation, sub-hop).
+//     (parabolic interpolation, sub-hop). A track with onsets as strong between its beats as on
+//     them (confidence under 0.1: the prior halved a pulse over 170 BPM) is tracked again at twice
+//     the tempo and the surer of the two kept.
 //  4. Tempo sections: runs of beats whose tempo stays within 4 % of the run's median; each
 //     section's BPM from a least-squares line through its beat times (beat index -> seconds).
 //  5. Energy: RMS of 10 ms hops in dB full scale, and the waveform's peak per hop (for plots).

@@ -130,6 +130,12 @@ std::vector<Case> cases() {
       {"drums 96 BPM", beat_times(96, 24, 0.25), 24, Groove::kDrums, {96}},
       {"drums 120 -> 100 BPM", beat_times(120, 30, 0.30, 100, 28), 30, Groove::kDrums, {120, 100}},
       {"swing 110 BPM", beat_times(110, 24, 0.50), 24, Groove::kSwing, {110}},
+      // Fast songs, as many of MMD's are. Before: the 185 and 200 BPM clicks read at half (92.5,
+      // 100: the prior halves what the comb cannot tell from its half), the 170 BPM drums at 2/3
+      // (113.33: hats on the eighths).
+      {"click 185 BPM", beat_times(185, 24, 0.30), 24, Groove::kClick, {185}},
+      {"click 200 BPM", beat_times(200, 24, 0.30), 24, Groove::kClick, {200}},
+      {"drums 170 BPM", beat_times(170, 24, 0.30), 24, Groove::kDrums, {170}},
   };
 }
 
