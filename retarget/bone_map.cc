@@ -150,6 +150,17 @@ const std::vector<Convention>& conventions() {
                       sided({{"clavicle_{s}", shoulder}, {"upperarm_{s}", upper_arm},
                              {"lowerarm_{s}", lower_arm}, {"hand_{s}", hand}, {"thigh_{s}", upper_leg},
                              {"calf_{s}", lower_leg}, {"foot_{s}", foot}, {"ball_{s}", toes}}))});
+    // Microsoft Kinect's joints, as Kinect-to-BVH tools name them (v2: SpineBase .. SpineShoulder,
+    // Neck; v1: HipCenter, Spine, ShoulderCenter under the head): each names the joint a bone
+    // starts at, so ShoulderLeft is the upper arm, HipLeft the thigh, FootLeft the toes; HandLeft
+    // and beyond are past the wrist.
+    c.push_back({"kinect",
+                 join({{"SpineBase", R::kHips}, {"SpineMid", R::kSpine}, {"SpineShoulder", R::kUpperChest},
+                       {"Neck", R::kNeck}, {"Head", R::kHead}, {"HipCenter", R::kHips}, {"Spine", R::kSpine},
+                       {"ShoulderCenter", R::kNeck}},
+                      sided({{"Shoulder{S}", upper_arm}, {"Elbow{S}", lower_arm}, {"Wrist{S}", hand},
+                             {"Hand{S}", none}, {"HandTip{S}", none}, {"Thumb{S}", none}, {"Hip{S}", upper_leg},
+                             {"Knee{S}", lower_leg}, {"Ankle{S}", foot}, {"Foot{S}", toes}}))});
     // The VRM / Unity humanoid names themselves.
     std::vector<Entry> vrm;
     for (std::size_t i = 1; i < kRoleCount; ++i)

@@ -1,7 +1,7 @@
 // Which source joint plays which humanoid role. Built-in tables for the conventions real files
 // use (Perfume/Xsens, CMU in its cgspeed Daz, MotionBuilder and Biovision-rename variants,
 // Bandai Namco, Vicon, Mixamo, VRM/VRoid, SMPL/SMPL-X, 3ds Max Biped, OptiTrack Motive, Unreal's
-// mannequin, MMD's standard names), a guesser for other names, and
+// mannequin, Kinect, MMD's standard names), a guesser for other names, and
 // a user map that overrides both. Unmapped joints are reported, never dropped silently.
 #pragma once
 

@@ -1003,10 +1003,11 @@ std::string renamed_joints(std::string text, const std::map<std::string, std::st
 
 // CMU's take under the names other capture systems give the same joints (SMPL's, as AIST++'s
 // dances are converted; 3ds Max Biped's, with spaces; OptiTrack Motive's; Unreal's mannequin's;
+// Kinect's (ShoulderLeft the upper arm, HipLeft the thigh; CMU's collar and chest keep theirs);
 // MMD's own Japanese names in Shift-JIS, as Japanese tools write them), each joint named by what
 // the system means by it: convert writes the very VMD it writes for the file's own names, and
 // names the system it recognised (and, in both languages, that the names were Shift-JIS).
-// Before, SMPL's converted without legs, Biped's and the Shift-JIS one were refused (no
+// Before, SMPL's and Kinect's converted without legs, Biped's and the Shift-JIS one were refused (no
 // humanoid; the message quoted raw Shift-JIS bytes), OptiTrack's lost its arms and Unreal's its
 // neck and toes.
 TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
@@ -1062,6 +1063,12 @@ TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
             sided({{"{S}Hip", "thigh_{s}"}, {"{S}Knee", "calf_{s}"}, {"{S}Ankle", "foot_{s}"}, {"{S}Toe", "ball_{s}"},
                    {"{S}Collar", "clavicle_{s}"}, {"{S}Shoulder", "upperarm_{s}"}, {"{S}Elbow", "lowerarm_{s}"},
                    {"{S}Wrist", "hand_{s}"}}))},
+      {"kinect", "kinect",
+       with({{"Hips", "SpineBase"}, {"lowerback", "SpineMid"}, {"Chest2", "SpineShoulder"}, {"lowerneck", "Neck"},
+             {"Neck", "Neck1"}},
+            sided({{"{S}Hip", "Hip{S}"}, {"{S}Knee", "Knee{S}"}, {"{S}Ankle", "Ankle{S}"}, {"{S}Toe", "Foot{S}"},
+                   {"{S}Shoulder", "Shoulder{S}"}, {"{S}Elbow", "Elbow{S}"}, {"{S}Wrist", "Wrist{S}"},
+                   {"{s}hand", "Hand{S}"}, {"{X}Fingers", "HandTip{S}"}, {"{X}Thumb", "Thumb{S}"}}))},
       // MMD's own names, as a Japanese tool writes them: in Shift-JIS (encoded below).
       {"mmd-shift-jis", "mmd",
        with({{"Hips", "下半身"}, {"lowerback", "上半身"}, {"Chest", "上半身2"}, {"Chest2", "上半身3"},

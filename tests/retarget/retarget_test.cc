@@ -1070,9 +1070,11 @@ TEST(BoneMap, BlenderNamesAreGuessedFromWordsAndShape) {
 // parents): SMPL's 24 joints (AIST++ and the other research dance sets, in both SMPL's "L_Knee"
 // and SMPL-X's "left_knee" spelling), 3ds Max Biped ("Bip01 L Thigh", thighs hanging from the
 // spine), OptiTrack Motive's own names (LUArm, LFArm; also behind its skeleton's name) and
-// Unreal's UE4 mannequin (ball_l the toes). Each joint's role is the one its system means. Before:
+// Unreal's UE4 mannequin (ball_l the toes), Kinect v2's joints (ShoulderLeft the upper arm, HipLeft
+// the thigh). Each joint's role is the one its system means. Before:
 // SMPL's thighs unmapped (L_Hip: a dance without legs, converted without a word but a note),
-// Biped refused (no limbs), OptiTrack's arms and Unreal's neck and toes unmapped.
+// Biped refused (no limbs), OptiTrack's arms, Unreal's neck and toes and Kinect's thighs and
+// shoulders' roles unmapped.
 struct FamilyJoint {
   const char* name;
   const char* parent;  // "" for the root
@@ -1139,6 +1141,18 @@ std::vector<NamedFamily> documented_families() {
       {"RThigh", "Hip", R::kRightUpperLeg}, {"RShin", "RThigh", R::kRightLowerLeg}, {"RFoot", "RShin", R::kRightFoot},
       {"RToe", "RFoot", R::kRightToes}};
   v.push_back({"optitrack", motive});
+  v.push_back({"kinect",
+               {{"SpineBase", "", R::kHips}, {"SpineMid", "SpineBase", R::kSpine},
+                {"SpineShoulder", "SpineMid", R::kUpperChest}, {"Neck", "SpineShoulder", R::kNeck},
+                {"Head", "Neck", R::kHead}, {"ShoulderLeft", "SpineShoulder", R::kLeftUpperArm},
+                {"ElbowLeft", "ShoulderLeft", R::kLeftLowerArm}, {"WristLeft", "ElbowLeft", R::kLeftHand},
+                {"HandLeft", "WristLeft", R::kNone}, {"HandTipLeft", "HandLeft", R::kNone},
+                {"ThumbLeft", "HandLeft", R::kNone}, {"ShoulderRight", "SpineShoulder", R::kRightUpperArm},
+                {"ElbowRight", "ShoulderRight", R::kRightLowerArm}, {"WristRight", "ElbowRight", R::kRightHand},
+                {"HipLeft", "SpineBase", R::kLeftUpperLeg}, {"KneeLeft", "HipLeft", R::kLeftLowerLeg},
+                {"AnkleLeft", "KneeLeft", R::kLeftFoot}, {"FootLeft", "AnkleLeft", R::kLeftToes},
+                {"HipRight", "SpineBase", R::kRightUpperLeg}, {"KneeRight", "HipRight", R::kRightLowerLeg},
+                {"AnkleRight", "KneeRight", R::kRightFoot}, {"FootRight", "AnkleRight", R::kRightToes}}});
   v.push_back({"unreal",
                {{"root", "", R::kNone}, {"pelvis", "root", R::kHips}, {"spine_01", "pelvis", R::kSpine},
                 {"spine_02", "spine_01", R::kChest}, {"spine_03", "spine_02", R::kUpperChest},
