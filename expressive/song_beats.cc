@@ -5,6 +5,7 @@
 #include <complex>
 #include <numbers>
 #include <numeric>
+#include <optional>
 
 namespace odoru::expressive {
 namespace {
@@ -129,21 +130,21 @@ double local_tempo(const std::vector<double>& o, long centre, const SongOptions&
     const double t = lag - static_cast<double>(i);
     return ((1 - t) * rho[static_cast<std::size_t>(i)] + t * rho[static_cast<std::size_t>(i + 1)]) / rho[0];
   };
-  // The comb: the mean correlation at the first (up to) four multiples of the beat period; -1
+  // The comb: the mean correlation at the first (up to) four multiples of the beat period; none
   // when no tooth fits the window.
-  auto comb = [&](double bpm) {
+  auto comb = [&](double bpm) -> std::optional<double> {
     const double period = 60 * kOnsetRate / bpm;
     const int teeth = std::min(4, static_cast<int>(std::floor(static_cast<double>(max_lag - 1) / period)));
-    if (teeth < 1) return -1.0;
+    if (teeth < 1) return std::nullopt;
     double c = 0;
     for (int k = 1; k <= teeth; ++k) c += at(k * period);
     return c / teeth;
   };
   double best = 0, best_score = -1e300;
   for (double bpm = opt.min_bpm; bpm <= opt.max_bpm + 1e-9; bpm += 0.25) {
-    const double c = comb(bpm);
-    if (c < -0.5) continue;
-    const double score = c * tempo_prior(bpm);
+    const std::optional<double> c = comb(bpm);
+    if (!c) continue;
+    const double score = *c * tempo_prior(bpm);
     if (score > best_score) {
       best_score = score;
       best = bpm;
@@ -152,8 +153,10 @@ double local_tempo(const std::vector<double>& o, long centre, const SongOptions&
   // A reading at 2/3 of the pulse (drums with hats on the eighths at 170 BPM read as 113: its
   // comb's teeth fall on every third eighth, all onsets, and the prior favours the slower): when
   // the comb 1.5 times faster fits as well (within kTernarySlack, no prior), that is the pulse.
-  if (best > 0 && best * 1.5 <= opt.max_bpm + 1e-9 && comb(best * 1.5) >= kTernarySlack * comb(best))
-    best *= 1.5;
+  if (best > 0 && best * 1.5 <= opt.max_bpm + 1e-9) {
+    const std::optional<double> faster = comb(best * 1.5), found = comb(best);
+    if (faster && found && *faster >= kTernarySlack * *found) best *= 1.5;
+  }
   return best;
 }
 

@@ -10,11 +10,11 @@
 #include <optional>
 #include <vector>
 #include <system_error>
-
-#include "formats/text.h"
 #include <thread>
 #include <unordered_map>
 #include <utility>
+
+#include "formats/text.h"
 
 namespace odoru::formats {
 namespace {
@@ -22,7 +22,6 @@ namespace {
 constexpr std::string_view kChannelNames[6] = {"Xposition", "Yposition", "Zposition",
                                                "Xrotation", "Yrotation", "Zrotation"};
 
-// BVH whitespace. Other control bytes are not separators: they make a token unreadable.
 // The largest value a BVH number may have in size: file units or degrees (1000 km in mm, 2.8
 // million turns). Beyond it a value is damage, not a capture (a tracking glitch written as
 // 1e300): read as it is, one such position made every length and speed of the take meaningless
@@ -30,6 +29,7 @@ constexpr std::string_view kChannelNames[6] = {"Xposition", "Yposition", "Zposit
 constexpr double kMaxValue = 1e9;
 inline bool in_range(double v) { return std::abs(v) <= kMaxValue; }  // false for NaN too
 
+// BVH whitespace. Other control bytes are not separators: they make a token unreadable.
 constexpr bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
 
 std::optional<BvhChannel> channel_from_name(std::string_view s) {

@@ -38,6 +38,20 @@ std::vector<Entry> sided(std::initializer_list<std::pair<const char*, std::pair<
   return out;
 }
 
+// The entries, and again each one whose name starts with `from` (or, with from " ", holds a
+// space) spelled with `to` there instead: one table for a system's two spellings.
+std::vector<Entry> respelled(std::vector<Entry> e, std::string_view from, std::string_view to) {
+  const std::size_t n = e.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t at = from == " " ? e[i].name.find(' ') : (e[i].name.starts_with(from) ? 0 : std::string::npos);
+    if (at == std::string::npos) continue;
+    Entry copy = e[i];
+    copy.name.replace(at, from.size(), to);
+    e.push_back(std::move(copy));
+  }
+  return e;
+}
+
 std::vector<Entry> join(std::vector<Entry> a, const std::vector<Entry>& b) {
   a.insert(a.end(), b.begin(), b.end());
   return a;
@@ -113,24 +127,23 @@ const std::vector<Convention>& conventions() {
                  join({{"Pelvis", R::kHips}, {"Spine1", R::kSpine}, {"Spine2", R::kChest},
                        {"Spine3", R::kUpperChest}, {"Neck", R::kNeck}, {"Head", R::kHead},
                        {"Jaw", R::kNone}, {"Root", R::kNone}},
-                      sided({{"{X}_Hip", upper_leg}, {"{X}_Knee", lower_leg}, {"{X}_Ankle", foot},
-                             {"{X}_Foot", toes}, {"{X}_Collar", shoulder}, {"{X}_Shoulder", upper_arm},
-                             {"{X}_Elbow", lower_arm}, {"{X}_Wrist", hand}, {"{X}_Hand", none},
-                             {"{S}_hip", upper_leg}, {"{S}_knee", lower_leg}, {"{S}_ankle", foot},
-                             {"{S}_foot", toes}, {"{S}_collar", shoulder}, {"{S}_shoulder", upper_arm},
-                             {"{S}_elbow", lower_arm}, {"{S}_wrist", hand}, {"{S}_hand", none}}))});
+                      respelled(respelled(sided({{"{X}_Hip", upper_leg}, {"{X}_Knee", lower_leg},
+                                                 {"{X}_Ankle", foot}, {"{X}_Foot", toes},
+                                                 {"{X}_Collar", shoulder}, {"{X}_Shoulder", upper_arm},
+                                                 {"{X}_Elbow", lower_arm}, {"{X}_Wrist", hand},
+                                                 {"{X}_Hand", none}}),
+                                          "L_", "left_"),
+                                "R_", "right_"))});
     // 3ds Max Biped ("Bip01 L Thigh"; the "Bip01 " is set aside by strip_prefix; some exporters
     // write "_" for the spaces). Bip01 itself is the root the Pelvis hangs from.
     c.push_back({"3dsmax-biped",
                  join({{"Bip01", R::kNone}, {"Bip001", R::kNone}, {"Pelvis", R::kHips},
                        {"Spine", R::kSpine}, {"Spine1", R::kChest}, {"Spine2", R::kUpperChest},
                        {"Spine3", R::kNone}, {"Neck", R::kNeck}, {"Neck1", R::kNone}, {"Head", R::kHead}},
-                      sided({{"{X} Clavicle", shoulder}, {"{X} UpperArm", upper_arm},
-                             {"{X} Forearm", lower_arm}, {"{X} Hand", hand}, {"{X} Thigh", upper_leg},
-                             {"{X} Calf", lower_leg}, {"{X} Foot", foot}, {"{X} Toe0", toes},
-                             {"{X}_Clavicle", shoulder}, {"{X}_UpperArm", upper_arm},
-                             {"{X}_Forearm", lower_arm}, {"{X}_Hand", hand}, {"{X}_Thigh", upper_leg},
-                             {"{X}_Calf", lower_leg}, {"{X}_Foot", foot}, {"{X}_Toe0", toes}}))});
+                      respelled(sided({{"{X} Clavicle", shoulder}, {"{X} UpperArm", upper_arm},
+                                       {"{X} Forearm", lower_arm}, {"{X} Hand", hand}, {"{X} Thigh", upper_leg},
+                                       {"{X} Calf", lower_leg}, {"{X} Foot", foot}, {"{X} Toe0", toes}}),
+                                " ", "_"))});
     // OptiTrack Motive's own segment names (its BVH export without "MotionBuilder Names"; the
     // skeleton's name before them, "Skeleton_LThigh", is a shared prefix): Ab is the abdomen,
     // LUArm / LFArm the upper arm and forearm.

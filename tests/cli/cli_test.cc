@@ -905,14 +905,19 @@ std::string tiny_bvh(const std::vector<std::tuple<std::string, int, double, doub
   return text;
 }
 
-CliRun convert_text(const std::string& name, const std::string& bvh, const odoru::test::Environment& env,
-                    const std::string& more = "") {
-  const fs::path dir = temp_dir(name);
+// `bvh` as dir/in.bvh, converted to dir/out.vmd with the options `args`.
+CliRun convert_in(const fs::path& dir, const std::string& bvh, const odoru::test::Environment& env,
+                  const std::string& args) {
   {
     std::ofstream out(dir / "in.bvh", std::ios::binary);
     out << bvh;
   }
-  return odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense" + more, env);
+  return odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + args, env);
+}
+
+CliRun convert_text(const std::string& name, const std::string& bvh, const odoru::test::Environment& env,
+                    const std::string& more = "") {
+  return convert_in(temp_dir(name), bvh, env, " --keys dense" + more);
 }
 
 // Japanese: the locale (Linux) and ODORU_LANG (the Windows build under Wine, whose UI language
@@ -1079,12 +1084,7 @@ TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
   // Converted as a user would (--keys dense: every frame's pose, the reduction adds nothing here).
   auto convert = [](const std::string& name, const std::string& bvh, std::vector<std::uint8_t>& vmd) {
     const fs::path dir = temp_dir(name);
-    {
-      std::ofstream out(dir / "in.bvh", std::ios::binary);
-      out << bvh;
-    }
-    CliRun r = odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense",
-                     {{"LC_ALL", "C"}});
+    CliRun r = convert_in(dir, bvh, {{"LC_ALL", "C"}}, " --keys dense");
     if (r.exit_code == 0) vmd = bytes_of(dir / "out.vmd");
     return r;
   };
@@ -1111,12 +1111,7 @@ TEST(ConvertFamilies, CmuUnderOtherSystemsNamesConvertsToTheSameVmd) {
     if (shift_jis) {
       EXPECT_NE(r.output.find("22 joint names are not UTF-8: read as Shift-JIS (CP932)"), std::string::npos) << r.output;
       EXPECT_NE(r.output.find("下半身=hips"), std::string::npos) << r.output;
-      const fs::path dir = temp_dir("family-ja");
-      {
-        std::ofstream out(dir / "in.bvh", std::ios::binary);
-        out << renamed;
-      }
-      const CliRun ja = odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")) + " --keys dense", kJa);
+      const CliRun ja = convert_text("family-ja", renamed, kJa);
       EXPECT_NE(ja.output.find("関節名 22 個が UTF-8 ではないため、日本語のツールが書く Shift-JIS (CP932) として読みました"),
                 std::string::npos) << ja.output;
     }
@@ -1238,12 +1233,7 @@ TEST(ConvertNotADancer, OneFrameIsAPoseWithNoError) {
   for (const auto& [name, env, said] :
        {std::tuple{"one-frame", odoru::test::Environment{{"LC_ALL", "C"}}, "no error: every frame plays as converted"},
         std::tuple{"one-frame-ja", kJa, "誤差なし: 全フレームが変換のとおりに再生されます"}}) {
-    const fs::path dir = temp_dir(name);
-    {
-      std::ofstream out(dir / "in.bvh", std::ios::binary);
-      out << tiny_bvh(body(true), 1);
-    }
-    const CliRun r = odoru("convert " + quote(u8(dir / "in.bvh")) + " -o " + quote(u8(dir / "out.vmd")), env);
+    const CliRun r = convert_in(temp_dir(name), tiny_bvh(body(true), 1), env, "");  // beat keys
     EXPECT_EQ(r.exit_code, 0) << r.output;
     EXPECT_NE(r.output.find(said), std::string::npos) << r.output;
     EXPECT_EQ(r.output.find(" at  frame"), std::string::npos) << r.output;

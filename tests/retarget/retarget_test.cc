@@ -1076,8 +1076,8 @@ TEST(BoneMap, BlenderNamesAreGuessedFromWordsAndShape) {
 // Biped refused (no limbs), OptiTrack's arms, Unreal's neck and toes and Kinect's thighs and
 // shoulders' roles unmapped.
 struct FamilyJoint {
-  const char* name;
-  const char* parent;  // "" for the root
+  std::string name;
+  std::string parent;  // "" for the root
   Role role;
 };
 struct NamedFamily {
@@ -1131,16 +1131,17 @@ std::vector<NamedFamily> documented_families() {
                 {"Bip01 R UpperArm", "Bip01 R Clavicle", R::kRightUpperArm},
                 {"Bip01 R Forearm", "Bip01 R UpperArm", R::kRightLowerArm},
                 {"Bip01 R Hand", "Bip01 R Forearm", R::kRightHand}}});
-  std::vector<FamilyJoint> motive = {
-      {"Hip", "", R::kHips}, {"Ab", "Hip", R::kSpine}, {"Chest", "Ab", R::kChest}, {"Neck", "Chest", R::kNeck},
-      {"Head", "Neck", R::kHead}, {"LShoulder", "Chest", R::kLeftShoulder}, {"LUArm", "LShoulder", R::kLeftUpperArm},
-      {"LFArm", "LUArm", R::kLeftLowerArm}, {"LHand", "LFArm", R::kLeftHand},
-      {"RShoulder", "Chest", R::kRightShoulder}, {"RUArm", "RShoulder", R::kRightUpperArm},
-      {"RFArm", "RUArm", R::kRightLowerArm}, {"RHand", "RFArm", R::kRightHand}, {"LThigh", "Hip", R::kLeftUpperLeg},
-      {"LShin", "LThigh", R::kLeftLowerLeg}, {"LFoot", "LShin", R::kLeftFoot}, {"LToe", "LFoot", R::kLeftToes},
-      {"RThigh", "Hip", R::kRightUpperLeg}, {"RShin", "RThigh", R::kRightLowerLeg}, {"RFoot", "RShin", R::kRightFoot},
-      {"RToe", "RFoot", R::kRightToes}};
-  v.push_back({"optitrack", motive});
+  v.push_back({"optitrack",
+               {{"Hip", "", R::kHips}, {"Ab", "Hip", R::kSpine}, {"Chest", "Ab", R::kChest},
+                {"Neck", "Chest", R::kNeck}, {"Head", "Neck", R::kHead},
+                {"LShoulder", "Chest", R::kLeftShoulder}, {"LUArm", "LShoulder", R::kLeftUpperArm},
+                {"LFArm", "LUArm", R::kLeftLowerArm}, {"LHand", "LFArm", R::kLeftHand},
+                {"RShoulder", "Chest", R::kRightShoulder}, {"RUArm", "RShoulder", R::kRightUpperArm},
+                {"RFArm", "RUArm", R::kRightLowerArm}, {"RHand", "RFArm", R::kRightHand},
+                {"LThigh", "Hip", R::kLeftUpperLeg}, {"LShin", "LThigh", R::kLeftLowerLeg},
+                {"LFoot", "LShin", R::kLeftFoot}, {"LToe", "LFoot", R::kLeftToes},
+                {"RThigh", "Hip", R::kRightUpperLeg}, {"RShin", "RThigh", R::kRightLowerLeg},
+                {"RFoot", "RShin", R::kRightFoot}, {"RToe", "RFoot", R::kRightToes}}});
   v.push_back({"kinect",
                {{"SpineBase", "", R::kHips}, {"SpineMid", "SpineBase", R::kSpine},
                 {"SpineShoulder", "SpineMid", R::kUpperChest}, {"Neck", "SpineShoulder", R::kNeck},
@@ -1165,14 +1166,19 @@ std::vector<NamedFamily> documented_families() {
                 {"foot_l", "calf_l", R::kLeftFoot}, {"ball_l", "foot_l", R::kLeftToes},
                 {"thigh_r", "pelvis", R::kRightUpperLeg}, {"calf_r", "thigh_r", R::kRightLowerLeg},
                 {"foot_r", "calf_r", R::kRightFoot}, {"ball_r", "foot_r", R::kRightToes}}});
+  // Biped as the exporters write it that put "_" for the spaces ("Bip01_L_Thigh").
+  NamedFamily underscored = v[2];
+  for (FamilyJoint& j : underscored.joints)
+    for (std::string* n : {&j.name, &j.parent}) std::replace(n->begin(), n->end(), ' ', '_');
+  v.push_back(underscored);
   return v;
 }
 
 Skeleton skeleton_of(const std::vector<FamilyJoint>& joints, const std::string& prefix = "") {
   Skeleton s;
   for (const FamilyJoint& j : joints) {
-    const int parent = *j.parent ? s.find(prefix + j.parent) : -1;
-    EXPECT_TRUE(!*j.parent || parent >= 0) << j.name;
+    const int parent = j.parent.empty() ? -1 : s.find(prefix + j.parent);
+    EXPECT_TRUE(j.parent.empty() || parent >= 0) << j.name;
     s.joints.push_back({prefix + j.name, parent, Vec3(0, 0.1, 0), Role::kNone, std::nullopt, false});
   }
   return s;
@@ -1196,26 +1202,18 @@ TEST(BoneMap, OtherCaptureSystemsMapByWhatTheirNamesMean) {
 // capitalised word, and a numbered neck is the neck: "L Thigh", "thigh-R", "LShin", "RUpperArm",
 // "Neck_01". A capital pair that is no side ("LHipJoint" has no limb word) gets no role.
 TEST(BoneMap, TheGuesserReadsSidesFromLettersAndCapitals) {
-  Skeleton s;
-  auto add = [&](const char* name, int parent) {
-    s.joints.push_back({name, parent, Vec3(0, 0.1, 0), Role::kNone, std::nullopt, false});
-    return static_cast<int>(s.joints.size()) - 1;
-  };
-  const int hips = add("Waist", -1);
-  const int lt = add("L Thigh", hips), rt = add("thigh-R", hips);
-  const int ls = add("LShin", lt), rs = add("R.shin", rt);
-  add("LHipJoint", hips);
-  const int torso = add("Torso", hips), neck = add("Neck_01", torso);
-  const int la = add("LUpperArm", torso), ra = add("RUpperArm", torso);
+  using R = Role;
+  // The one joint between the hips and the neck is the spine (the shape rule).
+  const std::vector<FamilyJoint> joints = {
+      {"Hips", "", R::kHips},          {"L Thigh", "Hips", R::kLeftUpperLeg},
+      {"thigh-R", "Hips", R::kRightUpperLeg}, {"LShin", "L Thigh", R::kLeftLowerLeg},
+      {"R.shin", "thigh-R", R::kRightLowerLeg}, {"LHipJoint", "Hips", R::kNone},
+      {"Torso", "Hips", R::kSpine},    {"Neck_01", "Torso", R::kNeck},
+      {"LUpperArm", "Torso", R::kLeftUpperArm}, {"RUpperArm", "Torso", R::kRightUpperArm}};
+  Skeleton s = skeleton_of(joints);
   assign_roles(s);
-  EXPECT_EQ(s.joints[lt].role, Role::kLeftUpperLeg);
-  EXPECT_EQ(s.joints[rt].role, Role::kRightUpperLeg);
-  EXPECT_EQ(s.joints[ls].role, Role::kLeftLowerLeg);
-  EXPECT_EQ(s.joints[rs].role, Role::kRightLowerLeg);
-  EXPECT_EQ(s.joints[neck].role, Role::kNeck);
-  EXPECT_EQ(s.joints[la].role, Role::kLeftUpperArm);
-  EXPECT_EQ(s.joints[ra].role, Role::kRightUpperArm);
-  EXPECT_EQ(s.joints[s.find("LHipJoint")].role, Role::kNone);
+  for (std::size_t i = 0; i < joints.size(); ++i)
+    EXPECT_EQ(s.joints[i].role, joints[i].role) << joints[i].name << " is " << role_name(s.joints[i].role);
 }
 
 // The same capture as a Z-up exporter (3ds Max, Blender) writes it: every length and rotation
@@ -1567,7 +1565,9 @@ namespace {
 // The hands point where the dancer's do: the model's 手首 line (to its tail, or its middle finger
 // when it has none) against the source hand's, from the wrist to the first joint or End Site off
 // it, fingers before a thumb (found here by its own walk over the BVH: CMU's lhand and Xia's
-// LeftFingerBase sit on the wrist at offset zero, the fingers past them). Frames where the source
+// LeftFingerBase sit on the wrist at offset zero, the fingers past them: which joint is the
+// hand's far end is a definition the code shares, the positions on both sides come from
+// independent FK of the BVH and of the played VMD). Frames where the source
 // turns by more than 30 deg in a frame (Perfume's calibration jump) are left out; a take whose
 // hands have nothing off the wrist (Bandai Namco's zero End Sites) has no hand line to follow.
 // Before (the hand kept its own rest offset from the forearm when its first child sat on the
